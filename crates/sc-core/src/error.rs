@@ -1,0 +1,89 @@
+//! Typed errors of sc-core (thiserror). Each names what the user must fix: the field, the
+//! file, the line and column.
+
+use thiserror::Error;
+
+/// Invalid parameters: bad JSON, unknown or missing keys, or values out of range.
+#[derive(Debug, Error)]
+pub enum ParamError {
+    /// The JSON did not parse or did not match the schema (unknown or missing key, wrong type).
+    /// serde_json's message carries the line and column.
+    #[error("parameters JSON: {0}")]
+    Json(#[source] serde_json::Error),
+    /// A value is out of its physical range.
+    #[error("invalid parameter `{field}` = {value}: {reason}")]
+    Invalid {
+        /// Dotted JSON path of the field, e.g. `mechanism.l`.
+        field: String,
+        /// The offending value.
+        value: f64,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The parameter file could not be read.
+    #[error("cannot read parameter file {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An error inside a named file.
+    #[error("{path}: {source}")]
+    InFile {
+        /// The file.
+        path: String,
+        /// The error inside it.
+        #[source]
+        source: Box<ParamError>,
+    },
+}
+
+impl ParamError {
+    pub(crate) fn invalid(field: &str, value: f64, reason: &str) -> Self {
+        ParamError::Invalid {
+            field: field.to_string(),
+            value,
+            reason: reason.to_string(),
+        }
+    }
+}
+
+/// Errors of the simulator.
+#[derive(Debug, Error)]
+pub enum SimError {
+    /// An option is out of range (named).
+    #[error("invalid simulation option `{option}` = {value}: {reason}")]
+    Option {
+        /// The option, as the CLI spells it (`t_end`, `dt`, `rtol`, ...).
+        option: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// The state became non-finite (a stiff or exploding configuration).
+    #[error("the state became non-finite at t = {t} s")]
+    NonFinite {
+        /// Time of failure, s.
+        t: f64,
+    },
+    /// Mode switches repeat at one instant (a friction model that cannot decide).
+    #[error("friction events chatter at t = {t} s (the mode cannot be decided)")]
+    Chattering {
+        /// Time of failure, s.
+        t: f64,
+    },
+    /// The parameters are invalid.
+    #[error(transparent)]
+    Params(#[from] ParamError),
+    /// The adaptive integrator could not meet the tolerance.
+    #[error("step size underflow at t = {t} s (h = {h} s): the tolerance cannot be met")]
+    StepUnderflow {
+        /// Time of failure, s.
+        t: f64,
+        /// Last step size tried, s.
+        h: f64,
+    },
+}

@@ -1,0 +1,1600 @@
+//! Input profiles iq(t): the motor q-axis current command in amperes, given on the command line
+//! as `--input SPEC` strings (EFFECTS.md, Input profiles), and their discontinuities.
+//!
+//! | spec | iq(t), A |
+//! |---|---|
+//! | `const:0.4` | 0.4 |
+//! | `step:t0=0.5,a0=0,a1=0.4` | a0 before t0, a1 from t0 on |
+//! | `steps:t=0;1.3;2.6,v=0.2;0.4;0.6` | v\[i\] on \[t\[i\], t\[i+1\]), 0 before t\[0\] |
+//! | `sine:offset=0.3,amp=0.2,freq=1,phase=0` | offset + amp sin(2 pi f t + phase) |
+//! | `square:amp=0.4,period=1,offset=0,duty=0.5` | offset + amp while (t mod P) < duty P, else offset - amp |
+//! | `chirp:amp=0.4,f0=0.2,f1=8,offset=0,T=2` | offset + amp sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T))) |
+//! | `multisine:amp=0.5,freqs=0.5;1;2;4;8,offset=0` | offset + (amp/n) sum_k sin(2 pi f_k t + phi_k), Schroeder phases |
+//! | `csv:FILE` | piecewise constant from the columns `t` and `iq` of FILE |
+//!
+//! Times are in seconds, frequencies in hertz, phases in radians, currents in amperes.
+//!
+//! Every discontinuity of iq(t) must be a step boundary of the ODE integrator, so an [`Input`]
+//! reports its breakpoints ([`Input::next_breakpoint`], [`Input::breakpoints`]). The value at a
+//! breakpoint is the one that applies from it on (iq is right-continuous).
+
+use std::f64::consts::PI;
+use std::fmt;
+
+/// Names of all profiles, in the order of EFFECTS.md.
+const PROFILE_NAMES: &[&str] = &[
+    "const",
+    "step",
+    "steps",
+    "sine",
+    "square",
+    "chirp",
+    "multisine",
+    "csv",
+];
+
+/// What is wrong with one numeric value (a spec key's value or a CSV cell).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ValueProblem {
+    /// The CSV row has no cell for the column.
+    #[error("missing value (the row is too short)")]
+    Missing,
+    /// The value is empty.
+    #[error("empty value (expected a number)")]
+    Empty,
+    /// The text does not parse as a number.
+    #[error("`{0}` is not a number")]
+    NotANumber(String),
+    /// The text parses, but as nan or an infinity.
+    #[error("`{0}` is not finite (nan and inf are not allowed)")]
+    NotFinite(String),
+    /// The CSV cell is not valid UTF-8.
+    #[error("not valid UTF-8")]
+    NotUtf8,
+}
+
+/// What is wrong with an input spec string (the part after `input spec `...`: `).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpecProblem {
+    /// There is no `profile:` prefix.
+    #[error(
+        "expected `PROFILE:PARAMETERS`, e.g. `const:0.4` or `sine:amp=0.2,freq=1` (profiles: {})",
+        PROFILE_NAMES.join(", ")
+    )]
+    NoProfile,
+    /// The profile name is not one of const, step, steps, sine, square, chirp, multisine, csv.
+    #[error("unknown profile `{name}` (known: {})", PROFILE_NAMES.join(", "))]
+    UnknownProfile {
+        /// The name as given.
+        name: String,
+    },
+    /// An entry between commas is empty.
+    #[error("empty entry (stray comma?) (expected: {expected})")]
+    EmptyEntry {
+        /// The expected form, e.g. `sine:offset=..,amp=..,freq=..,phase=..`.
+        expected: String,
+    },
+    /// An entry is not of the form `key=value`.
+    #[error("`{token}` is not `key=value` (expected: {expected})")]
+    NotKeyValue {
+        /// The offending entry.
+        token: String,
+        /// The expected form, e.g. `sine:offset=..,amp=..,freq=..,phase=..`.
+        expected: String,
+    },
+    /// A key the profile does not have.
+    #[error("unknown key `{key}` for {profile} (known: {})", .known.join(", "))]
+    UnknownKey {
+        /// The key as given.
+        key: String,
+        /// The profile name.
+        profile: &'static str,
+        /// The keys the profile accepts.
+        known: &'static [&'static str],
+    },
+    /// A key appears twice.
+    #[error("key `{key}` is given more than once")]
+    DuplicateKey {
+        /// The repeated key.
+        key: String,
+    },
+    /// A required key is absent.
+    #[error("missing required key `{key}` (expected: {expected})")]
+    MissingKey {
+        /// The missing key.
+        key: &'static str,
+        /// The expected form, e.g. `sine:offset=..,amp=..,freq=..,phase=..`.
+        expected: String,
+    },
+    /// A value is not a finite number. `key` is `None` for the bare number of `const:`.
+    #[error("{}{problem}", key_prefix(.key))]
+    BadValue {
+        /// The key whose value is bad (`None` for `const:VALUE`).
+        key: Option<String>,
+        /// What is wrong with it.
+        problem: ValueProblem,
+    },
+    /// A number is out of its range.
+    #[error("key `{key}` = {value}: {reason}")]
+    OutOfRange {
+        /// The key.
+        key: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The allowed range, in words.
+        reason: &'static str,
+    },
+    /// The time and value lists of `steps` differ in length.
+    #[error("keys `t` and `v` must have the same number of entries (t has {t}, v has {v})")]
+    LengthMismatch {
+        /// Number of times.
+        t: usize,
+        /// Number of values.
+        v: usize,
+    },
+    /// A time list is not strictly increasing.
+    #[error(
+        "key `{key}`: time {value} is not greater than the previous {previous} \
+         (times must be strictly increasing)"
+    )]
+    NotIncreasing {
+        /// The key of the list.
+        key: &'static str,
+        /// The offending time, s.
+        value: f64,
+        /// The time before it, s.
+        previous: f64,
+    },
+    /// `csv:` without a file name.
+    #[error("missing file name (expected: csv:FILE)")]
+    MissingFile,
+}
+
+fn key_prefix(key: &Option<String>) -> String {
+    key.as_ref()
+        .map(|k| format!("key `{k}`: "))
+        .unwrap_or_default()
+}
+
+/// Errors of input parsing. They name the offending spec key, or the file, line and column
+/// (lines are 1-based and count every physical line of the file, header and comments included).
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The spec string is malformed.
+    #[error("input spec `{spec}`: {problem}")]
+    Spec {
+        /// The spec as given (trimmed).
+        spec: String,
+        /// What is wrong.
+        problem: SpecProblem,
+    },
+    /// The CSV file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        /// The file, as given in the spec.
+        file: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The CSV header lacks a required column.
+    #[error("{file}: missing column `{column}` (header has: {header})")]
+    MissingColumn {
+        /// The file.
+        file: String,
+        /// The missing column, `t` or `iq`.
+        column: &'static str,
+        /// The header's column names, comma-separated.
+        header: String,
+    },
+    /// A CSV cell is not a finite number.
+    #[error("{file} line {line}, column {column} (`{name}`): {problem}")]
+    Cell {
+        /// The file.
+        file: String,
+        /// 1-based physical line.
+        line: u64,
+        /// 1-based column.
+        column: usize,
+        /// The column's header name.
+        name: String,
+        /// What is wrong with the cell.
+        problem: ValueProblem,
+    },
+    /// The CSV times are not strictly increasing.
+    #[error(
+        "{file} line {line}: time {t} is not greater than the previous {previous} \
+         (t must be strictly increasing)"
+    )]
+    NotIncreasing {
+        /// The file.
+        file: String,
+        /// 1-based physical line of the offending row.
+        line: u64,
+        /// The offending time, s.
+        t: f64,
+        /// The time of the row before, s.
+        previous: f64,
+    },
+    /// Any other problem with the CSV file as a whole (empty, no data rows, duplicate column,
+    /// malformed CSV).
+    #[error("{file}: {problem}")]
+    File {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// An input profile iq(t), A (EFFECTS.md, Input profiles).
+///
+/// Build it with [`Input::parse`] (which validates) or [`Input::constant`]. The fields are public
+/// for inspection; an `Input` built by hand with out-of-range fields (e.g. a non-positive square
+/// period, unsorted tables) never panics but its values are unspecified.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Input {
+    /// `const:IQ`: a constant current.
+    Const {
+        /// Current, A.
+        iq: f64,
+    },
+    /// `step:t0=..,a0=..,a1=..`: `a0` before `t0`, `a1` from `t0` on.
+    Step {
+        /// Step time, s.
+        t0: f64,
+        /// Current before the step, A.
+        a0: f64,
+        /// Current from the step on, A.
+        a1: f64,
+    },
+    /// `steps:t=..;..,v=..;..`: `v[i]` on `[t[i], t[i+1])`, 0 before `t[0]`, the last value holds.
+    Steps {
+        /// Switching times, s, strictly increasing.
+        t: Vec<f64>,
+        /// Currents, A, one per time.
+        v: Vec<f64>,
+    },
+    /// `sine:offset=..,amp=..,freq=..,phase=..`: offset + amp sin(2 pi freq t + phase).
+    Sine {
+        /// Offset, A.
+        offset: f64,
+        /// Amplitude, A.
+        amp: f64,
+        /// Frequency, Hz.
+        freq: f64,
+        /// Phase, rad.
+        phase: f64,
+    },
+    /// `square:amp=..,period=..,offset=..,duty=..`: offset + amp while (t mod period) <
+    /// duty period, else offset - amp.
+    Square {
+        /// Amplitude, A.
+        amp: f64,
+        /// Period, s (> 0).
+        period: f64,
+        /// Offset, A.
+        offset: f64,
+        /// Fraction of the period at +amp, in (0, 1).
+        duty: f64,
+    },
+    /// `chirp:amp=..,f0=..,f1=..,offset=..,T=..`: a linear sweep,
+    /// offset + amp sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T))).
+    Chirp {
+        /// Amplitude, A.
+        amp: f64,
+        /// Start frequency, Hz.
+        f0: f64,
+        /// Frequency reached at t = T, Hz.
+        f1: f64,
+        /// Offset, A.
+        offset: f64,
+        /// Sweep duration T, s (> 0); the spec key is `T`.
+        duration: f64,
+    },
+    /// `multisine:amp=..,freqs=..;..,offset=..`: offset + (amp/n) sum_k sin(2 pi f_k t + phi_k),
+    /// with Schroeder phases phi_k = -pi k (k - 1) / n, k = 1..n.
+    Multisine {
+        /// Total amplitude, A (each of the n sines has amp/n).
+        amp: f64,
+        /// Frequencies, Hz (at least one).
+        freqs: Vec<f64>,
+        /// Offset, A.
+        offset: f64,
+    },
+    /// `csv:FILE`: `iq[i]` on `[t[i], t[i+1])`, 0 before `t[0]`, the last value holds.
+    Csv {
+        /// The file, as given in the spec.
+        file: String,
+        /// Times, s, strictly increasing.
+        t: Vec<f64>,
+        /// Currents, A, one per time.
+        iq: Vec<f64>,
+    },
+}
+
+impl Input {
+    /// Constant current `iq`, A.
+    pub fn constant(iq: f64) -> Input {
+        Input::Const { iq }
+    }
+
+    /// Parse an `--input` spec (EFFECTS.md, Input profiles); `t_end` (s) is the default chirp
+    /// duration `T`. A `csv:FILE` spec reads the file.
+    ///
+    /// ```
+    /// use sc_core::Input;
+    /// let input = Input::parse("step:t0=0.5,a1=0.4", 2.0)?;
+    /// assert_eq!(input.iq(0.4), 0.0); // a0 defaults to 0 A
+    /// assert_eq!(input.iq(0.5), 0.4); // right-continuous: the new value from t0 on
+    /// assert_eq!(input.next_breakpoint(0.0), Some(0.5));
+    /// assert_eq!(input.next_breakpoint(0.5), None);
+    /// assert_eq!(input.to_string(), "step:t0=0.5,a0=0,a1=0.4");
+    ///
+    /// let err = Input::parse("sine:amp=0.2", 2.0).unwrap_err();
+    /// assert!(err.to_string().contains("missing required key `freq`"));
+    /// # Ok::<(), sc_core::InputError>(())
+    /// ```
+    pub fn parse(spec: &str, t_end: f64) -> Result<Input, InputError> {
+        let spec = spec.trim();
+        let (name, body) = spec
+            .split_once(':')
+            .ok_or_else(|| spec_error(spec, SpecProblem::NoProfile))?;
+        let (name, body) = (name.trim(), body.trim());
+        match name {
+            "const" => parse_number(body)
+                .map(Input::constant)
+                .map_err(|problem| spec_error(spec, SpecProblem::BadValue { key: None, problem })),
+            "csv" if body.is_empty() => Err(spec_error(spec, SpecProblem::MissingFile)),
+            "csv" => Input::read_csv(body),
+            _ => {
+                let profile = KV_PROFILES.iter().find(|p| p.name == name).ok_or_else(|| {
+                    spec_error(spec, SpecProblem::UnknownProfile { name: name.into() })
+                })?;
+                let kv = KeyValues::parse(spec, profile, body)?;
+                (profile.build)(&kv, t_end)
+            }
+        }
+    }
+
+    /// Read a `csv:FILE` table: header columns `t` (s) and `iq` (A), other columns ignored, in any
+    /// order; lines starting with `#` and blank lines skipped; whitespace around cells trimmed;
+    /// `t` strictly increasing; at least one data row.
+    pub fn read_csv(file: &str) -> Result<Input, InputError> {
+        let data = std::fs::read(file).map_err(|source| InputError::Read {
+            file: file.into(),
+            source,
+        })?;
+        parse_csv(file, &data)
+    }
+
+    /// iq(t), A, right-continuous at discontinuities (the value that applies from `t` on).
+    pub fn iq(&self, t: f64) -> f64 {
+        match self {
+            Input::Const { iq } => *iq,
+            Input::Step { t0, a0, a1 } => {
+                if t < *t0 {
+                    *a0
+                } else {
+                    *a1
+                }
+            }
+            Input::Steps { t: times, v } => table_value(times, v, t),
+            Input::Csv { t: times, iq, .. } => table_value(times, iq, t),
+            Input::Sine {
+                offset,
+                amp,
+                freq,
+                phase,
+            } => offset + amp * (2.0 * PI * freq * t + phase).sin(),
+            Input::Square {
+                amp,
+                period,
+                offset,
+                duty,
+            } => {
+                if square_is_high(*period, *duty, t) {
+                    offset + amp
+                } else {
+                    offset - amp
+                }
+            }
+            Input::Chirp {
+                amp,
+                f0,
+                f1,
+                offset,
+                duration,
+            } => offset + amp * chirp_phase(*f0, *f1, *duration, t).sin(),
+            Input::Multisine { amp, freqs, offset } => offset + multisine_sum(*amp, freqs, t),
+        }
+    }
+
+    /// The first discontinuity time (s) strictly greater than `t`, if any; `None` for the smooth
+    /// profiles (const, sine, chirp, multisine). O(1) for step and square, O(log n) for tables.
+    /// Feeding a returned breakpoint back in yields a strictly greater one.
+    pub fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        match self {
+            Input::Const { .. }
+            | Input::Sine { .. }
+            | Input::Chirp { .. }
+            | Input::Multisine { .. } => None,
+            Input::Step { t0, .. } => (*t0 > t).then_some(*t0),
+            Input::Steps { t: times, .. } | Input::Csv { t: times, .. } => {
+                times.get(times.partition_point(|&x| x <= t)).copied()
+            }
+            Input::Square { period, duty, .. } => square_next(*period, *duty, t),
+        }
+    }
+
+    /// All discontinuity times (s) in the open-closed interval `(t0, t1]`, ascending. For a
+    /// square wave the interval must be bounded: a non-finite `t0` or `t1` gives an empty list.
+    pub fn breakpoints(&self, t0: f64, t1: f64) -> Vec<f64> {
+        match self {
+            Input::Steps { t: times, .. } | Input::Csv { t: times, .. } => {
+                let lo = times.partition_point(|&x| x <= t0);
+                let hi = times.partition_point(|&x| x <= t1);
+                times.get(lo..hi).map(<[f64]>::to_vec).unwrap_or_default()
+            }
+            Input::Square { .. } if !(t0.is_finite() && t1.is_finite()) => Vec::new(),
+            _ => {
+                let mut out = Vec::new();
+                let mut t = t0;
+                while let Some(b) = self.next_breakpoint(t).filter(|&b| b <= t1) {
+                    out.push(b);
+                    t = b;
+                }
+                out
+            }
+        }
+    }
+}
+
+/// Writes the canonical spec, e.g. `sine:offset=0.3,amp=0.2,freq=1,phase=0` (all keys, in the
+/// order of EFFECTS.md); `csv:FILE` for a table read from a file. For every profile but csv,
+/// [`Input::parse`] of the output gives back an equal `Input`.
+impl fmt::Display for Input {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Input::Const { iq } => write!(f, "const:{iq}"),
+            Input::Step { t0, a0, a1 } => write!(f, "step:t0={t0},a0={a0},a1={a1}"),
+            Input::Steps { t, v } => write!(f, "steps:t={},v={}", List(t), List(v)),
+            Input::Sine {
+                offset,
+                amp,
+                freq,
+                phase,
+            } => write!(
+                f,
+                "sine:offset={offset},amp={amp},freq={freq},phase={phase}"
+            ),
+            Input::Square {
+                amp,
+                period,
+                offset,
+                duty,
+            } => write!(
+                f,
+                "square:amp={amp},period={period},offset={offset},duty={duty}"
+            ),
+            Input::Chirp {
+                amp,
+                f0,
+                f1,
+                offset,
+                duration,
+            } => write!(
+                f,
+                "chirp:amp={amp},f0={f0},f1={f1},offset={offset},T={duration}"
+            ),
+            Input::Multisine { amp, freqs, offset } => {
+                write!(
+                    f,
+                    "multisine:amp={amp},freqs={},offset={offset}",
+                    List(freqs)
+                )
+            }
+            Input::Csv { file, .. } => write!(f, "csv:{file}"),
+        }
+    }
+}
+
+/// A `;`-separated number list, as in spec values.
+struct List<'a>(&'a [f64]);
+
+impl fmt::Display for List<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, x) in self.0.iter().enumerate() {
+            if i > 0 {
+                f.write_str(";")?;
+            }
+            write!(f, "{x}")?;
+        }
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Profile evaluation
+
+/// Piecewise-constant table: `v[i]` on `[t[i], t[i+1])`, 0 before `t[0]`, the last value holds.
+fn table_value(times: &[f64], values: &[f64], t: f64) -> f64 {
+    let i = times.partition_point(|&x| x <= t);
+    i.checked_sub(1)
+        .and_then(|i| values.get(i))
+        .copied()
+        .unwrap_or(0.0)
+}
+
+/// Start and switch time (s) of square period number `j` (a whole number as f64). Both iq and
+/// the breakpoints use this one formula, so they agree bit for bit.
+fn square_edges(period: f64, duty: f64, j: f64) -> (f64, f64) {
+    let start = j * period;
+    (start, start + duty * period)
+}
+
+/// Period numbers around `t` that contain the period holding `t` and the next one, whatever the
+/// rounding of `t / period`.
+fn square_candidates(period: f64, t: f64) -> [f64; 4] {
+    let k = (t / period).floor();
+    [k - 1.0, k, k + 1.0, k + 2.0]
+}
+
+fn square_valid(period: f64) -> bool {
+    period.is_finite() && period > 0.0
+}
+
+/// Whether the square wave is at +amp at `t`: `t` lies before the switch of the last period
+/// that starts at or before `t`.
+fn square_is_high(period: f64, duty: f64, t: f64) -> bool {
+    if !square_valid(period) {
+        return true;
+    }
+    square_candidates(period, t)
+        .iter()
+        .rev()
+        .map(|&j| square_edges(period, duty, j))
+        .find(|&(start, _)| start <= t)
+        .is_none_or(|(_, switch)| t < switch)
+}
+
+/// The smallest square-wave edge strictly greater than `t`.
+fn square_next(period: f64, duty: f64, t: f64) -> Option<f64> {
+    if !square_valid(period) {
+        return None;
+    }
+    square_candidates(period, t)
+        .iter()
+        .flat_map(|&j| {
+            let (start, switch) = square_edges(period, duty, j);
+            [start, switch]
+        })
+        .filter(|&c| c > t)
+        .min_by(f64::total_cmp)
+}
+
+/// Chirp phase, rad: 2 pi (f0 t + (f1 - f0) t^2 / (2 T)); its derivative / (2 pi) is the
+/// instantaneous frequency f0 + (f1 - f0) t / T.
+fn chirp_phase(f0: f64, f1: f64, duration: f64, t: f64) -> f64 {
+    2.0 * PI * (f0 * t + (f1 - f0) * t * t / (2.0 * duration))
+}
+
+/// Schroeder phase of component `k` (1-based) of `n`: -pi k (k - 1) / n, rad.
+fn schroeder_phase(k: usize, n: usize) -> f64 {
+    -PI * (k * (k - 1)) as f64 / n as f64
+}
+
+/// (amp / n) sum_k sin(2 pi f_k t + phi_k), A.
+fn multisine_sum(amp: f64, freqs: &[f64], t: f64) -> f64 {
+    let n = freqs.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let sum: f64 = freqs
+        .iter()
+        .enumerate()
+        .map(|(i, f)| (2.0 * PI * f * t + schroeder_phase(i + 1, n)).sin())
+        .sum();
+    amp / n as f64 * sum
+}
+
+// ---------------------------------------------------------------------------------------------
+// Spec parsing
+
+fn spec_error(spec: &str, problem: SpecProblem) -> InputError {
+    InputError::Spec {
+        spec: spec.into(),
+        problem,
+    }
+}
+
+/// A finite number; the text is trimmed first.
+fn parse_number(text: &str) -> Result<f64, ValueProblem> {
+    let text = text.trim();
+    if text.is_empty() {
+        return Err(ValueProblem::Empty);
+    }
+    match text.parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err(ValueProblem::NotFinite(text.into())),
+        Err(_) => Err(ValueProblem::NotANumber(text.into())),
+    }
+}
+
+/// A `key=value,...` profile: its name, its keys in canonical order, and its builder.
+struct Profile {
+    name: &'static str,
+    keys: &'static [&'static str],
+    build: fn(&KeyValues<'_>, f64) -> Result<Input, InputError>,
+}
+
+impl Profile {
+    /// E.g. `sine:offset=..,amp=..,freq=..,phase=..`.
+    fn expected(&self) -> String {
+        let keys: Vec<String> = self.keys.iter().map(|k| format!("{k}=..")).collect();
+        format!("{}:{}", self.name, keys.join(","))
+    }
+}
+
+const KV_PROFILES: &[Profile] = &[
+    Profile {
+        name: "step",
+        keys: &["t0", "a0", "a1"],
+        build: build_step,
+    },
+    Profile {
+        name: "steps",
+        keys: &["t", "v"],
+        build: build_steps,
+    },
+    Profile {
+        name: "sine",
+        keys: &["offset", "amp", "freq", "phase"],
+        build: build_sine,
+    },
+    Profile {
+        name: "square",
+        keys: &["amp", "period", "offset", "duty"],
+        build: build_square,
+    },
+    Profile {
+        name: "chirp",
+        keys: &["amp", "f0", "f1", "offset", "T"],
+        build: build_chirp,
+    },
+    Profile {
+        name: "multisine",
+        keys: &["amp", "freqs", "offset"],
+        build: build_multisine,
+    },
+];
+
+/// The checked `key=value` entries of one spec.
+struct KeyValues<'a> {
+    spec: &'a str,
+    profile: &'static Profile,
+    entries: Vec<(&'a str, &'a str)>,
+}
+
+impl<'a> KeyValues<'a> {
+    /// Split `body` at commas into `key=value` entries; reject unknown and repeated keys.
+    fn parse(spec: &'a str, profile: &'static Profile, body: &'a str) -> Result<Self, InputError> {
+        let mut kv = KeyValues {
+            spec,
+            profile,
+            entries: Vec::new(),
+        };
+        if body.is_empty() {
+            return Ok(kv);
+        }
+        for token in body.split(',').map(str::trim) {
+            let entry = kv.entry(token)?;
+            kv.entries.push(entry);
+        }
+        Ok(kv)
+    }
+
+    /// Check one `key=value` token against the profile and the entries so far.
+    fn entry(&self, token: &'a str) -> Result<(&'a str, &'a str), InputError> {
+        let expected = || self.profile.expected();
+        if token.is_empty() {
+            return Err(self.error(SpecProblem::EmptyEntry {
+                expected: expected(),
+            }));
+        }
+        let Some((key, value)) = token.split_once('=') else {
+            return Err(self.error(SpecProblem::NotKeyValue {
+                token: token.into(),
+                expected: expected(),
+            }));
+        };
+        let key = key.trim();
+        if !self.profile.keys.contains(&key) {
+            return Err(self.error(SpecProblem::UnknownKey {
+                key: key.into(),
+                profile: self.profile.name,
+                known: self.profile.keys,
+            }));
+        }
+        if self.raw(key).is_some() {
+            return Err(self.error(SpecProblem::DuplicateKey { key: key.into() }));
+        }
+        Ok((key, value.trim()))
+    }
+
+    fn error(&self, problem: SpecProblem) -> InputError {
+        spec_error(self.spec, problem)
+    }
+
+    fn raw(&self, key: &str) -> Option<&'a str> {
+        self.entries
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map(|&(_, v)| v)
+    }
+
+    fn number(&self, key: &str, text: &str) -> Result<f64, InputError> {
+        parse_number(text).map_err(|problem| {
+            self.error(SpecProblem::BadValue {
+                key: Some(key.into()),
+                problem,
+            })
+        })
+    }
+
+    fn missing(&self, key: &'static str) -> InputError {
+        self.error(SpecProblem::MissingKey {
+            key,
+            expected: self.profile.expected(),
+        })
+    }
+
+    fn optional(&self, key: &'static str) -> Result<Option<f64>, InputError> {
+        self.raw(key).map(|text| self.number(key, text)).transpose()
+    }
+
+    fn or(&self, key: &'static str, default: f64) -> Result<f64, InputError> {
+        Ok(self.optional(key)?.unwrap_or(default))
+    }
+
+    fn required(&self, key: &'static str) -> Result<f64, InputError> {
+        self.optional(key)?.ok_or_else(|| self.missing(key))
+    }
+
+    /// A required `;`-separated list of at least one number.
+    fn list(&self, key: &'static str) -> Result<Vec<f64>, InputError> {
+        let text = self.raw(key).ok_or_else(|| self.missing(key))?;
+        text.split(';').map(|x| self.number(key, x)).collect()
+    }
+
+    fn out_of_range(&self, key: &'static str, value: f64, reason: &'static str) -> InputError {
+        self.error(SpecProblem::OutOfRange { key, value, reason })
+    }
+
+    fn check_increasing(&self, key: &'static str, times: &[f64]) -> Result<(), InputError> {
+        match times.windows(2).find(|w| w[1] <= w[0]) {
+            Some(w) => Err(self.error(SpecProblem::NotIncreasing {
+                key,
+                value: w[1],
+                previous: w[0],
+            })),
+            None => Ok(()),
+        }
+    }
+}
+
+fn build_step(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    Ok(Input::Step {
+        t0: kv.required("t0")?,
+        a0: kv.or("a0", 0.0)?,
+        a1: kv.required("a1")?,
+    })
+}
+
+fn build_steps(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    let t = kv.list("t")?;
+    let v = kv.list("v")?;
+    if t.len() != v.len() {
+        return Err(kv.error(SpecProblem::LengthMismatch {
+            t: t.len(),
+            v: v.len(),
+        }));
+    }
+    kv.check_increasing("t", &t)?;
+    Ok(Input::Steps { t, v })
+}
+
+fn build_sine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    Ok(Input::Sine {
+        offset: kv.or("offset", 0.0)?,
+        amp: kv.required("amp")?,
+        freq: kv.required("freq")?,
+        phase: kv.or("phase", 0.0)?,
+    })
+}
+
+fn build_square(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    let amp = kv.required("amp")?;
+    let period = kv.required("period")?;
+    let offset = kv.or("offset", 0.0)?;
+    let duty = kv.or("duty", 0.5)?;
+    if period <= 0.0 {
+        return Err(kv.out_of_range("period", period, "must be > 0 s"));
+    }
+    if !(duty > 0.0 && duty < 1.0) {
+        return Err(kv.out_of_range("duty", duty, "must be strictly between 0 and 1"));
+    }
+    Ok(Input::Square {
+        amp,
+        period,
+        offset,
+        duty,
+    })
+}
+
+fn build_chirp(kv: &KeyValues<'_>, t_end: f64) -> Result<Input, InputError> {
+    let amp = kv.required("amp")?;
+    let f0 = kv.required("f0")?;
+    let f1 = kv.required("f1")?;
+    let offset = kv.or("offset", 0.0)?;
+    let duration =
+        match kv.optional("T")? {
+            Some(duration) if duration > 0.0 => duration,
+            Some(duration) => return Err(kv.out_of_range("T", duration, "must be > 0 s")),
+            None if t_end.is_finite() && t_end > 0.0 => t_end,
+            None => return Err(kv.out_of_range(
+                "T",
+                t_end,
+                "must be > 0 s (T defaults to the simulation end time t_end; give T=.. explicitly)",
+            )),
+        };
+    Ok(Input::Chirp {
+        amp,
+        f0,
+        f1,
+        offset,
+        duration,
+    })
+}
+
+fn build_multisine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    Ok(Input::Multisine {
+        amp: kv.required("amp")?,
+        freqs: kv.list("freqs")?,
+        offset: kv.or("offset", 0.0)?,
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// CSV tables
+
+/// Maps csv record positions to 1-based physical lines. The csv crate's own line and byte
+/// positions point to the end of the previous record, before any comment or blank lines, so
+/// the lines are recounted from the bytes.
+struct LineCounter<'a> {
+    data: &'a [u8],
+    pos: usize,
+    line: u64,
+}
+
+impl<'a> LineCounter<'a> {
+    fn new(data: &'a [u8]) -> Self {
+        LineCounter {
+            data,
+            pos: 0,
+            line: 1,
+        }
+    }
+
+    /// Line of the record whose scan started at byte `start` (after the previous record):
+    /// skip line terminators and `#` comment lines, then count newlines. `start` must not
+    /// decrease between calls.
+    fn line_at(&mut self, start: u64) -> u64 {
+        let len = self.data.len();
+        let mut i = usize::try_from(start)
+            .map_or(len, |s| s.min(len))
+            .max(self.pos);
+        loop {
+            match self.data.get(i) {
+                Some(b'\n' | b'\r') => i += 1,
+                Some(b'#') => {
+                    i = self.data[i..]
+                        .iter()
+                        .position(|&b| b == b'\n')
+                        .map_or(len, |p| i + p + 1);
+                }
+                _ => break,
+            }
+        }
+        let newlines = self.data[self.pos..i]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        self.line += newlines as u64;
+        self.pos = i;
+        self.line
+    }
+}
+
+/// The columns `t` and `iq` of a CSV header: their 0-based indices.
+struct Columns {
+    t: usize,
+    iq: usize,
+    header: Vec<String>,
+}
+
+fn find_columns(file: &str, header: &csv::StringRecord) -> Result<Columns, InputError> {
+    let names: Vec<String> = header.iter().map(str::to_string).collect();
+    if names.iter().all(String::is_empty) {
+        return Err(file_error(
+            file,
+            "empty file (expected a header line with columns `t` and `iq`)",
+        ));
+    }
+    let find = |column: &'static str| -> Result<usize, InputError> {
+        let mut hits = names
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| *n == column)
+            .map(|(i, _)| i);
+        match (hits.next(), hits.next()) {
+            (Some(i), None) => Ok(i),
+            (Some(_), Some(_)) => Err(file_error(
+                file,
+                &format!("column `{column}` appears more than once in the header"),
+            )),
+            (None, _) => Err(InputError::MissingColumn {
+                file: file.into(),
+                column,
+                header: names.join(", "),
+            }),
+        }
+    };
+    let (t, iq) = (find("t")?, find("iq")?);
+    Ok(Columns {
+        t,
+        iq,
+        header: names,
+    })
+}
+
+fn file_error(file: &str, problem: &str) -> InputError {
+    InputError::File {
+        file: file.into(),
+        problem: problem.into(),
+    }
+}
+
+/// Turn a csv crate error into an [`InputError`] naming the file, and the line and column if
+/// known. `header` is `None` while the header itself is being read.
+fn csv_error(
+    file: &str,
+    err: &csv::Error,
+    lines: &mut LineCounter<'_>,
+    header: Option<&[String]>,
+) -> InputError {
+    let csv::ErrorKind::Utf8 { pos, err: utf8 } = err.kind() else {
+        return file_error(file, &format!("malformed CSV: {err}"));
+    };
+    let line = pos.as_ref().map_or(lines.line, |p| lines.line_at(p.byte()));
+    let field = utf8.field();
+    match header {
+        Some(header) => InputError::Cell {
+            file: file.into(),
+            line,
+            column: field + 1,
+            name: header.get(field).cloned().unwrap_or_default(),
+            problem: ValueProblem::NotUtf8,
+        },
+        None => file_error(
+            file,
+            &format!(
+                "header (line {line}), column {}: not valid UTF-8",
+                field + 1
+            ),
+        ),
+    }
+}
+
+/// One row of the table being read.
+struct Row<'r> {
+    file: &'r str,
+    line: u64,
+    record: &'r csv::StringRecord,
+    columns: &'r Columns,
+}
+
+impl Row<'_> {
+    fn number(&self, index: usize) -> Result<f64, InputError> {
+        let cell = self.record.get(index).ok_or(ValueProblem::Missing);
+        cell.and_then(parse_number)
+            .map_err(|problem| InputError::Cell {
+                file: self.file.into(),
+                line: self.line,
+                column: index + 1,
+                name: self.columns.header.get(index).cloned().unwrap_or_default(),
+                problem,
+            })
+    }
+}
+
+/// Parse CSV bytes (the contents of `file`) into an [`Input::Csv`].
+fn parse_csv(file: &str, data: &[u8]) -> Result<Input, InputError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .flexible(true)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(data);
+    let mut lines = LineCounter::new(data);
+    let header = reader
+        .headers()
+        .map_err(|e| csv_error(file, &e, &mut lines, None))?;
+    let columns = find_columns(file, header)?;
+    let (mut t, mut iq) = (Vec::new(), Vec::new());
+    let mut record = csv::StringRecord::new();
+    loop {
+        let start = reader.position().byte();
+        match reader.read_record(&mut record) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => return Err(csv_error(file, &e, &mut lines, Some(&columns.header))),
+        }
+        if record.iter().all(str::is_empty) {
+            continue; // a line of blanks
+        }
+        let row = Row {
+            file,
+            line: lines.line_at(record.position().map_or(start, |p| p.byte())),
+            record: &record,
+            columns: &columns,
+        };
+        let (time, value) = (row.number(columns.t)?, row.number(columns.iq)?);
+        if let Some(&previous) = t.last() {
+            if time <= previous {
+                return Err(InputError::NotIncreasing {
+                    file: file.into(),
+                    line: row.line,
+                    t: time,
+                    previous,
+                });
+            }
+        }
+        t.push(time);
+        iq.push(value);
+    }
+    if t.is_empty() {
+        return Err(file_error(
+            file,
+            "no data rows (expected at least one line of `t` and `iq` values after the header)",
+        ));
+    }
+    Ok(Input::Csv {
+        file: file.into(),
+        t,
+        iq,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    fn parse(spec: &str) -> Input {
+        match Input::parse(spec, 2.0) {
+            Ok(input) => input,
+            Err(e) => panic!("{spec}: {e}"),
+        }
+    }
+
+    fn err(spec: &str) -> String {
+        match Input::parse(spec, 2.0) {
+            Ok(input) => panic!("{spec} parsed as {input:?}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    fn assert_close(a: f64, b: f64, tol: f64) {
+        assert!((a - b).abs() <= tol, "{a} vs {b} (tol {tol})");
+    }
+
+    fn csv_err(text: &str) -> String {
+        match parse_csv("iq.csv", text.as_bytes()) {
+            Ok(input) => panic!("parsed as {input:?}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    // ---- values -----------------------------------------------------------------------------
+
+    #[test]
+    fn const_value() {
+        let input = parse(" const: 0.4 ");
+        assert_eq!(input, Input::constant(0.4));
+        assert_eq!(input.iq(-1.0), 0.4);
+        assert_eq!(input.iq(1e6), 0.4);
+        assert_eq!(input.next_breakpoint(0.0), None);
+    }
+
+    #[test]
+    fn step_values_and_breakpoint() {
+        let input = parse("step:t0=0.5,a0=0.1,a1=0.4");
+        assert_eq!(input.iq(0.0), 0.1);
+        assert_eq!(input.iq(0.499_999), 0.1);
+        assert_eq!(input.iq(0.5), 0.4);
+        assert_eq!(input.iq(3.0), 0.4);
+        assert_eq!(input.next_breakpoint(0.0), Some(0.5));
+        assert_eq!(input.next_breakpoint(0.5), None);
+        assert_eq!(input.breakpoints(0.0, 0.5), vec![0.5]);
+        assert_eq!(input.breakpoints(0.5, 1.0), Vec::<f64>::new());
+        assert_eq!(input.breakpoints(0.0, 0.4), Vec::<f64>::new());
+        // a0 defaults to 0
+        assert_eq!(parse("step:t0=1,a1=2").iq(0.0), 0.0);
+    }
+
+    #[test]
+    fn steps_values_and_breakpoints() {
+        let input = parse("steps: t = 0 ; 1.3 ; 2.6 , v = 0.2;0.4;0.6");
+        assert_eq!(input.iq(-0.1), 0.0);
+        assert_eq!(input.iq(0.0), 0.2);
+        assert_eq!(input.iq(1.299), 0.2);
+        assert_eq!(input.iq(1.3), 0.4);
+        assert_eq!(input.iq(2.6), 0.6);
+        assert_eq!(input.iq(100.0), 0.6);
+        assert_eq!(input.next_breakpoint(-1.0), Some(0.0));
+        assert_eq!(input.next_breakpoint(0.0), Some(1.3));
+        assert_eq!(input.next_breakpoint(1.3), Some(2.6));
+        assert_eq!(input.next_breakpoint(2.6), None);
+        assert_eq!(input.breakpoints(0.0, 2.6), vec![1.3, 2.6]);
+        assert_eq!(input.breakpoints(-1.0, 10.0), vec![0.0, 1.3, 2.6]);
+        assert_eq!(input.breakpoints(1.3, 1.3), Vec::<f64>::new());
+        assert_eq!(input.breakpoints(2.0, 1.0), Vec::<f64>::new());
+    }
+
+    #[test]
+    fn sine_values() {
+        let input = parse("sine:offset=0.3,amp=0.2,freq=1,phase=0");
+        assert_close(input.iq(0.0), 0.3, 1e-15);
+        assert_close(input.iq(0.25), 0.5, 1e-15);
+        assert_close(input.iq(0.75), 0.1, 1e-15);
+        let shifted = parse("sine:amp=0.2,freq=2,phase=1.5707963267948966");
+        assert_close(shifted.iq(0.0), 0.2, 1e-15); // offset defaults to 0
+        assert_close(shifted.iq(0.25), -0.2, 1e-15);
+        assert_eq!(input.next_breakpoint(0.0), None);
+        assert!(input.breakpoints(0.0, 10.0).is_empty());
+    }
+
+    #[test]
+    fn square_values() {
+        let input = parse("square:amp=0.4,period=1");
+        for (t, want) in [
+            (0.0, 0.4),
+            (0.25, 0.4),
+            (0.499, 0.4),
+            (0.5, -0.4),
+            (0.99, -0.4),
+            (1.0, 0.4),
+            (7.5, -0.4),
+        ] {
+            assert_eq!(input.iq(t), want, "t = {t}");
+        }
+        let skew = parse("square:amp=1,period=2,offset=0.5,duty=0.25");
+        assert_eq!(skew.iq(0.0), 1.5);
+        assert_eq!(skew.iq(0.49), 1.5);
+        assert_eq!(skew.iq(0.5), -0.5);
+        assert_eq!(skew.iq(1.99), -0.5);
+        assert_eq!(skew.iq(2.0), 1.5);
+    }
+
+    #[test]
+    fn square_edges_computed_as_k_times_period() {
+        let (period, duty) = (0.1, 0.3);
+        let input = Input::Square {
+            amp: 1.0,
+            period,
+            offset: 0.0,
+            duty,
+        };
+        for k in 0..2000 {
+            let start = k as f64 * period;
+            assert_eq!(input.iq(start), 1.0, "k = {k}");
+            assert_eq!(input.iq(start + duty * period), -1.0, "k = {k}");
+        }
+    }
+
+    /// Walk 0..10 s by next_breakpoint: strictly increasing, two edges per period, the value
+    /// at each edge already the new one.
+    fn square_walk(period: f64, duty: f64) -> usize {
+        let input = Input::Square {
+            amp: 1.0,
+            period,
+            offset: 0.0,
+            duty,
+        };
+        let mut t = 0.0;
+        let mut count = 0;
+        let mut level = input.iq(t);
+        while let Some(b) = input.next_breakpoint(t).filter(|&b| b <= 10.0) {
+            assert!(b > t, "{b} after {t}");
+            let new_level = input.iq(b);
+            assert_eq!(new_level, -level, "value at edge {b} must be the new one");
+            assert_eq!(input.iq(0.5 * (t + b)), level, "value between edges");
+            level = new_level;
+            t = b;
+            count += 1;
+        }
+        assert_eq!(input.breakpoints(0.0, 10.0).len(), count);
+        count
+    }
+
+    #[test]
+    fn square_walk_two_edges_per_period() {
+        assert_eq!(square_walk(1.0, 0.5), 20);
+        assert_eq!(square_walk(0.25, 0.3), 80);
+        assert_eq!(square_walk(0.1, 0.5), 200);
+        assert_eq!(square_walk(0.1, 0.7), 200);
+        assert_eq!(square_walk(2.5, 0.01), 8);
+    }
+
+    #[test]
+    fn square_breakpoints_open_closed() {
+        let input = parse("square:amp=1,period=1,duty=0.5");
+        assert_eq!(input.breakpoints(0.5, 1.5), vec![1.0, 1.5]);
+        assert_eq!(input.breakpoints(0.0, f64::INFINITY), Vec::<f64>::new());
+    }
+
+    #[test]
+    fn chirp_values_and_frequency() {
+        let input = parse("chirp:amp=0.4,f0=0.2,f1=8,offset=0.1,T=2");
+        assert_close(input.iq(0.0), 0.1, 1e-15);
+        // t = 1: phase = 2 pi (0.2 + 7.8 / 4) = 2 pi 2.15, sin(2 pi 0.15) = 0.809016994...
+        assert_close(input.iq(1.0), 0.1 + 0.4 * 0.809_016_994_374_947_5, 1e-12);
+        let (f0, f1, duration) = (0.2, 8.0, 2.0);
+        let h = 1e-6;
+        for t in [0.0, 0.3, 1.0, 1.7, 2.0] {
+            let dphase =
+                chirp_phase(f0, f1, duration, t + h) - chirp_phase(f0, f1, duration, t - h);
+            let freq = dphase / (2.0 * h) / (2.0 * PI);
+            assert_close(freq, f0 + (f1 - f0) * t / duration, 1e-6);
+        }
+        assert_eq!(input.next_breakpoint(0.0), None);
+    }
+
+    #[test]
+    fn chirp_duration_defaults_to_t_end() {
+        let input = Input::parse("chirp:amp=1,f0=0,f1=1", 5.0).unwrap();
+        assert_eq!(
+            input,
+            Input::Chirp {
+                amp: 1.0,
+                f0: 0.0,
+                f1: 1.0,
+                offset: 0.0,
+                duration: 5.0
+            }
+        );
+        assert_eq!(input.to_string(), "chirp:amp=1,f0=0,f1=1,offset=0,T=5");
+    }
+
+    #[test]
+    fn multisine_schroeder_phases_and_values() {
+        let phases: Vec<f64> = (1..=3).map(|k| schroeder_phase(k, 3)).collect();
+        assert_close(phases[0], 0.0, 1e-15);
+        assert_close(phases[1], -2.0 * PI / 3.0, 1e-15);
+        assert_close(phases[2], -2.0 * PI, 1e-15);
+        let input = parse("multisine:amp=0.6,freqs=1;2;3");
+        // t = 0: 0.2 (sin 0 + sin(-2pi/3) + sin(-2pi)) = -0.2 sqrt(3)/2
+        assert_close(input.iq(0.0), -0.173_205_080_756_887_7, 1e-12);
+        // t = 0.25: 0.2 (sin(pi/2) + sin(pi/3) + sin(-pi/2)) = 0.2 sqrt(3)/2
+        assert_close(input.iq(0.25), 0.173_205_080_756_887_7, 1e-12);
+        let offset = parse("multisine:amp=0.5,freqs=2,offset=0.1");
+        assert_close(offset.iq(0.125), 0.6, 1e-15);
+        assert_eq!(input.next_breakpoint(0.0), None);
+        assert!(input.breakpoints(0.0, 10.0).is_empty());
+    }
+
+    #[test]
+    fn hand_built_invalid_inputs_do_not_panic() {
+        let inputs = [
+            Input::Square {
+                amp: 1.0,
+                period: 0.0,
+                offset: 0.0,
+                duty: 0.5,
+            },
+            Input::Square {
+                amp: 1.0,
+                period: -1.0,
+                offset: 0.0,
+                duty: 2.0,
+            },
+            Input::Steps {
+                t: vec![2.0, 1.0, 3.0],
+                v: vec![1.0],
+            },
+            Input::Multisine {
+                amp: 1.0,
+                freqs: vec![],
+                offset: 0.0,
+            },
+            Input::Csv {
+                file: String::new(),
+                t: vec![],
+                iq: vec![],
+            },
+        ];
+        for input in &inputs {
+            for t in [
+                f64::NAN,
+                f64::NEG_INFINITY,
+                -1.0,
+                0.0,
+                2.5,
+                1e300,
+                f64::INFINITY,
+            ] {
+                let _ = input.iq(t);
+                let _ = input.next_breakpoint(t);
+                let _ = input.breakpoints(t, 10.0);
+                let _ = input.breakpoints(0.0, t);
+            }
+        }
+    }
+
+    // ---- display ----------------------------------------------------------------------------
+
+    #[test]
+    fn display_round_trip() {
+        let specs = [
+            ("const:0.4", "const:0.4"),
+            ("step:t0=0.5,a1=0.4", "step:t0=0.5,a0=0,a1=0.4"),
+            (
+                "steps:t=0;1.3;2.6,v=0.2;0.4;0.6",
+                "steps:t=0;1.3;2.6,v=0.2;0.4;0.6",
+            ),
+            (
+                "sine:amp=0.2,offset=0.3,freq=1",
+                "sine:offset=0.3,amp=0.2,freq=1,phase=0",
+            ),
+            (
+                "square:amp=0.4,period=1",
+                "square:amp=0.4,period=1,offset=0,duty=0.5",
+            ),
+            (
+                "chirp:amp=0.4,f0=0.2,f1=8",
+                "chirp:amp=0.4,f0=0.2,f1=8,offset=0,T=2",
+            ),
+            (
+                "multisine:amp=0.5,freqs=0.5;1;2;4;8",
+                "multisine:amp=0.5,freqs=0.5;1;2;4;8,offset=0",
+            ),
+            (
+                "sine:amp=0.1234567890123,freq=1e-7,phase=-3.1",
+                "sine:offset=0,amp=0.1234567890123,freq=0.0000001,phase=-3.1",
+            ),
+        ];
+        for (spec, canonical) in specs {
+            let input = parse(spec);
+            assert_eq!(input.to_string(), canonical);
+            // T is explicit in the canonical form, so any t_end round-trips.
+            assert_eq!(Input::parse(canonical, 99.0).unwrap(), input, "{spec}");
+        }
+    }
+
+    // ---- spec errors ------------------------------------------------------------------------
+
+    #[test]
+    fn error_missing_key() {
+        let msg = err("sine:amp=0.2");
+        assert_eq!(
+            msg,
+            "input spec `sine:amp=0.2`: missing required key `freq` \
+             (expected: sine:offset=..,amp=..,freq=..,phase=..)"
+        );
+        assert!(err("step:a1=1").contains("missing required key `t0`"));
+        assert!(err("steps:t=1").contains("missing required key `v`"));
+        assert!(err("multisine:amp=1").contains("missing required key `freqs`"));
+        assert!(err("chirp:amp=1,f0=1").contains("missing required key `f1`"));
+        assert!(err("square:period=1").contains("missing required key `amp`"));
+    }
+
+    #[test]
+    fn error_not_a_number() {
+        assert_eq!(
+            err("sine:amp=x,freq=1"),
+            "input spec `sine:amp=x,freq=1`: key `amp`: `x` is not a number"
+        );
+        assert!(err("steps:t=0;y,v=1;2").contains("key `t`: `y` is not a number"));
+        assert!(err("steps:t=0;,v=1;2").contains("key `t`: empty value"));
+        assert!(err("sine:amp=,freq=1").contains("key `amp`: empty value"));
+        assert_eq!(
+            err("const:abc"),
+            "input spec `const:abc`: `abc` is not a number"
+        );
+        assert!(err("const:").contains("empty value"));
+    }
+
+    #[test]
+    fn error_not_finite() {
+        for (spec, key) in [
+            ("sine:amp=nan,freq=1", "amp"),
+            ("sine:amp=1,freq=inf", "freq"),
+            ("multisine:amp=1,freqs=1;-inf", "freqs"),
+            ("step:t0=NaN,a1=1", "t0"),
+        ] {
+            let msg = err(spec);
+            assert!(msg.contains(&format!("key `{key}`")), "{msg}");
+            assert!(msg.contains("is not finite"), "{msg}");
+        }
+        assert!(err("const:inf").contains("`inf` is not finite"));
+    }
+
+    #[test]
+    fn error_unknown_profile() {
+        assert_eq!(
+            err("foo:1"),
+            "input spec `foo:1`: unknown profile `foo` \
+             (known: const, step, steps, sine, square, chirp, multisine, csv)"
+        );
+        assert!(err("0.4").contains("expected `PROFILE:PARAMETERS`"));
+    }
+
+    #[test]
+    fn error_unknown_key() {
+        assert_eq!(
+            err("sine:ampl=1,freq=1"),
+            "input spec `sine:ampl=1,freq=1`: unknown key `ampl` for sine \
+             (known: offset, amp, freq, phase)"
+        );
+        // keys are case-sensitive: chirp's duration is `T`
+        assert!(err("chirp:amp=1,f0=0,f1=1,t=2").contains("unknown key `t` for chirp"));
+    }
+
+    #[test]
+    fn error_syntax() {
+        assert!(err("sine:amp=1,amp=2,freq=1").contains("key `amp` is given more than once"));
+        assert!(err("sine:amp 1,freq=1").contains("`amp 1` is not `key=value`"));
+        assert!(err("sine:amp=1,,freq=1").contains("empty entry"));
+        assert!(err("sine:amp=1,freq=1,").contains("empty entry"));
+        assert!(err("csv:").contains("missing file name"));
+    }
+
+    #[test]
+    fn error_out_of_range() {
+        assert!(err("square:amp=1,period=0").contains("key `period` = 0: must be > 0"));
+        assert!(err("square:amp=1,period=-1").contains("key `period` = -1"));
+        assert!(err("square:amp=1,period=1,duty=1").contains("key `duty` = 1"));
+        assert!(err("square:amp=1,period=1,duty=0").contains("key `duty` = 0"));
+        assert!(err("chirp:amp=1,f0=0,f1=1,T=0").contains("key `T` = 0"));
+        let msg = Input::parse("chirp:amp=1,f0=0,f1=1", 0.0)
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("key `T`") && msg.contains("t_end"), "{msg}");
+    }
+
+    #[test]
+    fn error_steps_lists() {
+        assert!(err("steps:t=0;1,v=1").contains("keys `t` and `v` must have the same number"));
+        let msg = err("steps:t=0;2;1,v=1;2;3");
+        assert!(
+            msg.contains("key `t`: time 1 is not greater than the previous 2"),
+            "{msg}"
+        );
+        assert!(err("steps:t=0;0,v=1;2").contains("strictly increasing"));
+    }
+
+    // ---- csv --------------------------------------------------------------------------------
+
+    #[test]
+    fn csv_from_temp_file() {
+        let mut file = tempfile::NamedTempFile::new().unwrap();
+        write!(
+            file,
+            "# recorded current\r\n current , iq , t \r\n\r\n0.9, 0.2, 0\r\n# pause\r\n\
+             0.8,0.4,1.3\r\n  \r\n0.7 , 0.6 , 2.6\r\n"
+        )
+        .unwrap();
+        let path = file.path().to_str().unwrap().to_string();
+        let input = Input::parse(&format!("csv: {path} "), 2.0).unwrap();
+        assert_eq!(
+            input,
+            Input::Csv {
+                file: path.clone(),
+                t: vec![0.0, 1.3, 2.6],
+                iq: vec![0.2, 0.4, 0.6],
+            }
+        );
+        assert_eq!(input.to_string(), format!("csv:{path}"));
+        assert_eq!(input.iq(-0.5), 0.0);
+        assert_eq!(input.iq(0.0), 0.2);
+        assert_eq!(input.iq(1.299), 0.2);
+        assert_eq!(input.iq(1.3), 0.4);
+        assert_eq!(input.iq(2.6), 0.6);
+        assert_eq!(input.iq(50.0), 0.6);
+        assert_eq!(input.next_breakpoint(0.0), Some(1.3));
+        assert_eq!(input.next_breakpoint(2.6), None);
+        assert_eq!(input.breakpoints(-1.0, 2.6), vec![0.0, 1.3, 2.6]);
+    }
+
+    #[test]
+    fn csv_cannot_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("absent.csv");
+        let path = path.to_str().unwrap();
+        let msg = Input::parse(&format!("csv:{path}"), 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(msg.starts_with(&format!("{path}: cannot read: ")), "{msg}");
+    }
+
+    #[test]
+    fn csv_not_a_number_names_line_and_column() {
+        // physical lines: 1 comment, 2 header, 3 blank, 4-5 rows, 6 comment, 7 bad row
+        let text = "# c\nt,iq\n\n0,1\n1,2\n# c\n2,abc\n";
+        assert_eq!(
+            csv_err(text),
+            "iq.csv line 7, column 2 (`iq`): `abc` is not a number"
+        );
+        let msg = csv_err("iq, t\n1, 0\n2, nan\n");
+        assert_eq!(
+            msg,
+            "iq.csv line 3, column 2 (`t`): `nan` is not finite (nan and inf are not allowed)"
+        );
+        let msg = csv_err("t,x,iq\n0,1\n");
+        assert!(
+            msg.contains("line 2, column 3 (`iq`): missing value"),
+            "{msg}"
+        );
+        let msg = csv_err("t,iq\n0,\n");
+        assert!(
+            msg.contains("line 2, column 2 (`iq`): empty value"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn csv_line_numbers_with_crlf_and_bom() {
+        let text = "\u{feff}# c\r\n\r\nt,iq\r\n\r\n# x\r\n0,1\r\n1,zz\r\n";
+        assert_eq!(
+            csv_err(text),
+            "iq.csv line 7, column 2 (`iq`): `zz` is not a number"
+        );
+    }
+
+    #[test]
+    fn csv_not_increasing() {
+        let text = "t,iq\n0,0\n0.1,1\n0.2,1\n0.3,1\n0.4,1\n0.5,1\n0.6,1\n# back\n0.5,2\n";
+        assert_eq!(
+            csv_err(text),
+            "iq.csv line 10: time 0.5 is not greater than the previous 0.6 \
+             (t must be strictly increasing)"
+        );
+    }
+
+    #[test]
+    fn csv_missing_column() {
+        assert_eq!(
+            csv_err("t, current\n0,1\n"),
+            "iq.csv: missing column `iq` (header has: t, current)"
+        );
+        assert!(csv_err("time,iq\n0,1\n").contains("missing column `t`"));
+    }
+
+    #[test]
+    fn csv_file_problems() {
+        assert!(csv_err("").contains("empty file"));
+        assert!(csv_err("# only comments\n").contains("empty file"));
+        assert!(csv_err("t,iq\n# nothing\n").contains("no data rows"));
+        assert!(csv_err("t,iq,t\n0,1,2\n").contains("column `t` appears more than once"));
+        let msg = match parse_csv("iq.csv", b"t,iq\n0,1\n1,\xff\n") {
+            Ok(input) => panic!("parsed as {input:?}"),
+            Err(e) => e.to_string(),
+        };
+        assert_eq!(msg, "iq.csv line 3, column 2 (`iq`): not valid UTF-8");
+        let msg = match parse_csv("iq.csv", b"# c\nt,\xffiq\n0,1\n") {
+            Ok(input) => panic!("parsed as {input:?}"),
+            Err(e) => e.to_string(),
+        };
+        assert_eq!(msg, "iq.csv: header (line 2), column 2: not valid UTF-8");
+    }
+}

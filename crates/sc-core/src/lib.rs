@@ -1,0 +1,50 @@
+//! # sc-core
+//!
+//! Physics and identification core of **sc**, the slider-crank servo toolkit. It models a
+//! slider-crank driven by a field-oriented PM servomotor, reduced by Hamilton's principle with a
+//! Lagrange multiplier to the single coordinate theta (the paper's Eq. 35):
+//!
+//! ```text
+//! M(th) th_dd + (1/2) M'(th) th_d^2 + Bm th_d + (1/2) m2 g r cos th = Kt iq + (F_E + F_B) xB'(th)
+//! ```
+//!
+//! Modules:
+//! - [`params`]: typed parameters with units, the JSON keys of EFFECTS.md, validation;
+//! - [`kinematics`]: the slider-crank geometry, Eqs. 4-9;
+//! - [`dynamics`]: M(theta), (1/2) M'(theta), gravity, the generalised forces, the crank acceleration;
+//! - [`effects`]: the catalogue of extra physical effects;
+//! - [`regressor`]: the linear-in-parameters form y = X p (correct Appendix C);
+//! - [`input`]: iq(t) profiles and their discontinuities;
+//! - [`integrate`]: the `System` trait, fixed-step RK4 and an adaptive Dormand-Prince pair,
+//!   with event location for friction stick/slip;
+//! - [`simulate`]: the slider-crank as a `System`, sampled into a [`trace::Trace`];
+//! - [`trace`]: the trace type and its CSV format.
+//!
+//! ```
+//! use sc_core::{simulate, Input, Params, SimOptions};
+//! let params = Params::paper();
+//! let input = Input::parse("const:0.4", 2.0).unwrap();
+//! let sim = simulate(&params, &input, &SimOptions::default()).unwrap();
+//! let theta_end = *sim.trace.theta.last().unwrap();
+//! assert!((theta_end - 29.3825037).abs() < 1e-5); // PHYSICS.md Sec. 6
+//! ```
+#![warn(missing_docs)]
+
+pub mod dynamics;
+pub mod effects;
+pub mod error;
+pub mod input;
+pub mod integrate;
+pub mod kinematics;
+pub mod params;
+pub mod regressor;
+pub mod simulate;
+pub mod trace;
+
+pub use dynamics::Model;
+pub use error::{ParamError, SimError};
+pub use input::{Input, InputError};
+pub use integrate::{Method, Stats};
+pub use params::Params;
+pub use simulate::{simulate, SimOptions, Simulation};
+pub use trace::Trace;

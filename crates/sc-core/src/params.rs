@@ -1,0 +1,307 @@
+//! Typed, validated parameters with units (the JSON of `EFFECTS.md`).
+//!
+//! The JSON keys are stable public names:
+//!
+//! ```json
+//! {"mechanism": {"m1": 0.232, "m2": 0.332, "m3": 0.600, "r": 0.030, "l": 0.217},
+//!  "motor": {"kt": 0.5652, "jm": 6.7e-5, "bm": 1.43e-2},
+//!  "load": {"f_b": 0.100, "f_e": 0.0}, "g": 9.81}
+//! ```
+//!
+//! plus an optional `"effects"` object (see [`crate::effects`]) and an optional
+//! `"kind": "slider_crank"`. Unknown keys are rejected, so a misspelt key never
+//! silently falls back to a default.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+use crate::effects::Effects;
+use crate::error::ParamError;
+
+/// Geometry and masses of the slider-crank (paper Sec. 2, Fig. 3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mechanism {
+    /// Disk (crank) mass, kg. Uniform disk of radius `r`: I1 = m1 r^2 / 2 (paper A.2).
+    pub m1: f64,
+    /// Connecting-rod mass, kg. Uniform slender rod: I2 = m2 l^2 / 12 about its centre.
+    pub m2: f64,
+    /// Slider mass, kg (a point mass at B).
+    pub m3: f64,
+    /// Crank radius |OA|, m.
+    pub r: f64,
+    /// Rod length |AB|, m. Must exceed `r` so the slider never locks.
+    pub l: f64,
+}
+
+/// Field-oriented PM servomotor (paper Eqs. 16-19): torque `kt * iq`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Motor {
+    /// Torque constant K_t, N m/A.
+    pub kt: f64,
+    /// Rotor inertia J_m, kg m^2 (the paper writes N m s^2).
+    pub jm: f64,
+    /// Viscous damping B_m, N m s/rad.
+    pub bm: f64,
+}
+
+/// Slider loads (paper Sec. 5.1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Load {
+    /// Magnitude of the slider's Coulomb friction, N: F_B = -f_b sgn(v_B) (paper A.11a;
+    /// the table's 0.100 N read as mu m3 g, see PHYSICS.md Sec. 4, item 10).
+    pub f_b: f64,
+    /// Constant external slider force F_E along +X, N.
+    pub f_e: f64,
+}
+
+/// The mechanism kind. Only the slider-crank exists so far; the key is optional.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// The slider-crank of the paper (Eq. 35).
+    #[default]
+    SliderCrank,
+}
+
+/// All known parameters of a servo-driven slider-crank.
+///
+/// ```
+/// use sc_core::Params;
+/// let p = Params::paper();
+/// assert_eq!(p.mechanism.l, 0.217);
+/// let json = p.to_json_pretty();
+/// assert_eq!(Params::from_json_str(&json).unwrap(), p);
+/// // l <= r is rejected with the field named:
+/// let bad = json.replace("0.217", "0.01");
+/// let err = Params::from_json_str(&bad).unwrap_err();
+/// assert!(err.to_string().contains("mechanism.l"));
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Params {
+    /// Mechanism kind (`"slider_crank"`, the default).
+    #[serde(default, skip_serializing_if = "is_default_kind")]
+    pub kind: Kind,
+    /// Geometry and masses.
+    pub mechanism: Mechanism,
+    /// Servomotor.
+    pub motor: Motor,
+    /// Slider loads.
+    pub load: Load,
+    /// Gravity acceleration, m/s^2, acting along -Y (the paper does not state it; 9.81 assumed).
+    pub g: f64,
+    /// Extra physical effects from the catalogue (optional).
+    #[serde(default, skip_serializing_if = "Effects::is_empty")]
+    pub effects: Effects,
+}
+
+fn is_default_kind(k: &Kind) -> bool {
+    *k == Kind::SliderCrank
+}
+
+/// The paper's parameters (Sec. 5.1) as JSON, also shipped as `data/paper_params.json`.
+pub const PAPER_PARAMS_JSON: &str = r#"{
+  "mechanism": {"m1": 0.232, "m2": 0.332, "m3": 0.600, "r": 0.030, "l": 0.217},
+  "motor": {"kt": 0.5652, "jm": 6.7e-5, "bm": 1.43e-2},
+  "load": {"f_b": 0.100, "f_e": 0.0},
+  "g": 9.81
+}
+"#;
+
+impl Params {
+    /// The paper's values (Sec. 5.1): m1 = 0.232 kg, m2 = 0.332 kg, m3 = 0.600 kg, r = 0.030 m,
+    /// l = 0.217 m, Kt = 0.5652 N m/A, Jm = 6.7e-5 kg m^2, Bm = 1.43e-2 N m s/rad,
+    /// F_B = 0.100 N, F_E = 0, g = 9.81 m/s^2.
+    pub fn paper() -> Self {
+        Params {
+            kind: Kind::SliderCrank,
+            mechanism: Mechanism {
+                m1: 0.232,
+                m2: 0.332,
+                m3: 0.600,
+                r: 0.030,
+                l: 0.217,
+            },
+            motor: Motor {
+                kt: 0.5652,
+                jm: 6.7e-5,
+                bm: 1.43e-2,
+            },
+            load: Load {
+                f_b: 0.100,
+                f_e: 0.0,
+            },
+            g: 9.81,
+            effects: Effects::default(),
+        }
+    }
+
+    /// Parse and validate parameters from JSON text.
+    pub fn from_json_str(text: &str) -> Result<Self, ParamError> {
+        let p: Params = serde_json::from_str(text).map_err(ParamError::Json)?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Read, parse and validate a JSON file. The error names the file.
+    ///
+    /// A result file of `sc identify` (an object with a `"parameters"` member) is accepted too,
+    /// so identified parameters can be fed straight back to `sc simulate --params`.
+    pub fn from_json_file(path: &Path) -> Result<Self, ParamError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ParamError::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
+        let wrap = |e: ParamError| ParamError::InFile {
+            path: path.display().to_string(),
+            source: Box::new(e),
+        };
+        // A result file wraps the parameter object in "parameters".
+        if let Ok(serde_json::Value::Object(map)) = serde_json::from_str::<serde_json::Value>(&text)
+        {
+            if let Some(inner) = map.get("parameters") {
+                if !map.contains_key("mechanism") {
+                    let p: Params = serde_json::from_value(inner.clone())
+                        .map_err(|e| wrap(ParamError::Json(e)))?;
+                    p.validate().map_err(wrap)?;
+                    return Ok(p);
+                }
+            }
+        }
+        Self::from_json_str(&text).map_err(wrap)
+    }
+
+    /// Pretty JSON with the stable keys.
+    pub fn to_json_pretty(&self) -> String {
+        serde_json::to_string_pretty(self).expect("parameters always serialise")
+    }
+
+    /// Check every value; the error names the offending field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let m = &self.mechanism;
+        let finite = [
+            ("mechanism.m1", m.m1),
+            ("mechanism.m2", m.m2),
+            ("mechanism.m3", m.m3),
+            ("mechanism.r", m.r),
+            ("mechanism.l", m.l),
+            ("motor.kt", self.motor.kt),
+            ("motor.jm", self.motor.jm),
+            ("motor.bm", self.motor.bm),
+            ("load.f_b", self.load.f_b),
+            ("load.f_e", self.load.f_e),
+            ("g", self.g),
+        ];
+        for (field, v) in finite {
+            check_finite(field, v)?;
+        }
+        for (field, v) in [
+            ("mechanism.m1", m.m1),
+            ("mechanism.m2", m.m2),
+            ("mechanism.m3", m.m3),
+            ("motor.jm", self.motor.jm),
+            ("motor.bm", self.motor.bm),
+            ("load.f_b", self.load.f_b),
+        ] {
+            if v < 0.0 {
+                return Err(ParamError::invalid(field, v, "must not be negative"));
+            }
+        }
+        if m.r <= 0.0 {
+            return Err(ParamError::invalid("mechanism.r", m.r, "must be positive"));
+        }
+        if m.l <= m.r {
+            return Err(ParamError::invalid(
+                "mechanism.l",
+                m.l,
+                &format!("must be greater than r = {} m (else the slider locks)", m.r),
+            ));
+        }
+        if self.motor.jm + 0.5 * m.m1 * m.r * m.r <= 0.0 {
+            return Err(ParamError::invalid(
+                "motor.jm",
+                self.motor.jm,
+                "motor.jm + m1 r^2/2 must be positive (the crank needs inertia)",
+            ));
+        }
+        self.effects.validate()
+    }
+}
+
+pub(crate) fn check_finite(field: &str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError::invalid(field, v, "must be a finite number"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_json_is_the_paper() {
+        assert_eq!(
+            Params::from_json_str(PAPER_PARAMS_JSON).unwrap(),
+            Params::paper()
+        );
+    }
+
+    #[test]
+    fn shipped_file_is_the_paper() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/paper_params.json");
+        assert_eq!(
+            Params::from_json_file(Path::new(path)).unwrap(),
+            Params::paper()
+        );
+    }
+
+    fn err_of(edit: impl Fn(&mut serde_json::Value)) -> String {
+        let mut v: serde_json::Value = serde_json::from_str(PAPER_PARAMS_JSON).unwrap();
+        edit(&mut v);
+        Params::from_json_str(&v.to_string())
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn bad_values_name_the_field() {
+        let e = err_of(|v| v["mechanism"]["l"] = 0.02.into());
+        assert!(
+            e.contains("mechanism.l") && e.contains("greater than r"),
+            "{e}"
+        );
+        let e = err_of(|v| v["mechanism"]["m2"] = (-0.1).into());
+        assert!(e.contains("mechanism.m2") && e.contains("negative"), "{e}");
+        let e = err_of(|v| v["mechanism"]["r"] = 0.0.into());
+        assert!(e.contains("mechanism.r"), "{e}");
+        let e = err_of(|v| v["motor"]["bm"] = (-1.0).into());
+        assert!(e.contains("motor.bm"), "{e}");
+    }
+
+    #[test]
+    fn unknown_and_missing_keys_are_rejected() {
+        let e = err_of(|v| v["mechanism"]["m4"] = 1.0.into());
+        assert!(e.contains("unknown field `m4`"), "{e}");
+        let e = err_of(|v| {
+            v["motor"].as_object_mut().unwrap().remove("kt");
+        });
+        assert!(e.contains("missing field `kt`"), "{e}");
+        let e = Params::from_json_str("not json").unwrap_err().to_string();
+        assert!(e.contains("line 1"), "{e}");
+    }
+
+    #[test]
+    fn non_finite_is_rejected() {
+        // JSON has no NaN literal; a huge exponent overflows to infinity in serde_json? It errors.
+        let p = Params {
+            g: f64::NAN,
+            ..Params::paper()
+        };
+        assert!(p.validate().unwrap_err().to_string().contains("`g`"));
+    }
+}

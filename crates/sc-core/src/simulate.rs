@@ -1,0 +1,301 @@
+//! Simulation of the slider-crank (Eq. 35 with effects) as a hybrid [`System`], sampled into a
+//! [`Trace`].
+//!
+//! State `y = (theta, theta_dot, tau)`: crank angle (rad), speed (rad/s) and, with the
+//! `current_lag` effect, the delivered motor torque (N m; otherwise unused and constant).
+//!
+//! Friction. Every Coulomb term acts as the torque `-capacity(theta) sgn(theta_dot)` (see
+//! [`crate::dynamics`]). While the crank turns, the mode fixes that sign (`Forward`, `Backward`)
+//! and the event `theta_dot = 0` is located exactly. There the crank stops, and with the smooth
+//! torque `D` (motor, gravity, springs, loads; at `theta_dot = 0`) it
+//! - stays `Stuck` (static friction, `theta_dot = 0` held) while `|D| <= capacity`;
+//! - otherwise slides off in the direction of `D`, with `M theta_dd = D - capacity sgn(D)`.
+//!
+//! A stuck crank is released at the located instant where `|D|` reaches the capacity (a
+//! continuous input), or at an input discontinuity. This replaces the paper's `sgn(0) = 0`, which
+//! would let the crank creep under any torque below the friction capacity. Dead centres of the
+//! slider (`sin theta = 0`, where `|xB'|` has a corner) are step boundaries, so RK4 keeps its
+//! fourth order across them.
+
+use nalgebra::SVector;
+
+use crate::dynamics::{Model, SliderFrictionReading};
+use crate::error::SimError;
+use crate::input::Input;
+use crate::integrate::{integrate, Method, Stats, System};
+use crate::params::Params;
+use crate::trace::Trace;
+
+/// Friction mode of the crank.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CrankMode {
+    /// Turning with theta_dot > 0 (Coulomb sign +1).
+    Forward,
+    /// Turning with theta_dot < 0 (Coulomb sign -1).
+    Backward,
+    /// Held by static friction: theta_dot = 0 while |D| <= capacity.
+    Stuck,
+}
+
+impl CrankMode {
+    fn sign(self) -> f64 {
+        match self {
+            CrankMode::Forward => 1.0,
+            CrankMode::Backward => -1.0,
+            CrankMode::Stuck => 0.0,
+        }
+    }
+}
+
+/// The slider-crank driven by an input profile: a hybrid ODE system.
+pub struct CrankSystem<'a> {
+    model: &'a Model,
+    input: &'a Input,
+    lag: Option<f64>,
+    has_kinks: bool,
+}
+
+impl<'a> CrankSystem<'a> {
+    /// Couple a model to an input.
+    pub fn new(model: &'a Model, input: &'a Input) -> Self {
+        let fx = model.effects();
+        let slider_coulomb = (model.friction_reading() == SliderFrictionReading::Coulomb
+            && model.params().load.f_b > 0.0)
+            || fx.slider_coulomb_friction.is_some_and(|e| e.f_c > 0.0);
+        CrankSystem {
+            model,
+            input,
+            lag: model.current_lag(),
+            has_kinks: slider_coulomb,
+        }
+    }
+
+    /// Delivered motor torque at `t` for state `y`, N m.
+    #[inline]
+    pub fn motor_torque(&self, t: f64, y: &SVector<f64, 3>) -> f64 {
+        match self.lag {
+            Some(_) => y[2],
+            None => self.model.commanded_torque(self.input.iq(t)),
+        }
+    }
+
+    /// Smooth torque D and the Coulomb capacity at rest (theta_dot = 0), N m.
+    fn rest_balance(&self, t: f64, y: &SVector<f64, 3>) -> (f64, f64) {
+        let a = self.model.angle_terms(y[0]);
+        let d = self
+            .model
+            .smooth_torque(&a, y[0], 0.0, self.motor_torque(t, y));
+        (d, a.capacity)
+    }
+
+    /// The mode of a crank at rest: stuck within the friction capacity, else sliding off.
+    fn rest_mode(&self, t: f64, y: &SVector<f64, 3>) -> CrankMode {
+        let (d, cap) = self.rest_balance(t, y);
+        if d.abs() <= cap * (1.0 + 1e-12) {
+            CrankMode::Stuck
+        } else if d > 0.0 {
+            CrankMode::Forward
+        } else {
+            CrankMode::Backward
+        }
+    }
+}
+
+impl System<3> for CrankSystem<'_> {
+    type Mode = CrankMode;
+
+    fn initial_mode(&self, t: f64, y: &SVector<f64, 3>) -> CrankMode {
+        if y[1] > 0.0 {
+            CrankMode::Forward
+        } else if y[1] < 0.0 {
+            CrankMode::Backward
+        } else {
+            self.rest_mode(t, y)
+        }
+    }
+
+    #[inline]
+    fn derivative(&self, t: f64, y: &SVector<f64, 3>, mode: CrankMode) -> SVector<f64, 3> {
+        let tau = self.motor_torque(t, y);
+        let tau_dot = match self.lag {
+            Some(t_c) => (self.model.commanded_torque(self.input.iq(t)) - y[2]) / t_c,
+            None => 0.0,
+        };
+        match mode {
+            CrankMode::Stuck => SVector::from([0.0, 0.0, tau_dot]),
+            _ => SVector::from([
+                y[1],
+                self.model.acceleration(y[0], y[1], tau, mode.sign()),
+                tau_dot,
+            ]),
+        }
+    }
+
+    fn guard(&self, t: f64, y: &SVector<f64, 3>, mode: CrankMode) -> f64 {
+        match mode {
+            CrankMode::Forward => y[1],
+            CrankMode::Backward => -y[1],
+            CrankMode::Stuck => {
+                let (d, cap) = self.rest_balance(t, y);
+                cap * (1.0 + 1e-12) - d.abs()
+            }
+        }
+    }
+
+    fn switch(
+        &self,
+        t: f64,
+        y: &SVector<f64, 3>,
+        _mode: CrankMode,
+    ) -> (SVector<f64, 3>, CrankMode) {
+        let rest = SVector::from([y[0], 0.0, y[2]]);
+        (rest, self.rest_mode(t, &rest))
+    }
+
+    fn kink(&self, y: &SVector<f64, 3>) -> f64 {
+        if self.has_kinks {
+            y[0].sin()
+        } else {
+            1.0
+        }
+    }
+
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.input.next_breakpoint(t)
+    }
+}
+
+/// Options of a simulation run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimOptions {
+    /// End time, s (samples at k dt for k = 0..=t_end/dt).
+    pub t_end: f64,
+    /// Sample period, s (also the RK4 step unless `steps_per_sample` > 1).
+    pub dt: f64,
+    /// Integrator.
+    pub method: Method,
+    /// Initial crank angle, rad.
+    pub theta0: f64,
+    /// Initial crank speed, rad/s.
+    pub omega0: f64,
+    /// How `load.f_b` is read (Coulomb friction by default).
+    pub friction: SliderFrictionReading,
+}
+
+impl Default for SimOptions {
+    /// The paper's Sec. 5.2 run: 2 s at 1 ms with RK4, from rest at theta = 0.
+    fn default() -> Self {
+        SimOptions {
+            t_end: 2.0,
+            dt: 1e-3,
+            method: Method::RK4,
+            theta0: 0.0,
+            omega0: 0.0,
+            friction: SliderFrictionReading::Coulomb,
+        }
+    }
+}
+
+/// Largest number of samples a run may produce.
+pub const MAX_SAMPLES: usize = 100_000_000;
+
+impl SimOptions {
+    /// The sample times k dt, k = 0..=floor(t_end/dt) (to within 1e-9 dt of t_end).
+    pub fn sample_times(&self) -> Result<Vec<f64>, SimError> {
+        let bad = |option, value, reason| {
+            Err(SimError::Option {
+                option,
+                value,
+                reason,
+            })
+        };
+        if !(self.t_end.is_finite() && self.t_end > 0.0) {
+            return bad("t_end", self.t_end, "must be a positive number of seconds");
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return bad("dt", self.dt, "must be a positive number of seconds");
+        }
+        if self.dt > self.t_end {
+            return bad("dt", self.dt, "must not exceed t_end");
+        }
+        for (option, v) in [("theta0", self.theta0), ("omega0", self.omega0)] {
+            if !v.is_finite() {
+                return bad(option, v, "must be finite");
+            }
+        }
+        let n = (self.t_end / self.dt + 1e-9).floor();
+        if n >= MAX_SAMPLES as f64 {
+            return bad(
+                "dt",
+                self.dt,
+                "gives more than 1e8 samples; use a larger dt",
+            );
+        }
+        Ok((0..=n as usize).map(|k| k as f64 * self.dt).collect())
+    }
+}
+
+/// A simulated trace and the integrator's statistics.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    /// The trace, with every channel (omega, alpha, x_b, v_b) present.
+    pub trace: Trace,
+    /// The friction mode from each sample on.
+    pub modes: Vec<CrankMode>,
+    /// Integrator statistics.
+    pub stats: Stats,
+}
+
+/// Simulate the slider-crank with parameters `params` under the current profile `input`.
+///
+/// `alpha` in the trace is the model's acceleration at each sample, right-continuous (after
+/// any input step or friction event at that instant).
+pub fn simulate(params: &Params, input: &Input, opts: &SimOptions) -> Result<Simulation, SimError> {
+    let model = Model::new(params)?.with_friction_reading(opts.friction);
+    simulate_model(&model, input, opts)
+}
+
+/// [`simulate`] for an already built model.
+pub fn simulate_model(
+    model: &Model,
+    input: &Input,
+    opts: &SimOptions,
+) -> Result<Simulation, SimError> {
+    let times = opts.sample_times()?;
+    let sys = CrankSystem::new(model, input);
+    let y0 = SVector::from([opts.theta0, opts.omega0, 0.0]);
+    let sol = integrate(&sys, &times, y0, opts.method)?;
+    let n = times.len();
+    let mut tr = Trace {
+        t: times,
+        theta: Vec::with_capacity(n),
+        omega: Some(Vec::with_capacity(n)),
+        alpha: Some(Vec::with_capacity(n)),
+        iq: Vec::with_capacity(n),
+        x_b: Some(Vec::with_capacity(n)),
+        v_b: Some(Vec::with_capacity(n)),
+    };
+    let geo = model.geometry();
+    for (k, (y, mode)) in sol.states.iter().zip(&sol.modes).enumerate() {
+        let t = tr.t[k];
+        let kin = geo.at(y[0]);
+        let f = sys.derivative(t, y, *mode);
+        tr.theta.push(y[0]);
+        push(&mut tr.omega, y[1]);
+        push(&mut tr.alpha, f[1]);
+        tr.iq.push(input.iq(t));
+        push(&mut tr.x_b, kin.x_b);
+        push(&mut tr.v_b, kin.dx_b * y[1]);
+    }
+    Ok(Simulation {
+        trace: tr,
+        modes: sol.modes,
+        stats: sol.stats,
+    })
+}
+
+fn push(col: &mut Option<Vec<f64>>, v: f64) {
+    if let Some(c) = col {
+        c.push(v);
+    }
+}
