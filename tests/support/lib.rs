@@ -1,1 +1,97 @@
-//! Shared helpers for the workspace-level integration tests in `tests/`.
+//! Shared helpers for the workspace-level integration tests in `tests/`: an energy-and-work
+//! wrapper around the crank system, and small numeric utilities.
+
+use nalgebra::SVector;
+use sc_core::integrate::{integrate, Method, Solution, System};
+use sc_core::simulate::{CrankMode, CrankSystem};
+use sc_core::{Input, Model};
+
+/// The crank system with a fourth state: the work W(t) done by the non-conservative torques,
+/// W' = power(theta, theta_dot, tau) ([`Model::power`]). Along any trajectory the work-energy
+/// balance says T + V - W is constant.
+pub struct WithWork<'a> {
+    /// The model.
+    pub model: &'a Model,
+    /// The wrapped system.
+    pub inner: CrankSystem<'a>,
+}
+
+impl<'a> WithWork<'a> {
+    /// Wrap a model and an input.
+    pub fn new(model: &'a Model, input: &'a Input) -> Self {
+        WithWork {
+            model,
+            inner: CrankSystem::new(model, input),
+        }
+    }
+
+    /// Total mechanical energy T + V (J) at a state.
+    pub fn energy(&self, y: &SVector<f64, 4>) -> f64 {
+        self.model.kinetic_energy(y[0], y[1]) + self.model.potential_energy(y[0])
+    }
+
+    /// Integrate and return the solution (states with the work as the 4th component).
+    pub fn run(
+        &self,
+        times: &[f64],
+        theta0: f64,
+        omega0: f64,
+        method: Method,
+    ) -> Solution<4, CrankMode> {
+        integrate(
+            self,
+            times,
+            SVector::from([theta0, omega0, 0.0, 0.0]),
+            method,
+        )
+        .expect("integration succeeds")
+    }
+}
+
+fn head(y: &SVector<f64, 4>) -> SVector<f64, 3> {
+    SVector::from([y[0], y[1], y[2]])
+}
+
+impl System<4> for WithWork<'_> {
+    type Mode = CrankMode;
+    fn initial_mode(&self, t: f64, y: &SVector<f64, 4>) -> CrankMode {
+        self.inner.initial_mode(t, &head(y))
+    }
+    fn derivative(&self, t: f64, y: &SVector<f64, 4>, mode: CrankMode) -> SVector<f64, 4> {
+        let h = head(y);
+        let d = self.inner.derivative(t, &h, mode);
+        let omega = if mode == CrankMode::Stuck { 0.0 } else { y[1] };
+        let p = self
+            .model
+            .power(y[0], omega, self.inner.motor_torque(t, &h));
+        SVector::from([d[0], d[1], d[2], p])
+    }
+    fn guard(&self, t: f64, y: &SVector<f64, 4>, mode: CrankMode) -> f64 {
+        self.inner.guard(t, &head(y), mode)
+    }
+    fn switch(&self, t: f64, y: &SVector<f64, 4>, mode: CrankMode) -> (SVector<f64, 4>, CrankMode) {
+        let (h, m) = self.inner.switch(t, &head(y), mode);
+        (SVector::from([h[0], h[1], h[2], y[3]]), m)
+    }
+    fn kink(&self, y: &SVector<f64, 4>) -> f64 {
+        self.inner.kink(&head(y))
+    }
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.inner.next_breakpoint(t)
+    }
+}
+
+/// Sample times k dt, k = 0..=n.
+pub fn grid(t_end: f64, dt: f64) -> Vec<f64> {
+    let n = (t_end / dt).round() as usize;
+    (0..=n).map(|k| k as f64 * dt).collect()
+}
+
+/// Largest absolute difference of two equally long slices.
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}

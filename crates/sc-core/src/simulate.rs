@@ -91,7 +91,9 @@ impl<'a> CrankSystem<'a> {
     /// The mode of a crank at rest: stuck within the friction capacity, else sliding off.
     fn rest_mode(&self, t: f64, y: &SVector<f64, 3>) -> CrankMode {
         let (d, cap) = self.rest_balance(t, y);
-        if d.abs() <= cap * (1.0 + 1e-12) {
+        // Strictly inside the capacity: consistent with the Stuck guard, which fires at
+        // |D| >= cap (1 + 1e-12), so a located release always releases.
+        if d.abs() < cap * (1.0 + 1e-12) {
             CrankMode::Stuck
         } else if d > 0.0 {
             CrankMode::Forward
@@ -200,8 +202,8 @@ impl Default for SimOptions {
 pub const MAX_SAMPLES: usize = 100_000_000;
 
 impl SimOptions {
-    /// The sample times k dt, k = 0..=floor(t_end/dt) (to within 1e-9 dt of t_end).
-    pub fn sample_times(&self) -> Result<Vec<f64>, SimError> {
+    /// Check every option without running anything; returns the number of samples.
+    pub fn validate(&self) -> Result<usize, SimError> {
         let bad = |option, value, reason| {
             Err(SimError::Option {
                 option,
@@ -231,7 +233,14 @@ impl SimOptions {
                 "gives more than 1e8 samples; use a larger dt",
             );
         }
-        Ok((0..=n as usize).map(|k| k as f64 * self.dt).collect())
+        self.method.validate()?;
+        Ok(n as usize + 1)
+    }
+
+    /// The sample times k dt, k = 0..=floor(t_end/dt) (to within 1e-9 dt of t_end).
+    pub fn sample_times(&self) -> Result<Vec<f64>, SimError> {
+        let n = self.validate()?;
+        Ok((0..n).map(|k| k as f64 * self.dt).collect())
     }
 }
 
@@ -285,7 +294,7 @@ pub fn simulate_model(
         push(&mut tr.alpha, f[1]);
         tr.iq.push(input.iq(t));
         push(&mut tr.x_b, kin.x_b);
-        push(&mut tr.v_b, kin.dx_b * y[1]);
+        push(&mut tr.v_b, kin.dx_b * y[1] + 0.0); // + 0.0: no "-0" at rest
     }
     Ok(Simulation {
         trace: tr,

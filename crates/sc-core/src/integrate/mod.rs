@@ -105,7 +105,8 @@ impl Method {
         }
     }
 
-    fn validate(&self) -> Result<(), SimError> {
+    /// Check the tolerances and step counts.
+    pub fn validate(&self) -> Result<(), SimError> {
         match *self {
             Method::Rk4 {
                 steps_per_sample: 0,
@@ -376,7 +377,11 @@ fn drive<S: System<N>, St: Stepper<N>, const N: usize>(
                     }
                     y = ys;
                     mode = ms;
-                    same_instant = if tau == 0.0 { same_instant + 1 } else { 0 };
+                    same_instant = if tau <= 16.0 * f64::EPSILON * t.abs().max(1.0) {
+                        same_instant + 1
+                    } else {
+                        0
+                    };
                     if same_instant > 16 {
                         return Err(SimError::Chattering { t });
                     }

@@ -1,0 +1,47 @@
+//! `sc`: the command line of the slider-crank servo toolkit. Each subcommand lives in its own
+//! module; this file holds the clap tree and the error report.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod error;
+mod output;
+mod simulate;
+
+/// Model, simulate and identify servo-driven slider-crank mechanisms.
+#[derive(Debug, Parser)]
+#[command(
+    name = "sc",
+    version,
+    long_about = "\
+sc models, simulates and identifies servo-driven slider-crank mechanisms: a crank, rod and
+slider driven by a field-oriented PM servomotor with q-axis current iq. The mechanism is
+reduced to the crank angle theta by the paper's Eq. 35,
+    M(th) th_dd + (1/2) M'(th) th_d^2 + Bm th_d + (1/2) m2 g r cos th = Kt iq + (F_E + F_B) xB'(th),
+which sc integrates to encoder traces (t, theta, iq, ...) and fits to measured ones.",
+    after_help = "Run `sc <COMMAND> --help` for the options of a command."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    Simulate(simulate::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Simulate(args) => simulate::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {}", error::report(&*err));
+            ExitCode::FAILURE
+        }
+    }
+}

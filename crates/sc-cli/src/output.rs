@@ -1,0 +1,159 @@
+//! Where a subcommand writes its main output: standard output, or a file replaced atomically
+//! (written to a temporary file in the target's directory, then renamed onto the target), so
+//! a failed run never creates, truncates or half-writes the target.
+
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use tempfile::NamedTempFile;
+
+use crate::error::{context, BoxError, Result};
+
+/// An opened output: standard output, or a temporary file that becomes `path` on
+/// [`Sink::write`]. Dropping a file sink unwritten removes the temporary file.
+pub enum Sink {
+    /// Standard output.
+    Stdout,
+    /// A temporary file next to the target.
+    File {
+        /// The target.
+        path: PathBuf,
+        /// The temporary file, in the target's directory.
+        temp: NamedTempFile,
+    },
+}
+
+impl Sink {
+    /// Standard output for `None`; otherwise create the temporary file for `path` now, so an
+    /// unwritable target fails before any work is done.
+    pub fn open(path: Option<&Path>) -> Result<Sink> {
+        let Some(path) = path else {
+            return Ok(Sink::Stdout);
+        };
+        let what = format!("cannot write {}", path.display());
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let name = match path.file_name() {
+            Some(name) if !path.is_dir() => name.to_string_lossy(),
+            _ => return Err(format!("{what}: it is a directory").into()),
+        };
+        if !dir.is_dir() {
+            let msg = format!("{what}: the directory {} does not exist", dir.display());
+            return Err(msg.into());
+        }
+        let prefix = format!(".{name}.");
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            // Like a plain `File::create`: 0o666 less the umask (tempfile's default is 0o600).
+            builder.permissions(std::fs::Permissions::from_mode(0o666));
+        }
+        let temp = builder.tempfile_in(dir).map_err(|e| {
+            let msg = format!(
+                "{what}: cannot create a temporary file in {}",
+                dir.display()
+            );
+            context(msg, e)
+        })?;
+        Ok(Sink::File {
+            path: path.to_path_buf(),
+            temp,
+        })
+    }
+
+    /// How the output is named in messages: the path, or `stdout`.
+    pub fn name(&self) -> String {
+        match self {
+            Sink::Stdout => "stdout".to_string(),
+            Sink::File { path, .. } => path.display().to_string(),
+        }
+    }
+
+    /// Write everything with `write`, flush, and for a file move it onto the target. On any
+    /// error the target is untouched and the temporary file is removed.
+    pub fn write<E>(self, write: impl FnOnce(&mut dyn Write) -> Result<(), E>) -> Result<()>
+    where
+        E: Into<BoxError>,
+    {
+        let what = format!("cannot write {}", self.name());
+        match self {
+            Sink::Stdout => {
+                let mut w = BufWriter::new(io::stdout().lock());
+                write(&mut w).map_err(|e| context(&what, e))?;
+                w.flush().map_err(|e| context(&what, e))
+            }
+            Sink::File { path, mut temp } => {
+                write_file(temp.as_file_mut(), write).map_err(|e| context(&what, e))?;
+                temp.persist(&path).map_err(|e| {
+                    let msg = format!("{what}: cannot rename the temporary file onto it");
+                    context(msg, e.error)
+                })?;
+                Ok(())
+            }
+        }
+    }
+}
+
+fn write_file<E>(file: &mut File, write: impl FnOnce(&mut dyn Write) -> Result<(), E>) -> Result<()>
+where
+    E: Into<BoxError>,
+{
+    let mut w = BufWriter::new(&mut *file);
+    write(&mut w).map_err(Into::into)?;
+    w.flush()?;
+    drop(w);
+    file.sync_all()?;
+    Ok(())
+}
+
+/// Write `path` atomically with `write` (see [`Sink::write`]).
+#[allow(dead_code)] // for the subcommands that write JSON results
+pub fn write_atomically<E>(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> Result<(), E>,
+) -> Result<()>
+where
+    E: Into<BoxError>,
+{
+    Sink::open(Some(path))?.write(write)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_write_leaves_the_target_and_no_temp_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.json");
+        std::fs::write(&target, "keep me").unwrap();
+        let err = write_atomically(&target, |w| {
+            w.write_all(b"partial")?;
+            Err::<(), _>(io::Error::other("boom"))
+        })
+        .unwrap_err();
+        assert!(crate::error::report(&*err).contains("boom"));
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep me");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+
+        write_atomically(&target, |w| w.write_all(b"new")).unwrap();
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "new");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn missing_directory_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("no/such/out.csv");
+        let err = Sink::open(Some(&target)).err().unwrap().to_string();
+        assert!(
+            err.contains("does not exist") && err.contains("no/such"),
+            "{err}"
+        );
+    }
+}

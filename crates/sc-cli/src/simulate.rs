@@ -1,0 +1,232 @@
+//! `sc simulate`: integrate Eq. 35 under a current profile and write the trace CSV.
+
+use std::path::PathBuf;
+
+use clap::ValueEnum;
+use sc_core::dynamics::SliderFrictionReading;
+use sc_core::{Input, Method, Params, SimOptions, Simulation};
+
+use crate::error::Result;
+use crate::output::Sink;
+
+const LONG_ABOUT: &str = "\
+Simulate the slider-crank (the paper's Eq. 35, plus any effects in the parameter file) under a
+motor current profile iq(t), from rest at theta = 0 unless --theta0/--omega0 say otherwise, and
+write the sampled trace as CSV. The defaults reproduce the paper's Sec. 5.2 run: its parameters,
+iq = 0.4 A, 2 s sampled every 1 ms, fixed-step RK4 (theta(2 s) = 29.382504 rad).";
+
+const AFTER_HELP: &str = "\
+Input profiles (--input SPEC; times in s, frequencies in Hz, phases in rad, currents in A):
+  const:0.4                                      0.4 A (the paper)
+  step:t0=0.5,a0=0,a1=0.4                        a0 before t0, a1 from t0
+  steps:t=0;1.3;2.6,v=0.2;0.4;0.6                v[i] on [t[i], t[i+1]), 0 before t[0]
+  sine:offset=0.3,amp=0.2,freq=1,phase=0         offset + amp sin(2 pi f t + phase)
+  square:amp=0.4,period=1,offset=0,duty=0.5      +amp while (t mod P) < duty P, else -amp (plus offset)
+  chirp:amp=0.4,f0=0.2,f1=8,offset=0,T=<t_end>   offset + amp sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T)))
+  multisine:amp=0.5,freqs=0.5;1;2;4;8,offset=0   offset + (amp/n) sum_k sin(2 pi f_k t + phi_k), Schroeder phases
+  csv:FILE                                       piecewise constant from a CSV with columns t, iq
+Quote specs that contain ';' for the shell. Every jump of iq(t) is a step boundary of the integrator.
+
+Output CSV (header row first, one row per sample t = 0, dt, 2 dt, ... up to t_end), columns:
+  t (s), theta (rad, crank angle from +X, counter-clockwise, unwrapped), omega (rad/s),
+  alpha (rad/s^2), iq (A, the value from t on), x_b (m, slider position), v_b (m/s, slider velocity)
+A one-line summary (final state, integrator statistics) goes to standard error.
+
+Examples:
+  sc simulate --out data/paper_sec52.csv
+  sc simulate --input \"square:amp=0.4,period=1\" --method adaptive --rtol 1e-10
+  sc simulate --params my.json --t-end 5 --dt 0.02";
+
+/// Simulate a slider-crank under a current profile and write the trace as CSV.
+#[derive(Debug, clap::Args)]
+#[command(long_about = LONG_ABOUT, after_help = AFTER_HELP)]
+pub struct Args {
+    /// Parameter file, JSON in SI units [default: the paper's Sec. 5.1 values]
+    ///
+    /// Keys mechanism, motor, load, g and an optional effects object, as in
+    /// data/paper_params.json. A result file of `sc identify` (with a "parameters"
+    /// member) works too.
+    #[arg(long, value_name = "P.json", verbatim_doc_comment)]
+    params: Option<PathBuf>,
+
+    /// Motor q-axis current command iq(t), A, as a profile SPEC (forms below)
+    #[arg(long, value_name = "SPEC", default_value = "const:0.4")]
+    input: String,
+
+    /// End time of the run, s
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 2.0,
+        allow_negative_numbers = true
+    )]
+    t_end: f64,
+
+    /// Sample period of the trace, s (also the RK4 step, see --steps-per-sample)
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.001,
+        allow_negative_numbers = true
+    )]
+    dt: f64,
+
+    /// Write the trace CSV to FILE [default: standard output]
+    ///
+    /// The file is replaced atomically: a failed run leaves an existing FILE untouched.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+
+    /// Integrator
+    #[arg(long, value_enum, default_value_t = MethodArg::Rk4)]
+    method: MethodArg,
+
+    /// Relative tolerance per step (dimensionless), --method adaptive only [default: 1e-10]
+    #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+    rtol: Option<f64>,
+
+    /// Absolute tolerance per step, rad and rad/s, --method adaptive only [default: rtol * 1e-2]
+    #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+    atol: Option<f64>,
+
+    /// RK4 steps per output sample, --method rk4 only: the step is dt / N [default: 1]
+    #[arg(long, value_name = "N")]
+    steps_per_sample: Option<u32>,
+
+    /// Initial crank angle, rad (from +X, counter-clockwise)
+    #[arg(
+        long,
+        value_name = "RAD",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    theta0: f64,
+
+    /// Initial crank speed, rad/s
+    #[arg(
+        long,
+        value_name = "RAD/S",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    omega0: f64,
+
+    /// How the parameter load.f_b (N) is read
+    #[arg(long, value_name = "READING", value_enum, default_value_t = FbReading::Coulomb)]
+    fb_reading: FbReading,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    /// Classical fixed-step Runge-Kutta 4, the paper's (steps of dt / --steps-per-sample).
+    Rk4,
+    /// Dormand-Prince 5(4) with error control (--rtol, --atol), for reference runs.
+    Adaptive,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum FbReading {
+    /// Coulomb friction of the slider, F_B = -f_b sgn(v_B), opposing its motion.
+    Coulomb,
+    /// The literal reading: a constant push +f_b along +X (gives theta(2 s) = 29.5848 rad).
+    ConstantPush,
+}
+
+impl Args {
+    fn method(&self) -> Method {
+        let warn = |option: &str, method: &str| {
+            eprintln!("warning: {option} applies only to --method {method}; ignored");
+        };
+        match self.method {
+            MethodArg::Rk4 => {
+                if self.rtol.is_some() || self.atol.is_some() {
+                    warn("--rtol/--atol", "adaptive");
+                }
+                Method::Rk4 {
+                    steps_per_sample: self.steps_per_sample.unwrap_or(1),
+                }
+            }
+            MethodArg::Adaptive => {
+                if self.steps_per_sample.is_some() {
+                    warn("--steps-per-sample", "rk4");
+                }
+                let rtol = self.rtol.unwrap_or(1e-10);
+                Method::Adaptive {
+                    rtol,
+                    atol: self.atol.unwrap_or(rtol * 1e-2),
+                }
+            }
+        }
+    }
+
+    fn options(&self) -> SimOptions {
+        SimOptions {
+            t_end: self.t_end,
+            dt: self.dt,
+            method: self.method(),
+            theta0: self.theta0,
+            omega0: self.omega0,
+            friction: match self.fb_reading {
+                FbReading::Coulomb => SliderFrictionReading::Coulomb,
+                FbReading::ConstantPush => SliderFrictionReading::ConstantPush,
+            },
+        }
+    }
+}
+
+/// Run `sc simulate`.
+pub fn run(args: &Args) -> Result<()> {
+    let params = match &args.params {
+        Some(path) => Params::from_json_file(path)?,
+        None => Params::paper(),
+    };
+    let opts = args.options();
+    // Check the options before the input spec, which uses t_end (the default chirp duration).
+    opts.validate()?;
+    let input = Input::parse(&args.input, opts.t_end)?;
+    let sink = Sink::open(args.out.as_deref())?;
+    let sim = sc_core::simulate(&params, &input, &opts)?;
+    let name = sink.name();
+    sink.write(|w| sim.trace.write_csv(w))?;
+    eprintln!("{}", summary(&sim, &opts, &input, &name));
+    Ok(())
+}
+
+/// The one-line report of a run.
+fn summary(sim: &Simulation, opts: &SimOptions, input: &Input, out: &str) -> String {
+    let tr = &sim.trace;
+    let last = |v: &[f64]| v.last().copied().unwrap_or(f64::NAN);
+    let omega_end = tr.omega.as_deref().map_or(f64::NAN, last);
+    let s = &sim.stats;
+    let method = match opts.method {
+        Method::Rk4 { steps_per_sample } => {
+            let plural = if steps_per_sample == 1 { "" } else { "s" };
+            format!("RK4 ({steps_per_sample} step{plural}/sample)")
+        }
+        Method::Adaptive { rtol, atol } => {
+            format!("adaptive Dormand-Prince 5(4) (rtol {rtol:e}, atol {atol:e})")
+        }
+    };
+    let rejected = match opts.method {
+        Method::Adaptive { .. } => format!(" ({} rejected)", s.rejected),
+        Method::Rk4 { .. } => String::new(),
+    };
+    format!(
+        "sc simulate: {} samples, t = 0..{} s, dt = {} s, {method}, input {input}; \
+         theta(end) = {:.6} rad, omega(end) = {omega_end:.6} rad/s; \
+         {} steps{rejected}, {} evaluations, {} friction events, {} dead-centre kinks -> {out}",
+        tr.len(),
+        round9(last(&tr.t)),
+        opts.dt,
+        last(&tr.theta),
+        s.steps,
+        s.evaluations,
+        s.events,
+        s.kinks,
+    )
+}
+
+/// `x` to 9 decimals, so that k dt prints as 2 rather than 1.9999999999999998.
+fn round9(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
+}
