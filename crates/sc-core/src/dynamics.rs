@@ -12,7 +12,7 @@
 //! since `sgn(v_B) xB' = |xB'| sgn(th_d)`, they add up to a friction torque
 //! `-capacity(th) sgn(th_d)` with `capacity = (f_b + f_c) |xB'| + tau_c >= 0`. At `th_d = 0`
 //! the crank is held (static friction) while the rest of the torque stays within the capacity;
-//! [`crate::simulate`] treats this as a hybrid system with located events.
+//! [`mod@crate::simulate`] treats this as a hybrid system with located events.
 
 use crate::effects::Effects;
 use crate::error::ParamError;
@@ -146,7 +146,12 @@ impl Model {
     /// All angle-dependent terms of Eq. 35 at `theta` (rad).
     #[inline]
     pub fn angle_terms(&self, theta: f64) -> AngleTerms {
-        let kin = self.geometry.at(theta);
+        self.angle_terms_from(theta, self.geometry.at(theta))
+    }
+
+    /// [`Model::angle_terms`] from kinematics already computed at `theta`.
+    #[inline]
+    pub fn angle_terms_from(&self, theta: f64, kin: Kinematics) -> AngleTerms {
         let t = self.mass_terms(&kin);
         let m = &self.params.mechanism;
         let masses = [m.m1, m.m2, m.m3];
@@ -256,7 +261,19 @@ impl Model {
     /// Residual of Eq. 35, N m: `M th_dd + N-hat - F-hat` with every effect, Coulomb signs from
     /// `sgn(th_d)` (0 at rest). Zero on an exact trajectory.
     pub fn residual(&self, theta: f64, omega: f64, alpha: f64, tau_motor: f64) -> f64 {
-        let a = self.angle_terms(theta);
+        self.residual_with(&self.angle_terms(theta), theta, omega, alpha, tau_motor)
+    }
+
+    /// [`Model::residual`] with the angle terms already computed at `theta`.
+    #[inline]
+    pub fn residual_with(
+        &self,
+        a: &AngleTerms,
+        theta: f64,
+        omega: f64,
+        alpha: f64,
+        tau_motor: f64,
+    ) -> f64 {
         let sgn = if omega > 0.0 {
             1.0
         } else if omega < 0.0 {
@@ -264,7 +281,7 @@ impl Model {
         } else {
             0.0
         };
-        a.inertia * alpha - self.smooth_torque(&a, theta, omega, tau_motor) + a.capacity * sgn
+        a.inertia * alpha - self.smooth_torque(a, theta, omega, tau_motor) + a.capacity * sgn
     }
 
     /// Kinetic energy (1/2) M(theta) th_d^2, J.

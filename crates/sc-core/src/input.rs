@@ -871,14 +871,14 @@ fn build_multisine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError>
 /// Maps csv record positions to 1-based physical lines. The csv crate's own line and byte
 /// positions point to the end of the previous record, before any comment or blank lines, so
 /// the lines are recounted from the bytes.
-struct LineCounter<'a> {
+pub(crate) struct LineCounter<'a> {
     data: &'a [u8],
     pos: usize,
-    line: u64,
+    pub(crate) line: u64,
 }
 
 impl<'a> LineCounter<'a> {
-    fn new(data: &'a [u8]) -> Self {
+    pub(crate) fn new(data: &'a [u8]) -> Self {
         LineCounter {
             data,
             pos: 0,
@@ -889,7 +889,7 @@ impl<'a> LineCounter<'a> {
     /// Line of the record whose scan started at byte `start` (after the previous record):
     /// skip line terminators and `#` comment lines, then count newlines. `start` must not
     /// decrease between calls.
-    fn line_at(&mut self, start: u64) -> u64 {
+    pub(crate) fn line_at(&mut self, start: u64) -> u64 {
         let len = self.data.len();
         let mut i = usize::try_from(start)
             .map_or(len, |s| s.min(len))

@@ -29,8 +29,6 @@ pub struct Kinematics {
     pub sin: f64,
     /// cos(theta).
     pub cos: f64,
-    /// Rod angle phi = asin(r sin(theta) / l), rad (Eq. 5).
-    pub phi: f64,
     /// c = sqrt(l^2 - r^2 sin^2 theta) = l cos(phi), m.
     pub c: f64,
     /// k = dphi/dtheta = r cos(theta) / c (Eq. 8 divided by theta_dot).
@@ -58,8 +56,15 @@ impl Geometry {
     /// All theta-dependent kinematic quantities at crank angle `theta` (rad).
     #[inline]
     pub fn at(&self, theta: f64) -> Kinematics {
-        let (r, l) = (self.r, self.l);
         let (sin, cos) = theta.sin_cos();
+        self.at_sin_cos(sin, cos)
+    }
+
+    /// [`Geometry::at`] from a precomputed sin(theta), cos(theta) (the hot path of
+    /// identification, where the angles are fixed and the geometry varies).
+    #[inline]
+    pub fn at_sin_cos(&self, sin: f64, cos: f64) -> Kinematics {
+        let (r, l) = (self.r, self.l);
         let rs = r * sin;
         let c = (l * l - rs * rs).sqrt();
         let k = r * cos / c;
@@ -67,7 +72,6 @@ impl Geometry {
         Kinematics {
             sin,
             cos,
-            phi: (rs / l).asin(),
             c,
             k,
             dk,
@@ -136,8 +140,9 @@ mod tests {
         for i in 0..100 {
             let th = -7.0 + 0.141 * i as f64;
             let k = G.at(th);
-            assert!((G.r * k.sin - G.l * k.phi.sin()).abs() < 1e-16);
-            assert!((k.c - G.l * k.phi.cos()).abs() < 1e-15);
+            let phi = G.phi(th);
+            assert!((G.r * k.sin - G.l * phi.sin()).abs() < 1e-16);
+            assert!((k.c - G.l * phi.cos()).abs() < 1e-15);
         }
     }
 

@@ -17,8 +17,11 @@
 //! - [`input`]: iq(t) profiles and their discontinuities;
 //! - [`integrate`]: the `System` trait, fixed-step RK4 and an adaptive Dormand-Prince pair,
 //!   with event location for friction stick/slip;
-//! - [`simulate`]: the slider-crank as a `System`, sampled into a [`trace::Trace`];
-//! - [`trace`]: the trace type and its CSV format.
+//! - [`mod@simulate`]: the slider-crank as a `System`, sampled into a [`trace::Trace`];
+//! - [`trace`]: the trace type, its CSV format and the reader;
+//! - [`derivative`]: Savitzky-Golay smoothing differentiators for omega and alpha;
+//! - [`identify`]: equation error, least squares, RLS, varpro, both RGAs, polish, refinement,
+//!   uncertainty and the result report.
 //!
 //! ```
 //! use sc_core::{simulate, Input, Params, SimOptions};
@@ -30,9 +33,11 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod derivative;
 pub mod dynamics;
 pub mod effects;
 pub mod error;
+pub mod identify;
 pub mod input;
 pub mod integrate;
 pub mod kinematics;
@@ -47,4 +52,4 @@ pub use input::{Input, InputError};
 pub use integrate::{Method, Stats};
 pub use params::Params;
 pub use simulate::{simulate, SimOptions, Simulation};
-pub use trace::Trace;
+pub use trace::{ReadOptions, Trace, TraceError};

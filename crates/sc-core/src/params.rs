@@ -146,6 +146,13 @@ impl Params {
         Ok(p)
     }
 
+    /// Parse and validate parameters from an already parsed JSON value (e.g. a Python dict).
+    pub fn from_json_value(value: serde_json::Value) -> Result<Self, ParamError> {
+        let p: Params = serde_json::from_value(value).map_err(ParamError::Json)?;
+        p.validate()?;
+        Ok(p)
+    }
+
     /// Read, parse and validate a JSON file. The error names the file.
     ///
     /// A result file of `sc identify` (an object with a `"parameters"` member) is accepted too,

@@ -166,9 +166,28 @@ impl<'a> Regressor<'a> {
     /// # Panics
     /// If `x.len()` differs from the number of columns.
     pub fn row(&self, theta: f64, omega: f64, alpha: f64, iq: f64, x: &mut [f64]) -> f64 {
+        let (sin, cos) = theta.sin_cos();
+        self.row_sin_cos(theta, sin, cos, omega, alpha, iq, x)
+    }
+
+    /// [`Regressor::row`] with sin(theta) and cos(theta) precomputed (identification evaluates
+    /// the same samples for many geometries).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn row_sin_cos(
+        &self,
+        theta: f64,
+        sin: f64,
+        cos: f64,
+        omega: f64,
+        alpha: f64,
+        iq: f64,
+        x: &mut [f64],
+    ) -> f64 {
         assert_eq!(x.len(), self.columns.len(), "one x entry per column");
         let model = self.model;
-        let kin = model.geometry().at(theta);
+        let kin = model.geometry().at_sin_cos(sin, cos);
+        let terms = model.angle_terms_from(theta, kin);
         let mt = model.mass_terms(&kin);
         let g = model.params().g;
         let kt_iq = model.params().motor.kt * iq;
@@ -201,7 +220,7 @@ impl<'a> Regressor<'a> {
         }
         // y = X p_model - residual(p_model): the residual with the columns' parameters at zero,
         // negated.
-        known_part - model.residual(theta, omega, alpha, model.commanded_torque(iq))
+        known_part - model.residual_with(&terms, theta, omega, alpha, model.commanded_torque(iq))
     }
 }
 

@@ -1,0 +1,539 @@
+//! `sc identify`: fit the free parameters of Eq. 35 to measured traces and write the result JSON.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::ValueEnum;
+use indicatif::{ProgressBar, ProgressStyle};
+use sc_core::derivative::{complete_derivatives, DerivativeReport, WindowChoice};
+use sc_core::identify::report::{InputFile, Report};
+use sc_core::identify::rga::{Generation, RgaOptions};
+use sc_core::identify::rls::RlsOptions;
+use sc_core::identify::varpro::VarproOptions;
+use sc_core::identify::{identify, EquationData, Fit, FreeSet, IdentifyError, Method, Param};
+use sc_core::trace::ReadOptions;
+use sc_core::{Params, Trace};
+
+use crate::error::{context, BoxError, Result};
+use crate::output::Sink;
+
+const LONG_ABOUT: &str = "\
+Identify the unknown parameters of a slider-crank from measured traces. Here that means fitting
+the paper's Eq. 35 to the samples: for every sample i the equation error (Eq. 36)
+    E_i = M(th) th_dd + (1/2) M'(th) th_d^2 + Bm th_d + (1/2) m2 g r cos th
+          - Kt iq - (F_E + F_B) xB'(th)
+is computed from the measured theta, omega, alpha and iq, and the free parameters (by default
+the paper's m1, m2, m3, r, l of Table 1; with --with-damping also C_d of Eq. 49, Table 2) are
+chosen to minimise sum E_i^2, i.e. to maximise the fitness D / sum E_i^2 (Eq. 37a). Everything
+else (the motor Kt, Jm, Bm, the load f_b, f_e, g, and the parameters not free) is known and
+comes from --params.
+
+Methods (--method NAME, or --rga / --rls):
+  rga        GA over r and l only, with the masses (and C_d) solved exactly by least squares in
+             every evaluation, then a local Levenberg-Marquardt polish; the reliable default
+  rga-paper  the paper's Sec. 3.1 real-coded GA over all free parameters (population 200,
+             100 generations, p_c = 1, p_m = 0.08), no polish
+  rls        recursive least squares (Eqs. 45-47) for the masses (and C_d), with r and l known
+             (taken from --params)
+  varpro     deterministic separable least squares: a grid over (r, l) with the masses solved
+             exactly, then a polish of the best grid points";
+
+const AFTER_HELP: &str = "\
+Trace files (CSV, header row first, SI units, one sample per row, t strictly increasing):
+  t (s), theta (rad, crank angle, unwrapped), iq (A, commanded q-axis current)     required
+  omega (rad/s), alpha (rad/s^2)                                                   optional
+When omega or alpha is absent (or nan), it is estimated from theta (alpha from a measured omega)
+with a Savitzky-Golay smoothing differentiator whose window is chosen from the sample rate and
+the noise; the half-window is trimmed from each end of the trace, and a note says so. Other
+columns (x_b, v_b, an index) are ignored; comment lines (#), trailing commas, raw encoder counts
+(--counts-per-rev) and angles wrapped to one turn are accepted. Several files are fitted together
+(one set of parameters for all).
+
+Result JSON (--out FILE, or standard output), top-level keys:
+  method            rga, rga-paper, rls or varpro
+  parameters        the full parameter object with the estimates written in; the result file
+                    works as `sc simulate --params FILE`
+  estimate          the free parameters by name: m1, m2, m3 (kg), r, l (m), c_d (N m s/rad)
+  stderr            their standard errors (Gauss-Newton covariance of the equation error)
+  correlation       their correlations, by name pair
+  condition_number  of the relatively scaled problem; large means some combination of the free
+                    parameters is poorly determined (a warning names it)
+  fitness           D / sum E_i^2 (Eq. 37a)
+  rms               {equation (N m), theta (rad), omega (rad/s)}: the RMS equation error, and the
+                    RMS errors of re-simulating every trace (on its own iq) with the estimate
+  history           GA: one record per generation {generation, best_fitness, mean_fitness, best}
+                    (genes named in history_genes); rls: the estimate after each sample
+  seed              the GA seed (null for rls and varpro)
+  elapsed_s         wall time of the identification, s
+  evaluations       equation-error passes over the samples
+  inputs            per file {file, samples, notes}
+  warnings          e.g. an estimate at its search bound, a poorly determined combination
+A summary (estimates with standard errors and units, RMS errors, warnings, notes) goes to
+standard error, with a progress bar for the GA when standard error is a terminal.
+
+Examples:
+  sc identify --rga data/paper_sec52.csv
+  sc identify --rls data/paper_sec52.csv --with-damping
+  sc identify --method varpro trace.csv --free m1,m2,m3,r,l,c_d --out fit.json";
+
+/// Identify the parameters of a slider-crank from measured traces and write the result JSON.
+#[derive(Debug, clap::Args)]
+#[command(long_about = LONG_ABOUT, after_help = AFTER_HELP)]
+#[command(group = clap::ArgGroup::new("method-choice").args(["rga", "rls", "method"]))]
+pub struct Args {
+    /// Trace CSV files (columns t, theta, iq; omega, alpha optional), fitted together
+    #[arg(value_name = "TRACE.csv", required = true)]
+    traces: Vec<PathBuf>,
+
+    /// Same as --method rga (the default)
+    #[arg(long)]
+    rga: bool,
+
+    /// Same as --method rls
+    #[arg(long)]
+    rls: bool,
+
+    /// Identification method [default: rga]
+    #[arg(long, value_enum, value_name = "METHOD")]
+    method: Option<MethodArg>,
+
+    /// Known parameters, JSON in SI units [default: the paper's Sec. 5.1 values]
+    ///
+    /// The motor, load and g, and the values of the parameters that are not free (for rls
+    /// the geometry r, l), as in data/paper_params.json. A result file of `sc identify`
+    /// works too.
+    #[arg(long, value_name = "P.json", verbatim_doc_comment)]
+    params: Option<PathBuf>,
+
+    /// Free parameters, comma separated, of m1, m2, m3, r, l, c_d [default: m1,m2,m3,r,l]
+    ///
+    /// The default is m1,m2,m3,r,l (the paper's Table 1), and m1,m2,m3 for rls, which
+    /// needs r and l known. The others keep their values from --params.
+    #[arg(
+        long,
+        value_name = "NAMES",
+        value_delimiter = ',',
+        verbatim_doc_comment
+    )]
+    free: Option<Vec<String>>,
+
+    /// Free the crank damping c_d (Eq. 49) as well
+    #[arg(long)]
+    with_damping: bool,
+
+    /// Search bounds NAME=LO:HI of free parameters, comma separated [default: the paper's]
+    ///
+    /// The default domains are the paper's Tables 1 and 2: m1, m2, m3 0:1 kg, r 0:0.1 m,
+    /// l 0:1 m, c_d 0:0.001 N m s/rad. Example: --bounds r=0.01:0.05,l=0.1:0.5
+    #[arg(
+        long,
+        value_name = "NAME=LO:HI",
+        value_delimiter = ',',
+        verbatim_doc_comment
+    )]
+    bounds: Option<Vec<String>>,
+
+    /// Seed of the GA's random streams, rga and rga-paper only [default: 0]
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
+
+    /// GA population size (even), rga and rga-paper only [default: 40; 200 for rga-paper]
+    #[arg(long, value_name = "N")]
+    pop: Option<usize>,
+
+    /// GA generations, rga and rga-paper only [default: 30; 100 for rga-paper]
+    #[arg(long, value_name = "N")]
+    gens: Option<usize>,
+
+    /// GA crossover probability p_c, rga and rga-paper only [default: 1]
+    #[arg(long, value_name = "P", allow_negative_numbers = true)]
+    crossover: Option<f64>,
+
+    /// GA mutation probability p_m per gene, rga and rga-paper only [default: 0.08]
+    #[arg(long, value_name = "P", allow_negative_numbers = true)]
+    mutation: Option<f64>,
+
+    /// The constant D of the fitness D / sum E_i^2 (Eq. 37a), rga and rga-paper [default: 1]
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    d: Option<f64>,
+
+    /// Grid points per free geometry parameter, varpro only [default: 41]
+    #[arg(long, value_name = "N")]
+    grid: Option<usize>,
+
+    /// Initial RLS covariance P(0) = p0 I, rls only [default: 1e8]
+    #[arg(long, value_name = "P0", allow_negative_numbers = true)]
+    p0: Option<f64>,
+
+    /// RLS forgetting factor lambda in (0, 1], rls only [default: 1]
+    #[arg(long, value_name = "LAMBDA", allow_negative_numbers = true)]
+    forgetting: Option<f64>,
+
+    /// The traces' theta is in raw encoder counts, N per revolution (converted to rad)
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    counts_per_rev: Option<f64>,
+
+    /// Write the result JSON to FILE [default: standard output]
+    ///
+    /// The file is replaced atomically: a failed run leaves an existing FILE untouched.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+
+    /// No progress bar on standard error
+    #[arg(long)]
+    no_progress: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    /// GA over r, l, masses solved exactly, then a polish (the default).
+    Rga,
+    /// The paper's Sec. 3.1 RGA over all free parameters.
+    RgaPaper,
+    /// Recursive least squares (Eqs. 45-47) for the masses and C_d, r and l known.
+    Rls,
+    /// Deterministic separable least squares: grid over (r, l), then a polish.
+    Varpro,
+}
+
+/// Largest --grid: the grid has up to grid^2 points, each a least-squares solve.
+const MAX_GRID: usize = 1000;
+
+impl Args {
+    fn method_arg(&self) -> MethodArg {
+        match (self.rga, self.rls, self.method) {
+            (_, true, _) => MethodArg::Rls,
+            (_, _, Some(m)) => m,
+            _ => MethodArg::Rga,
+        }
+    }
+
+    /// The method with its options; warns about options that do not apply.
+    fn method(&self) -> Result<Method> {
+        let arg = self.method_arg();
+        let name = arg
+            .to_possible_value()
+            .map_or_else(String::new, |v| v.get_name().to_string());
+        let warn = |option: &str, methods: &str| {
+            eprintln!("warning: {option} applies only to --method {methods}, not {name}; ignored");
+        };
+        let is_ga = matches!(arg, MethodArg::Rga | MethodArg::RgaPaper);
+        if !is_ga {
+            let ga_options = [
+                ("--seed", self.seed.is_some()),
+                ("--pop", self.pop.is_some()),
+                ("--gens", self.gens.is_some()),
+                ("--crossover", self.crossover.is_some()),
+                ("--mutation", self.mutation.is_some()),
+                ("--d", self.d.is_some()),
+            ];
+            for (option, _) in ga_options.iter().filter(|(_, given)| *given) {
+                warn(option, "rga or rga-paper");
+            }
+        }
+        if arg != MethodArg::Varpro && self.grid.is_some() {
+            warn("--grid", "varpro");
+        }
+        if arg != MethodArg::Rls {
+            for (option, given) in [
+                ("--p0", self.p0.is_some()),
+                ("--forgetting", self.forgetting.is_some()),
+            ] {
+                if given {
+                    warn(option, "rls");
+                }
+            }
+        }
+        let seed = self.seed.unwrap_or(0);
+        let ga = |base: RgaOptions| -> Result<RgaOptions> {
+            let opts = RgaOptions {
+                population: self.pop.unwrap_or(base.population),
+                generations: self.gens.unwrap_or(base.generations),
+                crossover: self.crossover.unwrap_or(base.crossover),
+                mutation: self.mutation.unwrap_or(base.mutation),
+                d: self.d.unwrap_or(base.d),
+                seed,
+            };
+            opts.validate().map_err(option_error)?;
+            Ok(opts)
+        };
+        Ok(match arg {
+            MethodArg::Rga => {
+                let base = match Method::default_rga(seed) {
+                    Method::Rga(base) => base,
+                    _ => RgaOptions::default(),
+                };
+                Method::Rga(ga(base)?)
+            }
+            MethodArg::RgaPaper => Method::RgaPaper(ga(RgaOptions::default())?),
+            MethodArg::Rls => Method::Rls(RlsOptions {
+                p0: self.p0.unwrap_or(RlsOptions::default().p0),
+                forgetting: self.forgetting.unwrap_or(RlsOptions::default().forgetting),
+                initial: None,
+            }),
+            MethodArg::Varpro => {
+                let grid = self.grid.unwrap_or(VarproOptions::default().grid);
+                if !(2..=MAX_GRID).contains(&grid) {
+                    let msg =
+                        format!("invalid option --grid: must be in 2..={MAX_GRID}, got {grid}");
+                    return Err(msg.into());
+                }
+                Method::Varpro(VarproOptions { grid, starts: 3 })
+            }
+        })
+    }
+
+    /// The free set from --free, --with-damping and --bounds.
+    fn free_set(&self, method: &Method) -> Result<FreeSet> {
+        let mut names: Vec<&str> = match &self.free {
+            Some(names) => names
+                .iter()
+                .map(|n| n.trim())
+                .filter(|n| !n.is_empty())
+                .collect(),
+            None if matches!(method, Method::Rls(_)) => vec!["m1", "m2", "m3"],
+            None => vec!["m1", "m2", "m3", "r", "l"],
+        };
+        if self.with_damping {
+            names.push("c_d");
+        }
+        let mut free = FreeSet::from_names(&names).map_err(|e| context("invalid --free", e))?;
+        let mut seen = Vec::new();
+        for item in self.bounds.iter().flatten() {
+            let item = item.trim();
+            if item.is_empty() {
+                continue;
+            }
+            let (param, lo, hi) = parse_bound(item)
+                .map_err(|why| format!("invalid --bounds item `{item}`: {why}"))?;
+            if seen.contains(&param) {
+                let msg = format!(
+                    "invalid --bounds item `{item}`: bounds of `{}` are given twice",
+                    param.name()
+                );
+                return Err(msg.into());
+            }
+            seen.push(param);
+            if !free.is_free(param) {
+                eprintln!(
+                    "warning: --bounds item `{item}`: `{}` is not free; ignored",
+                    param.name()
+                );
+            }
+            free.bounds[param.index()] = (lo, hi);
+        }
+        free.validate()?;
+        Ok(free)
+    }
+}
+
+/// sc-core names a bad method option by its field (`pop`, `forgetting`, ...); name the flag.
+fn option_error(err: IdentifyError) -> BoxError {
+    match err {
+        IdentifyError::Option { option, reason } => {
+            format!("invalid option --{}: {reason}", option.replace('_', "-")).into()
+        }
+        err => err.into(),
+    }
+}
+
+/// Parse `NAME=LO:HI`.
+fn parse_bound(item: &str) -> std::result::Result<(Param, f64, f64), String> {
+    let form = "expected NAME=LO:HI, e.g. r=0.01:0.05";
+    let (name, range) = item.split_once('=').ok_or_else(|| form.to_string())?;
+    let name = name.trim();
+    let param = Param::from_name(name)
+        .ok_or_else(|| format!("unknown parameter `{name}` (known: m1, m2, m3, r, l, c_d)"))?;
+    let (lo, hi) = range.split_once(':').ok_or_else(|| form.to_string())?;
+    let number = |text: &str| -> std::result::Result<f64, String> {
+        let text = text.trim();
+        match text.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            Ok(_) => Err(format!("`{text}` is not finite")),
+            Err(_) => Err(format!("`{text}` is not a number")),
+        }
+    };
+    let (lo, hi) = (number(lo)?, number(hi)?);
+    if lo >= hi {
+        return Err(format!(
+            "the lower bound {lo} must be less than the upper {hi}"
+        ));
+    }
+    Ok((param, lo, hi))
+}
+
+/// A trace as read and completed, with its notes.
+struct Loaded {
+    name: String,
+    trace: Trace,
+    notes: Vec<String>,
+}
+
+/// Read one trace and estimate its missing derivatives.
+fn load(path: &std::path::Path, opts: &ReadOptions) -> Result<Loaded> {
+    let name = path.display().to_string();
+    let (trace, mut notes) = Trace::read_csv_file(path, opts)?;
+    let trace = if trace.omega.is_none() || trace.alpha.is_none() {
+        let (completed, report) = complete_derivatives(&trace, WindowChoice::Auto)
+            .map_err(|e| context(format!("{name}: cannot estimate omega and alpha"), e))?;
+        notes.push(derivative_note(&report));
+        notes.extend(report.notes.iter().map(|n| format!("derivatives: {n}")));
+        completed
+    } else {
+        trace
+    };
+    Ok(Loaded { name, trace, notes })
+}
+
+/// The note saying how the derivatives were estimated.
+fn derivative_note(r: &DerivativeReport) -> String {
+    let unit = if r.source.contains("measured omega") {
+        "rad/s"
+    } else {
+        "rad"
+    };
+    let plural = if r.trimmed == 1 { "" } else { "s" };
+    format!(
+        "derivatives estimated ({}) with a Savitzky-Golay differentiator of order {} over {} \
+         samples (half-window {}, dt = {} ms), signal noise {:.1e} {unit}; {} sample{plural} \
+         trimmed at each end",
+        r.source,
+        r.order,
+        2 * r.half_window + 1,
+        r.half_window,
+        (r.dt * 1e9).round() / 1e6,
+        r.noise_rms,
+        r.trimmed,
+    )
+}
+
+/// Run `sc identify`.
+pub fn run(args: &Args) -> Result<()> {
+    let method = args.method()?;
+    let free = args.free_set(&method)?;
+    let params = match &args.params {
+        Some(path) => Params::from_json_file(path)?,
+        None => Params::paper(),
+    };
+    let sink = Sink::open(args.out.as_deref())?;
+    let read = ReadOptions {
+        counts_per_rev: args.counts_per_rev,
+        ..ReadOptions::default()
+    };
+    let loaded = args
+        .traces
+        .iter()
+        .map(|p| load(p, &read))
+        .collect::<Result<Vec<_>>>()?;
+    let named: Vec<(&str, &Trace)> = loaded.iter().map(|l| (l.name.as_str(), &l.trace)).collect();
+    let data = EquationData::new(&named, &params)?;
+
+    let (ga, seed) = match &method {
+        Method::Rga(o) | Method::RgaPaper(o) => (Some(o.generations), Some(o.seed)),
+        _ => (None, None),
+    };
+    let bar = ga
+        .filter(|_| !args.no_progress && std::io::stderr().is_terminal())
+        .map(progress_bar);
+    let observe = |g: &Generation| {
+        if let Some(bar) = &bar {
+            bar.set_position(g.generation as u64);
+            bar.set_message(format!("best fitness {:.4e}", g.best_fitness));
+        }
+        true
+    };
+    let start = Instant::now();
+    let fit = identify(&data, &free, &method, observe);
+    let elapsed_s = start.elapsed().as_secs_f64();
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let fit = fit.map_err(option_error)?;
+
+    let traces: Vec<&Trace> = loaded.iter().map(|l| &l.trace).collect();
+    let inputs: Vec<InputFile> = loaded
+        .iter()
+        .map(|l| InputFile {
+            file: l.name.clone(),
+            samples: l.trace.len(),
+            notes: l.notes.clone(),
+        })
+        .collect();
+    let report = Report::new(&fit, &traces, inputs, seed, elapsed_s);
+    let name = sink.name();
+    sink.write(|w| writeln!(w, "{}", report.to_json_pretty()))?;
+    eprint!("{}", summary(&fit, &report, seed, &name));
+    Ok(())
+}
+
+fn progress_bar(generations: usize) -> ProgressBar {
+    let style =
+        ProgressStyle::with_template("{prefix}generation {pos}/{len} [{bar:30}] {msg} ({elapsed})")
+            .map(|s| s.progress_chars("=> "))
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+    ProgressBar::new(generations as u64)
+        .with_style(style)
+        .with_prefix("sc identify: ")
+        .with_message("best fitness -")
+}
+
+/// The unit of a parameter.
+fn unit(p: Param) -> &'static str {
+    match p {
+        Param::M1 | Param::M2 | Param::M3 => "kg",
+        Param::R | Param::L => "m",
+        Param::Cd => "N m s/rad",
+    }
+}
+
+/// A value with 6 decimals, or 6 significant digits when that would hide it.
+fn value(x: f64) -> String {
+    if x == 0.0 || x.abs() >= 1e-2 || !x.is_finite() {
+        format!("{x:.6}")
+    } else {
+        format!("{x:.5e}")
+    }
+}
+
+/// The human summary: a first line, the estimates, the RMS errors, the conditioning, the
+/// warnings and the notes, one per line.
+fn summary(fit: &Fit, report: &Report, seed: Option<u64>, out: &str) -> String {
+    let files = report.inputs.len();
+    let method = match seed {
+        Some(seed) => format!("{} (seed {seed})", fit.method),
+        None => fit.method.to_string(),
+    };
+    let mut s = format!(
+        "sc identify: method {method}, {} samples from {files} file{}, {} evaluations in \
+         {:.2} s -> {out}\n",
+        fit.samples,
+        if files == 1 { "" } else { "s" },
+        fit.evaluations,
+        report.elapsed_s,
+    );
+    for (i, (p, x)) in fit.free.iter().zip(&fit.estimate).enumerate() {
+        let se = fit.uncertainty.stderr.get(i).copied().unwrap_or(f64::NAN);
+        s += &format!(
+            "  {} = {} {}  ± {se:.1e} (stderr)\n",
+            p.name(),
+            value(*x),
+            unit(*p)
+        );
+    }
+    let rms = &report.rms;
+    s += &format!(
+        "rms: equation {:.1e} N m, theta {:.1e} rad, omega {:.1e} rad/s\n",
+        rms.equation, rms.theta, rms.omega
+    );
+    s += &format!("condition number: {:.1e}\n", report.condition_number);
+    for w in &report.warnings {
+        s += &format!("warning: {w}\n");
+    }
+    for input in &report.inputs {
+        for n in &input.notes {
+            s += &format!("note: {}: {n}\n", input.file);
+        }
+    }
+    s
+}

@@ -1,0 +1,210 @@
+//! A bounded Levenberg-Marquardt least-squares solver (Marquardt 1963, with diagonal scaling)
+//! for the local polish after a global search, and for output-error refinement. Jacobians are
+//! central differences, their columns evaluated in parallel (deterministic: each column is
+//! computed by one thread, and results are collected in order).
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+
+/// Options of the solver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LmOptions {
+    /// Maximum iterations.
+    pub max_iter: usize,
+    /// Stop when the relative cost decrease of an accepted step falls below this.
+    pub ftol: f64,
+    /// Stop when the relative step falls below this.
+    pub xtol: f64,
+    /// Relative finite-difference step.
+    pub fd_step: f64,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        LmOptions {
+            max_iter: 100,
+            ftol: 1e-15,
+            xtol: 1e-13,
+            fd_step: 1e-6,
+        }
+    }
+}
+
+/// The outcome.
+#[derive(Debug, Clone)]
+pub struct LmResult {
+    /// The estimate.
+    pub x: Vec<f64>,
+    /// Final sum of squares.
+    pub cost: f64,
+    /// The residuals at `x`.
+    pub residuals: Vec<f64>,
+    /// The Jacobian at `x` (rows: residuals, columns: parameters).
+    pub jacobian: DMatrix<f64>,
+    /// Iterations.
+    pub iterations: usize,
+    /// Residual-vector evaluations.
+    pub evaluations: u64,
+}
+
+/// Minimise `sum f(x)_i^2` within `lower <= x <= upper`. `f` writes the residuals into its
+/// output slice (of length `n_res`) and returns false where `x` is infeasible.
+pub fn levenberg_marquardt<F>(
+    f: F,
+    x0: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    n_res: usize,
+    opts: &LmOptions,
+) -> Option<LmResult>
+where
+    F: Fn(&[f64], &mut [f64]) -> bool + Sync,
+{
+    let k = x0.len();
+    let mut evaluations = 0u64;
+    let eval = |x: &[f64], evaluations: &mut u64| -> Option<Vec<f64>> {
+        let mut r = vec![0.0; n_res];
+        *evaluations += 1;
+        f(x, &mut r).then_some(r)
+    };
+    let cost_of = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let mut x: Vec<f64> = x0
+        .iter()
+        .zip(lower.iter().zip(upper))
+        .map(|(v, (lo, hi))| v.clamp(*lo, *hi))
+        .collect();
+    let mut r = eval(&x, &mut evaluations)?;
+    let mut cost = cost_of(&r);
+    let mut mu = 1e-3;
+    let mut iterations = 0;
+    let mut jac = jacobian(&f, &x, &r, lower, upper, opts.fd_step);
+    evaluations += 2 * k as u64;
+    while iterations < opts.max_iter {
+        iterations += 1;
+        let jtj = jac.transpose() * &jac;
+        let jtr = jac.transpose() * DVector::from_column_slice(&r);
+        let diag: Vec<f64> = (0..k).map(|i| jtj[(i, i)].max(1e-300)).collect();
+        let mut accepted = false;
+        for _ in 0..30 {
+            let mut a = jtj.clone();
+            for i in 0..k {
+                a[(i, i)] += mu * diag[i];
+            }
+            let Some(step) = a.cholesky().map(|c| c.solve(&(-&jtr))) else {
+                mu *= 10.0;
+                continue;
+            };
+            let x_new: Vec<f64> = (0..k)
+                .map(|i| (x[i] + step[i]).clamp(lower[i], upper[i]))
+                .collect();
+            match eval(&x_new, &mut evaluations) {
+                Some(r_new) if cost_of(&r_new) < cost => {
+                    let c_new = cost_of(&r_new);
+                    let rel_decrease = (cost - c_new) / cost.max(f64::MIN_POSITIVE);
+                    let rel_step = (0..k)
+                        .map(|i| (x_new[i] - x[i]).abs() / x[i].abs().max(1e-12))
+                        .fold(0.0, f64::max);
+                    x = x_new;
+                    r = r_new;
+                    cost = c_new;
+                    mu = (mu * 0.3).max(1e-15);
+                    accepted = true;
+                    if rel_decrease < opts.ftol || rel_step < opts.xtol {
+                        iterations = opts.max_iter;
+                    }
+                    break;
+                }
+                _ => mu *= 10.0,
+            }
+        }
+        if !accepted {
+            break;
+        }
+        jac = jacobian(&f, &x, &r, lower, upper, opts.fd_step);
+        evaluations += 2 * k as u64;
+    }
+    Some(LmResult {
+        x,
+        cost,
+        residuals: r,
+        jacobian: jac,
+        iterations,
+        evaluations,
+    })
+}
+
+/// Central-difference Jacobian at `x` with residuals `r0`; one-sided where a bound or an
+/// infeasible point is in the way.
+fn jacobian<F>(f: &F, x: &[f64], r0: &[f64], lower: &[f64], upper: &[f64], rel: f64) -> DMatrix<f64>
+where
+    F: Fn(&[f64], &mut [f64]) -> bool + Sync,
+{
+    let (k, n_res) = (x.len(), r0.len());
+    let side = |j: usize, target: f64| -> Option<(f64, Vec<f64>)> {
+        let mut xs = x.to_vec();
+        xs[j] = target;
+        let mut r = vec![0.0; n_res];
+        (xs[j] != x[j] && f(&xs, &mut r)).then_some((xs[j], r))
+    };
+    let cols: Vec<Vec<f64>> = (0..k)
+        .into_par_iter()
+        .map(|j| {
+            let h = rel
+                * x[j]
+                    .abs()
+                    .max(1e-3 * (upper[j] - lower[j]).abs().max(1e-12));
+            let plus = side(j, (x[j] + h).min(upper[j]));
+            let minus = side(j, (x[j] - h).max(lower[j]));
+            type Side<'a> = (f64, &'a [f64]);
+            let (hi, lo): (Side, Side) = match (&plus, &minus) {
+                (Some((xp, rp)), Some((xm, rm))) => ((*xp, rp), (*xm, rm)),
+                (Some((xp, rp)), None) => ((*xp, rp), (x[j], r0)),
+                (None, Some((xm, rm))) => ((x[j], r0), (*xm, rm)),
+                (None, None) => return vec![0.0; n_res],
+            };
+            let d = hi.0 - lo.0;
+            (0..n_res).map(|i| (hi.1[i] - lo.1[i]) / d).collect()
+        })
+        .collect();
+    DMatrix::from_fn(n_res, k, |i, j| cols[j][i])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rosenbrock as least squares: r = (10 (y - x^2), 1 - x), minimum (1, 1).
+    #[test]
+    fn solves_rosenbrock() {
+        let f = |x: &[f64], r: &mut [f64]| {
+            r[0] = 10.0 * (x[1] - x[0] * x[0]);
+            r[1] = 1.0 - x[0];
+            true
+        };
+        let res = levenberg_marquardt(
+            f,
+            &[-1.2, 1.0],
+            &[-5.0, -5.0],
+            &[5.0, 5.0],
+            2,
+            &LmOptions::default(),
+        )
+        .unwrap();
+        assert!(
+            (res.x[0] - 1.0).abs() < 1e-8 && (res.x[1] - 1.0).abs() < 1e-8,
+            "{:?}",
+            res.x
+        );
+    }
+
+    #[test]
+    fn respects_bounds() {
+        let f = |x: &[f64], r: &mut [f64]| {
+            r[0] = x[0] - 3.0;
+            true
+        };
+        let res =
+            levenberg_marquardt(f, &[0.0], &[-1.0], &[1.0], 1, &LmOptions::default()).unwrap();
+        assert_eq!(res.x[0], 1.0);
+    }
+}

@@ -1,0 +1,218 @@
+//! Output-error refinement: Levenberg-Marquardt on simulated-versus-measured theta and omega
+//! (the RK4 model at each trace's sample period, from its first measured state, driven by its
+//! own iq), starting from an equation-error estimate. The equation error differentiates
+//! measured signals, so noise biases it; the output error compares what is measured with what
+//! the model predicts, and does not.
+//!
+//! Each channel is weighted by the inverse of its noise level, estimated from fourth
+//! differences (white noise of standard deviation s gives a fourth difference of variance
+//! 70 s^2), floored at 1e-9 of the channel's range: weighted least squares is then maximum
+//! likelihood under white Gaussian noise.
+
+use super::fit::Fit;
+use super::polish::{levenberg_marquardt, LmOptions};
+use super::uncertainty::{at_optimum, Uncertainty};
+use super::{values_of, with_values, EquationData, FreeSet, IdentifyError, Param, Values};
+use crate::input::Input;
+use crate::integrate::Method as Integrator;
+use crate::params::Params;
+use crate::simulate::{simulate, SimOptions};
+use crate::trace::Trace;
+
+/// Noise standard deviation of a uniformly sampled signal from its fourth differences.
+pub fn noise_level(x: &[f64]) -> f64 {
+    if x.len() < 6 {
+        return 0.0;
+    }
+    let d4: Vec<f64> = x
+        .windows(5)
+        .map(|w| w[0] - 4.0 * w[1] + 6.0 * w[2] - 4.0 * w[3] + w[4])
+        .collect();
+    (d4.iter().map(|v| v * v).sum::<f64>() / d4.len() as f64 / 70.0).sqrt()
+}
+
+struct Channel<'a> {
+    trace: &'a Trace,
+    input: Input,
+    opts: SimOptions,
+    w_theta: f64,
+    w_omega: f64,
+}
+
+fn channel(trace: &Trace) -> Channel<'_> {
+    let n = trace.len();
+    let t0 = trace.t[0];
+    let span = trace.t[n - 1] - t0;
+    let floor = |x: &[f64]| {
+        let (lo, hi) = x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+            (a.0.min(*v), a.1.max(*v))
+        });
+        1e-9 * (hi - lo).max(1e-12)
+    };
+    let w_theta = 1.0 / noise_level(&trace.theta).max(floor(&trace.theta));
+    let w_omega = trace
+        .omega
+        .as_ref()
+        .map_or(0.0, |w| 1.0 / noise_level(w).max(floor(w)));
+    Channel {
+        trace,
+        input: Input::Csv {
+            file: "(trace iq)".into(),
+            t: trace.t.iter().map(|t| t - t0).collect(),
+            iq: trace.iq.clone(),
+        },
+        opts: SimOptions {
+            t_end: span,
+            dt: span / (n - 1) as f64,
+            method: Integrator::RK4,
+            theta0: trace.theta[0],
+            omega0: trace.omega.as_ref().map_or(0.0, |w| w[0]),
+            ..SimOptions::default()
+        },
+        w_theta,
+        w_omega,
+    }
+}
+
+/// Weighted output errors of `params` on all channels, written to `out`; false when the
+/// parameters are invalid or the simulation fails.
+fn output_errors(params: &Params, channels: &[Channel], out: &mut [f64]) -> bool {
+    let mut k = 0;
+    for ch in channels {
+        let Ok(sim) = simulate(params, &ch.input, &ch.opts) else {
+            return false;
+        };
+        let n = ch.trace.len().min(sim.trace.len());
+        let sw = sim.trace.omega.as_ref().expect("simulations carry omega");
+        for i in 0..ch.trace.len() {
+            // A simulation one sample short (rounding of t_end/dt) repeats its last sample.
+            let j = i.min(n - 1);
+            out[k] = ch.w_theta * (sim.trace.theta[j] - ch.trace.theta[i]);
+            k += 1;
+            if let Some(w) = &ch.trace.omega {
+                out[k] = ch.w_omega * (sw[j] - w[i]);
+                k += 1;
+            }
+        }
+    }
+    true
+}
+
+/// The refined fit and the output-error uncertainty.
+#[derive(Debug, Clone)]
+pub struct Refined {
+    /// The refined fit (method name with `+refine`, uncertainty from the output error).
+    pub fit: Fit,
+    /// Weighted output-error sum of squares before refinement.
+    pub cost_before: f64,
+    /// ... and after.
+    pub cost_after: f64,
+}
+
+/// Refine `fit` on `traces` by output error over the free parameters of `free`.
+/// `data` (the equation-error samples) updates the equation-error figures of the result.
+pub fn refine(
+    fit: &Fit,
+    data: &EquationData,
+    traces: &[&Trace],
+    free: &FreeSet,
+) -> Result<Refined, IdentifyError> {
+    let channels: Vec<Channel> = traces
+        .iter()
+        .filter(|t| t.len() >= 6)
+        .map(|t| channel(t))
+        .collect();
+    if channels.is_empty() {
+        return Err(IdentifyError::Unsupported(
+            "refinement needs traces of at least 6 samples".into(),
+        ));
+    }
+    let n_res: usize = channels
+        .iter()
+        .map(|c| c.trace.len() * if c.trace.omega.is_some() { 2 } else { 1 })
+        .sum();
+    let base: Values = values_of(&fit.params);
+    let params: &[Param] = &free.free;
+    let keep_damping = fit.params.effects.crank_viscous_damping.is_some();
+    let make = |x: &[f64]| {
+        let mut v = base;
+        for (p, xi) in params.iter().zip(x) {
+            v[p.index()] = *xi;
+        }
+        with_values(&fit.params, &v, keep_damping)
+    };
+    let f = |x: &[f64], out: &mut [f64]| output_errors(&make(x), &channels, out);
+    let x0: Vec<f64> = params.iter().map(|p| base[p.index()]).collect();
+    let lower: Vec<f64> = params
+        .iter()
+        .map(|p| {
+            if p.is_linear() {
+                0.0
+            } else {
+                free.bounds[p.index()].0
+            }
+        })
+        .collect();
+    let upper: Vec<f64> = params
+        .iter()
+        .map(|p| {
+            if p.is_linear() {
+                f64::INFINITY
+            } else {
+                free.bounds[p.index()].1
+            }
+        })
+        .collect();
+    let mut r0 = vec![0.0; n_res];
+    let cost_before = if f(&x0, &mut r0) {
+        r0.iter().map(|v| v * v).sum()
+    } else {
+        f64::INFINITY
+    };
+    let opts = LmOptions {
+        max_iter: 50,
+        ftol: 1e-12,
+        xtol: 1e-10,
+        fd_step: 1e-6,
+    };
+    let res = levenberg_marquardt(f, &x0, &lower, &upper, n_res, &opts).ok_or_else(|| {
+        IdentifyError::Unsupported(
+            "the equation-error estimate cannot be simulated on these traces".into(),
+        )
+    })?;
+    let unc: Uncertainty = at_optimum(
+        &res.jacobian,
+        &res.residuals,
+        &super::fit::scales(free, &res.x),
+    );
+    let mut refined = fit.clone();
+    refined.method = match fit.method {
+        "rga" => "rga+refine",
+        "rga-paper" => "rga-paper+refine",
+        "rls" => "rls+refine",
+        _ => "varpro+refine",
+    };
+    refined.params = make(&res.x);
+    let sse = data.sse(&values_of(&refined.params));
+    refined.fitness = fit.fitness * fit.sse / sse;
+    refined.sse = sse;
+    refined.rms = (sse / data.len() as f64).sqrt();
+    refined.estimate = res.x.clone();
+    refined.uncertainty = unc;
+    refined.evaluations += res.evaluations;
+    refined
+        .warnings
+        .retain(|w| !w.starts_with("ill-conditioned"));
+    let names: Vec<&str> = params.iter().map(|p| p.name()).collect();
+    if let Some(w) = refined
+        .uncertainty
+        .warning(&names, super::fit::CONDITION_WARNING)
+    {
+        refined.warnings.push(format!("output error: {w}"));
+    }
+    Ok(Refined {
+        fit: refined,
+        cost_before,
+        cost_after: res.cost,
+    })
+}

@@ -1,0 +1,169 @@
+//! The result of `sc identify` as JSON (stable fields, documented in README): the method, the
+//! full parameter object (so `sc simulate --params result.json` re-simulates it), standard
+//! errors and correlations keyed by parameter name, fitness, RMS errors (equation error, and
+//! theta and omega from re-simulating each trace), history, seed, timing, inputs, warnings.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::fit::{Fit, History};
+use crate::input::Input;
+use crate::integrate::Method as Integrator;
+use crate::params::Params;
+use crate::simulate::{simulate, SimOptions};
+use crate::trace::Trace;
+
+/// One input file of the fit.
+#[derive(Debug, Clone, Serialize)]
+pub struct InputFile {
+    /// The path as given.
+    pub file: String,
+    /// Samples used from it.
+    pub samples: usize,
+    /// What reading and preprocessing did (unwrapping, derivative estimation, ...).
+    pub notes: Vec<String>,
+}
+
+/// RMS errors of the fit.
+#[derive(Debug, Clone, Serialize)]
+pub struct Rms {
+    /// RMS equation error (Eq. 36), N m.
+    pub equation: f64,
+    /// RMS of theta(measured) - theta(re-simulated), rad, over all traces.
+    pub theta: f64,
+    /// RMS of omega(measured) - omega(re-simulated), rad/s, over all traces with omega.
+    pub omega: f64,
+}
+
+/// The result file.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// `rga`, `rga-paper`, `rls` or `varpro`, with `+refine` when refined.
+    pub method: String,
+    /// The full parameter object (EFFECTS.md keys).
+    pub parameters: Params,
+    /// The free parameters' estimates by name.
+    pub estimate: BTreeMap<String, f64>,
+    /// Standard errors by name (equation-error Gauss-Newton covariance).
+    pub stderr: BTreeMap<String, f64>,
+    /// Correlations by name pair.
+    pub correlation: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Condition number of the relatively scaled problem.
+    pub condition_number: f64,
+    /// D / sum E_i^2 (Eq. 37a).
+    pub fitness: f64,
+    /// RMS errors.
+    pub rms: Rms,
+    /// Per-generation (GA) or per-sample (RLS) history.
+    pub history: History,
+    /// Genes of the GA history, in order.
+    pub history_genes: Vec<String>,
+    /// Seed of the stochastic methods (null otherwise).
+    pub seed: Option<u64>,
+    /// Wall time of the identification, s.
+    pub elapsed_s: f64,
+    /// Equation-error evaluations (passes over the samples).
+    pub evaluations: u64,
+    /// Input files with their sample counts.
+    pub inputs: Vec<InputFile>,
+    /// Warnings for the user.
+    pub warnings: Vec<String>,
+}
+
+/// Re-simulate `params` on each trace's own input (its iq, piecewise constant at the
+/// samples) from its first measured state, with RK4 at the trace's sample period, and return
+/// the RMS theta and omega errors over all traces.
+pub fn resimulation_rms(params: &Params, traces: &[&Trace]) -> (f64, f64) {
+    let (mut se_th, mut n_th, mut se_w, mut n_w) = (0.0, 0usize, 0.0, 0usize);
+    for tr in traces {
+        let n = tr.len();
+        if n < 2 {
+            continue;
+        }
+        let t0 = tr.t[0];
+        let input = Input::Csv {
+            file: "(trace iq)".into(),
+            t: tr.t.iter().map(|t| t - t0).collect(),
+            iq: tr.iq.clone(),
+        };
+        let dt = (tr.t[n - 1] - t0) / (n - 1) as f64;
+        let opts = SimOptions {
+            t_end: tr.t[n - 1] - t0,
+            dt,
+            method: Integrator::RK4,
+            theta0: tr.theta[0],
+            omega0: tr.omega.as_ref().map_or(0.0, |w| w[0]),
+            ..SimOptions::default()
+        };
+        let Ok(sim) = simulate(params, &input, &opts) else {
+            return (f64::INFINITY, f64::INFINITY);
+        };
+        let m = sim.trace.len().min(n);
+        let sim_w = sim.trace.omega.as_ref().expect("simulations carry omega");
+        for i in 0..m {
+            se_th += (tr.theta[i] - sim.trace.theta[i]).powi(2);
+            n_th += 1;
+            if let Some(w) = &tr.omega {
+                se_w += (w[i] - sim_w[i]).powi(2);
+                n_w += 1;
+            }
+        }
+    }
+    let rms = |s: f64, n: usize| {
+        if n > 0 {
+            (s / n as f64).sqrt()
+        } else {
+            f64::NAN
+        }
+    };
+    (rms(se_th, n_th), rms(se_w, n_w))
+}
+
+impl Report {
+    /// Assemble the report of `fit` on `traces` (for re-simulation).
+    pub fn new(
+        fit: &Fit,
+        traces: &[&Trace],
+        inputs: Vec<InputFile>,
+        seed: Option<u64>,
+        elapsed_s: f64,
+    ) -> Report {
+        let names: Vec<String> = fit.free.iter().map(|p| p.name().to_string()).collect();
+        let by_name = |v: &[f64]| -> BTreeMap<String, f64> {
+            names.iter().cloned().zip(v.iter().copied()).collect()
+        };
+        let correlation = names
+            .iter()
+            .enumerate()
+            .map(|(i, a)| (a.clone(), by_name(&fit.uncertainty.correlation[i])))
+            .collect();
+        let (theta, omega) = resimulation_rms(&fit.params, traces);
+        Report {
+            method: fit.method.to_string(),
+            parameters: fit.params.clone(),
+            estimate: by_name(&fit.estimate),
+            stderr: by_name(&fit.uncertainty.stderr),
+            correlation,
+            condition_number: fit.uncertainty.condition,
+            fitness: fit.fitness,
+            rms: Rms {
+                equation: fit.rms,
+                theta,
+                omega,
+            },
+            history: fit.history.clone(),
+            history_genes: fit.genes.iter().map(|p| p.name().to_string()).collect(),
+            seed,
+            elapsed_s,
+            evaluations: fit.evaluations,
+            inputs,
+            warnings: fit.warnings.clone(),
+        }
+    }
+
+    /// Pretty JSON. Non-finite numbers (an infinite condition number) become null.
+    pub fn to_json_pretty(&self) -> String {
+        serde_json::to_string_pretty(self).expect("reports serialise")
+    }
+}

@@ -1,0 +1,60 @@
+//! sc-core errors as Python exceptions.
+//!
+//! | sc-core error | Python exception |
+//! |---|---|
+//! | invalid parameters, input spec or option ([`ParamError`], [`InputError`], [`SimError::Option`]) | `ValueError` with sc-core's message, which names the field |
+//! | a file that cannot be read (parameter file, `csv:FILE` input) | `FileNotFoundError` / `PermissionError` / `OSError` |
+//! | a run that fails numerically (non-finite state, chattering friction, step underflow) | `slidercrank.SimulationError` (a `RuntimeError`) |
+//!
+//! Wrong Python types are rejected with `TypeError` by the argument conversions themselves.
+
+use std::io;
+
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyOSError, PyPermissionError, PyRuntimeError, PyValueError,
+};
+use pyo3::PyErr;
+use sc_core::{InputError, ParamError, SimError};
+
+pyo3::create_exception!(
+    slidercrank,
+    SimulationError,
+    PyRuntimeError,
+    "A simulation that could not be completed: the state became non-finite, friction events \
+     chattered, or the adaptive step size underflowed. Invalid arguments raise ValueError instead."
+);
+
+/// An OS error with sc-core's message (which names the file).
+fn os_error(kind: io::ErrorKind, message: String) -> PyErr {
+    match kind {
+        io::ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
+        io::ErrorKind::PermissionDenied => PyPermissionError::new_err(message),
+        _ => PyOSError::new_err(message),
+    }
+}
+
+/// Invalid parameters.
+pub fn param_error(e: ParamError) -> PyErr {
+    match &e {
+        ParamError::Io { source, .. } => os_error(source.kind(), e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// An invalid input profile.
+pub fn input_error(e: InputError) -> PyErr {
+    match &e {
+        InputError::Read { source, .. } => os_error(source.kind(), e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// A failed simulation.
+pub fn sim_error(e: SimError) -> PyErr {
+    match e {
+        SimError::Params(p) => param_error(p),
+        SimError::Option { .. } => PyValueError::new_err(e.to_string()),
+        // Numerical failures (and any kind sc-core adds later).
+        _ => SimulationError::new_err(e.to_string()),
+    }
+}

@@ -1,0 +1,30 @@
+//! Python bindings of sc: the compiled module `slidercrank._slidercrank`.
+//!
+//! The public Python API is the pure-Python package `slidercrank` (python/slidercrank), which
+//! re-exports what is defined here; `_slidercrank.pyi` beside it documents every function.
+//! The wrappers only convert: arguments to sc-core types ([`convert`]), sc-core errors to
+//! Python exceptions ([`errors`]), results to dicts of numpy arrays. All physics is sc-core's.
+//!
+//! Layout, so the API grows by one module per area:
+//! - [`simulate`]: `simulate`, `paper_params`;
+//! - later: identification and diagnosis, each in its own module, sharing [`convert`] and
+//!   [`errors`].
+
+use pyo3::prelude::*;
+
+mod convert;
+mod errors;
+mod simulate;
+
+/// Slider-crank servo toolkit (compiled core). Use the `slidercrank` package, not this module.
+#[pymodule]
+fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add(
+        "SimulationError",
+        m.py().get_type::<errors::SimulationError>(),
+    )?;
+    m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate::paper_params, m)?)?;
+    Ok(())
+}

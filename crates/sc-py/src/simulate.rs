@@ -1,0 +1,113 @@
+//! `simulate` and `paper_params`.
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use sc_core::dynamics::SliderFrictionReading;
+use sc_core::{Input, Method, Params, SimError, SimOptions, Simulation};
+
+use crate::convert::{params_from_py, to_py_json, trace_to_dict};
+use crate::errors::{input_error, sim_error};
+
+/// The integrator named by `method`.
+fn method_from_args(
+    method: &str,
+    rtol: f64,
+    atol: Option<f64>,
+    steps_per_sample: i64,
+) -> PyResult<Method> {
+    match method {
+        "rk4" => {
+            let steps_per_sample = u32::try_from(steps_per_sample).map_err(|_| {
+                sim_error(SimError::Option {
+                    option: "steps_per_sample",
+                    value: steps_per_sample as f64,
+                    reason: if steps_per_sample < 1 {
+                        "must be at least 1"
+                    } else {
+                        "must be at most 4294967295"
+                    },
+                })
+            })?;
+            Ok(Method::Rk4 { steps_per_sample })
+        }
+        "adaptive" => Ok(Method::Adaptive {
+            rtol,
+            atol: atol.unwrap_or(rtol * 1e-2),
+        }),
+        other => Err(PyValueError::new_err(format!(
+            "invalid simulation option `method` = {other:?}: must be \"rk4\" or \"adaptive\""
+        ))),
+    }
+}
+
+/// How `load.f_b` is read (`sc simulate --fb-reading`; the snake_case spelling is accepted too).
+fn fb_reading_from_arg(fb_reading: &str) -> PyResult<SliderFrictionReading> {
+    match fb_reading {
+        "coulomb" => Ok(SliderFrictionReading::Coulomb),
+        "constant-push" | "constant_push" => Ok(SliderFrictionReading::ConstantPush),
+        other => Err(PyValueError::new_err(format!(
+            "invalid simulation option `fb_reading` = {other:?}: must be \"coulomb\" or \
+             \"constant-push\""
+        ))),
+    }
+}
+
+/// Simulate the slider-crank (see `_slidercrank.pyi` for the documentation).
+#[pyfunction]
+#[pyo3(signature = (
+    params = None,
+    input = "const:0.4".to_string(),
+    t_end = 2.0,
+    dt = 0.001,
+    method = "rk4".to_string(),
+    rtol = 1e-10,
+    atol = None,
+    steps_per_sample = 1,
+    theta0 = 0.0,
+    omega0 = 0.0,
+    fb_reading = "coulomb".to_string(),
+),
+text_signature = "(params=None, input='const:0.4', t_end=2.0, dt=0.001, method='rk4', \
+    rtol=1e-10, atol=None, steps_per_sample=1, theta0=0.0, omega0=0.0, fb_reading='coulomb')"
+)]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    params: Option<&Bound<'py, PyAny>>,
+    input: String,
+    t_end: f64,
+    dt: f64,
+    method: String,
+    rtol: f64,
+    atol: Option<f64>,
+    steps_per_sample: i64,
+    theta0: f64,
+    omega0: f64,
+    fb_reading: String,
+) -> PyResult<Bound<'py, PyDict>> {
+    let params = params_from_py(params)?;
+    let opts = SimOptions {
+        t_end,
+        dt,
+        method: method_from_args(&method, rtol, atol, steps_per_sample)?,
+        theta0,
+        omega0,
+        friction: fb_reading_from_arg(&fb_reading)?,
+    };
+    // Parsing (a csv: input reads a file) and integrating run without the GIL.
+    // (PyErr is created lazily, so errors can be built while detached.)
+    let sim: Simulation = py.detach(move || {
+        let input = Input::parse(&input, opts.t_end).map_err(input_error)?;
+        sc_core::simulate(&params, &input, &opts).map_err(sim_error)
+    })?;
+    let out = trace_to_dict(py, &sim.trace)?;
+    out.set_item("stats", to_py_json(py, &sim.stats)?)?;
+    Ok(out)
+}
+
+/// The paper's parameters (Sec. 5.1) as a dict with the JSON keys.
+#[pyfunction]
+pub fn paper_params(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
+    to_py_json(py, &Params::paper())
+}

@@ -1,0 +1,33 @@
+"""slidercrank: model, simulate and identify servo-driven slider-crank mechanisms.
+
+The Python face of **sc**: the physics runs in Rust (the sc-core crate, compiled into
+``slidercrank._slidercrank``); this package re-exports it with numpy arrays in and out.
+
+>>> import slidercrank as sc
+>>> run = sc.simulate()                      # the paper's Sec. 5.2 run
+>>> round(float(run["theta"][-1]), 6)
+29.382504
+>>> p = sc.paper_params(); p["load"]["f_b"] = 0.0
+>>> run = sc.simulate(p, input="step:t0=0.5,a1=0.4", method="adaptive", rtol=1e-9)
+"""
+
+from slidercrank._slidercrank import SimulationError, __version__, paper_params, simulate
+from slidercrank._types import (
+    FloatArray,
+    ParamsDict,
+    ParamsLike,
+    SimulationResult,
+    SimulationStats,
+)
+
+__all__ = [
+    "FloatArray",
+    "ParamsDict",
+    "ParamsLike",
+    "SimulationError",
+    "SimulationResult",
+    "SimulationStats",
+    "__version__",
+    "paper_params",
+    "simulate",
+]
