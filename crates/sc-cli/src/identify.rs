@@ -6,12 +6,12 @@ use std::time::Instant;
 
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
-use sc_core::derivative::{complete_derivatives, DerivativeReport, WindowChoice};
+use sc_core::identify::job::{self, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::rga::{Generation, RgaOptions};
 use sc_core::identify::rls::RlsOptions;
 use sc_core::identify::varpro::VarproOptions;
-use sc_core::identify::{identify, EquationData, Fit, FreeSet, IdentifyError, Method, Param};
+use sc_core::identify::{EquationData, Fit, FreeSet, IdentifyError, Method, Param};
 use sc_core::trace::ReadOptions;
 use sc_core::{Params, Trace};
 
@@ -183,6 +183,17 @@ pub struct Args {
     /// No progress bar on standard error
     #[arg(long)]
     no_progress: bool,
+
+    /// Refine by output error: Levenberg-Marquardt on simulated versus measured theta and
+    /// omega (RK4 at the trace's sample period), starting from the equation-error estimate.
+    /// Robust where differentiated noise biases the equation error; slower.
+    #[arg(long)]
+    refine: bool,
+
+    /// Ignore slider measurements (x_b, v_b columns). By default they are used when present:
+    /// they pin the geometry r, l that crank data alone trades against the masses.
+    #[arg(long)]
+    no_slider: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -374,38 +385,10 @@ struct Loaded {
 fn load(path: &std::path::Path, opts: &ReadOptions) -> Result<Loaded> {
     let name = path.display().to_string();
     let (trace, mut notes) = Trace::read_csv_file(path, opts)?;
-    let trace = if trace.omega.is_none() || trace.alpha.is_none() {
-        let (completed, report) = complete_derivatives(&trace, WindowChoice::Auto)
-            .map_err(|e| context(format!("{name}: cannot estimate omega and alpha"), e))?;
-        notes.push(derivative_note(&report));
-        notes.extend(report.notes.iter().map(|n| format!("derivatives: {n}")));
-        completed
-    } else {
-        trace
-    };
+    let (trace, more) = job::prepare(trace)
+        .map_err(|e| context(format!("{name}: cannot estimate omega and alpha"), e))?;
+    notes.extend(more);
     Ok(Loaded { name, trace, notes })
-}
-
-/// The note saying how the derivatives were estimated.
-fn derivative_note(r: &DerivativeReport) -> String {
-    let unit = if r.source.contains("measured omega") {
-        "rad/s"
-    } else {
-        "rad"
-    };
-    let plural = if r.trimmed == 1 { "" } else { "s" };
-    format!(
-        "derivatives estimated ({}) with a Savitzky-Golay differentiator of order {} over {} \
-         samples (half-window {}, dt = {} ms), signal noise {:.1e} {unit}; {} sample{plural} \
-         trimmed at each end",
-        r.source,
-        r.order,
-        2 * r.half_window + 1,
-        r.half_window,
-        (r.dt * 1e9).round() / 1e6,
-        r.noise_rms,
-        r.trimmed,
-    )
 }
 
 /// Run `sc identify`.
@@ -443,15 +426,20 @@ pub fn run(args: &Args) -> Result<()> {
         }
         true
     };
+    let traces: Vec<&Trace> = loaded.iter().map(|l| &l.trace).collect();
+    let stages = Stages {
+        refine: args.refine,
+        slider: !args.no_slider,
+    };
     let start = Instant::now();
-    let fit = identify(&data, &free, &method, observe);
+    let outcome = job::run(&data, &traces, &free, &method, stages, observe);
     let elapsed_s = start.elapsed().as_secs_f64();
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }
-    let fit = fit.map_err(option_error)?;
+    let outcome = outcome.map_err(option_error)?;
+    let fit = &outcome.fit;
 
-    let traces: Vec<&Trace> = loaded.iter().map(|l| &l.trace).collect();
     let inputs: Vec<InputFile> = loaded
         .iter()
         .map(|l| InputFile {
@@ -460,10 +448,10 @@ pub fn run(args: &Args) -> Result<()> {
             notes: l.notes.clone(),
         })
         .collect();
-    let report = Report::new(&fit, &traces, inputs, seed, elapsed_s);
+    let report = Report::of_outcome(&outcome, &traces, inputs, seed, elapsed_s);
     let name = sink.name();
     sink.write(|w| writeln!(w, "{}", report.to_json_pretty()))?;
-    eprint!("{}", summary(&fit, &report, seed, &name));
+    eprint!("{}", summary(fit, &report, seed, &name));
     Ok(())
 }
 
@@ -527,6 +515,29 @@ fn summary(fit: &Fit, report: &Report, seed: Option<u64>, out: &str) -> String {
         rms.equation, rms.theta, rms.omega
     );
     s += &format!("condition number: {:.1e}\n", report.condition_number);
+    if let Some(g) = &report.slider {
+        let changes: Vec<String> = fit
+            .free
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let after = fit.uncertainty.stderr.get(i).copied().unwrap_or(f64::NAN);
+                let before = g.stderr_without.get(i).copied().unwrap_or(f64::NAN);
+                format!("{} {before:.1e} -> {after:.1e} {}", p.name(), unit(*p))
+            })
+            .collect();
+        s += &format!(
+            "slider data used ({} samples of x_b, v_b): stderr {}\n",
+            g.samples,
+            changes.join(", ")
+        );
+    }
+    if let Some(r) = &report.refine {
+        s += &format!(
+            "output-error refinement: weighted cost {:.3e} -> {:.3e}\n",
+            r.cost_before, r.cost_after
+        );
+    }
     for w in &report.warnings {
         s += &format!("warning: {w}\n");
     }

@@ -488,3 +488,25 @@ fn help_explains_the_methods_and_the_result() {
     let top = sc(&["--help"]);
     assert!(String::from_utf8(top.stdout).unwrap().contains("identify"));
 }
+
+#[test]
+fn refine_and_slider_stages_are_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = theta_only_trace(dir.path(), "theta_only.csv");
+    let (result, err) = identify(&["--refine", path_str(&trace)]);
+    assert_eq!(result["method"], "rga+refine");
+    let r = &result["refine"];
+    assert!(r["cost_after"].as_f64().unwrap() <= r["cost_before"].as_f64().unwrap());
+    assert!(err.contains("output-error refinement"), "{err}");
+    assert!(worst_rel_error(&result, &ALL5) < 1e-4);
+    // The shipped trace has x_b and v_b: used by default, ignored with --no-slider.
+    let (with, err) = identify(&[PAPER_TRACE]);
+    assert!(
+        with["slider"]["samples"].as_u64().unwrap() > 0,
+        "{}",
+        with["slider"]
+    );
+    assert!(err.contains("slider data used"), "{err}");
+    let (without, _) = identify(&["--no-slider", PAPER_TRACE]);
+    assert!(without.get("slider").is_none());
+}

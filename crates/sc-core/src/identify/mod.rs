@@ -8,6 +8,7 @@
 
 pub mod data;
 pub mod fit;
+pub mod job;
 pub mod lsq;
 pub mod polish;
 pub mod refine;
@@ -15,6 +16,7 @@ pub mod report;
 pub mod rga;
 pub mod rls;
 pub mod rng;
+pub mod slider;
 pub mod uncertainty;
 pub mod varpro;
 

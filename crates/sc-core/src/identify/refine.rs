@@ -9,12 +9,13 @@
 //! 70 s^2), floored at 1e-9 of the channel's range: weighted least squares is then maximum
 //! likelihood under white Gaussian noise.
 
+use rayon::prelude::*;
+
 use super::fit::Fit;
 use super::polish::{levenberg_marquardt, LmOptions};
 use super::uncertainty::{at_optimum, Uncertainty};
 use super::{values_of, with_values, EquationData, FreeSet, IdentifyError, Param, Values};
 use crate::input::Input;
-use crate::integrate::Method as Integrator;
 use crate::params::Params;
 use crate::simulate::{simulate, SimOptions};
 use crate::trace::Trace;
@@ -37,6 +38,19 @@ struct Channel<'a> {
     opts: SimOptions,
     w_theta: f64,
     w_omega: f64,
+    w_x: f64,
+    w_v: f64,
+}
+
+impl Channel<'_> {
+    /// Residuals this channel contributes: theta, and omega, x_b, v_b where measured.
+    fn count(&self) -> usize {
+        let t = self.trace;
+        t.len()
+            * (1 + usize::from(t.omega.is_some())
+                + usize::from(t.x_b.is_some())
+                + usize::from(t.v_b.is_some()))
+    }
 }
 
 fn channel(trace: &Trace) -> Channel<'_> {
@@ -50,10 +64,11 @@ fn channel(trace: &Trace) -> Channel<'_> {
         1e-9 * (hi - lo).max(1e-12)
     };
     let w_theta = 1.0 / noise_level(&trace.theta).max(floor(&trace.theta));
-    let w_omega = trace
-        .omega
-        .as_ref()
-        .map_or(0.0, |w| 1.0 / noise_level(w).max(floor(w)));
+    let weight = |c: &Option<Vec<f64>>| {
+        c.as_ref()
+            .map_or(0.0, |w| 1.0 / noise_level(w).max(floor(w)))
+    };
+    let (w_omega, w_x, w_v) = (weight(&trace.omega), weight(&trace.x_b), weight(&trace.v_b));
     Channel {
         trace,
         input: Input::Csv {
@@ -64,13 +79,15 @@ fn channel(trace: &Trace) -> Channel<'_> {
         opts: SimOptions {
             t_end: span,
             dt: span / (n - 1) as f64,
-            method: Integrator::RK4,
+            method: super::report::resim_method(span / (n - 1) as f64),
             theta0: trace.theta[0],
             omega0: trace.omega.as_ref().map_or(0.0, |w| w[0]),
             ..SimOptions::default()
         },
         w_theta,
         w_omega,
+        w_x,
+        w_v,
     }
 }
 
@@ -84,14 +101,22 @@ fn output_errors(params: &Params, channels: &[Channel], out: &mut [f64]) -> bool
         };
         let n = ch.trace.len().min(sim.trace.len());
         let sw = sim.trace.omega.as_ref().expect("simulations carry omega");
+        let sx = sim.trace.x_b.as_ref().expect("simulations carry x_b");
+        let sv = sim.trace.v_b.as_ref().expect("simulations carry v_b");
         for i in 0..ch.trace.len() {
             // A simulation one sample short (rounding of t_end/dt) repeats its last sample.
             let j = i.min(n - 1);
             out[k] = ch.w_theta * (sim.trace.theta[j] - ch.trace.theta[i]);
             k += 1;
-            if let Some(w) = &ch.trace.omega {
-                out[k] = ch.w_omega * (sw[j] - w[i]);
-                k += 1;
+            for (meas, sim, w) in [
+                (&ch.trace.omega, sw, ch.w_omega),
+                (&ch.trace.x_b, sx, ch.w_x),
+                (&ch.trace.v_b, sv, ch.w_v),
+            ] {
+                if let Some(m) = meas {
+                    out[k] = w * (sim[j] - m[i]);
+                    k += 1;
+                }
             }
         }
     }
@@ -109,13 +134,23 @@ pub struct Refined {
     pub cost_after: f64,
 }
 
+/// How many of the lowest-cost starts are polished.
+pub const POLISHED_STARTS: usize = 3;
+
 /// Refine `fit` on `traces` by output error over the free parameters of `free`.
 /// `data` (the equation-error samples) updates the equation-error figures of the result.
+///
+/// The output error has local minima where the equation error is biased (coarse sampling,
+/// differentiated noise: the crank's "equivalent parameters"), so the refinement is
+/// multi-start: the output-error cost is evaluated at the equation-error estimate and at
+/// every value set in `extra_starts` (e.g. the best cells of a separable least-squares grid),
+/// and the [`POLISHED_STARTS`] cheapest are polished; the lowest final cost wins.
 pub fn refine(
     fit: &Fit,
     data: &EquationData,
     traces: &[&Trace],
     free: &FreeSet,
+    extra_starts: &[Values],
 ) -> Result<Refined, IdentifyError> {
     let channels: Vec<Channel> = traces
         .iter()
@@ -127,10 +162,7 @@ pub fn refine(
             "refinement needs traces of at least 6 samples".into(),
         ));
     }
-    let n_res: usize = channels
-        .iter()
-        .map(|c| c.trace.len() * if c.trace.omega.is_some() { 2 } else { 1 })
-        .sum();
+    let n_res: usize = channels.iter().map(Channel::count).sum();
     let base: Values = values_of(&fit.params);
     let params: &[Param] = &free.free;
     let keep_damping = fit.params.effects.crank_viscous_damping.is_some();
@@ -163,19 +195,43 @@ pub fn refine(
             }
         })
         .collect();
-    let mut r0 = vec![0.0; n_res];
-    let cost_before = if f(&x0, &mut r0) {
-        r0.iter().map(|v| v * v).sum()
-    } else {
-        f64::INFINITY
+    let cost = |x: &[f64]| {
+        let mut r = vec![0.0; n_res];
+        if f(x, &mut r) {
+            r.iter().map(|v| v * v).sum::<f64>()
+        } else {
+            f64::INFINITY
+        }
     };
+    let cost_before = cost(&x0);
+    let mut starts: Vec<Vec<f64>> = vec![x0];
+    starts.extend(
+        extra_starts
+            .iter()
+            .map(|v| params.iter().map(|p| v[p.index()]).collect::<Vec<f64>>()),
+    );
+    let costs: Vec<f64> = starts.par_iter().map(|x| cost(x)).collect();
+    let mut order: Vec<usize> = (0..starts.len()).collect();
+    order.sort_by(|a, b| costs[*a].total_cmp(&costs[*b]).then(a.cmp(b)));
     let opts = LmOptions {
         max_iter: 50,
         ftol: 1e-12,
         xtol: 1e-10,
         fd_step: 1e-6,
     };
-    let res = levenberg_marquardt(f, &x0, &lower, &upper, n_res, &opts).ok_or_else(|| {
+    let mut best: Option<super::polish::LmResult> = None;
+    for &i in order
+        .iter()
+        .filter(|i| costs[**i].is_finite())
+        .take(POLISHED_STARTS)
+    {
+        if let Some(res) = levenberg_marquardt(f, &starts[i], &lower, &upper, n_res, &opts) {
+            if best.as_ref().is_none_or(|b| res.cost < b.cost) {
+                best = Some(res);
+            }
+        }
+    }
+    let res = best.ok_or_else(|| {
         IdentifyError::Unsupported(
             "the equation-error estimate cannot be simulated on these traces".into(),
         )

@@ -8,6 +8,8 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::fit::{Fit, History};
+use super::job::{Outcome, RefineSummary};
+use super::slider::SliderGain;
 use crate::input::Input;
 use crate::integrate::Method as Integrator;
 use crate::params::Params;
@@ -69,6 +71,12 @@ pub struct Report {
     pub inputs: Vec<InputFile>,
     /// Warnings for the user.
     pub warnings: Vec<String>,
+    /// Output-error refinement figures (present with `--refine`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refine: Option<RefineSummary>,
+    /// What the slider measurements x_b, v_b added (present when they were used).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slider: Option<SliderGain>,
 }
 
 /// Re-simulate `params` on each trace's own input (its iq, piecewise constant at the
@@ -91,7 +99,7 @@ pub fn resimulation_rms(params: &Params, traces: &[&Trace]) -> (f64, f64) {
         let opts = SimOptions {
             t_end: tr.t[n - 1] - t0,
             dt,
-            method: Integrator::RK4,
+            method: resim_method(dt),
             theta0: tr.theta[0],
             omega0: tr.omega.as_ref().map_or(0.0, |w| w[0]),
             ..SimOptions::default()
@@ -118,6 +126,15 @@ pub fn resimulation_rms(params: &Params, traces: &[&Trace]) -> (f64, f64) {
         }
     };
     (rms(se_th, n_th), rms(se_w, n_w))
+}
+
+/// RK4 for re-simulating a trace sampled every `dt` s: steps of at most 1 ms (the crank's
+/// mechanical time constant M/Bm is about 20 ms, so RK4 at the paper's 20 ms sampling would be
+/// at its stability limit).
+pub fn resim_method(dt: f64) -> Integrator {
+    Integrator::Rk4 {
+        steps_per_sample: (dt / 1e-3).ceil().clamp(1.0, 1000.0) as u32,
+    }
 }
 
 impl Report {
@@ -159,7 +176,23 @@ impl Report {
             evaluations: fit.evaluations,
             inputs,
             warnings: fit.warnings.clone(),
+            refine: None,
+            slider: None,
         }
+    }
+
+    /// The report of a whole job: the final fit plus what refinement and slider data added.
+    pub fn of_outcome(
+        outcome: &Outcome,
+        traces: &[&Trace],
+        inputs: Vec<InputFile>,
+        seed: Option<u64>,
+        elapsed_s: f64,
+    ) -> Report {
+        let mut r = Report::new(&outcome.fit, traces, inputs, seed, elapsed_s);
+        r.refine = outcome.refine;
+        r.slider = outcome.slider.clone();
+        r
     }
 
     /// Pretty JSON. Non-finite numbers (an infinite condition number) become null.

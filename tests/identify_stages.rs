@@ -1,0 +1,142 @@
+//! The stages after the equation-error fit: output-error refinement and slider measurements,
+//! on noisy traces at 1 ms where the derivatives must be estimated. Each test measures the
+//! parameter errors with and without the stage, and requires the stage to help.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sc_core::identify::job::{self, Stages};
+use sc_core::identify::{values_of, EquationData, Fit, FreeSet, Method};
+use sc_core::integrate::Method as Integrator;
+use sc_core::{simulate, Input, Params, SimOptions, Trace};
+
+fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    let (u1, u2): (f64, f64) = (rng.random(), rng.random());
+    (-2.0 * (1.0 - u1).ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// The Sec. 5.2 run at 1 ms with encoder-like noise on theta (4096 counts/rev, uniform
+/// quantisation level), omega and alpha not measured; optional slider channels with noise.
+fn noisy_trace(slider: bool, seed: u64) -> Trace {
+    let opts = SimOptions {
+        method: Integrator::adaptive(1e-12),
+        ..SimOptions::default()
+    };
+    let clean = simulate(
+        &Params::paper(),
+        &Input::parse("const:0.4", 2.0).unwrap(),
+        &opts,
+    )
+    .unwrap()
+    .trace;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let s_th = 2.0 * std::f64::consts::PI / 4096.0 / 12f64.sqrt();
+    let mut noisy =
+        |v: &[f64], s: f64| -> Vec<f64> { v.iter().map(|x| x + s * gauss(&mut rng)).collect() };
+    let theta = noisy(&clean.theta, s_th);
+    let x_b = noisy(clean.x_b.as_ref().unwrap(), 1e-5);
+    let v_b = noisy(clean.v_b.as_ref().unwrap(), 1e-3);
+    let mut tr = Trace {
+        t: clean.t.clone(),
+        theta,
+        omega: None,
+        alpha: None,
+        iq: clean.iq.clone(),
+        x_b: None,
+        v_b: None,
+    };
+    // Derivatives first (from theta), then attach the slider channels on the trimmed samples.
+    let (mut done, _) = job::prepare(tr.clone()).unwrap();
+    if slider {
+        let offset = (tr.len() - done.len()) / 2;
+        let n = done.len();
+        let cut = |v: Vec<f64>| v[offset..offset + n].to_vec();
+        done.x_b = Some(cut(x_b));
+        done.v_b = Some(cut(v_b));
+    }
+    tr = done;
+    tr
+}
+
+fn worst(fit: &Fit) -> f64 {
+    let t = values_of(&Params::paper());
+    fit.free
+        .iter()
+        .zip(&fit.estimate)
+        .map(|(p, e)| (e - t[p.index()]).abs() / t[p.index()])
+        .fold(0.0, f64::max)
+}
+
+fn run(tr: &Trace, stages: Stages) -> Fit {
+    let data = EquationData::new(&[("noisy", tr)], &Params::paper()).unwrap();
+    job::run(
+        &data,
+        &[tr],
+        &FreeSet::paper(false),
+        &Method::default_rga(0),
+        stages,
+        |_| true,
+    )
+    .unwrap()
+    .fit
+}
+
+#[test]
+fn output_error_refinement_reduces_the_bias_of_differentiated_noise() {
+    let tr = noisy_trace(false, 1);
+    let eq = run(
+        &tr,
+        Stages {
+            refine: false,
+            slider: false,
+        },
+    );
+    let re = run(
+        &tr,
+        Stages {
+            refine: true,
+            slider: false,
+        },
+    );
+    let (e0, e1) = (worst(&eq), worst(&re));
+    println!(
+        "worst relative error: equation error {e0:.2e}, refined {e1:.2e} ({})",
+        re.method
+    );
+    assert_eq!(re.method, "rga+refine");
+    assert!(e1 < e0, "refinement must help: {e1:e} vs {e0:e}");
+}
+
+#[test]
+fn slider_measurements_pin_the_geometry() {
+    let tr = noisy_trace(true, 2);
+    let without = run(
+        &tr,
+        Stages {
+            refine: false,
+            slider: false,
+        },
+    );
+    let with = run(
+        &tr,
+        Stages {
+            refine: false,
+            slider: true,
+        },
+    );
+    let se = |f: &Fit, k: usize| f.uncertainty.stderr[k];
+    println!(
+        "stderr of r: {:.1e} -> {:.1e} m, of l: {:.1e} -> {:.1e} m; worst error {:.2e} -> {:.2e}; condition {:.1e} -> {:.1e}",
+        se(&without, 3), se(&with, 3), se(&without, 4), se(&with, 4), worst(&without), worst(&with),
+        without.uncertainty.condition, with.uncertainty.condition
+    );
+    assert!(se(&with, 3) < 0.5 * se(&without, 3) && se(&with, 4) < 0.5 * se(&without, 4));
+    let t = values_of(&Params::paper());
+    for k in [3, 4] {
+        let err = (with.estimate[k] - t[k]).abs();
+        assert!(
+            err < 4.0 * se(&with, k),
+            "parameter {k}: error {err:e}, stderr {:e}",
+            se(&with, k)
+        );
+    }
+}
