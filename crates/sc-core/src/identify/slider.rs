@@ -173,12 +173,20 @@ pub fn with_slider(
     };
     joint.uncertainty = unc;
     joint.warnings.retain(|w| !w.starts_with("ill-conditioned"));
+    // With the geometry pinned (relative standard errors of r and l below 1e-3) the crank's
+    // mass-geometry trade-off is resolved, whatever the scaled condition number of the
+    // stacked problem says.
+    let pinned = params.iter().enumerate().all(|(i, p)| {
+        p.is_linear() || joint.uncertainty.stderr[i] < 1e-3 * joint.estimate[i].abs()
+    });
     let names: Vec<&str> = params.iter().map(|p| p.name()).collect();
-    if let Some(w) = joint
-        .uncertainty
-        .warning(&names, super::fit::CONDITION_WARNING)
-    {
-        joint.warnings.push(format!("with the slider data: {w}"));
+    if !pinned {
+        if let Some(w) = joint
+            .uncertainty
+            .warning(&names, super::fit::CONDITION_WARNING)
+        {
+            joint.warnings.push(format!("with the slider data: {w}"));
+        }
     }
     Ok((joint, gain))
 }
