@@ -6,6 +6,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::{with_values, FreeSet, IdentifyError, Param, Values};
 use crate::dynamics::{MassTerms, Model, SliderFrictionReading};
+use crate::kinematics::Geometry;
 use crate::params::Params;
 use crate::regressor::{Column, Regressor};
 use crate::trace::Trace;
@@ -159,24 +160,29 @@ impl EquationData {
         let (m1, m2, m3, c_d) = (v[0], v[1], v[2], v[5]);
         let (g, f_b, f_e) = (p.g, p.load.f_b, p.load.f_e);
         let n = self.len();
-        let (sin, cos, w, w2, a) = (
-            &self.sin[..n],
-            &self.cos[..n],
-            &self.omega[..n],
-            &self.omega2[..n],
-            &self.alpha[..n],
-        );
-        let (y0, sgn) = (&self.y0[..n], &self.sgn[..n]);
-        let mut sum = 0.0;
-        for i in 0..n {
-            let kin = geo.at_sin_cos(sin[i], cos[i]);
-            let t = MassTerms::new(&kin, &geo, g);
-            let x = |k: usize| t.inertia[k] * a[i] + t.half_slope[k] * w2[i] + t.gravity[k];
-            let e = m1 * x(0) + m2 * x(1) + m3 * x(2) + c_d * w[i] - y0[i] - f_e * kin.dx_b
-                + f_b * kin.dx_b.abs() * sgn[i];
-            sum += e * e;
+        // Two passes: the residuals (a branch-free map over the samples, which vectorises),
+        // then their squares summed in LANES fixed partial sums (a fixed order: the same
+        // result on every machine and thread count).
+        let mut e = vec![0.0; n];
+        let k = PlainKernel {
+            geo,
+            g,
+            m: [m1, m2, m3],
+            c_d,
+            f_b,
+            f_e,
+        };
+        k.residuals(self, &mut e);
+        const LANES: usize = 4;
+        let mut acc = [0.0f64; LANES];
+        let chunks = e.chunks_exact(LANES);
+        let tail: f64 = chunks.remainder().iter().map(|v| v * v).sum();
+        for c in chunks {
+            for j in 0..LANES {
+                acc[j] += c[j] * c[j];
+            }
         }
-        sum
+        acc.iter().sum::<f64>() + tail
     }
 
     /// [`EquationData::sse`] through the general residual of [`Model::residual`] (every effect).
@@ -205,6 +211,17 @@ impl EquationData {
     /// terms of y); None where the geometry is invalid.
     pub fn normal_equations(&self, v: &Values, columns: &[Column]) -> Option<Normal> {
         let model = self.model(v)?;
+        let fast = self.plain
+            && model.friction_reading() == SliderFrictionReading::Coulomb
+            && columns.iter().all(|c| {
+                matches!(
+                    c,
+                    Column::M1 | Column::M2 | Column::M3 | Column::CrankViscousDamping
+                )
+            });
+        if fast {
+            return Some(self.normal_equations_plain(&model, v, columns));
+        }
         let reg = Regressor::new(&model, columns);
         let n = columns.len();
         let mut gram = DMatrix::zeros(n, n);
@@ -235,6 +252,59 @@ impl EquationData {
             }
         }
         Some(Normal { gram, xty, yty })
+    }
+
+    /// [`EquationData::normal_equations`] for a plain template and mass/C_d columns: the columns
+    /// and the residual from the vectorised kernel, then `y = X p - E` (the regressor identity
+    /// X p - y = E of [`crate::regressor`]), accumulated in sample order.
+    fn normal_equations_plain(&self, model: &Model, v: &Values, columns: &[Column]) -> Normal {
+        let p = model.params();
+        let n = self.len();
+        let kernel = PlainKernel {
+            geo: *model.geometry(),
+            g: p.g,
+            m: [v[0], v[1], v[2]],
+            c_d: v[5],
+            f_b: p.load.f_b,
+            f_e: p.load.f_e,
+        };
+        let mut e = vec![0.0; n];
+        let mut x = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        kernel.columns(self, &mut e, &mut x);
+        let col: Vec<(&[f64], f64)> = columns
+            .iter()
+            .map(|c| match c {
+                Column::M1 => (&x[0][..], v[0]),
+                Column::M2 => (&x[1][..], v[1]),
+                Column::M3 => (&x[2][..], v[2]),
+                _ => (&self.omega[..], v[5]),
+            })
+            .collect();
+        let k = columns.len();
+        let mut gram = DMatrix::zeros(k, k);
+        let mut xty = DVector::zeros(k);
+        let mut yty = 0.0;
+        let mut row = [0.0f64; 4];
+        for i in 0..n {
+            let mut y = -e[i];
+            for (j, (c, val)) in col.iter().enumerate() {
+                row[j] = c[i];
+                y += c[i] * val;
+            }
+            for a in 0..k {
+                xty[a] += row[a] * y;
+                for b in a..k {
+                    gram[(a, b)] += row[a] * row[b];
+                }
+            }
+            yty += y * y;
+        }
+        for a in 0..k {
+            for b in 0..a {
+                gram[(a, b)] = gram[(b, a)];
+            }
+        }
+        Normal { gram, xty, yty }
     }
 
     /// Regressor rows (y_i, x_i) of `columns` at the geometry in `v`, in sample order (for RLS).
@@ -274,6 +344,109 @@ impl EquationData {
     }
 }
 
+/// The fast equation error of a template whose only effect is crank_viscous_damping (see
+/// [`EquationData::sse`]).
+struct PlainKernel {
+    geo: Geometry,
+    g: f64,
+    m: [f64; 3],
+    c_d: f64,
+    f_b: f64,
+    f_e: f64,
+}
+
+impl PlainKernel {
+    /// Residuals of every sample into `e`, with the widest vectors the CPU offers. Every
+    /// operation is an exactly rounded IEEE one (no fused multiply-add), so the AVX2 and the
+    /// baseline paths give bit-identical results.
+    fn residuals(&self, d: &EquationData, e: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { self.residuals_avx2(d, e) };
+                return;
+            }
+        }
+        self.residuals_body(d, e);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn residuals_avx2(&self, d: &EquationData, e: &mut [f64]) {
+        self.residuals_body(d, e);
+    }
+
+    /// Residuals into `e` and the mass columns x_1, x_2, x_3 into `x` (as [`residuals`]).
+    ///
+    /// [`residuals`]: PlainKernel::residuals
+    fn columns(&self, d: &EquationData, e: &mut [f64], x: &mut [Vec<f64>; 3]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { self.columns_avx2(d, e, x) };
+                return;
+            }
+        }
+        self.columns_body(d, e, x);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn columns_avx2(&self, d: &EquationData, e: &mut [f64], x: &mut [Vec<f64>; 3]) {
+        self.columns_body(d, e, x);
+    }
+
+    #[inline(always)]
+    fn columns_body(&self, d: &EquationData, e: &mut [f64], x: &mut [Vec<f64>; 3]) {
+        let n = e.len();
+        let (sin, cos, w, w2, a) = (
+            &d.sin[..n],
+            &d.cos[..n],
+            &d.omega[..n],
+            &d.omega2[..n],
+            &d.alpha[..n],
+        );
+        let (y0, sgn) = (&d.y0[..n], &d.sgn[..n]);
+        let [m1, m2, m3] = self.m;
+        let [x1, x2, x3] = x;
+        let (x1, x2, x3) = (&mut x1[..n], &mut x2[..n], &mut x3[..n]);
+        for i in 0..n {
+            let kin = self.geo.at_sin_cos(sin[i], cos[i]);
+            let t = MassTerms::new(&kin, &self.geo, self.g);
+            let col = |k: usize| t.inertia[k] * a[i] + t.half_slope[k] * w2[i] + t.gravity[k];
+            let (c1, c2, c3) = (col(0), col(1), col(2));
+            x1[i] = c1;
+            x2[i] = c2;
+            x3[i] = c3;
+            e[i] = m1 * c1 + m2 * c2 + m3 * c3 + self.c_d * w[i] - y0[i] - self.f_e * kin.dx_b
+                + self.f_b * kin.dx_b.abs() * sgn[i];
+        }
+    }
+
+    #[inline(always)]
+    fn residuals_body(&self, d: &EquationData, e: &mut [f64]) {
+        let n = e.len();
+        let (sin, cos, w, w2, a) = (
+            &d.sin[..n],
+            &d.cos[..n],
+            &d.omega[..n],
+            &d.omega2[..n],
+            &d.alpha[..n],
+        );
+        let (y0, sgn) = (&d.y0[..n], &d.sgn[..n]);
+        let [m1, m2, m3] = self.m;
+        for (i, ei) in e.iter_mut().enumerate() {
+            let kin = self.geo.at_sin_cos(sin[i], cos[i]);
+            let t = MassTerms::new(&kin, &self.geo, self.g);
+            let x = |k: usize| t.inertia[k] * a[i] + t.half_slope[k] * w2[i] + t.gravity[k];
+            *ei = m1 * x(0) + m2 * x(1) + m3 * x(2) + self.c_d * w[i] - y0[i] - self.f_e * kin.dx_b
+                + self.f_b * kin.dx_b.abs() * sgn[i];
+        }
+    }
+}
+
 /// Columns of the free linear parameters.
 pub fn linear_columns(free: &[Param]) -> Vec<Column> {
     free.iter().filter_map(|p| p.column()).collect()
@@ -286,6 +459,43 @@ mod tests {
     use crate::{simulate, Input, SimOptions};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// The fast normal equations equal the general ones (through `Regressor::row`).
+    #[test]
+    fn fast_normal_equations_equal_the_general_ones() {
+        let tr = simulate(
+            &Params::paper(),
+            &Input::parse("sine:amp=0.8,freq=1.5", 1.0).unwrap(),
+            &SimOptions {
+                t_end: 1.0,
+                ..SimOptions::default()
+            },
+        )
+        .unwrap()
+        .trace;
+        let mut template = Params::paper();
+        template.load.f_e = 0.3;
+        let fast = EquationData::new(&[("t", &tr)], &template).unwrap();
+        let mut slow = fast.clone();
+        slow.plain = false;
+        let cols = [Column::M1, Column::M3, Column::CrankViscousDamping];
+        let mut v = values_of(&template);
+        v[3] = 0.041;
+        v[4] = 0.25;
+        v[5] = 2e-4;
+        let (a, b) = (
+            fast.normal_equations(&v, &cols).unwrap(),
+            slow.normal_equations(&v, &cols).unwrap(),
+        );
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-11 * (x.abs() + y.abs()) + 1e-300;
+        assert!(close(a.yty, b.yty), "{} vs {}", a.yty, b.yty);
+        for i in 0..3 {
+            assert!(close(a.xty[i], b.xty[i]));
+            for j in 0..3 {
+                assert!(close(a.gram[(i, j)], b.gram[(i, j)]));
+            }
+        }
+    }
 
     /// The fast sum of squares equals the general one for random parameters on a reversing
     /// trace (both friction signs).
