@@ -8,9 +8,8 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use sc_core::identify::job::{self, Stages};
 use sc_core::identify::report::{InputFile, Report};
-use sc_core::identify::rga::{Generation, RgaOptions};
-use sc_core::identify::rls::RlsOptions;
-use sc_core::identify::varpro::VarproOptions;
+use sc_core::identify::rga::Generation;
+use sc_core::identify::settings::{self, MethodName, MethodSettings};
 use sc_core::identify::{EquationData, Fit, FreeSet, IdentifyError, Method, Param};
 use sc_core::trace::ReadOptions;
 use sc_core::{Params, Trace};
@@ -208,9 +207,6 @@ enum MethodArg {
     Varpro,
 }
 
-/// Largest --grid: the grid has up to grid^2 points, each a least-squares solve.
-const MAX_GRID: usize = 1000;
-
 impl Args {
     fn method_arg(&self) -> MethodArg {
         match (self.rga, self.rls, self.method) {
@@ -222,94 +218,42 @@ impl Args {
 
     /// The method with its options; warns about options that do not apply.
     fn method(&self) -> Result<Method> {
-        let arg = self.method_arg();
-        let name = arg
-            .to_possible_value()
-            .map_or_else(String::new, |v| v.get_name().to_string());
-        let warn = |option: &str, methods: &str| {
-            eprintln!("warning: {option} applies only to --method {methods}, not {name}; ignored");
+        let name = match self.method_arg() {
+            MethodArg::Rga => MethodName::Rga,
+            MethodArg::RgaPaper => MethodName::RgaPaper,
+            MethodArg::Rls => MethodName::Rls,
+            MethodArg::Varpro => MethodName::Varpro,
         };
-        let is_ga = matches!(arg, MethodArg::Rga | MethodArg::RgaPaper);
-        if !is_ga {
-            let ga_options = [
-                ("--seed", self.seed.is_some()),
-                ("--pop", self.pop.is_some()),
-                ("--gens", self.gens.is_some()),
-                ("--crossover", self.crossover.is_some()),
-                ("--mutation", self.mutation.is_some()),
-                ("--d", self.d.is_some()),
-            ];
-            for (option, _) in ga_options.iter().filter(|(_, given)| *given) {
-                warn(option, "rga or rga-paper");
-            }
-        }
-        if arg != MethodArg::Varpro && self.grid.is_some() {
-            warn("--grid", "varpro");
-        }
-        if arg != MethodArg::Rls {
-            for (option, given) in [
-                ("--p0", self.p0.is_some()),
-                ("--forgetting", self.forgetting.is_some()),
-            ] {
-                if given {
-                    warn(option, "rls");
-                }
-            }
-        }
-        let seed = self.seed.unwrap_or(0);
-        let ga = |base: RgaOptions| -> Result<RgaOptions> {
-            let opts = RgaOptions {
-                population: self.pop.unwrap_or(base.population),
-                generations: self.gens.unwrap_or(base.generations),
-                crossover: self.crossover.unwrap_or(base.crossover),
-                mutation: self.mutation.unwrap_or(base.mutation),
-                d: self.d.unwrap_or(base.d),
-                seed,
-            };
-            opts.validate().map_err(option_error)?;
-            Ok(opts)
+        let settings = MethodSettings {
+            seed: self.seed,
+            pop: self.pop,
+            gens: self.gens,
+            crossover: self.crossover,
+            mutation: self.mutation,
+            d: self.d,
+            grid: self.grid,
+            p0: self.p0,
+            forgetting: self.forgetting,
         };
-        Ok(match arg {
-            MethodArg::Rga => {
-                let base = match Method::default_rga(seed) {
-                    Method::Rga(base) => base,
-                    _ => RgaOptions::default(),
-                };
-                Method::Rga(ga(base)?)
-            }
-            MethodArg::RgaPaper => Method::RgaPaper(ga(RgaOptions::default())?),
-            MethodArg::Rls => Method::Rls(RlsOptions {
-                p0: self.p0.unwrap_or(RlsOptions::default().p0),
-                forgetting: self.forgetting.unwrap_or(RlsOptions::default().forgetting),
-                initial: None,
-            }),
-            MethodArg::Varpro => {
-                let grid = self.grid.unwrap_or(VarproOptions::default().grid);
-                if !(2..=MAX_GRID).contains(&grid) {
-                    let msg =
-                        format!("invalid option --grid: must be in 2..={MAX_GRID}, got {grid}");
-                    return Err(msg.into());
-                }
-                Method::Varpro(VarproOptions { grid, starts: 3 })
-            }
-        })
+        for knob in settings.ignored(name) {
+            eprintln!(
+                "warning: --{} does not apply to --method {}; ignored",
+                knob.replace('_', "-"),
+                name.name()
+            );
+        }
+        settings.method(name).map_err(option_error)
     }
 
     /// The free set from --free, --with-damping and --bounds.
     fn free_set(&self, method: &Method) -> Result<FreeSet> {
-        let mut names: Vec<&str> = match &self.free {
-            Some(names) => names
-                .iter()
-                .map(|n| n.trim())
-                .filter(|n| !n.is_empty())
-                .collect(),
-            None if matches!(method, Method::Rls(_)) => vec!["m1", "m2", "m3"],
-            None => vec!["m1", "m2", "m3", "r", "l"],
-        };
-        if self.with_damping {
-            names.push("c_d");
-        }
-        let mut free = FreeSet::from_names(&names).map_err(|e| context("invalid --free", e))?;
+        let name = MethodName::parse(method.name()).map_err(option_error)?;
+        let names: Option<Vec<&str>> = self
+            .free
+            .as_ref()
+            .map(|v| v.iter().map(|s| s.as_str()).collect());
+        let mut free = settings::free_set(name, names.as_deref(), self.with_damping)
+            .map_err(|e| context("invalid --free", e))?;
         let mut seen = Vec::new();
         for item in self.bounds.iter().flatten() {
             let item = item.trim();

@@ -378,16 +378,16 @@ fn options_of_other_methods_are_reported_as_ignored() {
     let (result, err) = identify(&["--rls", PAPER_TRACE, "--pop", "10", "--grid", "5"]);
     assert_eq!(result["method"], "rls");
     assert!(
-        err.contains("warning: --pop applies only to --method rga or rga-paper"),
+        err.contains("warning: --pop does not apply to --method rls; ignored"),
         "{err}"
     );
     assert!(
-        err.contains("warning: --grid applies only to --method varpro"),
+        err.contains("warning: --grid does not apply to --method rls; ignored"),
         "{err}"
     );
     let (_, err) = identify(&[PAPER_TRACE, "--p0", "1e6", "--gens", "5", "--pop", "10"]);
     assert!(
-        err.contains("warning: --p0 applies only to --method rls"),
+        err.contains("warning: --p0 does not apply to --method rga; ignored"),
         "{err}"
     );
     assert!(!err.contains("--gens"), "{err}");

@@ -230,28 +230,7 @@ fn projected_or_err(
 fn polish_values(data: &EquationData, free: &FreeSet, v: &Values) -> (Values, f64, u64) {
     let params = &free.free;
     let x0: Vec<f64> = params.iter().map(|p| v[p.index()]).collect();
-    // Linear parameters may leave their search domain a little (an unconstrained LS optimum);
-    // the polish keeps masses and C_d physical (>= 0) and the geometry inside its domain.
-    let lower: Vec<f64> = params
-        .iter()
-        .map(|p| {
-            if p.is_linear() {
-                0.0
-            } else {
-                free.bounds[p.index()].0
-            }
-        })
-        .collect();
-    let upper: Vec<f64> = params
-        .iter()
-        .map(|p| {
-            if p.is_linear() {
-                f64::INFINITY
-            } else {
-                free.bounds[p.index()].1
-            }
-        })
-        .collect();
+    let (lower, upper) = free.polish_bounds();
     let f = |x: &[f64], out: &mut [f64]| data.residuals(&place(v, params, x), out);
     match levenberg_marquardt(f, &x0, &lower, &upper, data.len(), &LmOptions::default()) {
         Some(res) => (place(v, params, &res.x), res.cost, res.evaluations),

@@ -16,6 +16,7 @@ pub mod report;
 pub mod rga;
 pub mod rls;
 pub mod rng;
+pub mod settings;
 pub mod slider;
 pub mod uncertainty;
 pub mod varpro;
@@ -197,6 +198,22 @@ impl FreeSet {
     /// Whether `p` is free.
     pub fn is_free(&self, p: Param) -> bool {
         self.free.contains(&p)
+    }
+
+    /// Bounds of the local polishes (LM), per free parameter: the linear parameters (masses,
+    /// C_d) may leave their search domain (an unconstrained least-squares optimum can) but stay
+    /// physical (>= 0); the geometry stays inside its domain.
+    pub fn polish_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.free
+            .iter()
+            .map(|p| {
+                if p.is_linear() {
+                    (0.0, f64::INFINITY)
+                } else {
+                    self.bounds[p.index()]
+                }
+            })
+            .unzip()
     }
 
     /// Check bounds: finite, lower < upper.

@@ -32,6 +32,15 @@ pub fn noise_level(x: &[f64]) -> f64 {
     (d4.iter().map(|v| v * v).sum::<f64>() / d4.len() as f64 / 70.0).sqrt()
 }
 
+/// The weight of a channel: 1 / its noise level ([`noise_level`]), floored at 1e-9 of its
+/// range so that noise-free channels get a large but finite weight.
+pub(crate) fn inverse_noise(x: &[f64]) -> f64 {
+    let (lo, hi) = x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+        (a.0.min(*v), a.1.max(*v))
+    });
+    1.0 / noise_level(x).max(1e-9 * (hi - lo).max(1e-12))
+}
+
 struct Channel<'a> {
     trace: &'a Trace,
     input: Input,
@@ -57,17 +66,8 @@ fn channel(trace: &Trace) -> Channel<'_> {
     let n = trace.len();
     let t0 = trace.t[0];
     let span = trace.t[n - 1] - t0;
-    let floor = |x: &[f64]| {
-        let (lo, hi) = x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
-            (a.0.min(*v), a.1.max(*v))
-        });
-        1e-9 * (hi - lo).max(1e-12)
-    };
-    let w_theta = 1.0 / noise_level(&trace.theta).max(floor(&trace.theta));
-    let weight = |c: &Option<Vec<f64>>| {
-        c.as_ref()
-            .map_or(0.0, |w| 1.0 / noise_level(w).max(floor(w)))
-    };
+    let w_theta = inverse_noise(&trace.theta);
+    let weight = |c: &Option<Vec<f64>>| c.as_deref().map_or(0.0, inverse_noise);
     let (w_omega, w_x, w_v) = (weight(&trace.omega), weight(&trace.x_b), weight(&trace.v_b));
     Channel {
         trace,
@@ -175,26 +175,7 @@ pub fn refine(
     };
     let f = |x: &[f64], out: &mut [f64]| output_errors(&make(x), &channels, out);
     let x0: Vec<f64> = params.iter().map(|p| base[p.index()]).collect();
-    let lower: Vec<f64> = params
-        .iter()
-        .map(|p| {
-            if p.is_linear() {
-                0.0
-            } else {
-                free.bounds[p.index()].0
-            }
-        })
-        .collect();
-    let upper: Vec<f64> = params
-        .iter()
-        .map(|p| {
-            if p.is_linear() {
-                f64::INFINITY
-            } else {
-                free.bounds[p.index()].1
-            }
-        })
-        .collect();
+    let (lower, upper) = free.polish_bounds();
     let cost = |x: &[f64]| {
         let mut r = vec![0.0; n_res];
         if f(x, &mut r) {

@@ -10,7 +10,7 @@
 
 use super::fit::{scales, Fit};
 use super::polish::{levenberg_marquardt, LmOptions};
-use super::refine::noise_level;
+use super::refine::inverse_noise;
 use super::uncertainty::at_optimum;
 use super::{values_of, with_values, EquationData, FreeSet, IdentifyError, Param, Values};
 use crate::kinematics::Geometry;
@@ -39,13 +39,6 @@ struct SliderData {
     w_v: f64,
 }
 
-fn weight(x: &[f64]) -> f64 {
-    let (lo, hi) = x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
-        (a.0.min(*v), a.1.max(*v))
-    });
-    1.0 / noise_level(x).max(1e-9 * (hi - lo).max(1e-12))
-}
-
 fn collect(traces: &[&Trace]) -> SliderData {
     let mut d = SliderData {
         sin: Vec::new(),
@@ -67,8 +60,16 @@ fn collect(traces: &[&Trace]) -> SliderData {
         xs.extend_from_slice(x);
         vs.extend_from_slice(v);
     }
-    d.w_x = if xs.is_empty() { 0.0 } else { weight(&xs) };
-    d.w_v = if vs.is_empty() { 0.0 } else { weight(&vs) };
+    d.w_x = if xs.is_empty() {
+        0.0
+    } else {
+        inverse_noise(&xs)
+    };
+    d.w_v = if vs.is_empty() {
+        0.0
+    } else {
+        inverse_noise(&vs)
+    };
     d.x_b = xs;
     d.v_b = vs;
     d
@@ -127,26 +128,7 @@ pub fn with_slider(
         true
     };
     let x0: Vec<f64> = params.iter().map(|p| base[p.index()]).collect();
-    let lower: Vec<f64> = params
-        .iter()
-        .map(|p| {
-            if p.is_linear() {
-                0.0
-            } else {
-                free.bounds[p.index()].0
-            }
-        })
-        .collect();
-    let upper: Vec<f64> = params
-        .iter()
-        .map(|p| {
-            if p.is_linear() {
-                f64::INFINITY
-            } else {
-                free.bounds[p.index()].1
-            }
-        })
-        .collect();
+    let (lower, upper) = free.polish_bounds();
     let res = levenberg_marquardt(f, &x0, &lower, &upper, n_e + 2 * n_s, &LmOptions::default())
         .ok_or_else(|| IdentifyError::Unsupported("the joint slider fit failed to start".into()))?;
     let unc = at_optimum(&res.jacobian, &res.residuals, &scales(free, &res.x));
