@@ -9,25 +9,47 @@ The Python face of **sc**: the physics runs in Rust (the sc-core crate, compiled
 29.382504
 >>> p = sc.paper_params(); p["load"]["f_b"] = 0.0
 >>> run = sc.simulate(p, input="step:t0=0.5,a1=0.4", method="adaptive", rtol=1e-9)
+>>> fit = sc.identify(sc.simulate(), method="rls")   # the masses back from the trace
+>>> sorted(fit["estimate"])
+['m1', 'm2', 'm3']
 """
 
-from slidercrank._slidercrank import SimulationError, __version__, paper_params, simulate
+from slidercrank._slidercrank import (
+    SimulationError,
+    __version__,
+    identify,
+    paper_params,
+    simulate,
+)
 from slidercrank._types import (
     FloatArray,
+    Generation,
+    IdentifyInput,
+    IdentifyResult,
+    IdentifyRms,
     ParamsDict,
     ParamsLike,
     SimulationResult,
     SimulationStats,
+    TraceLike,
+    TracesLike,
 )
 
 __all__ = [
     "FloatArray",
+    "Generation",
+    "IdentifyInput",
+    "IdentifyResult",
+    "IdentifyRms",
     "ParamsDict",
     "ParamsLike",
     "SimulationError",
     "SimulationResult",
     "SimulationStats",
+    "TraceLike",
+    "TracesLike",
     "__version__",
+    "identify",
     "paper_params",
     "simulate",
 ]

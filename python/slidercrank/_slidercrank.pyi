@@ -3,11 +3,17 @@
 Import from :mod:`slidercrank`, which re-exports everything here.
 """
 
-from typing import Literal, Optional
+from typing import Literal, Mapping, Optional, Sequence, Tuple, Union
 
-from slidercrank._types import ParamsDict, ParamsLike, SimulationResult
+from slidercrank._types import (
+    IdentifyResult,
+    ParamsDict,
+    ParamsLike,
+    SimulationResult,
+    TracesLike,
+)
 
-__all__ = ["SimulationError", "__version__", "paper_params", "simulate"]
+__all__ = ["SimulationError", "__version__", "identify", "paper_params", "simulate"]
 
 __version__: str
 """The version of the compiled core (the workspace version of the Rust crates)."""
@@ -90,4 +96,108 @@ def paper_params() -> ParamsDict:
          "g": 9.81}
 
     A fresh dict on every call: edit it and pass it as ``simulate(params=...)``.
+    """
+
+def identify(
+    traces: TracesLike,
+    params: ParamsLike = None,
+    method: Literal["rga", "rga-paper", "rga_paper", "rls", "varpro"] = "rga",
+    free: Union[None, str, Sequence[str]] = None,
+    with_damping: bool = False,
+    bounds: Optional[Mapping[str, Tuple[float, float]]] = None,
+    seed: int = 0,
+    pop: Optional[int] = None,
+    gens: Optional[int] = None,
+    crossover: Optional[float] = None,
+    mutation: Optional[float] = None,
+    d: Optional[float] = None,
+    grid: Optional[int] = None,
+    p0: Optional[float] = None,
+    forgetting: Optional[float] = None,
+    counts_per_rev: Optional[float] = None,
+    refine: bool = False,
+    slider: bool = True,
+) -> IdentifyResult:
+    """Identify the unknown parameters of the slider-crank from measured traces: fit the
+    paper's Eq. 35 to the samples by minimising the sum of squared equation errors (Eq. 36),
+    i.e. maximising the fitness D / sum E_i^2 (Eq. 37a). The same computation as
+    ``sc identify`` with the same defaults, and the same result: the dict is the JSON object
+    that ``sc identify`` writes (only ``elapsed_s`` differs between runs).
+
+    By default the paper's Table 1 problem: m1, m2, m3, r and l free in the paper's domains,
+    everything else (motor Kt, Jm, Bm; load f_b, f_e; g) known from ``params``.
+
+    >>> import slidercrank as sc
+    >>> fit = sc.identify("data/paper_sec52.csv", seed=3)          # doctest: +SKIP
+    >>> fit = sc.identify(sc.simulate(), method="rls")             # a simulate() result works
+    >>> round(fit["estimate"]["m3"], 6)
+    0.6
+
+    Identification (file reading, derivative estimation, the fit and the re-simulation) runs
+    without holding the GIL; a GA run stops with KeyboardInterrupt at the next generation.
+
+    Args:
+        traces: One trace or a list of traces, fitted together with one set of parameters.
+            A trace is a CSV file (str or ``os.PathLike``; the format of ``sc identify``: columns
+            ``t``, ``theta``, ``iq``, optional ``omega``, ``alpha``, ``x_b``, ``v_b``; comments,
+            extra columns, wrapped angles are accepted as by the CLI), or a dict of
+            one-dimensional arrays with those keys (a :func:`simulate` result works as it is;
+            ``stats`` and other keys are ignored, with a note). Dict traces must have finite
+            values, strictly increasing ``t`` and at least 10 samples. Where ``omega`` or
+            ``alpha`` is missing, it is estimated from ``theta`` (``alpha`` from a measured
+            ``omega``) with a Savitzky-Golay differentiator whose window is chosen from the
+            noise; the half-window is trimmed from each end and a note in ``inputs`` says so.
+        params: The known parameters, as for :func:`simulate` (None: the paper's Sec. 5.1
+            values): the motor, load, g, and the values of the parameters that are not free
+            (for ``"rls"``, the geometry r and l). An ``identify`` result's ``parameters`` or a
+            result file works too.
+        method: ``"rga"`` (default): a GA over r and l only, the masses (and c_d) solved exactly
+            by least squares in every evaluation, then a Levenberg-Marquardt polish (population
+            40, 30 generations). ``"rga-paper"``: the paper's Sec. 3.1 real-coded GA over all
+            free parameters (population 200, 100 generations, p_c = 1, p_m = 0.08), no polish.
+            ``"rls"``: recursive least squares (Eqs. 45-47) for the masses (and c_d), r and l
+            known. ``"varpro"``: a deterministic grid over (r, l) with the masses solved
+            exactly, then a polish of the best grid points.
+        free: The free parameters, of ``m1``, ``m2``, ``m3``, ``r``, ``l``, ``c_d``: a list or a
+            comma-separated str. Default ``m1,m2,m3,r,l`` (Table 1), ``m1,m2,m3`` for ``"rls"``.
+        with_damping: Free the crank damping c_d (Eq. 49, Table 2) as well.
+        bounds: Search domains ``{name: (lo, hi)}`` of free parameters; the defaults are the
+            paper's: m1, m2, m3 0-1 kg, r 0-0.1 m, l 0-1 m, c_d 0-0.001 N m s/rad. Bounds of a
+            parameter that is not free are ignored with a warning.
+        seed: Seed of the GA's random streams (``"rga"``, ``"rga-paper"``). A run is
+            bit-identical for a seed, whatever the thread count.
+        pop: GA population size (even); default 40, 200 for ``"rga-paper"``.
+        gens: GA generations; default 30, 100 for ``"rga-paper"``.
+        crossover: GA crossover probability p_c; default 1.
+        mutation: GA mutation probability p_m per gene; default 0.08.
+        d: The constant D of the fitness D / sum E_i^2; default 1.
+        grid: Grid points per free geometry parameter, ``"varpro"`` only; default 41.
+        p0: Initial RLS covariance P(0) = p0 I, ``"rls"`` only; default 1e8.
+        forgetting: RLS forgetting factor in (0, 1], ``"rls"`` only; default 1.
+        counts_per_rev: The traces' theta is in raw encoder counts, this many per revolution
+            (converted to rad; files and dicts alike).
+        refine: Refine by output error (``sc identify --refine``): Levenberg-Marquardt on
+            simulated versus measured theta and omega from the equation-error estimate.
+        slider: Use slider measurements (``x_b``, ``v_b``) when a trace has them, to pin the
+            geometry (``sc identify`` does by default; ``slider=False`` is ``--no-slider``).
+
+    Options that do not apply to the method (``grid`` for ``"rga"``, ...) are ignored with a
+    ``UserWarning``, as the CLI warns.
+
+    Returns:
+        The result (:class:`IdentifyResult`): ``method``, ``parameters`` (the full parameter
+        object with the estimates written in), ``estimate``, ``stderr`` and ``correlation`` by
+        parameter name, ``condition_number``, ``fitness``, ``rms`` (``equation`` N m, and
+        ``theta`` rad, ``omega`` rad/s of re-simulating every trace), ``history`` (GA: one
+        record per generation; RLS: the estimate after each sample), ``history_genes``,
+        ``seed``, ``elapsed_s``, ``evaluations``, ``inputs`` (per trace ``file``, ``samples``,
+        ``notes``) and ``warnings``; ``refine`` and ``slider`` when those stages ran.
+        Non-finite numbers are None, as in the JSON file.
+
+    Raises:
+        ValueError: An invalid method, option, free name, bound, parameter or trace (the
+            message names it, with the file and line for a trace file).
+        TypeError: An argument of the wrong type.
+        OSError: A trace or parameter file cannot be read (``FileNotFoundError`` when it
+            does not exist).
     """

@@ -1,12 +1,24 @@
 """Types of the values that :mod:`slidercrank` returns (plain dicts, typed for checkers)."""
 
 import os
-from typing import Any, Dict, TypedDict, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["FloatArray", "ParamsDict", "ParamsLike", "SimulationResult", "SimulationStats"]
+__all__ = [
+    "FloatArray",
+    "Generation",
+    "IdentifyInput",
+    "IdentifyResult",
+    "IdentifyRms",
+    "ParamsDict",
+    "ParamsLike",
+    "SimulationResult",
+    "SimulationStats",
+    "TraceLike",
+    "TracesLike",
+]
 
 FloatArray = npt.NDArray[np.float64]
 """A one-dimensional float64 array, one value per sample."""
@@ -70,3 +82,92 @@ class SimulationResult(TypedDict):
     """Slider velocity, m/s."""
     stats: SimulationStats
     """Integrator statistics."""
+
+
+TraceLike = Union[str, os.PathLike, Mapping[str, Any]]
+"""One trace for :func:`slidercrank.identify`: a trace CSV file (str or ``os.PathLike``), or a
+dict of one-dimensional arrays with the keys ``t``, ``theta``, ``iq`` and optionally ``omega``,
+``alpha``, ``x_b``, ``v_b`` (a :func:`slidercrank.simulate` result works as it is)."""
+
+TracesLike = Union[TraceLike, Sequence[TraceLike]]
+"""What ``identify(traces=...)`` accepts: one trace or a list of traces, fitted together."""
+
+
+class Generation(TypedDict):
+    """One GA generation of ``identify(...)["history"]`` (the paper's Figs. 6 and 8)."""
+
+    generation: int
+    """Generation number (0 = the initial population)."""
+    best_fitness: float
+    """Best fitness D / sum E_i^2."""
+    mean_fitness: float
+    """Mean fitness of the population."""
+    best: List[float]
+    """The best individual's genes, named by ``history_genes``."""
+
+
+class IdentifyRms(TypedDict):
+    """RMS errors of a fit (``identify(...)["rms"]``)."""
+
+    equation: float
+    """RMS equation error (Eq. 36), N m."""
+    theta: float
+    """RMS of measured minus re-simulated theta over all traces, rad."""
+    omega: float
+    """RMS of measured minus re-simulated omega over all traces with omega, rad/s."""
+
+
+class IdentifyInput(TypedDict):
+    """One trace of the fit (``identify(...)["inputs"]``)."""
+
+    file: str
+    """The path as given, or ``trace`` / ``traces[i]`` for a dict of arrays."""
+    samples: int
+    """Samples used (after trimming by the derivative estimation)."""
+    notes: List[str]
+    """What reading and preprocessing did."""
+
+
+class _IdentifyOptionalKeys(TypedDict, total=False):
+    refine: Dict[str, float]
+    """Output-error refinement figures ``{cost_before, cost_after}`` (with ``refine=True``)."""
+    slider: Dict[str, Any]
+    """What the slider measurements x_b, v_b added: ``samples``, ``condition_without``,
+    ``condition_with``, ``stderr_without`` (present when they were used)."""
+
+
+class IdentifyResult(_IdentifyOptionalKeys):
+    """The result of :func:`slidercrank.identify`: the object that ``sc identify`` writes as JSON,
+    with the same keys and values (README, "sc identify")."""
+
+    method: str
+    """``rga``, ``rga-paper``, ``rls`` or ``varpro`` (``+refine`` when refined)."""
+    parameters: ParamsDict
+    """The full parameter object with the estimates written in (usable as ``params=``)."""
+    estimate: Dict[str, float]
+    """The free parameters' estimates by name (m1, m2, m3 in kg; r, l in m; c_d in N m s/rad)."""
+    stderr: Dict[str, float]
+    """Their standard errors (Gauss-Newton covariance of the equation error)."""
+    correlation: Dict[str, Dict[str, float]]
+    """Their correlations, by name pair."""
+    condition_number: Optional[float]
+    """Condition number of the relatively scaled problem (None where infinite)."""
+    fitness: Optional[float]
+    """D / sum E_i^2 (Eq. 37a); None where infinite (an exact fit). JSON has no inf or nan,
+    so every non-finite number of the result is None, as in the CLI's file."""
+    rms: IdentifyRms
+    """RMS errors: equation, and theta/omega of re-simulating every trace."""
+    history: Union[List[Generation], List[List[float]], None]
+    """GA: one record per generation; RLS: the estimate after each sample; else None."""
+    history_genes: List[str]
+    """The genes of the GA history, in order (RLS: the estimated parameters)."""
+    seed: Optional[int]
+    """The GA seed (None for rls and varpro)."""
+    elapsed_s: float
+    """Wall time of the identification, s."""
+    evaluations: int
+    """Equation-error passes over the samples."""
+    inputs: List[IdentifyInput]
+    """Per trace: name, samples and notes."""
+    warnings: List[str]
+    """E.g. an estimate at its search bound, a poorly determined combination."""

@@ -43,7 +43,8 @@ pub fn params_from_py(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Params> {
     )))
 }
 
-fn type_name(obj: &Bound<'_, PyAny>) -> String {
+/// The Python type name of `obj`, for messages.
+pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type()
         .name()
         .map(|n| n.to_string())

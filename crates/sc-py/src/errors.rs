@@ -4,6 +4,8 @@
 //! |---|---|
 //! | invalid parameters, input spec or option ([`ParamError`], [`InputError`], [`SimError::Option`]) | `ValueError` with sc-core's message, which names the field |
 //! | a file that cannot be read (parameter file, `csv:FILE` input) | `FileNotFoundError` / `PermissionError` / `OSError` |
+//! | an invalid trace (file contents, arrays), identification option, free set or bounds ([`TraceError`], [`IdentifyError`]) | `ValueError` with sc-core's message (it names the file and line, or the option) |
+//! | a trace file that cannot be read | `FileNotFoundError` / `PermissionError` / `OSError` |
 //! | a run that fails numerically (non-finite state, chattering friction, step underflow) | `slidercrank.SimulationError` (a `RuntimeError`) |
 //!
 //! Wrong Python types are rejected with `TypeError` by the argument conversions themselves.
@@ -14,7 +16,8 @@ use pyo3::exceptions::{
     PyFileNotFoundError, PyOSError, PyPermissionError, PyRuntimeError, PyValueError,
 };
 use pyo3::PyErr;
-use sc_core::{InputError, ParamError, SimError};
+use sc_core::identify::IdentifyError;
+use sc_core::{InputError, ParamError, SimError, TraceError};
 
 pyo3::create_exception!(
     slidercrank,
@@ -56,5 +59,21 @@ pub fn sim_error(e: SimError) -> PyErr {
         SimError::Option { .. } => PyValueError::new_err(e.to_string()),
         // Numerical failures (and any kind sc-core adds later).
         _ => SimulationError::new_err(e.to_string()),
+    }
+}
+
+/// An invalid or unreadable trace.
+pub fn trace_error(e: TraceError) -> PyErr {
+    match &e {
+        TraceError::Read { source, .. } => os_error(source.kind(), e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// A failed identification: invalid options, free set, bounds or data (all `ValueError`).
+pub fn identify_error(e: IdentifyError) -> PyErr {
+    match e {
+        IdentifyError::Params(p) => param_error(p),
+        _ => PyValueError::new_err(e.to_string()),
     }
 }

@@ -7,13 +7,14 @@
 //!
 //! Layout, so the API grows by one module per area:
 //! - [`simulate`]: `simulate`, `paper_params`;
-//! - later: identification and diagnosis, each in its own module, sharing [`convert`] and
-//!   [`errors`].
+//! - [`identify`]: `identify` (the computation of `sc identify`);
+//! - later: diagnosis, in its own module, sharing [`convert`] and [`errors`].
 
 use pyo3::prelude::*;
 
 mod convert;
 mod errors;
+mod identify;
 mod simulate;
 
 /// Slider-crank servo toolkit (compiled core). Use the `slidercrank` package, not this module.
@@ -26,5 +27,6 @@ fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::paper_params, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     Ok(())
 }

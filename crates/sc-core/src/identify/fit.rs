@@ -161,7 +161,7 @@ pub fn identify(
             if !free.nonlinear().is_empty() {
                 return Err(IdentifyError::Unsupported(
                     "RLS estimates only the linear parameters (m1, m2, m3, c_d): fix r and l \
-                     (give them in --params, e.g. from a previous result) and free only linear ones"
+                     (give them in the known parameters: `--params` or `params=`, e.g. a previous result) and free only linear ones"
                         .into(),
                 ));
             }
