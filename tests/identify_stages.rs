@@ -140,3 +140,65 @@ fn slider_measurements_pin_the_geometry() {
         );
     }
 }
+
+/// The paper's Table 2 setting: 20 ms for 4 s, noise on theta (encoder-like) and omega
+/// (0.01 rad/s), alpha differentiated from omega (12 % error at this rate), C_d = 3.145e-4
+/// hidden and free. With the slider measured (x_b 1e-5 m, v_b 1e-4 m/s noise) and output-error
+/// refinement, every parameter lands within 1 %. (Crank data alone do not suffice here: see
+/// `cargo run --release -p sc-core --example table2_noisy` and README.)
+#[test]
+fn table_2_setting_with_slider_data_and_refinement() {
+    let mut truth = Params::paper();
+    truth.effects.crank_viscous_damping =
+        Some(sc_core::effects::CrankViscousDamping { c_d: 3.145e-4 });
+    let opts = SimOptions {
+        t_end: 4.0,
+        dt: 0.02,
+        method: Integrator::adaptive(1e-12),
+        ..SimOptions::default()
+    };
+    let clean = simulate(&truth, &Input::parse("const:0.4", 4.0).unwrap(), &opts)
+        .unwrap()
+        .trace;
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let s_th = 2.0 * std::f64::consts::PI / 4096.0 / 12f64.sqrt();
+    let mut noisy =
+        |v: &[f64], s: f64| -> Vec<f64> { v.iter().map(|x| x + s * gauss(&mut rng)).collect() };
+    let raw = Trace {
+        t: clean.t.clone(),
+        theta: noisy(&clean.theta, s_th),
+        omega: Some(noisy(clean.omega.as_ref().unwrap(), 0.01)),
+        alpha: None,
+        iq: clean.iq.clone(),
+        x_b: Some(noisy(clean.x_b.as_ref().unwrap(), 1e-5)),
+        v_b: Some(noisy(clean.v_b.as_ref().unwrap(), 1e-4)),
+    };
+    let (tr, _) = job::prepare(raw).unwrap();
+    let data = EquationData::new(&[("t2", &tr)], &Params::paper()).unwrap();
+    let stages = Stages {
+        refine: true,
+        slider: true,
+    };
+    let fit = job::run(
+        &data,
+        &[&tr],
+        &FreeSet::paper(true),
+        &Method::default_rga(1),
+        stages,
+        |_| true,
+    )
+    .unwrap()
+    .fit;
+    let t = values_of(&truth);
+    let worst = fit
+        .free
+        .iter()
+        .zip(&fit.estimate)
+        .map(|(p, e)| (e - t[p.index()]).abs() / t[p.index()])
+        .fold(0.0, f64::max);
+    println!(
+        "Table 2 setting, slider + refine: worst relative error {worst:.2e}: {:?}",
+        fit.estimate
+    );
+    assert!(worst < 1e-2, "{worst:e}");
+}

@@ -134,6 +134,36 @@ pub struct Refined {
     pub cost_after: f64,
 }
 
+/// Length of the output-error windows, s. Each window is simulated from its own measured
+/// first state, so phase errors cannot accumulate over the whole record: over a long record
+/// the output error of this crank has many local minima (a small speed error becomes a whole
+/// revolution of phase), over half a second it is close to quadratic.
+pub const SEGMENT_S: f64 = 0.5;
+
+/// Split a trace into windows of about `len_s` seconds (the last one absorbs the rest).
+fn segments(trace: &Trace, len_s: f64) -> Vec<Trace> {
+    let n = trace.len();
+    let span = trace.t[n - 1] - trace.t[0];
+    let per = ((len_s / span * (n - 1) as f64).round() as usize).clamp(6, n);
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < n {
+        let end = if n - start < 2 * per { n } else { start + per };
+        let cut = |v: &Option<Vec<f64>>| v.as_ref().map(|v| v[start..end].to_vec());
+        out.push(Trace {
+            t: trace.t[start..end].to_vec(),
+            theta: trace.theta[start..end].to_vec(),
+            omega: cut(&trace.omega),
+            alpha: cut(&trace.alpha),
+            iq: trace.iq[start..end].to_vec(),
+            x_b: cut(&trace.x_b),
+            v_b: cut(&trace.v_b),
+        });
+        start = end;
+    }
+    out
+}
+
 /// How many of the lowest-cost starts are polished.
 pub const POLISHED_STARTS: usize = 3;
 
@@ -152,10 +182,15 @@ pub fn refine(
     free: &FreeSet,
     extra_starts: &[Values],
 ) -> Result<Refined, IdentifyError> {
-    let channels: Vec<Channel> = traces
+    let pieces: Vec<Trace> = traces
         .iter()
         .filter(|t| t.len() >= 6)
-        .map(|t| channel(t))
+        .flat_map(|t| segments(t, SEGMENT_S))
+        .collect();
+    let channels: Vec<Channel> = pieces
+        .iter()
+        .filter(|t| t.len() >= 6)
+        .map(channel)
         .collect();
     if channels.is_empty() {
         return Err(IdentifyError::Unsupported(
