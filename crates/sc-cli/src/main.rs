@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod effects;
 mod error;
 mod identify;
 mod output;
@@ -32,6 +33,7 @@ struct Cli {
 enum Command {
     Simulate(simulate::Args),
     Identify(identify::Args),
+    Effects(effects::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Identify(args) => identify::run(args),
+        Command::Effects(args) => effects::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

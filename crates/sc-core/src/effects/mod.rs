@@ -11,6 +11,8 @@
 //! [`crate::dynamics::Model`] (one equation, one place); this module holds the typed parameters,
 //! their units and their validation.
 
+pub mod catalogue;
+
 use serde::{Deserialize, Serialize};
 
 use crate::error::ParamError;
