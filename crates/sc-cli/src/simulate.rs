@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 use sc_core::dynamics::SliderFrictionReading;
+use sc_core::measure::Measurement;
 use sc_core::{Input, Method, Params, SimOptions, Simulation};
 
 use crate::error::Result;
@@ -31,11 +32,14 @@ Output CSV (header row first, one row per sample t = 0, dt, 2 dt, ... up to t_en
   t (s), theta (rad, crank angle from +X, counter-clockwise, unwrapped), omega (rad/s),
   alpha (rad/s^2), iq (A, the value from t on), x_b (m, slider position), v_b (m/s, slider velocity)
 A one-line summary (final state, integrator statistics) goes to standard error.
+Measurement options (--counts-per-rev, --noise-theta, --noise-omega, --no-omega, --no-alpha,
+--no-slider, --seed) turn the ideal trace into a realistic one (the summary keeps the true state).
 
 Examples:
   sc simulate --out data/paper_sec52.csv
   sc simulate --input \"square:amp=0.4,period=1\" --method adaptive --rtol 1e-10
-  sc simulate --params my.json --t-end 5 --dt 0.02";
+  sc simulate --params my.json --t-end 5 --dt 0.02
+  sc simulate --t-end 4 --dt 0.02 --noise-theta 4.4e-4 --noise-omega 0.01 --no-alpha --out noisy.csv";
 
 /// Simulate a slider-crank under a current profile and write the trace as CSV.
 #[derive(Debug, clap::Args)]
@@ -114,6 +118,44 @@ pub struct Args {
     /// How the parameter load.f_b (N) is read
     #[arg(long, value_name = "READING", value_enum, default_value_t = FbReading::Coulomb)]
     fb_reading: FbReading,
+
+    /// Measurement: encoder counts per revolution (theta rounded down to whole counts)
+    #[arg(long, value_name = "N")]
+    counts_per_rev: Option<u32>,
+
+    /// Measurement: standard deviation of Gaussian noise added to theta, rad
+    #[arg(
+        long,
+        value_name = "RAD",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    noise_theta: f64,
+
+    /// Measurement: standard deviation of Gaussian noise added to omega, rad/s
+    #[arg(
+        long,
+        value_name = "RAD/S",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    noise_omega: f64,
+
+    /// Measurement: omit the omega column (speed not measured)
+    #[arg(long)]
+    no_omega: bool,
+
+    /// Measurement: omit the alpha column (a real encoder never gives it)
+    #[arg(long)]
+    no_alpha: bool,
+
+    /// Measurement: omit the slider columns x_b, v_b (no linear scale)
+    #[arg(long)]
+    no_slider: bool,
+
+    /// Seed of the measurement noise
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    seed: u64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -184,10 +226,27 @@ pub fn run(args: &Args) -> Result<()> {
     // Check the options before the input spec, which uses t_end (the default chirp duration).
     opts.validate()?;
     let input = Input::parse(&args.input, opts.t_end)?;
+    let measurement = Measurement {
+        counts_per_rev: args.counts_per_rev,
+        theta_noise: args.noise_theta,
+        omega_noise: args.noise_omega,
+        drop_omega: args.no_omega,
+        drop_alpha: args.no_alpha,
+        drop_slider: args.no_slider,
+        seed: args.seed,
+    };
+    measurement.validate().map_err(|why| {
+        let why = why
+            .replace("`theta_noise`", "--noise-theta")
+            .replace("`omega_noise`", "--noise-omega")
+            .replace("`counts_per_rev`", "--counts-per-rev");
+        format!("invalid measurement option: {why}")
+    })?;
     let sink = Sink::open(args.out.as_deref())?;
     let sim = sc_core::simulate(&params, &input, &opts)?;
     let name = sink.name();
-    sink.write(|w| sim.trace.write_csv(w))?;
+    let measured = measurement.apply(&sim.trace);
+    sink.write(|w| measured.write_csv(w))?;
     eprintln!("{}", summary(&sim, &opts, &input, &name));
     Ok(())
 }

@@ -382,3 +382,65 @@ fn help_and_version() {
     assert!(out.status.success());
     assert!(stdout(&out).starts_with(concat!("sc ", env!("CARGO_PKG_VERSION"))));
 }
+
+#[test]
+fn measurement_options_make_a_realistic_trace() {
+    let run = |extra: &[&str]| {
+        let mut args = vec!["simulate", "--dt", "0.02", "--t-end", "1"];
+        args.extend_from_slice(extra);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_sc"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let noisy = run(&[
+        "--noise-theta",
+        "1e-3",
+        "--counts-per-rev",
+        "4096",
+        "--no-alpha",
+        "--no-slider",
+        "--seed",
+        "4",
+    ]);
+    assert!(noisy.starts_with("t,theta,omega,iq\n"), "{noisy}");
+    assert_eq!(
+        noisy,
+        run(&[
+            "--noise-theta",
+            "1e-3",
+            "--counts-per-rev",
+            "4096",
+            "--no-alpha",
+            "--no-slider",
+            "--seed",
+            "4"
+        ])
+    );
+    assert_ne!(
+        noisy,
+        run(&[
+            "--noise-theta",
+            "1e-3",
+            "--counts-per-rev",
+            "4096",
+            "--no-alpha",
+            "--no-slider",
+            "--seed",
+            "5"
+        ])
+    );
+    assert!(run(&["--no-omega", "--no-alpha"]).starts_with("t,theta,iq,x_b,v_b\n"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sc"))
+        .args(["simulate", "--noise-omega", "-1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--noise-omega"));
+}

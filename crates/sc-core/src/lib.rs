@@ -41,6 +41,7 @@ pub mod identify;
 pub mod input;
 pub mod integrate;
 pub mod kinematics;
+pub mod measure;
 pub mod params;
 pub mod regressor;
 pub mod simulate;
