@@ -34,6 +34,11 @@ def simulate(
     theta0: float = 0.0,
     omega0: float = 0.0,
     fb_reading: Literal["coulomb", "constant-push", "constant_push"] = "coulomb",
+    counts_per_rev: Optional[int] = None,
+    noise_theta: float = 0.0,
+    noise_omega: float = 0.0,
+    drop: Optional[Sequence[Literal["omega", "alpha", "slider"]]] = None,
+    seed: int = 0,
 ) -> SimulationResult:
     """Simulate the servo-driven slider-crank (the paper's Eq. 35 with any effects) and sample
     it every ``dt`` seconds from 0 to ``t_end``. The same computation as ``sc simulate``.
@@ -70,6 +75,13 @@ def simulate(
             (slider Coulomb friction ``F_B = -f_b sgn(v_B)``, the default) or
             ``"constant-push"`` (also spelt ``"constant_push"``; the literal reading of the
             paper: a constant force ``+f_b`` along +X, giving ``theta(2 s) = 29.5848 rad``).
+        counts_per_rev: Measurement: encoder counts per revolution; theta is rounded down to
+            whole counts (``sc simulate --counts-per-rev``).
+        noise_theta: Measurement: standard deviation of Gaussian noise added to theta, rad.
+        noise_omega: Measurement: standard deviation of Gaussian noise added to omega, rad/s.
+        drop: Measurement: channels not measured and left out of the result: ``"omega"``,
+            ``"alpha"``, ``"slider"`` (x_b and v_b).
+        seed: Seed of the measurement noise (the same seed gives the same noise as the CLI).
 
     Returns:
         A dict with one float64 array per channel, in the order of the trace CSV: ``t`` (s),

@@ -108,3 +108,24 @@ def test_results_are_independent_arrays(paper_run):
     run = sc.simulate()
     run["theta"][:] = 0.0  # writable, and owned by this result only
     assert sc.simulate()["theta"][-1] == paper_run["theta"][-1]
+
+
+def test_measurement_options_match_the_cli_semantics():
+    import math
+
+    kw = dict(dt=0.02, t_end=1.0, counts_per_rev=4096, noise_theta=1e-3, noise_omega=0.01,
+              drop=["alpha", "slider"], seed=4)
+    a = sc.simulate(**kw)
+    b = sc.simulate(**kw)
+    assert set(a) == {"t", "theta", "omega", "iq", "stats"}
+    np.testing.assert_array_equal(a["theta"], b["theta"])
+    c = sc.simulate(**{**kw, "seed": 5})
+    assert not np.array_equal(a["theta"], c["theta"])
+    q = 2 * math.pi / 4096
+    clean = sc.simulate(dt=0.02, t_end=1.0, counts_per_rev=4096)
+    counts = clean["theta"] / q
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
+    with pytest.raises(ValueError, match="drop"):
+        sc.simulate(drop=["gremlin"])
+    with pytest.raises(ValueError, match="noise"):
+        sc.simulate(noise_theta=-1.0)

@@ -4,6 +4,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sc_core::dynamics::SliderFrictionReading;
+use sc_core::measure::Measurement;
 use sc_core::{Input, Method, Params, SimError, SimOptions, Simulation};
 
 use crate::convert::{params_from_py, to_py_json, trace_to_dict};
@@ -67,9 +68,15 @@ fn fb_reading_from_arg(fb_reading: &str) -> PyResult<SliderFrictionReading> {
     theta0 = 0.0,
     omega0 = 0.0,
     fb_reading = "coulomb".to_string(),
+    counts_per_rev = None,
+    noise_theta = 0.0,
+    noise_omega = 0.0,
+    drop = None,
+    seed = 0,
 ),
 text_signature = "(params=None, input='const:0.4', t_end=2.0, dt=0.001, method='rk4', \
-    rtol=1e-10, atol=None, steps_per_sample=1, theta0=0.0, omega0=0.0, fb_reading='coulomb')"
+    rtol=1e-10, atol=None, steps_per_sample=1, theta0=0.0, omega0=0.0, fb_reading='coulomb', \
+    counts_per_rev=None, noise_theta=0.0, noise_omega=0.0, drop=None, seed=0)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
@@ -85,8 +92,36 @@ pub fn simulate<'py>(
     theta0: f64,
     omega0: f64,
     fb_reading: String,
+    counts_per_rev: Option<u32>,
+    noise_theta: f64,
+    noise_omega: f64,
+    drop: Option<Vec<String>>,
+    seed: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let params = params_from_py(params)?;
+    let mut measurement = Measurement {
+        counts_per_rev,
+        theta_noise: noise_theta,
+        omega_noise: noise_omega,
+        seed,
+        ..Measurement::default()
+    };
+    for name in drop.iter().flatten() {
+        match name.as_str() {
+            "omega" => measurement.drop_omega = true,
+            "alpha" => measurement.drop_alpha = true,
+            "slider" | "x_b" | "v_b" => measurement.drop_slider = true,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "invalid simulation option `drop`: unknown channel {other:?} (known: \
+                     \"omega\", \"alpha\", \"slider\")"
+                )))
+            }
+        }
+    }
+    measurement
+        .validate()
+        .map_err(|why| PyValueError::new_err(format!("invalid measurement option: {why}")))?;
     let opts = SimOptions {
         t_end,
         dt,
@@ -101,7 +136,7 @@ pub fn simulate<'py>(
         let input = Input::parse(&input, opts.t_end).map_err(input_error)?;
         sc_core::simulate(&params, &input, &opts).map_err(sim_error)
     })?;
-    let out = trace_to_dict(py, &sim.trace)?;
+    let out = trace_to_dict(py, &measurement.apply(&sim.trace))?;
     out.set_item("stats", to_py_json(py, &sim.stats)?)?;
     Ok(out)
 }
