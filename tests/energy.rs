@@ -5,32 +5,38 @@ use sc_core::integrate::Method;
 use sc_core::{Input, Model, Params};
 use sc_workspace_tests::{grid, WithWork};
 
-/// iq = 0, Bm = 0, no friction, gravity on, initial speed: T + V is constant.
-#[test]
-fn energy_is_conserved_without_input_and_losses() {
+/// The paper's parameters without motor damping and slider friction (gravity stays on).
+fn lossless() -> Params {
     let mut p = Params::paper();
     p.motor.bm = 0.0;
     p.load.f_b = 0.0;
+    p
+}
+
+/// Largest |T + V - e0| over the states, J.
+fn max_energy_change(sys: &WithWork, states: &[nalgebra::SVector<f64, 4>], e0: f64) -> f64 {
+    states
+        .iter()
+        .map(|y| (sys.energy(y) - e0).abs())
+        .fold(0.0, f64::max)
+}
+
+/// iq = 0, Bm = 0, no friction, gravity on, initial speed: T + V is constant.
+#[test]
+fn energy_is_conserved_without_input_and_losses() {
+    let p = lossless();
     let model = Model::new(&p).unwrap();
     let input = Input::constant(0.0);
     let sys = WithWork::new(&model, &input);
     let times = grid(2.0, 1e-3);
     let sol = sys.run(&times, 0.3, 25.0, Method::adaptive(1e-12));
     let e0 = sys.energy(&sol.states[0]);
-    let drift = sol
-        .states
-        .iter()
-        .map(|y| (sys.energy(y) - e0).abs() / e0)
-        .fold(0.0, f64::max);
+    let drift = max_energy_change(&sys, &sol.states, e0) / e0;
     println!("max |E - E0| / E0 over 2 s (adaptive, rtol 1e-12) = {drift:.2e}");
     assert!(drift <= 1e-8, "energy drift {drift:e}");
     // The paper's RK4 at 1 ms conserves it to its own order.
     let rk = sys.run(&times, 0.3, 25.0, Method::RK4);
-    let drift_rk4 = rk
-        .states
-        .iter()
-        .map(|y| (sys.energy(y) - e0).abs() / e0)
-        .fold(0.0, f64::max);
+    let drift_rk4 = max_energy_change(&sys, &rk.states, e0) / e0;
     println!("max |E - E0| / E0 over 2 s (RK4, dt 1 ms) = {drift_rk4:.2e}");
     assert!(drift_rk4 <= 1e-6, "RK4 energy drift {drift_rk4:e}");
 }
@@ -38,9 +44,7 @@ fn energy_is_conserved_without_input_and_losses() {
 /// Slow crank: gravity swings it back and forth (a pendulum through the dead centres).
 #[test]
 fn energy_is_conserved_through_reversals() {
-    let mut p = Params::paper();
-    p.motor.bm = 0.0;
-    p.load.f_b = 0.0;
+    let p = lossless();
     let model = Model::new(&p).unwrap();
     let input = Input::constant(0.0);
     let sys = WithWork::new(&model, &input);
@@ -48,11 +52,7 @@ fn energy_is_conserved_through_reversals() {
     let sol = sys.run(&times, -1.2, 0.0, Method::adaptive(1e-12));
     let e0 = sys.energy(&sol.states[0]);
     let scale = 0.5 * p.mechanism.m2 * p.g * p.mechanism.r; // the gravity swing, J
-    let drift = sol
-        .states
-        .iter()
-        .map(|y| (sys.energy(y) - e0).abs() / scale)
-        .fold(0.0, f64::max);
+    let drift = max_energy_change(&sys, &sol.states, e0) / scale;
     let reversals = sol.stats.events;
     println!("pendulum: {reversals} reversals, max |E - E0| / (m2 g r / 2) = {drift:.2e}");
     assert!(reversals >= 4, "the crank must swing back and forth");

@@ -1,30 +1,18 @@
 //! End-to-end tests of the `sc` binary.
 
+mod common;
+use common::*;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 const PAPER_PARAMS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/paper_params.json");
 /// theta(2 s) of the paper's Sec. 5.2 run, rad.
 const THETA_END: f64 = 29.38250370;
 const HEADER: &str = "t,theta,omega,alpha,iq,x_b,v_b";
 
-fn sc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sc"))
-        .args(args)
-        .output()
-        .expect("run sc")
-}
-
 fn stdout(out: &Output) -> String {
     String::from_utf8(out.stdout.clone()).expect("UTF-8 output")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn path_str(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 /// `sc simulate ARGS --out DIR/trace.csv`; returns the output and the target path.
@@ -47,29 +35,6 @@ fn rows(csv: &str) -> Vec<Vec<f64>> {
 
 fn last_theta(csv: &str) -> f64 {
     rows(csv).last().unwrap()[1]
-}
-
-/// The command failed with exit code 1 and a message containing every one of `needles`.
-fn assert_fails_with(out: &Output, needles: &[&str]) {
-    let err = stderr(out);
-    assert_eq!(out.status.code(), Some(1), "stderr: {err}");
-    assert!(err.starts_with("error: "), "{err}");
-    for n in needles {
-        assert!(err.contains(n), "expected `{n}` in: {err}");
-    }
-    assert!(out.stdout.is_empty(), "no trace on a failed run");
-}
-
-/// The directory holds exactly `names` (so no output and no temporary file was left).
-fn assert_dir_holds(dir: &Path, names: &[&str]) {
-    let mut found: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    found.sort();
-    let mut want: Vec<String> = names.iter().map(|s| s.to_string()).collect();
-    want.sort();
-    assert_eq!(found, want);
 }
 
 fn paper_json() -> serde_json::Value {

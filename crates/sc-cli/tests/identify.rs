@@ -1,8 +1,10 @@
 //! End-to-end tests of `sc identify` (the real binary) on the paper's Sec. 5.2 trace
 //! (data/paper_sec52.csv: RK4 at 1 ms, iq = 0.4 A, 2 s, with the model's exact alpha).
 
+mod common;
+use common::*;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use serde_json::Value;
 
@@ -35,21 +37,6 @@ const KEYS: [&str; 14] = [
     "warnings",
 ];
 
-fn sc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sc"))
-        .args(args)
-        .output()
-        .expect("run sc")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn path_str(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
 /// `sc identify ARGS` with the result on stdout, parsed.
 fn identify(args: &[&str]) -> (Value, String) {
     let mut all = vec!["identify"];
@@ -75,29 +62,6 @@ fn worst_rel_error(result: &Value, names: &[&str]) -> f64 {
 
 const ALL5: [&str; 5] = ["m1", "m2", "m3", "r", "l"];
 const MASSES: [&str; 3] = ["m1", "m2", "m3"];
-
-/// The command failed with exit code 1 and a message containing every one of `needles`.
-fn assert_fails_with(out: &Output, needles: &[&str]) {
-    let err = stderr(out);
-    assert_eq!(out.status.code(), Some(1), "stderr: {err}");
-    assert!(err.starts_with("error: "), "{err}");
-    for n in needles {
-        assert!(err.contains(n), "expected `{n}` in: {err}");
-    }
-    assert!(out.stdout.is_empty(), "no result on a failed run");
-}
-
-/// The directory holds exactly `names` (so no output and no temporary file was left).
-fn assert_dir_holds(dir: &Path, names: &[&str]) {
-    let mut found: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    found.sort();
-    let mut want: Vec<String> = names.iter().map(|s| s.to_string()).collect();
-    want.sort();
-    assert_eq!(found, want);
-}
 
 /// Write the columns t, theta, iq of the paper's trace (no omega, no alpha) to DIR/NAME.
 fn theta_only_trace(dir: &Path, name: &str) -> PathBuf {

@@ -59,20 +59,38 @@ fn join(path: &str, key: &str) -> String {
     }
 }
 
-fn mapping_to_json(map: &Bound<'_, PyMapping>, path: &str, depth: usize) -> PyResult<Value> {
-    let mut out = Map::new();
+/// The (key, value) pairs of a mapping whose keys must be strings; `context` describes the
+/// mapping for the TypeError (the offending key's type is appended).
+pub fn string_items<'py>(
+    map: &Bound<'py, PyMapping>,
+    context: impl Fn() -> String,
+) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
+    let mut out = Vec::new();
     for item in map.items()?.iter() {
-        let (key, value): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
+        let (key, value): (Bound<'py, PyAny>, Bound<'py, PyAny>) = item.extract()?;
         let key = match key.cast::<PyString>() {
             Ok(k) => k.to_cow()?.into_owned(),
             Err(_) => {
                 return Err(PyTypeError::new_err(format!(
-                    "params: keys must be strings, not {} (in `{}`)",
-                    type_name(&key),
-                    if path.is_empty() { "params" } else { path }
+                    "{}, not {}",
+                    context(),
+                    type_name(&key)
                 )))
             }
         };
+        out.push((key, value));
+    }
+    Ok(out)
+}
+
+fn mapping_to_json(map: &Bound<'_, PyMapping>, path: &str, depth: usize) -> PyResult<Value> {
+    let mut out = Map::new();
+    for (key, value) in string_items(map, || {
+        format!(
+            "params: keys must be strings (in `{}`)",
+            if path.is_empty() { "params" } else { path }
+        )
+    })? {
         let sub = join(path, &key);
         let v = to_json(&value, &sub, depth + 1)?;
         out.insert(key, v);

@@ -18,7 +18,7 @@ use sc_core::identify::settings::{self, MethodName, MethodSettings};
 use sc_core::identify::{EquationData, FreeSet, Method, Param};
 use sc_core::{ReadOptions, Trace};
 
-use crate::convert::{params_from_py, to_py_json, type_name};
+use crate::convert::{params_from_py, string_items, to_py_json, type_name};
 use crate::errors::{identify_error, trace_error};
 
 /// The channels of a trace dict, in the order of the trace CSV.
@@ -122,17 +122,7 @@ fn trace_from_mapping(
 ) -> PyResult<(Trace, Vec<String>)> {
     let mut columns: [Option<Vec<f64>>; 7] = Default::default();
     let mut ignored = Vec::new();
-    for item in map.items()?.iter() {
-        let (key, value): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
-        let key = match key.cast::<PyString>() {
-            Ok(k) => k.to_cow()?.into_owned(),
-            Err(_) => {
-                return Err(PyTypeError::new_err(format!(
-                    "{name}: keys must be strings, not {}",
-                    type_name(&key)
-                )))
-            }
-        };
+    for (key, value) in string_items(map, || format!("{name}: keys must be strings"))? {
         match CHANNELS.iter().position(|c| *c == key) {
             Some(k) if !value.is_none() => columns[k] = Some(channel(&value, name, &key)?),
             Some(_) => {}

@@ -460,9 +460,8 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// The fast normal equations equal the general ones (through `Regressor::row`).
-    #[test]
-    fn fast_normal_equations_equal_the_general_ones() {
+    /// Samples of a reversing run (both friction signs) with a slider load, and the template.
+    fn reversing_data() -> (EquationData, Params) {
         let tr = simulate(
             &Params::paper(),
             &Input::parse("sine:amp=0.8,freq=1.5", 1.0).unwrap(),
@@ -475,7 +474,16 @@ mod tests {
         .trace;
         let mut template = Params::paper();
         template.load.f_e = 0.3;
-        let fast = EquationData::new(&[("t", &tr)], &template).unwrap();
+        (
+            EquationData::new(&[("t", &tr)], &template).unwrap(),
+            template,
+        )
+    }
+
+    /// The fast normal equations equal the general ones (through `Regressor::row`).
+    #[test]
+    fn fast_normal_equations_equal_the_general_ones() {
+        let (fast, template) = reversing_data();
         let mut slow = fast.clone();
         slow.plain = false;
         let cols = [Column::M1, Column::M3, Column::CrankViscousDamping];
@@ -501,19 +509,7 @@ mod tests {
     /// trace (both friction signs).
     #[test]
     fn fast_sse_equals_the_reference() {
-        let tr = simulate(
-            &Params::paper(),
-            &Input::parse("sine:amp=0.8,freq=1.5", 1.0).unwrap(),
-            &SimOptions {
-                t_end: 1.0,
-                ..SimOptions::default()
-            },
-        )
-        .unwrap()
-        .trace;
-        let mut template = Params::paper();
-        template.load.f_e = 0.3;
-        let d = EquationData::new(&[("t", &tr)], &template).unwrap();
+        let (d, template) = reversing_data();
         assert!(d.plain);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         for _ in 0..200 {
