@@ -34,6 +34,7 @@
 #![warn(missing_docs)]
 
 pub mod derivative;
+pub mod diagnose;
 pub mod dynamics;
 pub mod effects;
 pub mod error;
