@@ -212,6 +212,7 @@ impl Args {
                 FbReading::Coulomb => SliderFrictionReading::Coulomb,
                 FbReading::ConstantPush => SliderFrictionReading::ConstantPush,
             },
+            torque0: 0.0,
         }
     }
 }

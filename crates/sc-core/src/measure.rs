@@ -28,7 +28,7 @@ pub struct Measurement {
 }
 
 /// A standard normal draw (Box-Muller, from two uniform draws).
-fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+pub(crate) fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     let (u1, u2): (f64, f64) = (rng.random(), rng.random());
     (-2.0 * (1.0 - u1).ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
 }

@@ -182,6 +182,9 @@ pub struct SimOptions {
     pub omega0: f64,
     /// How `load.f_b` is read (Coulomb friction by default).
     pub friction: SliderFrictionReading,
+    /// Delivered motor torque at t = 0 under `current_lag`, N m (EFFECTS.md: 0; a run that
+    /// starts mid-record, e.g. on held-out data, starts from the lagged torque there).
+    pub torque0: f64,
 }
 
 impl Default for SimOptions {
@@ -194,6 +197,7 @@ impl Default for SimOptions {
             theta0: 0.0,
             omega0: 0.0,
             friction: SliderFrictionReading::Coulomb,
+            torque0: 0.0,
         }
     }
 }
@@ -220,7 +224,11 @@ impl SimOptions {
         if self.dt > self.t_end {
             return bad("dt", self.dt, "must not exceed t_end");
         }
-        for (option, v) in [("theta0", self.theta0), ("omega0", self.omega0)] {
+        for (option, v) in [
+            ("theta0", self.theta0),
+            ("omega0", self.omega0),
+            ("torque0", self.torque0),
+        ] {
             if !v.is_finite() {
                 return bad(option, v, "must be finite");
             }
@@ -272,7 +280,7 @@ pub fn simulate_model(
 ) -> Result<Simulation, SimError> {
     let times = opts.sample_times()?;
     let sys = CrankSystem::new(model, input);
-    let y0 = SVector::from([opts.theta0, opts.omega0, 0.0]);
+    let y0 = SVector::from([opts.theta0, opts.omega0, opts.torque0]);
     let sol = integrate(&sys, &times, y0, opts.method)?;
     let n = times.len();
     let mut tr = Trace {

@@ -129,6 +129,7 @@ pub fn simulate<'py>(
         theta0,
         omega0,
         friction: fb_reading_from_arg(&fb_reading)?,
+        torque0: 0.0,
     };
     // Parsing (a csv: input reads a file) and integrating run without the GIL.
     // (PyErr is created lazily, so errors can be built while detached.)

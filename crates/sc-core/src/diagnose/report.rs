@@ -1,0 +1,259 @@
+//! The diagnosis report: its JSON (stable field names, documented in README) and the
+//! paragraph for a person.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::holdout::Score;
+use super::separate::Separation;
+use super::stats::{Binned, Whiteness};
+use crate::params::Params;
+
+/// The verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// At least one catalogue effect pays on held-out data.
+    EffectsFound,
+    /// The baseline is adequate: nothing pays and no structured residual remains.
+    NoSignificantEffect,
+    /// Nothing in the catalogue pays, but the residual is structured.
+    UnexplainedResidual,
+}
+
+impl Verdict {
+    /// The JSON string.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::EffectsFound => "effects_found",
+            Verdict::NoSignificantEffect => "no_significant_effect",
+            Verdict::UnexplainedResidual => "unexplained_residual",
+        }
+    }
+}
+
+/// Tests of a model's held-out equation-error residual.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResidualTests {
+    /// RMS held-out equation error, N m.
+    pub equation_rms: f64,
+    /// Effective independent samples of the residual (n / autocorrelation time).
+    pub effective_samples: f64,
+    /// Autocorrelation, its 99 % band and the Ljung-Box test.
+    pub whiteness: Whiteness,
+    /// Mean residual against crank angle, theta_dot, the sign of v_B and iq, with F tests.
+    pub structure: Vec<Binned>,
+    /// The same residual's RMS on a replica of the data made by the model itself (its
+    /// simulation with the estimated measurement noise, through the same derivative
+    /// estimation), N m: what a right model leaves.
+    pub replica_equation_rms: f64,
+}
+
+/// A model and how it predicts the held-out data.
+#[derive(Debug, Clone, Serialize)]
+pub struct Section {
+    /// The full parameter object (`sc simulate --params` accepts it).
+    pub parameters: Params,
+    /// Simulated against measured on the held-out data.
+    pub holdout: Score,
+    /// Tests of its held-out residual.
+    pub residual_tests: ResidualTests,
+}
+
+/// What one selected effect gained on the held-out data.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Gain {
+    /// Held-out omega RMS before adding the effect, rad/s.
+    pub omega_rms_before: f64,
+    /// ... after.
+    pub omega_rms_after: f64,
+    /// Held-out theta RMS before, rad.
+    pub theta_rms_before: f64,
+    /// ... after.
+    pub theta_rms_after: f64,
+    /// Held-out omega fit before, percent.
+    pub fit_percent_before: f64,
+    /// ... after.
+    pub fit_percent_after: f64,
+    /// Held-out delta BIC of adding it (negative pays).
+    pub delta_bic: f64,
+    /// Effective held-out samples behind the delta BIC.
+    pub effective_samples: f64,
+}
+
+/// One selected effect.
+#[derive(Debug, Clone, Serialize)]
+pub struct Finding {
+    /// Catalogue identifier.
+    pub effect: String,
+    /// Its parameters, JSON keys of EFFECTS.md, in the extended model.
+    pub parameters: BTreeMap<String, f64>,
+    /// Their standard errors.
+    pub stderr: BTreeMap<String, f64>,
+    /// The held-out gain of adding it.
+    pub gain: Gain,
+    /// Effects that explain the residual equally well on this data (and add nothing on top).
+    pub confounded_with: Vec<String>,
+    /// How the group was ranked: `held-out data` (not confounded), `estimation data
+    /// (in-sample BIC)`, or `catalogue order (the data cannot rank them)`.
+    pub ranked_by: String,
+    /// For a confounded group: the input that would separate them best.
+    pub separation: Option<Separation>,
+}
+
+/// The score of one candidate at the first selection step (the "ladder").
+#[derive(Debug, Clone, Serialize)]
+pub struct CandidateScore {
+    /// Catalogue identifier.
+    pub effect: String,
+    /// The variant (`k = 6` for the ripple), if any.
+    pub variant: Option<String>,
+    /// Held-out delta BIC against the baseline; null when the fit is unphysical.
+    pub delta_bic: Option<f64>,
+    /// Held-out simulated omega RMS of the baseline plus this effect, rad/s.
+    pub omega_rms: Option<f64>,
+    /// Why it was not scored (e.g. a negative friction coefficient).
+    pub note: Option<String>,
+}
+
+/// The selection criterion, stated.
+#[derive(Debug, Clone, Serialize)]
+pub struct Criterion {
+    /// In words.
+    pub statement: String,
+    /// A candidate pays below this delta BIC.
+    pub threshold: f64,
+    /// Confounded candidates' delta BICs are within this margin.
+    pub confound_margin: f64,
+}
+
+/// An input file and its role.
+#[derive(Debug, Clone, Serialize)]
+pub struct Piece {
+    /// Name.
+    pub name: String,
+    /// `estimation` or `holdout`.
+    pub role: &'static str,
+    /// Samples used (after derivative edges).
+    pub samples: usize,
+    /// Time span, s.
+    pub span_s: (f64, f64),
+    /// What was done to it (derivatives).
+    pub notes: Vec<String>,
+}
+
+/// The report of `sc diagnose`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// The baseline (Eq. 35 with the known motor), fitted on the estimation data.
+    pub baseline: Section,
+    /// Effects selected, in order.
+    pub findings: Vec<Finding>,
+    /// The extended model.
+    pub extended: Section,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// A paragraph in words.
+    pub summary: String,
+    /// Every candidate's score against the baseline.
+    pub candidates: Vec<CandidateScore>,
+    /// The criterion.
+    pub criterion: Criterion,
+    /// The data.
+    pub data: Vec<Piece>,
+    /// Remarks (e.g. candidates skipped).
+    pub notes: Vec<String>,
+    /// Wall time, s.
+    pub elapsed_s: f64,
+}
+
+fn pct(before: f64, after: f64) -> String {
+    if before > 0.0 && before.is_finite() && after.is_finite() {
+        format!("{:.0} %", 100.0 * (1.0 - after / before))
+    } else {
+        "n/a".into()
+    }
+}
+
+fn params_text(f: &Finding) -> String {
+    f.parameters
+        .iter()
+        .map(|(k, v)| match f.stderr.get(k) {
+            Some(s) if s.is_finite() => format!("{k} = {v:.4e} +- {s:.1e}"),
+            _ => format!("{k} = {v}"),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The paragraph for a person.
+pub fn summary(r: &Report) -> String {
+    let b = &r.baseline.holdout;
+    let e = &r.extended.holdout;
+    let mut s = format!(
+        "On the held-out data the baseline (Eq. 35 with the known motor) predicts omega with \
+         RMS error {:.3e} rad/s (fit {:.1} %) and theta with {:.3e} rad; its equation error is \
+         {:.3e} N m RMS against {:.3e} N m that the model leaves on a replica of its own.",
+        b.omega_rms,
+        b.fit_percent,
+        b.theta_rms,
+        r.baseline.residual_tests.equation_rms,
+        r.baseline.residual_tests.replica_equation_rms,
+    );
+    match r.verdict {
+        Verdict::EffectsFound => {
+            for f in &r.findings {
+                s.push_str(&format!(
+                    " Cause: {} ({}), held-out delta BIC {:.1}; adding it cuts the omega error \
+                     from {:.3e} to {:.3e} rad/s ({}).",
+                    f.effect,
+                    params_text(f),
+                    f.gain.delta_bic,
+                    f.gain.omega_rms_before,
+                    f.gain.omega_rms_after,
+                    pct(f.gain.omega_rms_before, f.gain.omega_rms_after),
+                ));
+                if !f.confounded_with.is_empty() {
+                    s.push_str(&format!(
+                        " On this data it cannot be told from {} (each explains the residual \
+                         about as well, and neither adds anything on top of the other)",
+                        f.confounded_with.join(", ")
+                    ));
+                    match &f.separation {
+                        Some(sep) => s.push_str(&format!(
+                            "; an input such as `{}` would separate them (likeness {:.3} here, \
+                             {:.3} there).",
+                            sep.input, sep.likeness_here, sep.likeness_there
+                        )),
+                        None => s.push('.'),
+                    }
+                }
+            }
+            s.push_str(&format!(
+                " The extended model predicts omega with RMS error {:.3e} rad/s (fit {:.1} %).",
+                e.omega_rms, e.fit_percent
+            ));
+        }
+        Verdict::NoSignificantEffect => s.push_str(
+            " No catalogue effect pays on the held-out data and the residual is what the model \
+             itself leaves: no significant effect.",
+        ),
+        Verdict::UnexplainedResidual => s.push_str(
+            " No catalogue effect explains it: the residual is structured beyond what the model \
+             leaves on its own replica (unexplained residual).",
+        ),
+    }
+    if r.verdict == Verdict::EffectsFound && unexplained(&r.extended.residual_tests) {
+        s.push_str(" A structured residual remains that the catalogue does not explain.");
+    }
+    s
+}
+
+/// Ratio of a residual's RMS to its replica's above which it counts as unexplained.
+pub const UNEXPLAINED_RATIO: f64 = 1.5;
+
+/// True when the held-out residual is structured beyond what the model leaves on its replica.
+pub fn unexplained(t: &ResidualTests) -> bool {
+    t.equation_rms > UNEXPLAINED_RATIO * t.replica_equation_rms
+}
