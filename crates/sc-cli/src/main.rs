@@ -5,13 +5,15 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod diagnose;
 mod effects;
 mod error;
 mod identify;
 mod output;
+mod plots;
 mod simulate;
 
-/// Model, simulate and identify servo-driven slider-crank mechanisms.
+/// Model, simulate, identify and diagnose servo-driven slider-crank mechanisms.
 #[derive(Debug, Parser)]
 #[command(
     name = "sc",
@@ -33,6 +35,7 @@ struct Cli {
 enum Command {
     Simulate(simulate::Args),
     Identify(identify::Args),
+    Diagnose(diagnose::Args),
     Effects(effects::Args),
 }
 
@@ -41,6 +44,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Identify(args) => identify::run(args),
+        Command::Diagnose(args) => diagnose::run(args),
         Command::Effects(args) => effects::run(args),
     };
     match result {

@@ -413,8 +413,8 @@ pub fn run(
             )
         });
         if step == 0 {
-            if let Some(bar) = bars.get_mut(b) {
-                bar.selected = true;
+            for bar in &mut bars {
+                bar.selected = bar.label == cand.label();
             }
         }
         findings.push(Finding {

@@ -1,0 +1,222 @@
+//! `sc diagnose`: show what the simulation gets wrong on held-out data, name the physical
+//! cause from the catalogue of effects, extend the model and measure the gain.
+
+use std::path::PathBuf;
+
+use sc_core::diagnose::{diagnose, DiagnoseOptions, Report};
+use sc_core::identify::settings::{self, MethodName};
+use sc_core::identify::Method;
+use sc_core::trace::ReadOptions;
+use sc_core::{Params, Trace};
+
+use crate::error::{context, Result};
+use crate::output::Sink;
+
+const LONG_ABOUT: &str = "\
+Diagnose a slider-crank model against measured traces:
+  a. fit the baseline (the paper's Eq. 35 with the known motor; by default m1, m2, m3, r, l free)
+     on the estimation data (each trace's first 70 %, or all of it with --validate);
+  b. show what it gets wrong on the held-out data (each trace's last 30 %, or the --validate
+     traces): simulated theta and omega (RMS, fit %), the equation error, its whiteness and its
+     mean against crank angle, speed, the sign of v_B and iq;
+  c. name the cause: every effect of the catalogue (`sc effects`) is fitted on top of the model
+     and scored on the held-out data by delta BIC = n_eff ln(SSE_new / SSE_old) + delta_k ln n_eff
+     (held-out equation error; n_eff the residual's effective sample size). The best pays below
+     -10 when its held-out simulation improves too; forward selection repeats while effects pay
+     (--max-effects);
+  d. report the extended model with each effect's parameters and standard errors and the gain
+     on the held-out data;
+  e. say when effects are confounded on this data (and which input would separate them), when
+     nothing pays (no_significant_effect) and when a structured residual remains that nothing in
+     the catalogue explains (unexplained_residual).";
+
+const AFTER_HELP: &str = "\
+Report JSON (--out FILE, or standard output), stable top-level keys:
+  baseline    {parameters, holdout: {theta_rms, omega_rms, fit_percent}, residual_tests}
+  findings    [{effect, parameters, stderr, gain: {omega_rms_before, omega_rms_after,
+              fit_percent_before, fit_percent_after, delta_bic, ...}, confounded_with,
+              ranked_by, separation}]
+  extended    {parameters, holdout, residual_tests}; `sc simulate --params` accepts the file's
+              extended.parameters object
+  verdict     effects_found | no_significant_effect | unexplained_residual
+  summary     the paragraph printed to standard error
+  candidates  every candidate's held-out delta BIC against the baseline
+  criterion, data, notes, elapsed_s
+With --plots DIR: compare, residual_time, residual_angle and gain, as PNG and SVG.
+
+Examples:
+  sc diagnose data/paper_story.csv
+  sc diagnose run1.csv --validate run2.csv --effects crank_viscous_damping,motor_coulomb_friction
+  sc diagnose trace.csv --params known.json --out report.json --plots plots/";
+
+/// Show what the model gets wrong on held-out data, name the cause, extend it, measure the gain.
+#[derive(Debug, clap::Args)]
+#[command(long_about = LONG_ABOUT, after_help = AFTER_HELP)]
+pub struct Args {
+    /// Trace CSV files (columns t, theta, iq; omega optional), diagnosed together
+    #[arg(value_name = "TRACE.csv", required = true)]
+    traces: Vec<PathBuf>,
+
+    /// Known parameters, JSON in SI units [default: the paper's Sec. 5.1 values]
+    ///
+    /// The motor, load and g, and the values of the parameters the baseline does not fit.
+    /// Effects given here are known: kept as given and not searched.
+    #[arg(long, value_name = "P.json", verbatim_doc_comment)]
+    params: Option<PathBuf>,
+
+    /// Validation traces: held out whole (the estimation traces are then used whole)
+    #[arg(long, value_name = "OTHER.csv", conflicts_with = "holdout")]
+    validate: Vec<PathBuf>,
+
+    /// Fraction of each trace's duration held out at its end
+    #[arg(long, value_name = "FRACTION", default_value_t = 0.3)]
+    holdout: f64,
+
+    /// Effects to try: `all`, or identifiers comma separated (see `sc effects`)
+    #[arg(
+        long,
+        value_name = "all|LIST",
+        value_delimiter = ',',
+        default_value = "all"
+    )]
+    effects: Vec<String>,
+
+    /// The baseline's free parameters, of m1, m2, m3, r, l, c_d [default: m1,m2,m3,r,l]
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    free: Option<Vec<String>>,
+
+    /// Seed of the baseline's GA
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    seed: u64,
+
+    /// Most effects to add
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    max_effects: usize,
+
+    /// The traces' theta is in raw encoder counts, N per revolution (converted to rad)
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    counts_per_rev: Option<f64>,
+
+    /// Write the report JSON to FILE [default: standard output] (replaced atomically)
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+
+    /// Write plots (PNG and SVG) into DIR
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
+}
+
+/// Named traces as read, and the reader's notes.
+type Read = (Vec<(String, Trace)>, Vec<String>);
+
+fn read_all(paths: &[PathBuf], opts: &ReadOptions) -> Result<Read> {
+    let mut out = Vec::new();
+    let mut notes = Vec::new();
+    for p in paths {
+        let name = p.display().to_string();
+        let (trace, more) = Trace::read_csv_file(p, opts)?;
+        notes.extend(more.into_iter().map(|n| format!("{name}: {n}")));
+        out.push((name, trace));
+    }
+    Ok((out, notes))
+}
+
+impl Args {
+    fn options(&self) -> Result<DiagnoseOptions> {
+        let names: Option<Vec<&str>> = self
+            .free
+            .as_ref()
+            .map(|v| v.iter().map(|s| s.as_str()).collect());
+        let free = settings::free_set(MethodName::Rga, names.as_deref(), false)
+            .map_err(|e| context("invalid --free", e))?;
+        let effects: Vec<String> = self
+            .effects
+            .iter()
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect();
+        let effects = if effects.iter().any(|e| e == "all") {
+            if effects.len() > 1 {
+                return Err("--effects: `all` cannot be combined with a list".into());
+            }
+            None
+        } else if effects.is_empty() {
+            return Err("--effects: give `all` or at least one identifier".into());
+        } else {
+            Some(effects)
+        };
+        if self.max_effects == 0 {
+            return Err("--max-effects must be at least 1".into());
+        }
+        Ok(DiagnoseOptions {
+            holdout: self.holdout,
+            effects,
+            free,
+            method: Method::default_rga(self.seed),
+            max_effects: self.max_effects,
+        })
+    }
+}
+
+/// Run `sc diagnose`.
+pub fn run(args: &Args) -> Result<()> {
+    let opts = args.options()?;
+    let params = match &args.params {
+        Some(path) => Params::from_json_file(path)?,
+        None => Params::paper(),
+    };
+    let sink = Sink::open(args.out.as_deref())?;
+    let read = ReadOptions {
+        counts_per_rev: args.counts_per_rev,
+        ..ReadOptions::default()
+    };
+    let (est, mut notes) = read_all(&args.traces, &read)?;
+    let (val, more) = read_all(&args.validate, &read)?;
+    notes.extend(more);
+    let (mut report, curves) = diagnose(&est, &val, &params, &opts)?;
+    notes.append(&mut report.notes);
+    report.notes = notes;
+    if let Some(dir) = &args.plots {
+        let written = crate::plots::write_plots(dir, &curves)
+            .map_err(|e| format!("cannot write the plots: {e}"))?;
+        eprintln!("plots: {} files in {}", written.len(), dir.display());
+    }
+    let json = serde_json::to_string_pretty(&report)?;
+    let name = sink.name();
+    sink.write(|w| writeln!(w, "{json}"))?;
+    eprint!("{}", summary(&report, &name));
+    Ok(())
+}
+
+/// The summary for a person.
+fn summary(r: &Report, out: &str) -> String {
+    let mut s = String::new();
+    s.push_str(&format!("verdict: {}\n", r.verdict.as_str()));
+    s.push_str(&format!("{}\n", r.summary));
+    let mut ladder: Vec<_> = r
+        .candidates
+        .iter()
+        .filter(|c| c.delta_bic.is_some())
+        .collect();
+    ladder.sort_by(|a, b| {
+        a.delta_bic
+            .unwrap_or(f64::INFINITY)
+            .total_cmp(&b.delta_bic.unwrap_or(f64::INFINITY))
+    });
+    s.push_str("candidates against the baseline (held-out delta BIC; below -10 pays):\n");
+    for c in ladder.iter().take(6) {
+        let label = match &c.variant {
+            Some(v) => format!("{} ({v})", c.effect),
+            None => c.effect.clone(),
+        };
+        s.push_str(&format!(
+            "  {label:<36} {:>10.1}\n",
+            c.delta_bic.unwrap_or(f64::NAN)
+        ));
+    }
+    for n in &r.notes {
+        s.push_str(&format!("note: {n}\n"));
+    }
+    s.push_str(&format!("report written to {out} ({:.2} s)\n", r.elapsed_s));
+    s
+}
