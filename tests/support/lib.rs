@@ -95,3 +95,60 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         .map(|(x, y)| (x - y).abs())
         .fold(0.0, f64::max)
 }
+
+/// How a generated trace is measured.
+#[derive(Debug, Clone, Copy)]
+pub struct Generated<'a> {
+    /// Effects hidden in the truth, JSON (the `effects` object of EFFECTS.md).
+    pub effects: &'a str,
+    /// Input profile spec (`--input`), sampled at `dt` and held like a digital drive.
+    pub input: &'a str,
+    /// Duration, s.
+    pub t_end: f64,
+    /// Sample period, s.
+    pub dt: f64,
+    /// Encoder counts per revolution (quantisation), if any.
+    pub counts_per_rev: Option<u32>,
+    /// Gaussian noise on theta, rad.
+    pub theta_noise: f64,
+    /// Gaussian noise on omega, rad/s; None: omega not measured.
+    pub omega_noise: Option<f64>,
+    /// Noise seed.
+    pub seed: u64,
+}
+
+impl Generated<'_> {
+    /// The truth: the paper's parameters with the hidden effects.
+    pub fn truth(&self) -> sc_core::Params {
+        let mut p = sc_core::Params::paper();
+        p.effects = serde_json::from_str(self.effects).expect("effects JSON");
+        p
+    }
+
+    /// The measured trace: the truth integrated by the adaptive Dormand-Prince integrator
+    /// (rtol 1e-10, not the model being fitted at its step), then measured.
+    pub fn trace(&self) -> sc_core::Trace {
+        let opts = sc_core::SimOptions {
+            t_end: self.t_end,
+            dt: self.dt,
+            method: Method::adaptive(1e-10),
+            ..sc_core::SimOptions::default()
+        };
+        let input = Input::parse(self.input, self.t_end)
+            .expect("input spec")
+            .held(&opts.sample_times().expect("options"));
+        let clean = sc_core::simulate(&self.truth(), &input, &opts)
+            .expect("simulation")
+            .trace;
+        sc_core::measure::Measurement {
+            counts_per_rev: self.counts_per_rev,
+            theta_noise: self.theta_noise,
+            omega_noise: self.omega_noise.unwrap_or(0.0),
+            drop_omega: self.omega_noise.is_none(),
+            drop_alpha: true,
+            drop_slider: true,
+            seed: self.seed,
+        }
+        .apply(&clean)
+    }
+}

@@ -14,8 +14,9 @@ use crate::output::Sink;
 
 const LONG_ABOUT: &str = "\
 Diagnose a slider-crank model against measured traces:
-  a. fit the baseline (the paper's Eq. 35 with the known motor; by default m1, m2, m3, r, l free)
-     on the estimation data (each trace's first 70 %, or all of it with --validate);
+  a. fit the baseline (the paper's Eq. 35 with the known motor and geometry; by default the
+     masses m1, m2, m3 free) on the estimation data (each trace's first 70 %, or all of it with
+     --validate), then refine it by output error;
   b. show what it gets wrong on the held-out data (each trace's last 30 %, or the --validate
      traces): simulated theta and omega (RMS, fit %), the equation error, its whiteness and its
      mean against crank angle, speed, the sign of v_B and iq;
@@ -24,8 +25,8 @@ Diagnose a slider-crank model against measured traces:
      (held-out equation error; n_eff the residual's effective sample size). The best pays below
      -10 when its held-out simulation improves too; forward selection repeats while effects pay
      (--max-effects);
-  d. report the extended model with each effect's parameters and standard errors and the gain
-     on the held-out data;
+  d. refine the extended model by output error (as the baseline) and report each effect's
+     parameters with standard errors and the gain on the held-out data;
   e. say when effects are confounded on this data (and which input would separate them), when
      nothing pays (no_significant_effect) and when a structured residual remains that nothing in
      the catalogue explains (unexplained_residual).";
@@ -81,8 +82,18 @@ pub struct Args {
     )]
     effects: Vec<String>,
 
-    /// The baseline's free parameters, of m1, m2, m3, r, l, c_d [default: m1,m2,m3,r,l]
-    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    /// The baseline's free parameters, of m1, m2, m3, r, l, c_d [default: m1,m2,m3]
+    ///
+    /// The geometry r, l comes from --params by default: it can be measured, and on crank
+    /// data alone it trades off against the masses and the effects (the equivalent
+    /// parameters of PHYSICS.md Sec. 7), which blurs the diagnosis. Free it with
+    /// --free m1,m2,m3,r,l.
+    #[arg(
+        long,
+        value_name = "NAMES",
+        value_delimiter = ',',
+        verbatim_doc_comment
+    )]
     free: Option<Vec<String>>,
 
     /// Seed of the baseline's GA
@@ -100,6 +111,11 @@ pub struct Args {
     /// Write the report JSON to FILE [default: standard output] (replaced atomically)
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+
+    /// Skip the output-error refinement of the baseline and the extended model (faster; the
+    /// estimates are then the equation-error ones, biased by noise and coarse sampling)
+    #[arg(long)]
+    no_refine: bool,
 
     /// Write plots (PNG and SVG) into DIR
     #[arg(long, value_name = "DIR")]
@@ -123,11 +139,11 @@ fn read_all(paths: &[PathBuf], opts: &ReadOptions) -> Result<Read> {
 
 impl Args {
     fn options(&self) -> Result<DiagnoseOptions> {
-        let names: Option<Vec<&str>> = self
-            .free
-            .as_ref()
-            .map(|v| v.iter().map(|s| s.as_str()).collect());
-        let free = settings::free_set(MethodName::Rga, names.as_deref(), false)
+        let names: Vec<&str> = match &self.free {
+            Some(v) => v.iter().map(|s| s.as_str()).collect(),
+            None => vec!["m1", "m2", "m3"],
+        };
+        let free = settings::free_set(MethodName::Rga, Some(&names), false)
             .map_err(|e| context("invalid --free", e))?;
         let effects: Vec<String> = self
             .effects
@@ -154,6 +170,7 @@ impl Args {
             free,
             method: Method::default_rga(self.seed),
             max_effects: self.max_effects,
+            refine: !self.no_refine,
         })
     }
 }

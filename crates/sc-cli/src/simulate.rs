@@ -156,6 +156,12 @@ pub struct Args {
     /// Seed of the measurement noise
     #[arg(long, value_name = "N", default_value_t = 0)]
     seed: u64,
+
+    /// Sample the input at --dt and hold it (a digital drive's zero-order hold), as the
+    /// trace's iq column is read by `sc identify` and `sc diagnose`; without it a continuous
+    /// profile (sine, chirp, multisine) changes between samples
+    #[arg(long)]
+    hold: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -226,7 +232,10 @@ pub fn run(args: &Args) -> Result<()> {
     let opts = args.options();
     // Check the options before the input spec, which uses t_end (the default chirp duration).
     opts.validate()?;
-    let input = Input::parse(&args.input, opts.t_end)?;
+    let mut input = Input::parse(&args.input, opts.t_end)?;
+    if args.hold {
+        input = input.held(&opts.sample_times()?);
+    }
     let measurement = Measurement {
         counts_per_rev: args.counts_per_rev,
         theta_noise: args.noise_theta,

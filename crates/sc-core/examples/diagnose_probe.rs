@@ -29,7 +29,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         method: Integrator::adaptive(1e-10),
         ..SimOptions::default()
     };
-    let clean = simulate(&truth, &Input::parse(input, t_end)?, &opts)?.trace;
+    // A digital drive: the profile sampled at dt and held (the trace's iq is right-continuous).
+    let held = Input::parse(input, t_end)?.held(&opts.sample_times()?);
+    let clean = simulate(&truth, &held, &opts)?.trace;
     let m = Measurement {
         theta_noise: th_noise,
         omega_noise: w_noise.unwrap_or(0.0),
@@ -49,11 +51,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     let el = t0.elapsed().as_secs_f64();
     for c in &rep.candidates {
+        if c.variant.is_some() && c.delta_bic_output.is_none() {
+            continue;
+        }
         println!(
-            "  {:<26} {:<8} {:>12.1} {:>10.3e} {}",
+            "  {:<26} {:<8} {:>12.1} {:>12.1} {:>10.3e} {}",
             c.effect,
             c.variant.clone().unwrap_or_default(),
             c.delta_bic.unwrap_or(f64::NAN),
+            c.delta_bic_output.unwrap_or(f64::NAN),
             c.omega_rms.unwrap_or(f64::NAN),
             c.note.clone().unwrap_or_default()
         );

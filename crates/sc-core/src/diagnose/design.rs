@@ -167,6 +167,15 @@ impl Design {
 /// the minimum-norm solution).
 pub fn solve(x: &DMatrix<f64>, y: &DVector<f64>) -> LinearFit {
     let k = x.ncols();
+    if k == 0 || x.nrows() == 0 {
+        let residuals: Vec<f64> = y.iter().map(|v| -v).collect();
+        return LinearFit {
+            sse: residuals.iter().map(|v| v * v).sum(),
+            coef: vec![0.0; k],
+            xtx_inv: DMatrix::zeros(k, k),
+            residuals,
+        };
+    }
     let scale: Vec<f64> = (0..k)
         .map(|j| {
             let nrm = x.column(j).norm();

@@ -109,3 +109,24 @@ pub fn score(params: &Params, pieces: &[Piece]) -> (Score, Vec<Prediction>) {
         preds,
     )
 }
+
+/// The equation error (Eq. 36) of `params` at every sample of `pieces`, N m, with the
+/// delivered torque lagged under `current_lag` (from tau = 0 at the start of each recording).
+pub fn equation_residuals(params: &Params, pieces: &[Piece]) -> Option<Vec<f64>> {
+    let model = Model::new(params).ok()?;
+    let per_amp = model.commanded_torque(1.0);
+    let mut out = Vec::new();
+    for p in pieces {
+        let tr = &p.trace;
+        let (w, a) = (tr.omega.as_ref()?, tr.alpha.as_ref()?);
+        let lagged = params.effects.current_lag.map(|l| lag_filter(p, l.t_c));
+        for i in 0..tr.len() {
+            let torque = match &lagged {
+                Some(f) => f[i] * per_amp,
+                None => per_amp * tr.iq[i],
+            };
+            out.push(model.residual(tr.theta[i], w[i], a[i], torque));
+        }
+    }
+    Some(out)
+}

@@ -23,10 +23,13 @@
 pub mod candidates;
 pub mod curves;
 pub mod design;
+pub mod forward;
 pub mod holdout;
 pub mod pieces;
+pub mod refine;
 pub mod report;
 pub mod run;
+pub mod sections;
 pub mod select;
 pub mod separate;
 pub mod stats;
@@ -68,18 +71,23 @@ pub struct DiagnoseOptions {
     pub method: Method,
     /// Most effects forward selection adds.
     pub max_effects: usize,
+    /// Refine the baseline and the extended model by output error ([`refine`]).
+    pub refine: bool,
 }
 
 impl DiagnoseOptions {
-    /// The defaults: 30 % held out, every effect, m1, m2, m3, r, l free, the default RGA with
-    /// `seed`, at most 3 effects.
+    /// The defaults: 30 % held out, every effect, the masses m1, m2, m3 free (the geometry r,
+    /// l known: it can be measured, and crank data alone trades it against the masses and the
+    /// effects, PHYSICS.md Sec. 7), the default RGA with `seed`, at most 3 effects, refinement
+    /// on.
     pub fn new(seed: u64) -> DiagnoseOptions {
         DiagnoseOptions {
             holdout: 0.3,
             effects: None,
-            free: FreeSet::paper(false),
+            free: FreeSet::from_names(&["m1", "m2", "m3"]).expect("valid names"),
             method: Method::default_rga(seed),
             max_effects: 3,
+            refine: true,
         }
     }
 }

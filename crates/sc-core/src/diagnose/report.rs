@@ -76,10 +76,12 @@ pub struct Gain {
     pub fit_percent_before: f64,
     /// ... after.
     pub fit_percent_after: f64,
-    /// Held-out delta BIC of adding it (negative pays).
+    /// Held-out output-error delta BIC of adding it (negative pays; the decision).
     pub delta_bic: f64,
-    /// Effective held-out samples behind the delta BIC.
+    /// Effective held-out samples behind it.
     pub effective_samples: f64,
+    /// Held-out equation-error delta BIC (the screen).
+    pub delta_bic_equation: f64,
 }
 
 /// One selected effect.
@@ -109,9 +111,12 @@ pub struct CandidateScore {
     pub effect: String,
     /// The variant (`k = 6` for the ripple), if any.
     pub variant: Option<String>,
-    /// Held-out delta BIC against the baseline; null when the fit is unphysical.
+    /// Held-out equation-error delta BIC against the baseline (the screen); null when the fit
+    /// is unphysical.
     pub delta_bic: Option<f64>,
-    /// Held-out simulated omega RMS of the baseline plus this effect, rad/s.
+    /// Held-out output-error delta BIC after refinement, for the shortlisted candidates.
+    pub delta_bic_output: Option<f64>,
+    /// Held-out simulated omega RMS of the baseline plus this effect (shortlisted), rad/s.
     pub omega_rms: Option<f64>,
     /// Why it was not scored (e.g. a negative friction coefficient).
     pub note: Option<String>,

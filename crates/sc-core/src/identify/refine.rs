@@ -41,7 +41,9 @@ pub(crate) fn inverse_noise(x: &[f64]) -> f64 {
     1.0 / noise_level(x).max(1e-9 * (hi - lo).max(1e-12))
 }
 
-struct Channel<'a> {
+/// One window of a trace for the output error: its samples, input, simulation options and
+/// channel weights (crate-internal fields).
+pub struct Channel<'a> {
     trace: &'a Trace,
     input: Input,
     opts: SimOptions,
@@ -53,7 +55,7 @@ struct Channel<'a> {
 
 impl Channel<'_> {
     /// Residuals this channel contributes: theta, and omega, x_b, v_b where measured.
-    fn count(&self) -> usize {
+    pub(crate) fn count(&self) -> usize {
         let t = self.trace;
         t.len()
             * (1 + usize::from(t.omega.is_some())
@@ -63,6 +65,12 @@ impl Channel<'_> {
 }
 
 fn channel(trace: &Trace) -> Channel<'_> {
+    channel_from(trace, trace.omega.as_ref().map_or(0.0, |w| w[0]))
+}
+
+/// The channel of `trace` simulated from its first theta and `omega0` (rad/s), for traces
+/// whose speed is estimated rather than measured (then `trace.omega` is None).
+pub(crate) fn channel_from(trace: &Trace, omega0: f64) -> Channel<'_> {
     let n = trace.len();
     let t0 = trace.t[0];
     let span = trace.t[n - 1] - t0;
@@ -81,7 +89,7 @@ fn channel(trace: &Trace) -> Channel<'_> {
             dt: span / (n - 1) as f64,
             method: super::report::resim_method(span / (n - 1) as f64),
             theta0: trace.theta[0],
-            omega0: trace.omega.as_ref().map_or(0.0, |w| w[0]),
+            omega0,
             ..SimOptions::default()
         },
         w_theta,
@@ -92,11 +100,21 @@ fn channel(trace: &Trace) -> Channel<'_> {
 }
 
 /// Weighted output errors of `params` on all channels, written to `out`; false when the
-/// parameters are invalid or the simulation fails.
-fn output_errors(params: &Params, channels: &[Channel], out: &mut [f64]) -> bool {
+/// parameters are invalid or the simulation fails. Under `current_lag` each window starts
+/// from the steady delivered torque of its first command (the lag's transient from an
+/// earlier command is not carried across windows).
+pub(crate) fn output_errors(params: &Params, channels: &[Channel], out: &mut [f64]) -> bool {
     let mut k = 0;
+    let lag_torque = params.effects.current_lag.is_some().then(|| {
+        let eps = params.effects.torque_constant_error.map_or(0.0, |e| e.eps);
+        (1.0 + eps) * params.motor.kt
+    });
     for ch in channels {
-        let Ok(sim) = simulate(params, &ch.input, &ch.opts) else {
+        let mut opts = ch.opts;
+        if let Some(per_amp) = lag_torque {
+            opts.torque0 = per_amp * ch.trace.iq[0];
+        }
+        let Ok(sim) = simulate(params, &ch.input, &opts) else {
             return false;
         };
         let n = ch.trace.len().min(sim.trace.len());
@@ -141,7 +159,7 @@ pub struct Refined {
 pub const SEGMENT_S: f64 = 0.5;
 
 /// Split a trace into windows of about `len_s` seconds (the last one absorbs the rest).
-fn segments(trace: &Trace, len_s: f64) -> Vec<Trace> {
+pub(crate) fn segments(trace: &Trace, len_s: f64) -> Vec<Trace> {
     let n = trace.len();
     let span = trace.t[n - 1] - trace.t[0];
     let per = ((len_s / span * (n - 1) as f64).round() as usize).clamp(6, n);

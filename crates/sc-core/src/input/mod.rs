@@ -368,6 +368,25 @@ impl Input {
         parse_csv(file, &data)
     }
 
+    /// The profile as a digital drive applies it: sampled at `times` (s) and held until the
+    /// next sample (zero-order hold), which is how a trace's iq column is read (EFFECTS.md:
+    /// right-continuous). A trace generated from a continuous profile and diagnosed against
+    /// its sampled iq would otherwise carry a half-sample input delay that no model has.
+    ///
+    /// ```
+    /// use sc_core::Input;
+    /// let sine = Input::parse("sine:offset=0,amp=1,freq=1", 1.0).unwrap();
+    /// let held = sine.held(&[0.0, 0.25, 0.5]);
+    /// assert_eq!(held.iq(0.3), 1.0); // sin(pi/2), held from t = 0.25
+    /// ```
+    pub fn held(&self, times: &[f64]) -> Input {
+        Input::Csv {
+            file: "(sampled and held)".into(),
+            t: times.to_vec(),
+            iq: times.iter().map(|t| self.iq(*t)).collect(),
+        }
+    }
+
     /// iq(t), A, right-continuous at discontinuities (the value that applies from `t` on).
     pub fn iq(&self, t: f64) -> f64 {
         match self {

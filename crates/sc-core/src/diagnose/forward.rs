@@ -1,0 +1,404 @@
+//! Forward selection in two stages.
+//!
+//! 1. **Screen** (cheap, every candidate): least squares of the equation error on the
+//!    estimation data, scored by the held-out equation-error delta BIC of [`super::select`].
+//! 2. **Decide** (the [`SHORTLIST`] best that pass the screen): each is refined by output error
+//!    on the estimation data ([`super::refine`]) and scored on the held-out data by
+//!
+//!    ```text
+//!    delta BIC = n_eff ln(SSE_new / SSE_old) + delta_k ln(n_eff)
+//!    ```
+//!
+//!    with SSE the weighted output error (simulated versus measured theta and omega in
+//!    windows of 0.5 s from measured states) and n_eff its effective sample size. The
+//!    equation error differentiates noisy, sampled signals and so can prefer a term that
+//!    mimics the bias of the derivatives; the output error cannot. The best candidate pays
+//!    when below [`THRESHOLD`] and when it also predicts the whole held-out record better.
+//!
+//! Candidates within [`CONFOUND_MARGIN`] of the best that add nothing on top of it are
+//! confounded with it; the group is led by the member with the clearly lowest in-sample
+//! (estimation) BIC, or, when the estimation data cannot rank them either, by catalogue order,
+//! a stated prior rather than evidence.
+
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+
+use super::candidates::Candidate;
+use super::curves::CandidateBar;
+use super::holdout::{score, Score};
+use super::pieces::Piece;
+use super::refine::{knobs, refine, residuals};
+use super::report::CandidateScore;
+use super::select::{gain, Model, Problem, CONFOUND_MARGIN, THRESHOLD};
+use super::stats::effective_samples;
+use crate::effects::catalogue::catalogue;
+use crate::identify::refine::Channel;
+use crate::identify::FreeSet;
+use crate::params::Params;
+
+/// Candidates refined per step.
+pub const SHORTLIST: usize = 4;
+
+/// A model fitted through both stages.
+#[derive(Debug, Clone)]
+pub struct Fitted {
+    /// The least-squares stage (its selected candidates and columns).
+    pub ls: Model,
+    /// The parameters (refined by output error when refinement is on).
+    pub params: Params,
+    /// Standard errors by knob name (`m1`, `crank_viscous_damping.c_d`), from the refinement.
+    pub stderr: BTreeMap<String, f64>,
+    /// Weighted output-error SSE on the estimation data, and its residual count and effective
+    /// sample size.
+    pub est: (f64, usize, f64),
+    /// Weighted output errors on the held-out windows.
+    pub held: Vec<f64>,
+    /// Held-out prediction of the whole pieces.
+    pub score: Score,
+}
+
+impl Fitted {
+    fn held_sse(&self) -> f64 {
+        self.held.iter().map(|v| v * v).sum()
+    }
+
+    fn dof(&self) -> f64 {
+        self.ls.selected.iter().map(Candidate::dof).sum::<usize>() as f64
+    }
+
+    /// In-sample BIC on the estimation output error.
+    fn in_sample_bic(&self) -> f64 {
+        let (sse, n, n_eff) = self.est;
+        n_eff * (sse / n.max(1) as f64).ln() + self.dof() * n_eff.ln()
+    }
+}
+
+/// What the selection works with.
+pub struct Context<'a> {
+    /// The least-squares problem.
+    pub problem: &'a Problem<'a>,
+    /// The baseline's free parameters.
+    pub free: &'a FreeSet,
+    /// Output-error windows of the estimation data.
+    pub est: &'a [Channel<'a>],
+    /// ... of the held-out data.
+    pub held_windows: &'a [Channel<'a>],
+    /// The held-out pieces (whole-record prediction).
+    pub held: &'a [Piece],
+    /// Refine by output error (else the least-squares estimates are used as they are).
+    pub refine: bool,
+}
+
+impl Context<'_> {
+    /// Refine (if on) and score a least-squares model. None when it cannot be simulated.
+    pub fn finish(&self, ls: Model) -> Option<Fitted> {
+        self.finish_from(ls, None)
+    }
+
+    /// [`Context::finish`], refining also from `warm` (the current refined model) with the
+    /// newest effect's least-squares parameters written in, and keeping the better of the two:
+    /// the least-squares estimates of a term and its look-alikes can be far off together.
+    pub fn finish_from(&self, ls: Model, warm: Option<&Params>) -> Option<Fitted> {
+        let (params, stderr, est) = match self.refine {
+            true => {
+                let ks = knobs(self.free, &ls.selected);
+                let mut starts = vec![ls.params.clone()];
+                if let (Some(w), Some(newest)) = (warm, ls.selected.last()) {
+                    let mut p = w.clone();
+                    copy_effect(&ls.params, &mut p, newest.id);
+                    if p.validate().is_ok() {
+                        starts.push(p);
+                    }
+                }
+                let r = starts
+                    .par_iter()
+                    .filter_map(|p| refine(p, &ks, self.free, self.est))
+                    .min_by(|a, b| a.cost.1.total_cmp(&b.cost.1))?;
+                let n = r.residuals.len();
+                let n_eff = effective_samples(&r.residuals).max(1.0);
+                (r.params, r.stderr, (r.cost.1, n, n_eff))
+            }
+            false => {
+                let r = residuals(&ls.params, self.est)?;
+                let n_eff = effective_samples(&r).max(1.0);
+                let sse = r.iter().map(|v| v * v).sum();
+                (ls.params.clone(), BTreeMap::new(), (sse, r.len(), n_eff))
+            }
+        };
+        let held = residuals(&params, self.held_windows)?;
+        let score = score(&params, self.held).0;
+        Some(Fitted {
+            ls,
+            params,
+            stderr,
+            est,
+            held,
+            score,
+        })
+    }
+}
+
+/// Copy effect `id` from `from` into `to` (JSON round trip: one place knows the fields).
+fn copy_effect(from: &Params, to: &mut Params, id: &str) {
+    let (Ok(src), Ok(mut dst)) = (
+        serde_json::to_value(from.effects),
+        serde_json::to_value(to.effects),
+    ) else {
+        return;
+    };
+    if let (Some(v), Some(obj)) = (src.get(id), dst.as_object_mut()) {
+        obj.insert(id.to_string(), v.clone());
+        if let Ok(fx) = serde_json::from_value(dst) {
+            to.effects = fx;
+        }
+    }
+}
+
+/// Held-out output-error delta BIC of `new` against `old` on `n_eff` effective samples (one
+/// value for every comparison of a step, so that the candidates are ranked on the same data;
+/// see [`step_samples`]).
+pub fn output_gain(old: &Fitted, new: &Fitted, n_eff: f64) -> f64 {
+    let ratio = new.held_sse() / old.held_sse();
+    if ratio > 0.0 && ratio.is_finite() {
+        n_eff * ratio.ln() + (new.dof() - old.dof()) * n_eff.ln()
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The effective sample size of a step: that of the held-out residual of the model that fits
+/// the held-out data best (the one closest to pure measurement noise).
+pub fn step_samples<'a>(models: impl Iterator<Item = &'a Fitted>) -> f64 {
+    models
+        .min_by(|a, b| a.held_sse().total_cmp(&b.held_sse()))
+        .map_or(1.0, |m| effective_samples(&m.held).max(1.0))
+}
+
+/// One selected effect.
+#[derive(Debug, Clone)]
+pub struct Step {
+    /// The effect (the leader of its group).
+    pub leader: Candidate,
+    /// The model after adding it.
+    pub fitted: Fitted,
+    /// Before adding it.
+    pub before: Score,
+    /// Confounded candidates.
+    pub confounded: Vec<Candidate>,
+    /// How the group was ranked.
+    pub ranked_by: &'static str,
+    /// Held-out output-error delta BIC and its effective samples.
+    pub delta_bic: (f64, f64),
+    /// Held-out equation-error delta BIC (the screen).
+    pub delta_bic_equation: f64,
+}
+
+/// The result of the selection.
+#[derive(Debug, Clone)]
+pub struct Selection {
+    /// The baseline.
+    pub baseline: Fitted,
+    /// The final model.
+    pub current: Fitted,
+    /// The steps.
+    pub steps: Vec<Step>,
+    /// Every candidate at the first step.
+    pub ladder: Vec<CandidateScore>,
+    /// ... for the plot.
+    pub bars: Vec<CandidateBar>,
+    /// Remarks.
+    pub notes: Vec<String>,
+}
+
+fn catalogue_rank(id: &str) -> usize {
+    catalogue()
+        .iter()
+        .position(|e| e.id == id)
+        .unwrap_or(usize::MAX)
+}
+
+/// Run forward selection from `baseline` over `cands`, adding at most `max_effects`.
+pub fn forward(
+    ctx: &Context,
+    baseline: Fitted,
+    mut remaining: Vec<Candidate>,
+    max_effects: usize,
+) -> Selection {
+    let mut current = baseline.clone();
+    let mut sel = Selection {
+        baseline,
+        current: current.clone(),
+        steps: Vec::new(),
+        ladder: Vec::new(),
+        bars: Vec::new(),
+        notes: Vec::new(),
+    };
+    for step in 0..max_effects {
+        if remaining.is_empty() {
+            break;
+        }
+        // 1. Screen.
+        let screened: Vec<(Result<Model, String>, f64)> = remaining
+            .par_iter()
+            .map(|c| {
+                let mut s = current.ls.selected.clone();
+                s.push(c.clone());
+                match ctx.problem.fit(&s) {
+                    Ok(m) => {
+                        let d = gain(&current.ls, &m).delta_bic;
+                        (Ok(m), d)
+                    }
+                    Err(e) => (Err(e), f64::INFINITY),
+                }
+            })
+            .collect();
+        let mut order: Vec<usize> = (0..remaining.len())
+            .filter(|i| screened[*i].0.is_ok() && screened[*i].1 < THRESHOLD)
+            .collect();
+        order.sort_by(|a, b| screened[*a].1.total_cmp(&screened[*b].1).then(a.cmp(b)));
+        // Ripple orders compete among themselves: the best k only.
+        let mut seen: Vec<&str> = Vec::new();
+        order.retain(|i| {
+            let id = remaining[*i].id;
+            let fresh = !seen.contains(&id);
+            seen.push(id);
+            fresh
+        });
+        order.truncate(SHORTLIST);
+        // 2. Decide.
+        let fitted: Vec<Option<Fitted>> = order
+            .par_iter()
+            .map(|i| {
+                let m = screened[*i].0.as_ref().expect("screened ok").clone();
+                ctx.finish_from(m, Some(&current.params))
+            })
+            .collect();
+        let n_eff = step_samples(fitted.iter().flatten().chain([&current]));
+        let decided: Vec<Option<(Fitted, f64, f64)>> = fitted
+            .into_iter()
+            .map(|f| {
+                f.map(|f| {
+                    let d = output_gain(&current, &f, n_eff);
+                    (f, d, n_eff)
+                })
+            })
+            .collect();
+        if step == 0 {
+            for (i, (c, (m, d))) in remaining.iter().zip(&screened).enumerate() {
+                let decided_here = order
+                    .iter()
+                    .position(|j| *j == i)
+                    .and_then(|k| decided[k].as_ref());
+                sel.ladder.push(CandidateScore {
+                    effect: c.id.into(),
+                    variant: c.k.map(|k| format!("k = {k}")),
+                    delta_bic: m.is_ok().then_some(*d),
+                    delta_bic_output: decided_here.map(|(_, d, _)| *d),
+                    omega_rms: decided_here.map(|(f, _, _)| f.score.omega_rms),
+                    note: m.as_ref().err().cloned(),
+                });
+                sel.bars.push(CandidateBar {
+                    label: c.label(),
+                    delta_bic: *d,
+                    selected: false,
+                });
+            }
+        }
+        let mut paying: Vec<usize> = (0..order.len())
+            .filter(|k| {
+                decided[*k].as_ref().is_some_and(|(f, d, _)| {
+                    *d < THRESHOLD && f.score.omega_rms < current.score.omega_rms
+                })
+            })
+            .collect();
+        for (k, d) in decided.iter().enumerate() {
+            if let Some((f, d, _)) = d {
+                if !paying.contains(&k) && screened[order[k]].1 < THRESHOLD {
+                    sel.notes.push(format!(
+                        "step {}: {} passes the equation-error screen (delta BIC {:.1}) but not \
+                         the output error (delta BIC {:.1}, held-out omega RMS {:.3e} against \
+                         {:.3e} rad/s)",
+                        step + 1,
+                        remaining[order[k]].label(),
+                        screened[order[k]].1,
+                        d,
+                        f.score.omega_rms,
+                        current.score.omega_rms
+                    ));
+                }
+            }
+        }
+        paying.sort_by(|a, b| {
+            let da = decided[*a].as_ref().map_or(f64::INFINITY, |x| x.1);
+            let db = decided[*b].as_ref().map_or(f64::INFINITY, |x| x.1);
+            da.total_cmp(&db).then(a.cmp(b))
+        });
+        let Some(&best_k) = paying.first() else {
+            break;
+        };
+        let (best, best_d, _) = decided[best_k].clone().expect("paying");
+        // Confounded: within the margin, and adds nothing on top of the best.
+        let mut group: Vec<(usize, Fitted)> = vec![(best_k, best.clone())];
+        for &k in &paying[1..] {
+            let (f, d, _) = decided[k].as_ref().expect("paying");
+            if d - best_d >= CONFOUND_MARGIN {
+                continue;
+            }
+            let mut s = best.ls.selected.clone();
+            s.push(remaining[order[k]].clone());
+            let adds = ctx
+                .problem
+                .fit(&s)
+                .ok()
+                .and_then(|m| ctx.finish_from(m, Some(&best.params)))
+                .is_some_and(|joint| output_gain(&best, &joint, n_eff) < THRESHOLD);
+            if !adds {
+                group.push((k, f.clone()));
+            }
+        }
+        let bic: Vec<f64> = group.iter().map(|(_, f)| f.in_sample_bic()).collect();
+        let lowest = bic.iter().copied().fold(f64::INFINITY, f64::min);
+        let clear = bic
+            .iter()
+            .filter(|b| **b < lowest + CONFOUND_MARGIN)
+            .count()
+            == 1;
+        let mut idx: Vec<usize> = (0..group.len()).collect();
+        let ranked_by = if group.len() == 1 {
+            "held-out data"
+        } else if clear {
+            idx.sort_by(|a, b| bic[*a].total_cmp(&bic[*b]));
+            "estimation data (in-sample BIC)"
+        } else {
+            idx.sort_by_key(|i| catalogue_rank(remaining[order[group[*i].0]].id));
+            "catalogue order (the data cannot rank them)"
+        };
+        let (lead_k, lead) = group[idx[0]].clone();
+        let leader = remaining[order[lead_k]].clone();
+        let confounded: Vec<Candidate> = idx[1..]
+            .iter()
+            .map(|i| remaining[order[group[*i].0]].clone())
+            .collect();
+        if step == 0 {
+            for bar in &mut sel.bars {
+                bar.selected = bar.label == leader.label();
+            }
+        }
+        let delta_bic = (output_gain(&current, &lead, n_eff), n_eff);
+        sel.steps.push(Step {
+            delta_bic_equation: screened[order[lead_k]].1,
+            leader: leader.clone(),
+            before: current.score,
+            fitted: lead.clone(),
+            confounded: confounded.clone(),
+            ranked_by,
+            delta_bic,
+        });
+        let drop: Vec<&str> = confounded.iter().map(|c| c.id).chain([leader.id]).collect();
+        remaining.retain(|c| !drop.contains(&c.id));
+        current = lead;
+    }
+    sel.current = current;
+    sel
+}

@@ -1,0 +1,163 @@
+//! What a model gets wrong on the held-out data: its prediction (simulated from each piece's
+//! first measured state), its held-out equation error with whiteness and structure tests, and
+//! the residual floor of its replica (the model's own simulation, measured like the data and
+//! differentiated the same way: what a right model leaves).
+
+use super::holdout::{equation_residuals, score, Prediction};
+use super::pieces::Piece;
+use super::report::{ResidualTests, Section};
+use super::stats::{binned, edges, effective_samples, quantile_edges, whiteness};
+use crate::derivative::estimate_noise;
+use crate::dynamics::Model as Dynamics;
+use crate::identify::job::prepare;
+use crate::input::Input;
+use crate::measure::Measurement;
+use crate::params::Params;
+use crate::simulate::{simulate, SimOptions};
+use crate::trace::Trace;
+
+/// Lags of the whiteness test.
+pub const WHITENESS_LAGS: usize = 25;
+
+/// Replicas behind the residual floor.
+pub const REPLICAS: u64 = 2;
+
+/// Residual tests of a held-out equation-error residual `r` of `params`.
+fn residual_tests(r: &[f64], params: &Params, held: &[Piece], replica_rms: f64) -> ResidualTests {
+    let n = r.len();
+    let n_eff = effective_samples(r);
+    let geo = Dynamics::new(params).map(|m| *m.geometry()).ok();
+    let (mut angle, mut omega, mut sign_vb, mut iq) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    for p in held {
+        let tr = &p.trace;
+        let w = tr.omega.as_ref().expect("pieces carry omega");
+        for ((th, w), i) in tr.theta.iter().zip(w).zip(&tr.iq) {
+            angle.push(th.rem_euclid(std::f64::consts::TAU));
+            omega.push(*w);
+            let lever = geo.map_or(0.0, |g| g.at(*th).dx_b);
+            sign_vb.push((lever * w).signum());
+            iq.push(*i);
+        }
+    }
+    let structure = vec![
+        binned(
+            "crank_angle (rad)",
+            &angle,
+            r,
+            &edges(0.0, std::f64::consts::TAU, 24),
+            n_eff,
+        ),
+        binned(
+            "omega (rad/s)",
+            &omega,
+            r,
+            &quantile_edges(&omega, 10),
+            n_eff,
+        ),
+        binned("sign_v_b (-)", &sign_vb, r, &[-1.5, 0.0, 1.5], n_eff),
+        binned("iq (A)", &iq, r, &quantile_edges(&iq, 8), n_eff),
+    ];
+    ResidualTests {
+        equation_rms: (r.iter().map(|v| v * v).sum::<f64>() / n.max(1) as f64).sqrt(),
+        effective_samples: n_eff,
+        whiteness: whiteness(r, WHITENESS_LAGS),
+        structure,
+        replica_equation_rms: replica_rms,
+    }
+}
+
+/// The measurement of a raw piece as the data shows it: noise levels estimated from the
+/// signals, omega dropped where it was not measured.
+fn measurement_like(raw: &Trace, seed: u64) -> Measurement {
+    Measurement {
+        theta_noise: estimate_noise(&raw.theta),
+        omega_noise: raw.omega.as_deref().map_or(0.0, estimate_noise),
+        drop_omega: raw.omega.is_none(),
+        drop_alpha: raw.alpha.is_none(),
+        drop_slider: true,
+        seed,
+        ..Measurement::default()
+    }
+}
+
+/// The held-out equation-error RMS a right model leaves: `model` simulated over each held-out
+/// piece (from its measured first state, under its iq), measured like the data, derivatives
+/// estimated the same way, and the residual of the same model taken; the mean over
+/// [`REPLICAS`] noise draws.
+fn replica_rms(params: &Params, held: &[Piece]) -> f64 {
+    let mut total = 0.0;
+    let mut count = 0usize;
+    for seed in 1..=REPLICAS {
+        let mut pieces = Vec::new();
+        for p in held {
+            let raw = &p.raw;
+            let n = raw.len();
+            let t0 = raw.t[0];
+            let span = raw.t[n - 1] - t0;
+            let dt = span / (n - 1) as f64;
+            let input = Input::Csv {
+                file: "(replica iq)".into(),
+                t: raw.t.iter().map(|t| t - t0).collect(),
+                iq: raw.iq.clone(),
+            };
+            let w0 = raw
+                .omega
+                .as_ref()
+                .map(|w| w[0])
+                .or_else(|| p.trace.omega.as_ref().map(|w| w[0]))
+                .unwrap_or(0.0);
+            let opts = SimOptions {
+                t_end: span,
+                dt,
+                method: crate::identify::report::resim_method(dt),
+                theta0: raw.theta[0],
+                omega0: w0,
+                ..SimOptions::default()
+            };
+            let Ok(sim) = simulate(params, &input, &opts) else {
+                return f64::NAN;
+            };
+            let mut tr = sim.trace;
+            tr.t = tr.t.iter().map(|t| t + t0).collect();
+            let measured = measurement_like(raw, seed * 7919 + pieces.len() as u64).apply(&tr);
+            let Ok((prepared, _)) = prepare(measured) else {
+                return f64::NAN;
+            };
+            pieces.push(Piece {
+                name: p.name.clone(),
+                trace: prepared,
+                omega_measured: p.omega_measured,
+                lead_t: p.lead_t.clone(),
+                lead_iq: p.lead_iq.clone(),
+                notes: Vec::new(),
+                raw: tr,
+            });
+        }
+        let Some(r) = equation_residuals(params, &pieces) else {
+            return f64::NAN;
+        };
+        total += r.iter().map(|v| v * v).sum::<f64>();
+        count += r.len();
+    }
+    (total / count.max(1) as f64).sqrt()
+}
+
+/// The section of the report for a model with `params`, and its predictions.
+pub fn section(params: &Params, held: &[Piece]) -> (Section, Vec<Prediction>) {
+    let (s, preds) = score(params, held);
+    let r = equation_residuals(params, held).unwrap_or_default();
+    let rr = replica_rms(params, held);
+    (
+        Section {
+            parameters: params.clone(),
+            holdout: s,
+            residual_tests: residual_tests(&r, params, held, rr),
+        },
+        preds,
+    )
+}
