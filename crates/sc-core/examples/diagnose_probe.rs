@@ -21,6 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => Some(0.0),
     };
     let seed: u64 = a.get(7).map_or(Ok(1), |s| s.parse())?;
+    let counts: Option<u32> = a.get(8).map(|s| s.parse()).transpose()?;
     let mut truth = Params::paper();
     truth.effects = serde_json::from_str(effects)?;
     let opts = SimOptions {
@@ -33,13 +34,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let held = Input::parse(input, t_end)?.held(&opts.sample_times()?);
     let clean = simulate(&truth, &held, &opts)?.trace;
     let m = Measurement {
+        counts_per_rev: counts,
         theta_noise: th_noise,
         omega_noise: w_noise.unwrap_or(0.0),
         drop_omega: w_noise.is_none(),
         drop_alpha: true,
         drop_slider: true,
         seed,
-        ..Measurement::default()
     };
     let tr = m.apply(&clean);
     let t0 = std::time::Instant::now();

@@ -1,24 +1,20 @@
-//! Forward selection in two stages.
+//! Forward selection.
 //!
-//! 1. **Screen** (cheap, every candidate): least squares of the equation error on the
-//!    estimation data, scored by the held-out equation-error delta BIC of [`super::select`].
-//! 2. **Decide** (the [`SHORTLIST`] best that pass the screen): each is refined by output error
-//!    on the estimation data ([`super::refine`]) and scored on the held-out data by
+//! At each step every remaining candidate is fitted by least squares on the estimation data
+//! (the current model plus the candidate) and scored on the held-out equation error by the
+//! delta BIC of [`super::select`], with the effective sample size of the measurement noise
+//! (from the residual the baseline leaves on its own replica). The [`SHORTLIST`] best that
+//! pay (below [`THRESHOLD`]) are refined by output error on the estimation data
+//! ([`super::refine`]); a candidate is selected only if its refined model also predicts the
+//! whole held-out record better (simulated omega RMS), so that a term that merely mimics the
+//! bias of differentiated signals is not claimed.
 //!
-//!    ```text
-//!    delta BIC = n_eff ln(SSE_new / SSE_old) + delta_k ln(n_eff)
-//!    ```
-//!
-//!    with SSE the weighted output error (simulated versus measured theta and omega in
-//!    windows of 0.5 s from measured states) and n_eff its effective sample size. The
-//!    equation error differentiates noisy, sampled signals and so can prefer a term that
-//!    mimics the bias of the derivatives; the output error cannot. The best candidate pays
-//!    when below [`THRESHOLD`] and when it also predicts the whole held-out record better.
-//!
-//! Candidates within [`CONFOUND_MARGIN`] of the best that add nothing on top of it are
-//! confounded with it; the group is led by the member with the clearly lowest in-sample
-//! (estimation) BIC, or, when the estimation data cannot rank them either, by catalogue order,
-//! a stated prior rather than evidence.
+//! Candidates that pay about as well (within [`CONFOUND_MARGIN`]) or look alike on this data
+//! (canonical correlation of their columns at least [`ALIKE`]) and add nothing on top of the
+//! best are confounded with it. The group is led by the member with the clearly lowest
+//! in-sample BIC of the refined output error (the estimation data may hold what the held-out
+//! data lacks, e.g. a spin-up), or, when the estimation data cannot rank them either, by
+//! catalogue order: a stated prior, not evidence.
 
 use std::collections::BTreeMap;
 
@@ -31,6 +27,7 @@ use super::pieces::Piece;
 use super::refine::{knobs, refine, residuals};
 use super::report::CandidateScore;
 use super::select::{gain, Model, Problem, CONFOUND_MARGIN, THRESHOLD};
+use super::separate::likeness;
 use super::stats::effective_samples;
 use crate::effects::catalogue::catalogue;
 use crate::identify::refine::Channel;
@@ -39,6 +36,10 @@ use crate::params::Params;
 
 /// Candidates refined per step.
 pub const SHORTLIST: usize = 4;
+
+/// Candidates whose columns have a canonical correlation of at least this on the data
+/// ([`likeness`]) count as alike, however their delta BICs differ.
+pub const ALIKE: f64 = 0.99;
 
 /// A model fitted through both stages.
 #[derive(Debug, Clone)]
@@ -88,6 +89,10 @@ pub struct Context<'a> {
     pub held: &'a [Piece],
     /// Refine by output error (else the least-squares estimates are used as they are).
     pub refine: bool,
+    /// Effective held-out samples of the equation error and of the output error: the counts
+    /// over the autocorrelation times of the residuals the baseline leaves on its own replica
+    /// (measurement noise through the same processing, without structure).
+    pub n_eff: (f64, f64),
 }
 
 impl Context<'_> {
@@ -167,14 +172,6 @@ pub fn output_gain(old: &Fitted, new: &Fitted, n_eff: f64) -> f64 {
     }
 }
 
-/// The effective sample size of a step: that of the held-out residual of the model that fits
-/// the held-out data best (the one closest to pure measurement noise).
-pub fn step_samples<'a>(models: impl Iterator<Item = &'a Fitted>) -> f64 {
-    models
-        .min_by(|a, b| a.held_sse().total_cmp(&b.held_sse()))
-        .map_or(1.0, |m| effective_samples(&m.held).max(1.0))
-}
-
 /// One selected effect.
 #[derive(Debug, Clone)]
 pub struct Step {
@@ -188,10 +185,10 @@ pub struct Step {
     pub confounded: Vec<Candidate>,
     /// How the group was ranked.
     pub ranked_by: &'static str,
-    /// Held-out output-error delta BIC and its effective samples.
+    /// Held-out equation-error delta BIC (the criterion) and its effective samples.
     pub delta_bic: (f64, f64),
-    /// Held-out equation-error delta BIC (the screen).
-    pub delta_bic_equation: f64,
+    /// Held-out output-error delta BIC of the refined models (for information).
+    pub delta_bic_output: f64,
 }
 
 /// The result of the selection.
@@ -246,7 +243,7 @@ pub fn forward(
                 s.push(c.clone());
                 match ctx.problem.fit(&s) {
                     Ok(m) => {
-                        let d = gain(&current.ls, &m).delta_bic;
+                        let d = gain(&current.ls, &m, ctx.n_eff.0).delta_bic;
                         (Ok(m), d)
                     }
                     Err(e) => (Err(e), f64::INFINITY),
@@ -274,7 +271,7 @@ pub fn forward(
                 ctx.finish_from(m, Some(&current.params))
             })
             .collect();
-        let n_eff = step_samples(fitted.iter().flatten().chain([&current]));
+        let n_eff = ctx.n_eff.1;
         let decided: Vec<Option<(Fitted, f64, f64)>> = fitted
             .into_iter()
             .map(|f| {
@@ -305,54 +302,55 @@ pub fn forward(
                 });
             }
         }
+        let eq = |k: usize| screened[order[k]].1;
         let mut paying: Vec<usize> = (0..order.len())
             .filter(|k| {
-                decided[*k].as_ref().is_some_and(|(f, d, _)| {
-                    *d < THRESHOLD && f.score.omega_rms < current.score.omega_rms
-                })
+                decided[*k]
+                    .as_ref()
+                    .is_some_and(|(f, _, _)| f.score.omega_rms < current.score.omega_rms)
             })
             .collect();
         for (k, d) in decided.iter().enumerate() {
-            if let Some((f, d, _)) = d {
-                if !paying.contains(&k) && screened[order[k]].1 < THRESHOLD {
+            if let Some((f, _, _)) = d {
+                if !paying.contains(&k) {
                     sel.notes.push(format!(
-                        "step {}: {} passes the equation-error screen (delta BIC {:.1}) but not \
-                         the output error (delta BIC {:.1}, held-out omega RMS {:.3e} against \
-                         {:.3e} rad/s)",
+                        "step {}: {} passes the equation-error criterion (delta BIC {:.1}) but \
+                         its refined model predicts the held-out record worse (omega RMS \
+                         {:.3e} against {:.3e} rad/s): not selected",
                         step + 1,
                         remaining[order[k]].label(),
-                        screened[order[k]].1,
-                        d,
+                        eq(k),
                         f.score.omega_rms,
                         current.score.omega_rms
                     ));
                 }
             }
         }
-        paying.sort_by(|a, b| {
-            let da = decided[*a].as_ref().map_or(f64::INFINITY, |x| x.1);
-            let db = decided[*b].as_ref().map_or(f64::INFINITY, |x| x.1);
-            da.total_cmp(&db).then(a.cmp(b))
-        });
+        paying.sort_by(|a, b| eq(*a).total_cmp(&eq(*b)).then(a.cmp(b)));
         let Some(&best_k) = paying.first() else {
             break;
         };
-        let (best, best_d, _) = decided[best_k].clone().expect("paying");
-        // Confounded: within the margin, and adds nothing on top of the best.
+        let (best, _, _) = decided[best_k].clone().expect("paying");
+        let best_cand = &remaining[order[best_k]];
+        // Confounded: as good (within the margin) or as alike (their columns nearly collinear
+        // on this data), and adds nothing on top of the best.
+        let base_idx: Vec<usize> = ctx.problem.base.iter().map(|(_, j)| *j).collect();
+        let t_c = best.ls.subset.t_c.unwrap_or(2e-3);
         let mut group: Vec<(usize, Fitted)> = vec![(best_k, best.clone())];
         for &k in &paying[1..] {
-            let (f, d, _) = decided[k].as_ref().expect("paying");
-            if d - best_d >= CONFOUND_MARGIN {
+            let (f, _, _) = decided[k].as_ref().expect("paying");
+            let cand = &remaining[order[k]];
+            let alike = eq(k) - eq(best_k) < CONFOUND_MARGIN
+                || likeness(ctx.problem.est, &base_idx, best_cand, cand, t_c) >= ALIKE;
+            if !alike {
                 continue;
             }
             let mut s = best.ls.selected.clone();
-            s.push(remaining[order[k]].clone());
+            s.push(cand.clone());
             let adds = ctx
                 .problem
                 .fit(&s)
-                .ok()
-                .and_then(|m| ctx.finish_from(m, Some(&best.params)))
-                .is_some_and(|joint| output_gain(&best, &joint, n_eff) < THRESHOLD);
+                .is_ok_and(|joint| gain(&best.ls, &joint, ctx.n_eff.0).delta_bic < THRESHOLD);
             if !adds {
                 group.push((k, f.clone()));
             }
@@ -385,9 +383,9 @@ pub fn forward(
                 bar.selected = bar.label == leader.label();
             }
         }
-        let delta_bic = (output_gain(&current, &lead, n_eff), n_eff);
+        let delta_bic = (eq(lead_k), ctx.n_eff.0);
         sel.steps.push(Step {
-            delta_bic_equation: screened[order[lead_k]].1,
+            delta_bic_output: output_gain(&current, &lead, n_eff),
             leader: leader.clone(),
             before: current.score,
             fitted: lead.clone(),

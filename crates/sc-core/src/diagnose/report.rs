@@ -76,12 +76,12 @@ pub struct Gain {
     pub fit_percent_before: f64,
     /// ... after.
     pub fit_percent_after: f64,
-    /// Held-out output-error delta BIC of adding it (negative pays; the decision).
+    /// Held-out equation-error delta BIC of adding it (negative pays; the criterion).
     pub delta_bic: f64,
     /// Effective held-out samples behind it.
     pub effective_samples: f64,
-    /// Held-out equation-error delta BIC (the screen).
-    pub delta_bic_equation: f64,
+    /// Held-out output-error delta BIC of the refined models (for information).
+    pub delta_bic_output: f64,
 }
 
 /// One selected effect.
@@ -111,10 +111,11 @@ pub struct CandidateScore {
     pub effect: String,
     /// The variant (`k = 6` for the ripple), if any.
     pub variant: Option<String>,
-    /// Held-out equation-error delta BIC against the baseline (the screen); null when the fit
-    /// is unphysical.
+    /// Held-out equation-error delta BIC against the baseline (the criterion); null when the
+    /// fit is unphysical.
     pub delta_bic: Option<f64>,
-    /// Held-out output-error delta BIC after refinement, for the shortlisted candidates.
+    /// Held-out output-error delta BIC after refinement, for the shortlisted candidates (for
+    /// information).
     pub delta_bic_output: Option<f64>,
     /// Held-out simulated omega RMS of the baseline plus this effect (shortlisted), rad/s.
     pub omega_rms: Option<f64>,
@@ -226,6 +227,13 @@ pub fn summary(r: &Report) -> String {
                         f.confounded_with.join(", ")
                     ));
                     match &f.separation {
+                        Some(sep) if !sep.separable => s.push_str(&format!(
+                            "; no input separates them: they stay alike under every standard \
+                             profile tried (likeness {:.3} here, at least {:.3} elsewhere), so \
+                             they differ only through known terms; measuring the masses (fixing \
+                             them with --free) would tell them apart.",
+                            sep.likeness_here, sep.likeness_there
+                        )),
                         Some(sep) => s.push_str(&format!(
                             "; an input such as `{}` would separate them (likeness {:.3} here, \
                              {:.3} there).",

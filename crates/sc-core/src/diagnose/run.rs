@@ -8,11 +8,12 @@ use super::design::Design;
 use super::forward::{forward, Context, Selection};
 use super::holdout::{equation_residuals, Prediction};
 use super::pieces::{split, whole, Piece};
-use super::refine::{channels, effect_value, windows};
+use super::refine::{channels, effect_value, residuals, windows};
 use super::report::{self, Criterion, Finding, Gain, Report, Verdict};
-use super::sections::section;
+use super::sections::{replica, section};
 use super::select::{Problem, CONFOUND_MARGIN, THRESHOLD};
 use super::separate::{likeness, propose};
+use super::stats::autocorrelation_time;
 use super::{DiagnoseError, DiagnoseOptions};
 use crate::effects::catalogue::catalogue;
 use crate::identify::data::linear_columns;
@@ -113,6 +114,9 @@ pub fn run(
     let held_windows = windows(&held);
     let est_ch = channels(&est_windows);
     let held_ch = channels(&held_windows);
+    let n_eff = noise_samples(&fit.params, &held).ok_or_else(|| {
+        DiagnoseError::Data("the baseline cannot be simulated on the held-out data".into())
+    })?;
     let ctx = Context {
         problem: &problem,
         free: &opts.free,
@@ -120,6 +124,7 @@ pub fn run(
         held_windows: &held_ch,
         held: &held,
         refine: opts.refine,
+        n_eff,
     };
     let baseline = problem
         .fit(&[])
@@ -183,7 +188,7 @@ pub fn run(
                     fit_percent_after: after.fit_percent,
                     delta_bic: s.delta_bic.0,
                     effective_samples: s.delta_bic.1,
-                    delta_bic_equation: s.delta_bic_equation,
+                    delta_bic_output: s.delta_bic_output,
                 },
                 confounded_with: s.confounded.iter().map(|c| c.id.to_string()).collect(),
                 ranked_by: s.ranked_by.into(),
@@ -230,16 +235,18 @@ pub fn run(
         candidates: ladder,
         criterion: Criterion {
             statement: format!(
-                "screen: each candidate is fitted by least squares on the estimation data and \
-                 scored on the held-out equation error; decide: the {} best that pass are \
-                 refined by output error on the estimation data and scored on the held-out \
-                 output error (simulated versus measured theta and omega in 0.5 s windows), \
-                 both by delta BIC = n_eff ln(SSE_new / SSE_old) + delta_k ln(n_eff) with n_eff \
-                 the residual's effective sample size (n over its integrated autocorrelation \
-                 time); a candidate pays below {THRESHOLD} in both and when its prediction of \
-                 the whole held-out record improves; candidates within {CONFOUND_MARGIN} of the \
-                 best that add nothing on top of it are confounded with it",
-                super::forward::SHORTLIST
+                "each candidate is fitted by least squares on the estimation data (the current \
+                 model plus the candidate) and scored on the held-out equation error by delta \
+                 BIC = n_eff ln(SSE_new / SSE_old) + delta_k ln(n_eff), n_eff the held-out \
+                 sample count over the autocorrelation time of the residual the baseline leaves \
+                 on its own replica (measurement noise through the same processing); it pays \
+                 below {THRESHOLD}; the {} best that pay are refined by output error and must \
+                 also predict the whole held-out record better; candidates within \
+                 {CONFOUND_MARGIN} of the best, or whose columns are alike on this data \
+                 (canonical correlation >= {}), that add nothing on top of it are confounded \
+                 with it",
+                super::forward::SHORTLIST,
+                super::forward::ALIKE
             ),
             threshold: THRESHOLD,
             confound_margin: CONFOUND_MARGIN,
@@ -257,6 +264,22 @@ pub fn run(
             candidates: bars,
             threshold: THRESHOLD,
         },
+    ))
+}
+
+/// Effective held-out samples of the equation error and of the output error: the sample
+/// counts over the autocorrelation times of the residuals `params` leaves on a replica of the
+/// held-out data made by itself (noise only, through the same processing).
+fn noise_samples(params: &Params, held: &[Piece]) -> Option<(f64, f64)> {
+    let rep = replica(params, held, 1)?;
+    let eq = equation_residuals(params, &rep)?;
+    let wins = windows(&rep);
+    let oe = residuals(params, &channels(&wins))?;
+    let n_eq = equation_residuals(params, held)?.len() as f64;
+    let n_oe = residuals(params, &channels(&windows(held)))?.len() as f64;
+    Some((
+        (n_eq / autocorrelation_time(&eq)).max(1.0),
+        (n_oe / autocorrelation_time(&oe)).max(1.0),
     ))
 }
 

@@ -93,51 +93,9 @@ fn replica_rms(params: &Params, held: &[Piece]) -> f64 {
     let mut total = 0.0;
     let mut count = 0usize;
     for seed in 1..=REPLICAS {
-        let mut pieces = Vec::new();
-        for p in held {
-            let raw = &p.raw;
-            let n = raw.len();
-            let t0 = raw.t[0];
-            let span = raw.t[n - 1] - t0;
-            let dt = span / (n - 1) as f64;
-            let input = Input::Csv {
-                file: "(replica iq)".into(),
-                t: raw.t.iter().map(|t| t - t0).collect(),
-                iq: raw.iq.clone(),
-            };
-            let w0 = raw
-                .omega
-                .as_ref()
-                .map(|w| w[0])
-                .or_else(|| p.trace.omega.as_ref().map(|w| w[0]))
-                .unwrap_or(0.0);
-            let opts = SimOptions {
-                t_end: span,
-                dt,
-                method: crate::identify::report::resim_method(dt),
-                theta0: raw.theta[0],
-                omega0: w0,
-                ..SimOptions::default()
-            };
-            let Ok(sim) = simulate(params, &input, &opts) else {
-                return f64::NAN;
-            };
-            let mut tr = sim.trace;
-            tr.t = tr.t.iter().map(|t| t + t0).collect();
-            let measured = measurement_like(raw, seed * 7919 + pieces.len() as u64).apply(&tr);
-            let Ok((prepared, _)) = prepare(measured) else {
-                return f64::NAN;
-            };
-            pieces.push(Piece {
-                name: p.name.clone(),
-                trace: prepared,
-                omega_measured: p.omega_measured,
-                lead_t: p.lead_t.clone(),
-                lead_iq: p.lead_iq.clone(),
-                notes: Vec::new(),
-                raw: tr,
-            });
-        }
+        let Some(pieces) = replica(params, held, seed) else {
+            return f64::NAN;
+        };
         let Some(r) = equation_residuals(params, &pieces) else {
             return f64::NAN;
         };
@@ -145,6 +103,53 @@ fn replica_rms(params: &Params, held: &[Piece]) -> f64 {
         count += r.len();
     }
     (total / count.max(1) as f64).sqrt()
+}
+
+/// A replica of `pieces` made by `params` itself: simulated over each piece's raw samples
+/// from its first state under its iq, measured like the data (noise levels estimated from the
+/// signals, draw `seed`), derivatives estimated the same way. None when it cannot be made.
+pub fn replica(params: &Params, pieces: &[Piece], seed: u64) -> Option<Vec<Piece>> {
+    let mut out = Vec::new();
+    for p in pieces {
+        let raw = &p.raw;
+        let n = raw.len();
+        let t0 = raw.t[0];
+        let span = raw.t[n - 1] - t0;
+        let dt = span / (n - 1) as f64;
+        let input = Input::Csv {
+            file: "(replica iq)".into(),
+            t: raw.t.iter().map(|t| t - t0).collect(),
+            iq: raw.iq.clone(),
+        };
+        let w0 = raw
+            .omega
+            .as_ref()
+            .map(|w| w[0])
+            .or_else(|| p.trace.omega.as_ref().map(|w| w[0]))
+            .unwrap_or(0.0);
+        let opts = SimOptions {
+            t_end: span,
+            dt,
+            method: crate::identify::report::resim_method(dt),
+            theta0: raw.theta[0],
+            omega0: w0,
+            ..SimOptions::default()
+        };
+        let mut tr = simulate(params, &input, &opts).ok()?.trace;
+        tr.t = tr.t.iter().map(|t| t + t0).collect();
+        let measured = measurement_like(raw, seed * 7919 + out.len() as u64).apply(&tr);
+        let (prepared, _) = prepare(measured).ok()?;
+        out.push(Piece {
+            name: p.name.clone(),
+            trace: prepared,
+            omega_measured: p.omega_measured,
+            lead_t: p.lead_t.clone(),
+            lead_iq: p.lead_iq.clone(),
+            notes: Vec::new(),
+            raw: tr,
+        });
+    }
+    Some(out)
 }
 
 /// The section of the report for a model with `params`, and its predictions.

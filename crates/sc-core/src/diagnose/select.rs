@@ -9,9 +9,11 @@
 //! ```
 //!
 //! with SSE_h the held-out equation-error sum of squares of the parameters fitted on the
-//! estimation data, and n_eff = n / tau the effective sample size of the new model's held-out
-//! residual (tau its integrated autocorrelation time: the equation error of differentiated,
-//! smoothed signals is not white, and counting every sample would make any term "pay").
+//! estimation data, and n_eff = n / tau the effective sample size of the measurement noise
+//! in that residual (tau the integrated autocorrelation time of the residual that the model
+//! leaves on its own replica: the equation error of differentiated, smoothed signals is not
+//! white, and counting every sample would make any term "pay"; the residual of the data
+//! itself would count structure, which is what is being tested, as correlation).
 //! A candidate pays when delta BIC < [`THRESHOLD`] (-10: "very strong" evidence on the
 //! Kass-Raftery scale) and its simulated held-out omega is no worse.
 
@@ -19,7 +21,7 @@ use nalgebra::DMatrix;
 
 use super::candidates::{apply, Candidate, EffectEstimate};
 use super::design::{Design, LinearFit, Subset};
-use super::stats::{autocorrelation_time, effective_samples};
+use super::stats::autocorrelation_time;
 use crate::identify::Param;
 use crate::params::Params;
 
@@ -248,9 +250,9 @@ pub struct Gain {
     pub n_eff: f64,
 }
 
-/// Held-out delta BIC of `new` against `old`.
-pub fn gain(old: &Model, new: &Model) -> Gain {
-    let n_eff = effective_samples(&new.holdout_residuals).max(1.0);
+/// Held-out delta BIC of `new` against `old` on `n_eff` effective samples (from the noise's
+/// autocorrelation time, [`super::forward::Context`]).
+pub fn gain(old: &Model, new: &Model, n_eff: f64) -> Gain {
     let dof = |m: &Model| m.selected.iter().map(Candidate::dof).sum::<usize>() as f64;
     let dk = dof(new) - dof(old);
     let ratio = new.holdout_sse / old.holdout_sse;

@@ -88,6 +88,10 @@ pub struct Separation {
     pub likeness_here: f64,
     /// ... on a 2 s run of the extended model under `input`, 1 ms samples.
     pub likeness_there: f64,
+    /// False when they stay alike (likeness >= 0.99) under every profile tried: no input
+    /// separates them; they differ only through known terms (e.g. a torque-constant error
+    /// and a damping when the masses are free), so knowing another parameter would.
+    pub separable: bool,
 }
 
 /// Standard profiles at the data's current level `a` (A).
@@ -151,6 +155,7 @@ pub fn propose(
                 input: spec,
                 likeness_here: here,
                 likeness_there: there,
+                separable: there < super::forward::ALIKE,
             });
         }
     }

@@ -1,0 +1,291 @@
+//! The hidden-effect suite's fast subset (CI): generated traces hide a catalogue effect (or
+//! two, or none, or a disturbance the catalogue does not have), and `sc diagnose` must name it
+//! (alone or in the right confounded group), recover its parameters within the stated
+//! tolerance, name nothing on null traces, and give the right verdict. The full sweep with
+//! precision, recall and the false-positive rate is `tests/diagnose_sweep.rs`
+//! (docs/diagnose-accuracy.md).
+
+use sc_core::diagnose::{diagnose, DiagnoseOptions, Report, Verdict};
+use sc_core::{Input, Params, Trace};
+use sc_workspace_tests::Generated;
+
+const ENCODER: Option<u32> = Some(4096);
+
+fn run(trace: Trace) -> Report {
+    let (report, _) = diagnose(
+        &[("generated".into(), trace)],
+        &[],
+        &Params::paper(),
+        &DiagnoseOptions::new(0),
+    )
+    .expect("diagnose runs");
+    report
+}
+
+fn case(effects: &str, input: &str, dt: f64, t_end: f64, omega_noise: Option<f64>) -> Report {
+    run(Generated {
+        effects,
+        input,
+        t_end,
+        dt,
+        counts_per_rev: ENCODER,
+        theta_noise: 0.0,
+        omega_noise,
+        seed: 1,
+    }
+    .trace())
+}
+
+/// The effects a report names: each finding's effect, then its confounded group.
+fn named(r: &Report) -> Vec<(String, Vec<String>)> {
+    r.findings
+        .iter()
+        .map(|f| (f.effect.clone(), f.confounded_with.clone()))
+        .collect()
+}
+
+/// The finding that names `id` first; panics with the report's summary otherwise.
+fn first<'a>(r: &'a Report, id: &str) -> &'a sc_core::diagnose::Finding {
+    r.findings
+        .iter()
+        .find(|f| f.effect == id)
+        .unwrap_or_else(|| panic!("{id} not named first: {:?}\n{}", named(r), r.summary))
+}
+
+fn close(r: &Report, id: &str, key: &str, truth: f64, rel: f64) {
+    let f = first(r, id);
+    let v = f.parameters[key];
+    assert!(
+        (v - truth).abs() <= rel * truth.abs(),
+        "{id}.{key} = {v} against {truth} (tolerance {rel})\n{}",
+        r.summary
+    );
+}
+
+const MULTISINE: &str = "multisine:amp=1.2,freqs=0.5;1;2;4,offset=0.2";
+
+/// The paper's own story (Table 2): iq = 0.4 A, 20 ms samples, a 4096-count encoder and a
+/// noisy speed, a hidden C_d = 3.145e-4 N m s/rad. Under a constant current the data cannot
+/// tell the damping from a constant torque; sc says so, puts the damping first, proposes an
+/// input that separates them, and measures the gain.
+#[test]
+fn paper_story_names_the_damping() {
+    let r = case(
+        r#"{"crank_viscous_damping": {"c_d": 3.145e-4}}"#,
+        "const:0.4",
+        0.02,
+        4.0,
+        Some(0.01),
+    );
+    assert_eq!(r.verdict, Verdict::EffectsFound, "{}", r.summary);
+    let f = &r.findings[0];
+    assert_eq!(f.effect, "crank_viscous_damping", "{:?}", named(&r));
+    close(&r, "crank_viscous_damping", "c_d", 3.145e-4, 0.05);
+    assert!(f.gain.omega_rms_after < 0.2 * f.gain.omega_rms_before);
+    assert!(f.gain.delta_bic < -10.0);
+    if !f.confounded_with.is_empty() {
+        assert!(
+            f.separation.is_some(),
+            "a confounded group proposes an input"
+        );
+    }
+    assert!(r
+        .extended
+        .parameters
+        .effects
+        .crank_viscous_damping
+        .is_some());
+}
+
+#[test]
+fn null_traces_name_nothing() {
+    for (input, dt, t_end) in [(MULTISINE, 1e-3, 2.0), ("const:0.4", 0.02, 4.0)] {
+        let r = case("{}", input, dt, t_end, Some(0.01));
+        assert_eq!(
+            r.verdict,
+            Verdict::NoSignificantEffect,
+            "{input} at {dt} s: {:?}\n{}",
+            named(&r),
+            r.summary
+        );
+        assert!(r.findings.is_empty());
+    }
+}
+
+#[test]
+fn torque_ripple_with_its_order() {
+    let r = case(
+        r#"{"torque_ripple": {"a": 0.01, "k": 6, "psi": 0.3}}"#,
+        MULTISINE,
+        1e-3,
+        2.0,
+        Some(0.01),
+    );
+    close(&r, "torque_ripple", "a", 0.01, 0.05);
+    assert_eq!(first(&r, "torque_ripple").parameters["k"], 6.0);
+}
+
+#[test]
+fn slider_coulomb_friction_without_a_speed_sensor() {
+    let r = case(
+        r#"{"slider_coulomb_friction": {"f_c": 0.3}}"#,
+        MULTISINE,
+        1e-3,
+        2.0,
+        None,
+    );
+    close(&r, "slider_coulomb_friction", "f_c", 0.3, 0.1);
+}
+
+#[test]
+fn external_force_current_lag_and_torque_constant() {
+    let r = case(
+        r#"{"external_slider_force": {"f_e": 1.0}}"#,
+        "square:amp=0.5,period=1",
+        1e-3,
+        2.0,
+        Some(0.01),
+    );
+    close(&r, "external_slider_force", "f_e", 1.0, 0.05);
+    let r = case(
+        r#"{"current_lag": {"t_c": 0.005}}"#,
+        "square:amp=0.5,period=1",
+        1e-3,
+        2.0,
+        Some(0.01),
+    );
+    close(&r, "current_lag", "t_c", 0.005, 0.2);
+}
+
+/// With the masses free, a torque-constant error is the same as scaling the masses, the
+/// damping and the friction by 1 / (1 + eps): it is confounded with a crank damping under any
+/// input, and sc must say so and that no input separates them.
+#[test]
+fn torque_constant_error_is_confounded_with_damping_when_masses_are_free() {
+    let r = case(
+        r#"{"torque_constant_error": {"eps": 0.05}}"#,
+        MULTISINE,
+        1e-3,
+        2.0,
+        Some(0.01),
+    );
+    let f = &r.findings[0];
+    let group: Vec<&str> = std::iter::once(f.effect.as_str())
+        .chain(f.confounded_with.iter().map(|s| s.as_str()))
+        .collect();
+    assert!(
+        group.contains(&"torque_constant_error") && group.contains(&"crank_viscous_damping"),
+        "{group:?}\n{}",
+        r.summary
+    );
+    let sep = f.separation.as_ref().expect("the separation was tried");
+    assert!(!sep.separable, "{sep:?}");
+    assert!(r.summary.contains("no input"), "{}", r.summary);
+    assert!(f.gain.omega_rms_after < 0.05 * f.gain.omega_rms_before);
+}
+
+#[test]
+fn slider_spring() {
+    let r = case(
+        r#"{"slider_spring": {"k_s": 30.0, "x0": 0.23}}"#,
+        MULTISINE,
+        1e-3,
+        2.0,
+        Some(0.01),
+    );
+    close(&r, "slider_spring", "k_s", 30.0, 0.15);
+    close(&r, "slider_spring", "x0", 0.23, 0.02);
+}
+
+#[test]
+fn two_effects_are_both_named() {
+    let r = case(
+        r#"{"torque_ripple": {"a": 0.01, "k": 6, "psi": 0.3},
+            "slider_coulomb_friction": {"f_c": 0.3}}"#,
+        MULTISINE,
+        1e-3,
+        2.0,
+        Some(0.01),
+    );
+    close(&r, "torque_ripple", "a", 0.01, 0.1);
+    close(&r, "slider_coulomb_friction", "f_c", 0.3, 0.15);
+}
+
+/// Under a constant forward current the Coulomb torque sgn(th_d) and the torque-constant
+/// error Kt iq are the same column: sc must report them together, not pick one.
+#[test]
+fn constant_current_confounds_coulomb_torque_and_torque_constant() {
+    let r = case(
+        r#"{"motor_coulomb_friction": {"tau_c": 0.01}}"#,
+        "const:0.4",
+        1e-3,
+        2.0,
+        Some(0.01),
+    );
+    let f = &r.findings[0];
+    let group: Vec<&str> = std::iter::once(f.effect.as_str())
+        .chain(f.confounded_with.iter().map(|s| s.as_str()))
+        .collect();
+    assert!(
+        group.contains(&"motor_coulomb_friction") && group.contains(&"torque_constant_error"),
+        "{group:?}\n{}",
+        r.summary
+    );
+    let sep = f.separation.as_ref().expect("an input that separates them");
+    assert!(sep.likeness_there < sep.likeness_here, "{sep:?}");
+}
+
+/// Current pulses the trace does not record (a disturbance the catalogue has no term for):
+/// nothing in the catalogue may be claimed as its cause.
+#[test]
+fn a_disturbance_outside_the_catalogue_is_unexplained() {
+    let g = Generated {
+        effects: "{}",
+        input: "sine:offset=0.4,amp=0.2,freq=1",
+        t_end: 2.0,
+        dt: 1e-3,
+        counts_per_rev: ENCODER,
+        theta_noise: 0.0,
+        omega_noise: Some(0.01),
+        seed: 1,
+    };
+    let opts = sc_core::SimOptions {
+        t_end: g.t_end,
+        dt: g.dt,
+        method: sc_core::integrate::Method::adaptive(1e-10),
+        ..sc_core::SimOptions::default()
+    };
+    let times = opts.sample_times().unwrap();
+    let profile = Input::parse(g.input, g.t_end).unwrap();
+    let recorded: Vec<f64> = times.iter().map(|t| profile.iq(*t)).collect();
+    // 40 ms pulses of 0.3 A every 0.25 s.
+    let driven: Vec<f64> = times
+        .iter()
+        .zip(&recorded)
+        .map(|(t, iq)| iq + if (t % 0.25) < 0.04 { 0.3 } else { 0.0 })
+        .collect();
+    let input = Input::Csv {
+        file: "(pulses)".into(),
+        t: times.clone(),
+        iq: driven,
+    };
+    let mut clean = sc_core::simulate(&g.truth(), &input, &opts).unwrap().trace;
+    clean.iq = recorded;
+    let trace = sc_core::measure::Measurement {
+        counts_per_rev: ENCODER,
+        omega_noise: 0.01,
+        drop_alpha: true,
+        drop_slider: true,
+        seed: 1,
+        ..Default::default()
+    }
+    .apply(&clean);
+    let r = run(trace);
+    assert_eq!(
+        r.verdict,
+        Verdict::UnexplainedResidual,
+        "{:?}\n{}",
+        named(&r),
+        r.summary
+    );
+}
