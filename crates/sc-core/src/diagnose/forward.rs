@@ -103,7 +103,8 @@ impl Context<'_> {
 
     /// [`Context::finish`], refining also from `warm` (the current refined model) with the
     /// newest effect's least-squares parameters written in, and keeping the better of the two:
-    /// the least-squares estimates of a term and its look-alikes can be far off together.
+    /// the least-squares estimates of a term and its look-alikes can be far off together, and
+    /// a warm start can sit in the valley of a misspecified model.
     pub fn finish_from(&self, ls: Model, warm: Option<&Params>) -> Option<Fitted> {
         let (params, stderr, est) = match self.refine {
             true => {

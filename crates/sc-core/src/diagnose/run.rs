@@ -8,7 +8,7 @@ use super::design::Design;
 use super::forward::{forward, Context, Selection};
 use super::holdout::{equation_residuals, Prediction};
 use super::pieces::{split, whole, Piece};
-use super::refine::{channels, effect_value, residuals, windows};
+use super::refine::{channels, effect_value, jackknife, knobs, residuals, windows};
 use super::report::{self, Criterion, Finding, Gain, Report, Verdict};
 use super::sections::{replica, section};
 use super::select::{Problem, CONFOUND_MARGIN, THRESHOLD};
@@ -147,6 +147,18 @@ pub fn run(
         .flat_map(|p| p.trace.iq.iter())
         .fold(0.0f64, |a, v| a.max(v.abs()));
     let base_idx: Vec<usize> = problem.base.iter().map(|(_, j)| *j).collect();
+    // Standard errors of the extended model: the larger of the Gauss-Newton and the
+    // delete-one-window jackknife figures.
+    let mut ext_stderr = current.stderr.clone();
+    if opts.refine {
+        let ks = knobs(&opts.free, &current.ls.selected);
+        if let Some(jk) = jackknife(&current.params, &ks, &opts.free, &est_ch) {
+            for (k, v) in jk {
+                let e = ext_stderr.entry(k).or_insert(0.0);
+                *e = e.max(v);
+            }
+        }
+    }
     let findings: Vec<Finding> = steps
         .iter()
         .zip(&current.ls.estimates)
@@ -157,7 +169,7 @@ pub fn run(
                 if let Some(x) = effect_value(&current.params, s.leader.id, key) {
                     *v = x;
                 }
-                if let Some(e) = current.stderr.get(&format!("{}.{key}", s.leader.id)) {
+                if let Some(e) = ext_stderr.get(&format!("{}.{key}", s.leader.id)) {
                     stderr.insert(key.clone(), *e);
                 }
             }

@@ -43,6 +43,7 @@ pub(crate) fn inverse_noise(x: &[f64]) -> f64 {
 
 /// One window of a trace for the output error: its samples, input, simulation options and
 /// channel weights (crate-internal fields).
+#[derive(Clone)]
 pub struct Channel<'a> {
     trace: &'a Trace,
     input: Input,
