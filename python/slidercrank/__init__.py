@@ -1,4 +1,4 @@
-"""slidercrank: model, simulate and identify servo-driven slider-crank mechanisms.
+"""slidercrank: model, simulate, identify and diagnose servo-driven slider-crank mechanisms.
 
 The Python face of **sc**: the physics runs in Rust (the sc-core crate, compiled into
 ``slidercrank._slidercrank``); this package re-exports it with numpy arrays in and out.
@@ -12,16 +12,19 @@ The Python face of **sc**: the physics runs in Rust (the sc-core crate, compiled
 >>> fit = sc.identify(sc.simulate(), method="rls")   # the masses back from the trace
 >>> sorted(fit["estimate"])
 ['m1', 'm2', 'm3']
+>>> report = sc.diagnose("data/paper_story.csv")   # doctest: +SKIP
 """
 
 from slidercrank._slidercrank import (
     SimulationError,
     __version__,
+    diagnose,
     identify,
     paper_params,
     simulate,
 )
 from slidercrank._types import (
+    DiagnoseReport,
     FloatArray,
     Generation,
     IdentifyInput,
@@ -36,6 +39,7 @@ from slidercrank._types import (
 )
 
 __all__ = [
+    "DiagnoseReport",
     "FloatArray",
     "Generation",
     "IdentifyInput",
@@ -49,6 +53,7 @@ __all__ = [
     "TraceLike",
     "TracesLike",
     "__version__",
+    "diagnose",
     "identify",
     "paper_params",
     "simulate",

@@ -6,6 +6,7 @@ Import from :mod:`slidercrank`, which re-exports everything here.
 from typing import Literal, Mapping, Optional, Sequence, Tuple, Union
 
 from slidercrank._types import (
+    DiagnoseReport,
     IdentifyResult,
     ParamsDict,
     ParamsLike,
@@ -13,7 +14,14 @@ from slidercrank._types import (
     TracesLike,
 )
 
-__all__ = ["SimulationError", "__version__", "identify", "paper_params", "simulate"]
+__all__ = [
+    "SimulationError",
+    "__version__",
+    "diagnose",
+    "identify",
+    "paper_params",
+    "simulate",
+]
 
 __version__: str
 """The version of the compiled core (the workspace version of the Rust crates)."""
@@ -212,4 +220,52 @@ def identify(
         TypeError: An argument of the wrong type.
         OSError: A trace or parameter file cannot be read (``FileNotFoundError`` when it
             does not exist).
+    """
+
+def diagnose(
+    traces: TracesLike,
+    params: ParamsLike = None,
+    validate: Optional[TracesLike] = None,
+    holdout: float = 0.3,
+    effects: Union[None, str, Sequence[str]] = None,
+    free: Union[None, str, Sequence[str]] = None,
+    seed: int = 0,
+    max_effects: int = 3,
+    refine: bool = True,
+    counts_per_rev: Optional[float] = None,
+) -> DiagnoseReport:
+    """Diagnose the model against measured traces: fit the baseline (the paper's Eq. 35 with
+    the known motor and geometry), show what it gets wrong on held-out data, name the cause
+    from the catalogue of effects, extend the model and measure the gain. The same computation
+    as ``sc diagnose`` with the same defaults, and the same report (README, "sc diagnose"):
+    the dict is the JSON object that ``sc diagnose`` writes (only ``elapsed_s`` differs).
+
+    >>> import slidercrank as sc
+    >>> r = sc.diagnose("data/paper_story.csv")                    # doctest: +SKIP
+    >>> r["verdict"], r["findings"][0]["effect"]                    # doctest: +SKIP
+    ('effects_found', 'crank_viscous_damping')
+
+    Runs without holding the GIL.
+
+    Args:
+        traces: One trace or a list of traces (CSV paths or dicts of arrays, as for
+            :func:`identify`), diagnosed together. ``iq`` is read as piecewise constant.
+        params: The known parameters (None: the paper's): motor, load, g, the geometry, the
+            values of parameters not free; effects given here are known, not searched.
+        validate: Traces held out whole (the estimation traces are then used whole); None:
+            each trace's last ``holdout`` fraction is held out.
+        holdout: Fraction of each trace's duration held out at its end, in (0, 1).
+        effects: Catalogue identifiers to try (a list or a comma-separated str); None or
+            ``"all"``: every effect (see ``sc effects``).
+        free: The baseline's free parameters (default ``m1, m2, m3``; the geometry known).
+        seed: Seed of the baseline's GA.
+        max_effects: Most effects forward selection adds (>= 1).
+        refine: Refine the baseline and the extended model by output error (default True).
+        counts_per_rev: The traces' theta is in raw encoder counts, this many per revolution.
+
+    Raises:
+        TypeError: An argument of the wrong type.
+        ValueError: Bad parameters, an unknown effect, a holdout outside (0, 1), too few
+            samples, or a malformed file (the message names the file and line).
+        FileNotFoundError: A trace file that does not exist.
     """

@@ -1,7 +1,7 @@
 """Types of the values that :mod:`slidercrank` returns (plain dicts, typed for checkers)."""
 
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, TypedDict, Union
+from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -171,3 +171,31 @@ class IdentifyResult(_IdentifyOptionalKeys):
     """Per trace: name, samples and notes."""
     warnings: List[str]
     """E.g. an estimate at its search bound, a poorly determined combination."""
+
+
+class DiagnoseReport(TypedDict):
+    """The result of :func:`slidercrank.diagnose`: the report that ``sc diagnose`` writes as
+    JSON, with the same keys and values (README, "sc diagnose"). Nested objects are plain dicts
+    and lists with the documented keys; every non-finite number is None."""
+
+    baseline: Dict[str, Any]
+    """``parameters``, ``holdout`` {theta_rms, omega_rms, fit_percent}, ``residual_tests``."""
+    findings: List[Dict[str, Any]]
+    """One per selected effect: ``effect``, ``parameters``, ``stderr``, ``gain``,
+    ``confounded_with``, ``ranked_by``, ``separation``."""
+    extended: Dict[str, Any]
+    """As ``baseline``, for the extended model (``parameters`` usable as ``params=``)."""
+    verdict: Literal["effects_found", "no_significant_effect", "unexplained_residual"]
+    """The verdict."""
+    summary: str
+    """The paragraph that ``sc diagnose`` prints."""
+    candidates: List[Dict[str, Any]]
+    """Every candidate's first-step score."""
+    criterion: Dict[str, Any]
+    """The selection criterion in words, with its thresholds."""
+    data: List[Dict[str, Any]]
+    """Each piece of data: name, role (estimation/holdout), samples, span, notes."""
+    notes: List[str]
+    """Remarks."""
+    elapsed_s: float
+    """Wall time, s."""

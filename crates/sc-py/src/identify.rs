@@ -27,7 +27,7 @@ const CHANNELS: [&str; 7] = ["t", "theta", "omega", "alpha", "iq", "x_b", "v_b"]
 const MIN_SAMPLES: usize = 10;
 
 /// A trace as given: a file to read, or arrays already converted.
-enum Source {
+pub(crate) enum Source {
     File(PathBuf),
     Memory {
         name: String,
@@ -49,7 +49,10 @@ fn is_path(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
 }
 
 /// The `traces` argument: a path, a trace dict, or a list/tuple of them.
-fn sources_from_py(obj: &Bound<'_, PyAny>, counts_per_rev: Option<f64>) -> PyResult<Vec<Source>> {
+pub(crate) fn sources_from_py(
+    obj: &Bound<'_, PyAny>,
+    counts_per_rev: Option<f64>,
+) -> PyResult<Vec<Source>> {
     let one = |item: &Bound<'_, PyAny>, name: String| -> PyResult<Source> {
         if is_path(item)? {
             return Ok(Source::File(item.extract()?));
@@ -177,17 +180,27 @@ fn trace_from_mapping(
 
 /// Read (files) and complete the derivatives of every trace, as the CLI's `load` (both use
 /// sc-core's [`job::prepare`]). Runs without the GIL.
-fn load(sources: Vec<Source>, read: &ReadOptions) -> PyResult<Vec<Loaded>> {
+/// Read every source as given (no derivative estimation): (name, trace, reader notes).
+pub(crate) fn read_sources(
+    sources: Vec<Source>,
+    read: &ReadOptions,
+) -> PyResult<Vec<(String, Trace, Vec<String>)>> {
     sources
         .into_iter()
-        .map(|source| {
-            let (name, trace, mut notes) = match source {
-                Source::File(path) => {
-                    let (trace, notes) = Trace::read_csv_file(&path, read).map_err(trace_error)?;
-                    (path.display().to_string(), trace, notes)
-                }
-                Source::Memory { name, trace, notes } => (name, trace, notes),
-            };
+        .map(|source| match source {
+            Source::File(path) => {
+                let (trace, notes) = Trace::read_csv_file(&path, read).map_err(trace_error)?;
+                Ok((path.display().to_string(), trace, notes))
+            }
+            Source::Memory { name, trace, notes } => Ok((name, trace, notes)),
+        })
+        .collect()
+}
+
+fn load(sources: Vec<Source>, read: &ReadOptions) -> PyResult<Vec<Loaded>> {
+    read_sources(sources, read)?
+        .into_iter()
+        .map(|(name, trace, mut notes)| {
             let (trace, more) = job::prepare(trace).map_err(|e| {
                 PyValueError::new_err(format!("{name}: cannot estimate omega and alpha: {e}"))
             })?;
@@ -199,7 +212,7 @@ fn load(sources: Vec<Source>, read: &ReadOptions) -> PyResult<Vec<Loaded>> {
 
 /// A non-negative integer option (`seed`, `pop`, `gens`, `grid`): TypeError for a non-integer,
 /// ValueError for a negative or too large one.
-fn uint_option(obj: Option<&Bound<'_, PyAny>>, option: &str) -> PyResult<Option<u64>> {
+pub(crate) fn uint_option(obj: Option<&Bound<'_, PyAny>>, option: &str) -> PyResult<Option<u64>> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
         return Ok(None);
     };
@@ -232,6 +245,16 @@ fn usize_option(obj: Option<&Bound<'_, PyAny>>, option: &str) -> PyResult<Option
 /// The free parameter names: None (the method's default), a comma-separated str, or a sequence
 /// of str.
 fn free_names(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<String>>> {
+    names_option(obj, "free", "parameter names")
+}
+
+/// A list-of-names option (`free`, `effects`): None, a comma-separated str, or an iterable of
+/// str; `what` names the items in the TypeError.
+pub(crate) fn names_option(
+    obj: Option<&Bound<'_, PyAny>>,
+    option: &str,
+    what: &str,
+) -> PyResult<Option<Vec<String>>> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
         return Ok(None);
     };
@@ -246,7 +269,7 @@ fn free_names(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<String>>> {
                 match item.cast::<PyString>() {
                     Ok(s) => Ok(s.to_cow()?.into_owned()),
                     Err(_) => Err(PyTypeError::new_err(format!(
-                        "free: parameter names must be strings, not {}",
+                        "{option}: {what} must be strings, not {}",
                         type_name(&item)
                     ))),
                 }
@@ -255,7 +278,7 @@ fn free_names(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<String>>> {
         return Ok(Some(names));
     }
     Err(PyTypeError::new_err(format!(
-        "free must be None, a comma-separated str or a list of str, not {}",
+        "{option} must be None, a comma-separated str or a list of str, not {}",
         type_name(obj)
     )))
 }

@@ -8,11 +8,12 @@
 //! Layout, so the API grows by one module per area:
 //! - [`simulate`]: `simulate`, `paper_params`;
 //! - [`identify`]: `identify` (the computation of `sc identify`);
-//! - later: diagnosis, in its own module, sharing [`convert`] and [`errors`].
+//! - [`diagnose`]: `diagnose` (the computation of `sc diagnose`).
 
 use pyo3::prelude::*;
 
 mod convert;
+mod diagnose;
 mod errors;
 mod identify;
 mod simulate;
@@ -28,5 +29,6 @@ fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::paper_params, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
+    m.add_function(wrap_pyfunction!(diagnose::diagnose, m)?)?;
     Ok(())
 }
