@@ -144,7 +144,8 @@ fn slider_measurements_pin_the_geometry() {
 /// The paper's Table 2 setting: 20 ms for 4 s, noise on theta (encoder-like) and omega
 /// (0.01 rad/s), alpha differentiated from omega (12 % error at this rate), C_d = 3.145e-4
 /// hidden and free. With the slider measured (x_b 1e-5 m, v_b 1e-4 m/s noise) and output-error
-/// refinement, every parameter lands within 1 %. (Crank data alone do not suffice here: see
+/// refinement, every parameter lands within 1 % and within 3 of its reported standard errors.
+/// (Crank data alone do not suffice here: see
 /// `cargo run --release -p sc-core --example table2_noisy` and README.)
 #[test]
 fn table_2_setting_with_slider_data_and_refinement() {
@@ -201,4 +202,19 @@ fn table_2_setting_with_slider_data_and_refinement() {
         fit.estimate
     );
     assert!(worst < 1e-2, "{worst:e}");
+    // Issue 3 (ii): each estimate lies inside its reported uncertainty (3 standard errors;
+    // the larger of the Gauss-Newton and the delete-one-window jackknife figures).
+    for ((p, e), se) in fit
+        .free
+        .iter()
+        .zip(&fit.estimate)
+        .zip(&fit.uncertainty.stderr)
+    {
+        let z = (e - t[p.index()]) / se;
+        println!(
+            "  {} = {e:.6e} +- {se:.1e}: {z:+.2} standard errors",
+            p.name()
+        );
+        assert!(z.abs() <= 3.0, "{}: {z:+.2} standard errors", p.name());
+    }
 }

@@ -183,6 +183,46 @@ pub(crate) fn segments(trace: &Trace, len_s: f64) -> Vec<Trace> {
     out
 }
 
+/// Delete-one-window jackknife standard errors: `fit(kept, out)` refits on every window but
+/// one and appends the estimate to `out`; `se^2 = (g - 1) / g sum_i (x_i - mean x)^2` over the
+/// g windows. None with fewer than 3 windows or refits.
+pub(crate) fn jackknife_windows<F>(channels: &[Channel], fit: F) -> Option<Vec<f64>>
+where
+    F: Fn(&[Channel], &mut Vec<f64>) -> Option<()> + Sync,
+{
+    let g = channels.len();
+    if g < 3 {
+        return None;
+    }
+    let runs: Vec<Vec<f64>> = (0..g)
+        .into_par_iter()
+        .filter_map(|leave| {
+            let kept: Vec<Channel> = channels
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != leave)
+                .map(|(_, c)| c.clone())
+                .collect();
+            let mut out = Vec::new();
+            fit(&kept, &mut out).map(|_| out)
+        })
+        .collect();
+    if runs.len() < 3 {
+        return None;
+    }
+    let m = runs.len() as f64;
+    let k = runs[0].len();
+    Some(
+        (0..k)
+            .map(|j| {
+                let mean = runs.iter().map(|r| r[j]).sum::<f64>() / m;
+                let ss: f64 = runs.iter().map(|r| (r[j] - mean).powi(2)).sum();
+                ((m - 1.0) / m * ss).sqrt()
+            })
+            .collect(),
+    )
+}
+
 /// How many of the lowest-cost starts are polished.
 pub const POLISHED_STARTS: usize = 3;
 
@@ -271,11 +311,26 @@ pub fn refine(
             "the equation-error estimate cannot be simulated on these traces".into(),
         )
     })?;
-    let unc: Uncertainty = at_optimum(
+    let mut unc: Uncertainty = at_optimum(
         &res.jacobian,
         &res.residuals,
         &super::fit::scales(free, &res.x),
     );
+    // The Gauss-Newton covariance treats each window's measured initial state as exact; the
+    // delete-one-window jackknife also counts what varies from window to window. Report the
+    // larger (correlations stay Gauss-Newton's).
+    let jk = jackknife_windows(&channels, |kept: &[Channel], out: &mut Vec<f64>| {
+        let n: usize = kept.iter().map(Channel::count).sum();
+        let g = |x: &[f64], r: &mut [f64]| output_errors(&make(x), kept, r);
+        let r = levenberg_marquardt(g, &res.x, &lower, &upper, n, &opts)?;
+        out.extend_from_slice(&r.x);
+        Some(())
+    });
+    if let Some(se) = jk {
+        for (s, j) in unc.stderr.iter_mut().zip(se) {
+            *s = s.max(j);
+        }
+    }
     let mut refined = fit.clone();
     refined.method = match fit.method {
         "rga" => "rga+refine",
