@@ -44,6 +44,13 @@ fn named(r: &Report) -> Vec<(String, Vec<String>)> {
         .collect()
 }
 
+/// A finding's group: its effect, then the effects confounded with it.
+fn group(f: &sc_core::diagnose::Finding) -> Vec<&str> {
+    std::iter::once(f.effect.as_str())
+        .chain(f.confounded_with.iter().map(|s| s.as_str()))
+        .collect()
+}
+
 /// The finding that names `id` first; panics with the report's summary otherwise.
 fn first<'a>(r: &'a Report, id: &str) -> &'a sc_core::diagnose::Finding {
     r.findings
@@ -170,9 +177,7 @@ fn torque_constant_error_is_confounded_with_damping_when_masses_are_free() {
         Some(0.01),
     );
     let f = &r.findings[0];
-    let group: Vec<&str> = std::iter::once(f.effect.as_str())
-        .chain(f.confounded_with.iter().map(|s| s.as_str()))
-        .collect();
+    let group = group(f);
     assert!(
         group.contains(&"torque_constant_error") && group.contains(&"crank_viscous_damping"),
         "{group:?}\n{}",
@@ -223,9 +228,7 @@ fn constant_current_confounds_coulomb_torque_and_torque_constant() {
         Some(0.01),
     );
     let f = &r.findings[0];
-    let group: Vec<&str> = std::iter::once(f.effect.as_str())
-        .chain(f.confounded_with.iter().map(|s| s.as_str()))
-        .collect();
+    let group = group(f);
     assert!(
         group.contains(&"motor_coulomb_friction") && group.contains(&"torque_constant_error"),
         "{group:?}\n{}",

@@ -27,17 +27,18 @@ pub struct Piece {
     pub raw: Trace,
 }
 
-/// The first `k` samples of a trace (`Trace` channels cut alike).
-fn cut(trace: &Trace, range: std::ops::Range<usize>) -> Trace {
-    let part = |v: &Option<Vec<f64>>| v.as_ref().map(|v| v[range.clone()].to_vec());
-    Trace {
-        t: trace.t[range.clone()].to_vec(),
-        theta: trace.theta[range.clone()].to_vec(),
-        omega: part(&trace.omega),
-        alpha: part(&trace.alpha),
-        iq: trace.iq[range.clone()].to_vec(),
-        x_b: part(&trace.x_b),
-        v_b: part(&trace.v_b),
+impl Piece {
+    /// A simulated trace with every channel exact, from the start of its record.
+    pub fn exact(name: &str, trace: Trace) -> Piece {
+        Piece {
+            name: name.into(),
+            raw: trace.clone(),
+            trace,
+            omega_measured: true,
+            lead_t: Vec::new(),
+            lead_iq: Vec::new(),
+            notes: Vec::new(),
+        }
     }
 }
 
@@ -90,8 +91,8 @@ pub fn split(
                 holdout * 100.0
             )));
         }
-        est.push(piece(name.clone(), tr, 0, cut(tr, 0..k))?);
-        held.push(piece(format!("{name} (held out)"), tr, k, cut(tr, k..n))?);
+        est.push(piece(name.clone(), tr, 0, tr.slice(0..k))?);
+        held.push(piece(format!("{name} (held out)"), tr, k, tr.slice(k..n))?);
     }
     check(&est)?;
     check(&held)?;

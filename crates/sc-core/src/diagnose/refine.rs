@@ -8,14 +8,14 @@
 
 use std::collections::BTreeMap;
 
-use rayon::prelude::*;
-
 use super::candidates::Candidate;
 use super::pieces::Piece;
 use super::stats::autocorrelation_time;
 use crate::effects::catalogue::catalogue;
 use crate::identify::polish::{levenberg_marquardt, LmOptions};
-use crate::identify::refine::{channel_from, output_errors, segments, Channel, SEGMENT_S};
+use crate::identify::refine::{
+    channel_from, jackknife_windows, output_errors, segments, Channel, SEGMENT_S,
+};
 use crate::identify::uncertainty::at_optimum;
 use crate::identify::{values_of, with_values, FreeSet, Param};
 use crate::params::Params;
@@ -198,51 +198,28 @@ pub fn refine(
 }
 
 /// Delete-one-window jackknife standard errors of the knobs at the refined `params`: the
-/// refinement is repeated with each estimation window left out (from `params`), and
-/// `se^2 = (g - 1) / g sum_i (x_i - mean x)^2` over the g windows. Unlike the Gauss-Newton
-/// covariance it also counts what varies from window to window (each window's initial state
-/// is measured, not known), so it is the honest figure for a record of a few windows. None
-/// with fewer than 3 windows.
+/// refinement is repeated with each estimation window left out (from `params`;
+/// [`crate::identify::refine::jackknife_windows`]). Unlike the Gauss-Newton covariance it also
+/// counts what varies from window to window (each window's initial state is measured, not
+/// known), so it is the honest figure for a record of a few windows. None with fewer than 3
+/// windows.
 pub fn jackknife(
     params: &Params,
     knobs: &[Knob],
     free: &FreeSet,
     channels: &[Channel],
 ) -> Option<BTreeMap<String, f64>> {
-    let g = channels.len();
-    if g < 3 || knobs.is_empty() {
+    if knobs.is_empty() {
         return None;
     }
     let value = |p: &Params, k: &Knob| match k {
         Knob::Base(q) => values_of(p)[q.index()],
         Knob::Effect(id, key) => effect_value(p, id, key).unwrap_or(f64::NAN),
     };
-    let runs: Vec<Vec<f64>> = (0..g)
-        .into_par_iter()
-        .filter_map(|leave| {
-            let kept: Vec<Channel> = channels
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| *i != leave)
-                .map(|(_, c)| c.clone())
-                .collect();
-            let r = refine(params, knobs, free, &kept)?;
-            Some(knobs.iter().map(|k| value(&r.params, k)).collect())
-        })
-        .collect();
-    if runs.len() < 3 {
-        return None;
-    }
-    let m = runs.len() as f64;
-    Some(
-        knobs
-            .iter()
-            .enumerate()
-            .map(|(j, k)| {
-                let mean = runs.iter().map(|r| r[j]).sum::<f64>() / m;
-                let ss: f64 = runs.iter().map(|r| (r[j] - mean).powi(2)).sum();
-                (k.name(), ((m - 1.0) / m * ss).sqrt())
-            })
-            .collect(),
-    )
+    let se = jackknife_windows(channels, |kept: &[Channel], out: &mut Vec<f64>| {
+        let r = refine(params, knobs, free, kept)?;
+        out.extend(knobs.iter().map(|k| value(&r.params, k)));
+        Some(())
+    })?;
+    Some(knobs.iter().map(Knob::name).zip(se).collect())
 }

@@ -133,16 +133,7 @@ pub fn propose(
         let Ok(sim) = simulate(params, &input, &SimOptions::default()) else {
             continue;
         };
-        let piece = Piece {
-            name: spec.clone(),
-            raw: sim.trace.clone(),
-            trace: sim.trace,
-            omega_measured: true,
-            lead_t: Vec::new(),
-            lead_iq: Vec::new(),
-            notes: Vec::new(),
-        };
-        let Some(design) = Design::new(params, &[piece], columns) else {
+        let Some(design) = Design::new(params, &[Piece::exact(&spec, sim.trace)], columns) else {
             continue;
         };
         let base: Vec<usize> = base_columns

@@ -168,16 +168,7 @@ pub(crate) fn segments(trace: &Trace, len_s: f64) -> Vec<Trace> {
     let mut start = 0;
     while start < n {
         let end = if n - start < 2 * per { n } else { start + per };
-        let cut = |v: &Option<Vec<f64>>| v.as_ref().map(|v| v[start..end].to_vec());
-        out.push(Trace {
-            t: trace.t[start..end].to_vec(),
-            theta: trace.theta[start..end].to_vec(),
-            omega: cut(&trace.omega),
-            alpha: cut(&trace.alpha),
-            iq: trace.iq[start..end].to_vec(),
-            x_b: cut(&trace.x_b),
-            v_b: cut(&trace.v_b),
-        });
+        out.push(trace.slice(start..end));
         start = end;
     }
     out

@@ -44,6 +44,20 @@ impl Trace {
         self.t.len()
     }
 
+    /// The samples in `range`, every channel cut alike.
+    pub fn slice(&self, range: std::ops::Range<usize>) -> Trace {
+        let part = |v: &Option<Vec<f64>>| v.as_ref().map(|v| v[range.clone()].to_vec());
+        Trace {
+            t: self.t[range.clone()].to_vec(),
+            theta: self.theta[range.clone()].to_vec(),
+            omega: part(&self.omega),
+            alpha: part(&self.alpha),
+            iq: self.iq[range.clone()].to_vec(),
+            x_b: part(&self.x_b),
+            v_b: part(&self.v_b),
+        }
+    }
+
     /// True when there are no samples.
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
