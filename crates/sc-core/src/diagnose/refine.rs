@@ -175,9 +175,9 @@ pub fn refine(
     }
     let cost_before: f64 = r0.iter().map(|v| v * v).sum();
     let opts = LmOptions {
-        max_iter: 40,
-        ftol: 1e-10,
-        xtol: 1e-9,
+        max_iter: 25,
+        ftol: 1e-8,
+        xtol: 1e-8,
         fd_step: 1e-6,
     };
     let res = levenberg_marquardt(f, &x0, &lower, &upper, n_res, &opts)?;

@@ -440,7 +440,7 @@ impl Input {
             | Input::Multisine { .. } => None,
             Input::Step { t0, .. } => (*t0 > t).then_some(*t0),
             Input::Steps { t: times, .. } | Input::Csv { t: times, .. } => {
-                times.get(times.partition_point(|&x| x <= t)).copied()
+                times.get(count_le(times, t)).copied()
             }
             Input::Square { period, duty, .. } => square_next(*period, *duty, t),
         }
@@ -537,8 +537,39 @@ impl fmt::Display for List<'_> {
 // Profile evaluation
 
 /// Piecewise-constant table: `v[i]` on `[t[i], t[i+1])`, 0 before `t[0]`, the last value holds.
+/// How many of the ascending `times` are <= `t`: `times.partition_point(|&x| x <= t)`, found
+/// in O(1) for (nearly) uniform grids, the usual case, by starting from the index that linear
+/// interpolation between the ends predicts and stepping from there; a binary search when that
+/// takes more than a few steps. Simulating on a trace's own iq asks this at every RK4 stage.
+pub(crate) fn count_le(times: &[f64], t: f64) -> usize {
+    let n = times.len();
+    if n == 0 || !(t >= times[0]) {
+        return 0;
+    }
+    if t >= times[n - 1] {
+        return n;
+    }
+    // times[0] <= t < times[n - 1], so n >= 2 and the answer is in 1..n.
+    let span = times[n - 1] - times[0];
+    let guess = ((t - times[0]) / span * (n - 1) as f64) as usize;
+    let mut j = (guess + 1).clamp(1, n - 1);
+    for _ in 0..8 {
+        if times[j - 1] > t {
+            j -= 1;
+        } else if times[j] <= t {
+            j += 1;
+        } else {
+            return j;
+        }
+        if j == 0 || j == n {
+            break;
+        }
+    }
+    times.partition_point(|&x| x <= t)
+}
+
 fn table_value(times: &[f64], values: &[f64], t: f64) -> f64 {
-    let i = times.partition_point(|&x| x <= t);
+    let i = count_le(times, t);
     i.checked_sub(1)
         .and_then(|i| values.get(i))
         .copied()

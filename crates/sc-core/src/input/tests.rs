@@ -519,3 +519,39 @@ fn csv_file_problems() {
     };
     assert_eq!(msg, "iq.csv: header (line 2), column 2: not valid UTF-8");
 }
+
+/// The O(1) table lookup agrees with a binary search on uniform, jittered and irregular grids,
+/// at the grid points, between them, outside and at non-finite times.
+#[test]
+fn table_lookup_matches_binary_search() {
+    use super::count_le;
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let grids: Vec<Vec<f64>> = vec![
+        (0..1000).map(|k| k as f64 * 1e-3).collect(),
+        (0..300)
+            .map(|k| 0.5 + k as f64 * 0.02 + 1e-4 * (k as f64).sin())
+            .collect(),
+        {
+            let mut t = 0.0;
+            (0..200)
+                .map(|_| {
+                    t += rng.random_range(1e-4..0.5);
+                    t
+                })
+                .collect()
+        },
+        vec![1.0],
+        vec![0.0, 0.0, 1.0, 1.0, 2.0],
+    ];
+    for g in &grids {
+        let (lo, hi) = (g[0] - 1.0, g[g.len() - 1] + 1.0);
+        let mut probes: Vec<f64> = g.clone();
+        probes.extend((0..2000).map(|_| rng.random_range(lo..hi)));
+        probes.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+        for t in probes {
+            assert_eq!(count_le(g, t), g.partition_point(|&x| x <= t), "t = {t}");
+        }
+    }
+    assert_eq!(count_le(&[], 1.0), 0);
+}
