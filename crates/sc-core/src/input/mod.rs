@@ -543,7 +543,7 @@ impl fmt::Display for List<'_> {
 /// takes more than a few steps. Simulating on a trace's own iq asks this at every RK4 stage.
 pub(crate) fn count_le(times: &[f64], t: f64) -> usize {
     let n = times.len();
-    if n == 0 || !(t >= times[0]) {
+    if n == 0 || t.is_nan() || t < times[0] {
         return 0;
     }
     if t >= times[n - 1] {
