@@ -1,0 +1,179 @@
+"""Plotting helpers (matplotlib, optional): the paper's figures from sc's results.
+
+Each function takes what :func:`slidercrank.simulate`, :func:`slidercrank.identify` or
+:func:`slidercrank.diagnose` returned, draws on a new figure (or on ``ax``/``axes`` given) and
+returns the matplotlib ``Figure``. Nothing here computes physics.
+
+>>> import slidercrank as sc
+>>> from slidercrank import plot                                   # doctest: +SKIP
+>>> fig = plot.compare(sc.simulate(), [("adaptive", sc.simulate(method="adaptive"))])  # doctest: +SKIP
+>>> fig.savefig("compare.png")                                      # doctest: +SKIP
+"""
+
+from typing import Any, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+__all__ = ["compare", "ga_history", "gain", "residual_vs_angle", "rga_vs_rls"]
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib.pyplot as plt
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "slidercrank.plot needs matplotlib: pip install matplotlib"
+        ) from e
+    return plt
+
+
+def _need(obj: Mapping[str, Any], keys: Sequence[str], what: str) -> None:
+    if not isinstance(obj, Mapping):
+        raise TypeError(f"{what} must be a dict, not {type(obj).__name__}")
+    missing = [k for k in keys if k not in obj]
+    if missing:
+        raise ValueError(f"{what} lacks {', '.join(missing)}")
+
+
+def compare(
+    measured: Mapping[str, Any],
+    simulated: Sequence[Tuple[str, Mapping[str, Any]]] = (),
+    axes: Optional[Sequence[Any]] = None,
+) -> Any:
+    """Measured against simulated theta and omega over time (the paper's Figs. 3-4).
+
+    Args:
+        measured: A trace dict (``t``, ``theta``, optional ``omega``), e.g. a simulate() result.
+        simulated: (label, trace dict) pairs drawn over it.
+        axes: Two matplotlib axes to draw on (theta, omega); None: a new figure.
+    """
+    _need(measured, ["t", "theta"], "measured")
+    plt = _pyplot()
+    if axes is None:
+        fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9, 6))
+    else:
+        fig = axes[0].figure
+    for ax, key, unit in zip(axes, ("theta", "omega"), ("rad", "rad/s")):
+        if key in measured and measured[key] is not None:
+            ax.plot(measured["t"], measured[key], color="0.2", lw=1.0, label="measured")
+        for label, tr in simulated:
+            _need(tr, ["t", key], f"simulated {label!r}")
+            ax.plot(tr["t"], tr[key], lw=1.2, label=label)
+        ax.set_ylabel(f"{key} ({unit})")
+        ax.legend(loc="best")
+    axes[-1].set_xlabel("t (s)")
+    return fig
+
+
+def residual_vs_angle(report: Mapping[str, Any], ax: Optional[Any] = None) -> Any:
+    """A diagnosis's held-out equation error, mean per crank-angle bin, before and after
+    extending the model: a position-dependent effect (ripple, imbalance) shows at a glance.
+
+    Args:
+        report: A :func:`slidercrank.diagnose` result.
+        ax: A matplotlib axes; None: a new figure.
+    """
+    _need(report, ["baseline", "extended"], "report")
+    plt = _pyplot()
+    fig, ax = (plt.subplots(figsize=(8, 4)) if ax is None else (ax.figure, ax))
+    for key, label in (("baseline", "baseline"), ("extended", "extended")):
+        bins = [
+            b
+            for b in report[key]["residual_tests"]["structure"]
+            if b["against"].startswith("crank_angle")
+        ]
+        if bins:
+            b = bins[0]
+            mean = np.array([np.nan if v is None else v for v in b["mean"]], dtype=float)
+            ax.plot(b["centres"], mean, marker="o", label=f"{label} (eta^2 = {b['eta2']:.2f})")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set_xlabel("crank angle (rad, mod 2 pi)")
+    ax.set_ylabel("mean equation error (N m)")
+    ax.set_title("held-out residual against crank angle")
+    ax.legend(loc="best")
+    return fig
+
+
+def gain(report: Mapping[str, Any], ax: Optional[Any] = None) -> Any:
+    """Every candidate effect's held-out delta BIC against the baseline (negative pays), with
+    the selection threshold.
+
+    Args:
+        report: A :func:`slidercrank.diagnose` result.
+        ax: A matplotlib axes; None: a new figure.
+    """
+    _need(report, ["candidates", "criterion"], "report")
+    plt = _pyplot()
+    cands = [c for c in report["candidates"] if c.get("delta_bic") is not None]
+    labels = [c["effect"] + (f" ({c['variant']})" if c.get("variant") else "") for c in cands]
+    values = np.array([c["delta_bic"] for c in cands], dtype=float)
+    fig, ax = (
+        plt.subplots(figsize=(8, 0.3 * max(len(cands), 4) + 1)) if ax is None else (ax.figure, ax)
+    )
+    shown = np.sign(values) * np.log10(1.0 + np.abs(values))
+    found = {f["effect"] for f in report.get("findings", [])}
+    colors = ["tab:green" if c["effect"] in found else "0.6" for c in cands]
+    ax.barh(range(len(cands)), shown, color=colors)
+    ax.set_yticks(range(len(cands)))
+    ax.set_yticklabels(labels)
+    ax.invert_yaxis()
+    t = report["criterion"]["threshold"]
+    ax.axvline(np.sign(t) * np.log10(1.0 + abs(t)), color="k", ls="--", lw=1.0)
+    ax.set_xlabel("held-out delta BIC, drawn as sign(x) log10(1 + |x|); negative pays")
+    return fig
+
+
+def ga_history(fit: Mapping[str, Any], ax: Optional[Any] = None) -> Any:
+    """Best and mean fitness per generation of a GA identification (the paper's Figs. 6, 8).
+
+    Args:
+        fit: A :func:`slidercrank.identify` result of method ``rga`` or ``rga-paper``.
+        ax: A matplotlib axes; None: a new figure.
+    """
+    _need(fit, ["history"], "fit")
+    hist = fit["history"]
+    if not hist or not isinstance(hist[0], Mapping):
+        raise ValueError("fit has no GA history (method rga or rga-paper)")
+    plt = _pyplot()
+    fig, ax = (plt.subplots(figsize=(8, 4)) if ax is None else (ax.figure, ax))
+    g = [h["generation"] for h in hist]
+    ax.semilogy(g, [h["best_fitness"] for h in hist], label="best")
+    ax.semilogy(g, [h["mean_fitness"] for h in hist], label="mean")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness D / sum E^2")
+    ax.set_title(f"{fit.get('method', 'GA')}: fitness per generation")
+    ax.legend(loc="best")
+    return fig
+
+
+def rga_vs_rls(
+    rga: Mapping[str, Any], rls: Mapping[str, Any], axes: Optional[Sequence[Any]] = None
+) -> Any:
+    """RLS estimates per sample against the RGA's final estimates, one panel per estimated
+    parameter (the paper's Fig. 10).
+
+    Args:
+        rga: An identify() result of method ``rga`` or ``rga-paper``.
+        rls: An identify() result of method ``rls``.
+        axes: One matplotlib axes per RLS parameter; None: a new figure.
+    """
+    _need(rga, ["estimate"], "rga")
+    _need(rls, ["history", "history_genes"], "rls")
+    names = list(rls["history_genes"])
+    hist = np.asarray(rls["history"], dtype=float)
+    if hist.ndim != 2 or hist.shape[1] != len(names):
+        raise ValueError("rls has no per-sample history (method rls)")
+    plt = _pyplot()
+    if axes is None:
+        fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(8, 2.2 * len(names)))
+        axes = np.atleast_1d(axes)
+    else:
+        fig = axes[0].figure
+    for ax, j, name in zip(axes, range(len(names)), names):
+        ax.plot(hist[:, j], label="RLS")
+        if name in rga["estimate"]:
+            ax.axhline(rga["estimate"][name], color="tab:red", ls="--", label="RGA")
+        ax.set_ylabel(name)
+        ax.legend(loc="best")
+    axes[-1].set_xlabel("sample")
+    return fig
