@@ -52,10 +52,10 @@ fi
 PY=$VENV/bin/python
 "$PY" --version
 
-section "Python: pip install --upgrade pip maturin pytest numpy mypy matplotlib dask[distributed]"
+section "Python: pip install --upgrade pip maturin pytest numpy mypy matplotlib pandas dask[distributed]"
 export PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1
 # mypy: tests/python/test_package.py checks the .pyi stubs against the module with stubtest.
-"$PY" -m pip install -q --upgrade pip maturin pytest numpy mypy matplotlib "dask[distributed]"
+"$PY" -m pip install -q --upgrade pip maturin pytest numpy mypy matplotlib pandas "dask[distributed]"
 "$PY" -m pip --version
 
 # `pip install .` is what users do: pip runs maturin (pyproject.toml) in an isolated build

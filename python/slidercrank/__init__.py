@@ -15,10 +15,13 @@ The Python face of **sc**: the physics runs in Rust (the sc-core crate, compiled
 >>> report = sc.diagnose("data/paper_story.csv")   # doctest: +SKIP
 """
 
+from slidercrank._objects import Params, Trace, read_trace
 from slidercrank._slidercrank import (
     SimulationError,
     __version__,
+    check_params,
     diagnose,
+    effects,
     identify,
     paper_params,
     simulate,
@@ -40,6 +43,11 @@ from slidercrank._types import (
 
 __all__ = [
     "DiagnoseReport",
+    "Params",
+    "Trace",
+    "check_params",
+    "effects",
+    "read_trace",
     "FloatArray",
     "Generation",
     "IdentifyInput",

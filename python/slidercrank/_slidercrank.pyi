@@ -3,7 +3,8 @@
 Import from :mod:`slidercrank`, which re-exports everything here.
 """
 
-from typing import Literal, Mapping, Optional, Sequence, Tuple, Union
+import os
+from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union
 
 from slidercrank._types import (
     DiagnoseReport,
@@ -17,9 +18,12 @@ from slidercrank._types import (
 __all__ = [
     "SimulationError",
     "__version__",
+    "check_params",
     "diagnose",
+    "effects",
     "identify",
     "paper_params",
+    "read_trace",
     "simulate",
 ]
 
@@ -269,3 +273,21 @@ def diagnose(
             samples, or a malformed file (the message names the file and line).
         FileNotFoundError: A trace file that does not exist.
     """
+
+def effects() -> List[Dict[str, Any]]:
+    """The catalogue of effects, as ``sc effects --json`` prints it: per effect its ``id``
+    (the key in ``params["effects"]``), ``term``, ``enters`` (crank_torque, slider_force or
+    motor_torque), ``params`` (``key``, ``unit``, ``bounds``, ``linear``) and regressor
+    ``columns``."""
+
+def check_params(params: ParamsLike = None) -> ParamsDict:
+    """Validate parameters (None: the paper's; a dict, a JSON string or a file path) and return
+    them as a dict with every key. Raises ValueError naming the field, as the CLI does."""
+
+def read_trace(
+    path: Union[str, "os.PathLike[str]"], counts_per_rev: Optional[float] = None
+) -> Dict[str, Any]:
+    """Read a trace CSV as ``sc identify`` does: the present channels as numpy float64 arrays
+    and ``notes`` (a list of str). Use :func:`slidercrank.read_trace`, which returns a
+    :class:`slidercrank.Trace`. Raises FileNotFoundError for a missing file and ValueError
+    naming the line and column for a malformed one."""

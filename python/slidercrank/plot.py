@@ -165,15 +165,16 @@ def rga_vs_rls(
         raise ValueError("rls has no per-sample history (method rls)")
     plt = _pyplot()
     if axes is None:
-        fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(8, 2.2 * len(names)))
-        axes = np.atleast_1d(axes)
+        fig, made = plt.subplots(len(names), 1, sharex=True, figsize=(8, 2.2 * len(names)))
+        panels = list(np.atleast_1d(made))
     else:
-        fig = axes[0].figure
-    for ax, j, name in zip(axes, range(len(names)), names):
+        panels = list(axes)
+        fig = panels[0].figure
+    for ax, j, name in zip(panels, range(len(names)), names):
         ax.plot(hist[:, j], label="RLS")
         if name in rga["estimate"]:
             ax.axhline(rga["estimate"][name], color="tab:red", ls="--", label="RGA")
         ax.set_ylabel(name)
         ax.legend(loc="best")
-    axes[-1].set_xlabel("sample")
+    panels[-1].set_xlabel("sample")
     return fig

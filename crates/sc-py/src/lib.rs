@@ -8,10 +8,12 @@
 //! Layout, so the API grows by one module per area:
 //! - [`simulate`]: `simulate`, `paper_params`;
 //! - [`identify`]: `identify` (the computation of `sc identify`);
-//! - [`diagnose`]: `diagnose` (the computation of `sc diagnose`).
+//! - [`diagnose`]: `diagnose` (the computation of `sc diagnose`);
+//! - [`catalog`]: `effects`, `check_params`, `read_trace`.
 
 use pyo3::prelude::*;
 
+mod catalog;
 mod convert;
 mod diagnose;
 mod errors;
@@ -30,5 +32,8 @@ fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate::paper_params, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose::diagnose, m)?)?;
+    m.add_function(wrap_pyfunction!(catalog::effects, m)?)?;
+    m.add_function(wrap_pyfunction!(catalog::check_params, m)?)?;
+    m.add_function(wrap_pyfunction!(catalog::read_trace, m)?)?;
     Ok(())
 }

@@ -1,0 +1,79 @@
+"""Params, Trace, read_trace, effects: validated value objects that work wherever dicts do,
+and pickle."""
+
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import slidercrank as sc
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_params_validate_round_trip_and_pickle(tmp_path):
+    p = sc.Params.paper()
+    assert p == sc.Params(sc.paper_params())
+    d = p.to_dict()
+    d["effects"] = {"crank_viscous_damping": {"c_d": 3.145e-4}}
+    q = sc.Params.from_dict(d)
+    assert q["effects"]["crank_viscous_damping"]["c_d"] == 3.145e-4
+    assert sc.Params.from_json(q.to_json()) == q
+    f = tmp_path / "p.json"
+    f.write_text(q.to_json(indent=2))
+    assert sc.Params.from_json(f) == q
+    assert pickle.loads(pickle.dumps(q)) == q
+    # Immutable: edits of what it hands out do not reach it.
+    q["mechanism"]["r"] = 1.0
+    assert q["mechanism"]["r"] == 0.03
+    # Accepted wherever a params dict is.
+    run = sc.simulate(q, t_end=0.05)
+    assert np.all(np.isfinite(run["theta"]))
+    bad = p.to_dict()
+    bad["mechanism"]["l"] = 0.01
+    with pytest.raises(ValueError, match="mechanism.l"):
+        sc.Params(bad)
+    with pytest.raises(ValueError, match="mechanism.l"):
+        sc.check_params(bad)
+
+
+def test_trace_read_views_pickle_and_use(tmp_path):
+    run = sc.simulate(t_end=0.5)
+    tr = sc.Trace.from_dict(run)
+    assert len(tr) == 501 and tr.x_b is not None
+    assert np.shares_memory(tr.theta, run["theta"])  # float64 arrays are not copied
+    with pytest.raises(ValueError):
+        tr.theta[0] = 1.0  # read-only view
+    back = pickle.loads(pickle.dumps(tr))
+    assert list(back) == list(tr) and np.array_equal(back.theta, tr.theta)
+    fit = sc.identify(tr, method="rls")
+    assert abs(fit["estimate"]["m3"] - 0.6) < 1e-6
+    f = REPO / "data" / "paper_story.csv"
+    story = sc.read_trace(f)
+    assert story.omega is not None and story.alpha is None
+    assert len(story) == 201
+    with pytest.raises(ValueError, match="samples"):
+        sc.Trace(t=[0, 1, 2], theta=[0, 1], iq=[0, 0, 0])
+    with pytest.raises(ValueError, match="required"):
+        sc.Trace(t=[0, 1], theta=None, iq=[0, 0])
+    with pytest.raises(FileNotFoundError):
+        sc.read_trace(tmp_path / "missing.csv")
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,theta,iq\n0,0,0.4\n0.001,abc,0.4\n")
+    with pytest.raises(ValueError, match="line 3"):
+        sc.read_trace(bad)
+
+
+def test_to_pandas():
+    pd = pytest.importorskip("pandas")
+    df = sc.Trace.from_dict(sc.simulate(t_end=0.01)).to_pandas()
+    assert isinstance(df, pd.DataFrame) and list(df.columns)[:2] == ["t", "theta"]
+
+
+def test_effects_catalogue():
+    cat = sc.effects()
+    ids = [e["id"] for e in cat]
+    assert ids[0] == "crank_viscous_damping" and len(ids) == 10
+    ripple = cat[ids.index("torque_ripple")]
+    assert [p["key"] for p in ripple["params"]] == ["a", "k", "psi"]
