@@ -51,6 +51,9 @@ def simulate(
     noise_omega: float = 0.0,
     drop: Optional[Sequence[Literal["omega", "alpha", "slider"]]] = None,
     seed: int = 0,
+    effects: Optional[Mapping[str, Mapping[str, float]]] = None,
+    noise: Union[None, float, Tuple[float, float]] = None,
+    hold: bool = False,
 ) -> SimulationResult:
     """Simulate the servo-driven slider-crank (the paper's Eq. 35 with any effects) and sample
     it every ``dt`` seconds from 0 to ``t_end``. The same computation as ``sc simulate``.
@@ -94,6 +97,12 @@ def simulate(
         drop: Measurement: channels not measured and left out of the result: ``"omega"``,
             ``"alpha"``, ``"slider"`` (x_b and v_b).
         seed: Seed of the measurement noise (the same seed gives the same noise as the CLI).
+        effects: Catalogue effects to add to (or replace in) ``params``, ``{identifier: {key:
+            value}}`` as in EFFECTS.md (see :func:`effects`).
+        noise: Shorthand for the measurement noise: a number (theta, rad) or a pair (theta
+            rad, omega rad/s); not together with ``noise_theta``/``noise_omega``.
+        hold: Sample the input at ``dt`` and hold it (a digital drive's zero-order hold), as
+            ``identify`` and ``diagnose`` read a trace's iq (``sc simulate --hold``).
 
     Returns:
         A dict with one float64 array per channel, in the order of the trace CSV: ``t`` (s),

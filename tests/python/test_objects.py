@@ -77,3 +77,24 @@ def test_effects_catalogue():
     assert ids[0] == "crank_viscous_damping" and len(ids) == 10
     ripple = cat[ids.index("torque_ripple")]
     assert [p["key"] for p in ripple["params"]] == ["a", "k", "psi"]
+
+
+def test_simulate_effects_noise_and_hold():
+    fx = {"crank_viscous_damping": {"c_d": 3.145e-4}}
+    a = sc.simulate(effects=fx, t_end=0.5)
+    p = sc.paper_params()
+    p["effects"] = fx
+    b = sc.simulate(p, t_end=0.5)
+    assert np.array_equal(a["theta"], b["theta"])
+    n = sc.simulate(t_end=0.1, noise=(1e-3, 0.01), seed=2)
+    m = sc.simulate(t_end=0.1, noise_theta=1e-3, noise_omega=0.01, seed=2)
+    assert np.array_equal(n["theta"], m["theta"]) and np.array_equal(n["omega"], m["omega"])
+    with pytest.raises(ValueError, match="not both"):
+        sc.simulate(noise=1e-3, noise_theta=1e-3)
+    with pytest.raises(TypeError, match="noise"):
+        sc.simulate(noise="loud")
+    with pytest.raises(ValueError, match="gremlins"):
+        sc.simulate(effects={"gremlins": {}})
+    held = sc.simulate(input="sine:offset=0,amp=1,freq=1", t_end=0.1, hold=True)
+    cont = sc.simulate(input="sine:offset=0,amp=1,freq=1", t_end=0.1)
+    assert np.array_equal(held["iq"], cont["iq"]) and not np.array_equal(held["theta"], cont["theta"])

@@ -43,6 +43,17 @@ pub fn params_from_py(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Params> {
     )))
 }
 
+/// A mapping argument (`what` names it in the TypeError) as a JSON value.
+pub fn mapping_json(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Value> {
+    match obj.cast::<PyMapping>() {
+        Ok(map) => mapping_to_json(map, what, 0),
+        Err(_) => Err(PyTypeError::new_err(format!(
+            "{what} must be a dict, not {}",
+            type_name(obj)
+        ))),
+    }
+}
+
 /// The Python type name of `obj`, for messages.
 pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type()

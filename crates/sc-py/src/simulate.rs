@@ -1,6 +1,6 @@
 //! `simulate` and `paper_params`.
 
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sc_core::dynamics::SliderFrictionReading;
@@ -73,10 +73,14 @@ fn fb_reading_from_arg(fb_reading: &str) -> PyResult<SliderFrictionReading> {
     noise_omega = 0.0,
     drop = None,
     seed = 0,
+    effects = None,
+    noise = None,
+    hold = false,
 ),
 text_signature = "(params=None, input='const:0.4', t_end=2.0, dt=0.001, method='rk4', \
     rtol=1e-10, atol=None, steps_per_sample=1, theta0=0.0, omega0=0.0, fb_reading='coulomb', \
-    counts_per_rev=None, noise_theta=0.0, noise_omega=0.0, drop=None, seed=0)"
+    counts_per_rev=None, noise_theta=0.0, noise_omega=0.0, drop=None, seed=0, effects=None, \
+    noise=None, hold=False)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
@@ -97,8 +101,30 @@ pub fn simulate<'py>(
     noise_omega: f64,
     drop: Option<Vec<String>>,
     seed: u64,
+    effects: Option<&Bound<'py, PyAny>>,
+    noise: Option<&Bound<'py, PyAny>>,
+    hold: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let params = params_from_py(params)?;
+    let mut params = params_from_py(params)?;
+    if let Some(fx) = effects.filter(|e| !e.is_none()) {
+        params = with_effects(params, fx)?;
+    }
+    let (noise_theta, noise_omega) = match noise.filter(|n| !n.is_none()) {
+        None => (noise_theta, noise_omega),
+        Some(_) if noise_theta != 0.0 || noise_omega != 0.0 => {
+            return Err(PyValueError::new_err(
+                "give either noise or noise_theta/noise_omega, not both",
+            ))
+        }
+        Some(n) => match n.extract::<f64>() {
+            Ok(v) => (v, 0.0),
+            Err(_) => n.extract::<(f64, f64)>().map_err(|_| {
+                PyTypeError::new_err(
+                    "noise must be a number (theta, rad) or a pair (theta rad, omega rad/s)",
+                )
+            })?,
+        },
+    };
     let mut measurement = Measurement {
         counts_per_rev,
         theta_noise: noise_theta,
@@ -134,12 +160,38 @@ pub fn simulate<'py>(
     // Parsing (a csv: input reads a file) and integrating run without the GIL.
     // (PyErr is created lazily, so errors can be built while detached.)
     let sim: Simulation = py.detach(move || {
-        let input = Input::parse(&input, opts.t_end).map_err(input_error)?;
+        let mut input = Input::parse(&input, opts.t_end).map_err(input_error)?;
+        if hold {
+            input = input.held(&opts.sample_times().map_err(sim_error)?);
+        }
         sc_core::simulate(&params, &input, &opts).map_err(sim_error)
     })?;
     let out = trace_to_dict(py, &measurement.apply(&sim.trace))?;
     out.set_item("stats", to_py_json(py, &sim.stats)?)?;
     Ok(out)
+}
+
+/// `params` with the effects of the mapping `fx` ({identifier: {key: value}}) added or
+/// replaced, validated as `params.effects` is.
+fn with_effects(params: Params, fx: &Bound<'_, PyAny>) -> PyResult<Params> {
+    let mut json =
+        serde_json::to_value(&params).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let given = crate::convert::mapping_json(fx, "effects")?;
+    let (Some(obj), Some(add)) = (json.as_object_mut(), given.as_object()) else {
+        return Err(PyTypeError::new_err(
+            "effects must be a dict {identifier: {key: value}} (see slidercrank.effects())",
+        ));
+    };
+    let slot = obj
+        .entry("effects")
+        .or_insert_with(|| serde_json::Value::Object(Default::default()));
+    if let Some(map) = slot.as_object_mut() {
+        for (k, v) in add {
+            map.insert(k.clone(), v.clone());
+        }
+    }
+    let text = json.to_string();
+    params_from_py(Some(&pyo3::types::PyString::new(fx.py(), &text).into_any()))
 }
 
 /// The paper's parameters (Sec. 5.1) as a dict with the JSON keys.
