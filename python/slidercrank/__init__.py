@@ -15,14 +15,16 @@ The Python face of **sc**: the physics runs in Rust (the sc-core crate, compiled
 >>> report = sc.diagnose("data/paper_story.csv")   # doctest: +SKIP
 """
 
-from slidercrank._objects import Params, Trace, read_trace
+import functools
+from typing import Any, Callable
+
+from slidercrank import _slidercrank as _core
+from slidercrank._objects import Params, Result, Trace, read_trace
 from slidercrank._slidercrank import (
     SimulationError,
     __version__,
     check_params,
-    diagnose,
     effects,
-    identify,
     paper_params,
     simulate,
 )
@@ -41,9 +43,25 @@ from slidercrank._types import (
     TracesLike,
 )
 
+
+
+def _returning_result(f: Callable[..., Any]) -> Callable[..., Result]:
+    """``f`` with its dict result wrapped as a :class:`Result` (same keys and values)."""
+
+    @functools.wraps(f)
+    def call(*args: Any, **kwargs: Any) -> Result:
+        return Result(f(*args, **kwargs))
+
+    return call
+
+
+identify = _returning_result(_core.identify)
+diagnose = _returning_result(_core.diagnose)
+
 __all__ = [
     "DiagnoseReport",
     "Params",
+    "Result",
     "Trace",
     "check_params",
     "effects",

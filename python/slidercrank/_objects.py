@@ -13,7 +13,7 @@ import numpy as np
 from slidercrank._slidercrank import check_params
 from slidercrank._slidercrank import read_trace as _read_trace
 
-__all__ = ["Params", "Trace", "read_trace"]
+__all__ = ["Params", "Result", "Trace", "read_trace"]
 
 
 class Params(Mapping):
@@ -199,3 +199,22 @@ def read_trace(path: Union[str, "os.PathLike[str]"], counts_per_rev: Optional[fl
     d = _read_trace(path, counts_per_rev)
     notes = d.pop("notes")
     return Trace(**d, notes=notes)
+
+
+class Result(dict):  # type: ignore[type-arg]
+    """What :func:`slidercrank.identify` and :func:`slidercrank.diagnose` return: the JSON
+    object the CLI writes, as a dict with the same keys, plus ``to_dict()`` (a plain deep
+    copy) and ``parameters`` (the identified, or for a diagnosis the extended, parameters as
+    :class:`Params`). It pickles like a dict."""
+
+    def to_dict(self) -> Dict[str, Any]:
+        """A plain, deep copy."""
+        return copy.deepcopy(dict(self))
+
+    @property
+    def parameters(self) -> Params:
+        """The full parameter object: ``parameters`` of an identification, or
+        ``extended.parameters`` of a diagnosis."""
+        if "parameters" in self:
+            return Params(self["parameters"])
+        return Params(self["extended"]["parameters"])

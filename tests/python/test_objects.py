@@ -98,3 +98,15 @@ def test_simulate_effects_noise_and_hold():
     held = sc.simulate(input="sine:offset=0,amp=1,freq=1", t_end=0.1, hold=True)
     cont = sc.simulate(input="sine:offset=0,amp=1,freq=1", t_end=0.1)
     assert np.array_equal(held["iq"], cont["iq"]) and not np.array_equal(held["theta"], cont["theta"])
+
+
+def test_results_are_dicts_with_to_dict_and_parameters():
+    fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+    assert isinstance(fit, dict) and isinstance(fit, sc.Result)
+    assert isinstance(fit.parameters, sc.Params)
+    assert fit.parameters["mechanism"]["m3"] == fit["parameters"]["mechanism"]["m3"]
+    plain = fit.to_dict()
+    assert type(plain) is dict and plain == fit
+    assert pickle.loads(pickle.dumps(fit)) == fit
+    r = sc.diagnose(str(REPO / "data" / "paper_story.csv"), refine=False)
+    assert "crank_viscous_damping" in r.parameters["effects"]
