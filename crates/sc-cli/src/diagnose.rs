@@ -22,8 +22,9 @@ Diagnose a slider-crank model against measured traces:
      mean against crank angle, speed, the sign of v_B and iq;
   c. name the cause: every effect of the catalogue (`sc effects`) is fitted on top of the model
      and scored on the held-out data by delta BIC = n_eff ln(SSE_new / SSE_old) + delta_k ln n_eff
-     (held-out equation error; n_eff the residual's effective sample size). The best pays below
-     -10 when its held-out simulation improves too; forward selection repeats while effects pay
+     (held-out equation error; n_eff the effective sample size of the noise, from the residual
+     the model leaves on its own replica). The best pays below -10 when its refined model also
+     predicts the held-out record better; forward selection repeats while effects pay
      (--max-effects);
   d. refine the extended model by output error (as the baseline) and report each effect's
      parameters with standard errors and the gain on the held-out data;
