@@ -209,6 +209,25 @@ pub struct Selection {
     pub notes: Vec<String>,
 }
 
+/// Whether the refined size of the newest effect (its first catalogue parameter: c_d, f_c,
+/// c_s, tau_c, f_e, mu_e, a, eps, t_c, k_s) lies more than 2 standard errors from zero: a
+/// term refined to nothing has not earned its place, whatever the least-squares stage said.
+/// True without refinement (no standard errors).
+fn significant(f: &Fitted, c: &Candidate) -> bool {
+    let Some(key) = catalogue()
+        .into_iter()
+        .find(|e| e.id == c.id)
+        .and_then(|e| e.params.first().map(|p| p.key))
+    else {
+        return true;
+    };
+    let Some(se) = f.stderr.get(&format!("{}.{key}", c.id)) else {
+        return true;
+    };
+    let v = super::refine::effect_value(&f.params, c.id, key).unwrap_or(0.0);
+    v != 0.0 && v.abs() > 2.0 * se
+}
+
 fn catalogue_rank(id: &str) -> usize {
     catalogue()
         .iter()
@@ -306,9 +325,10 @@ pub fn forward(
         let eq = |k: usize| screened[order[k]].1;
         let mut paying: Vec<usize> = (0..order.len())
             .filter(|k| {
-                decided[*k]
-                    .as_ref()
-                    .is_some_and(|(f, _, _)| f.score.omega_rms < current.score.omega_rms)
+                decided[*k].as_ref().is_some_and(|(f, _, _)| {
+                    f.score.omega_rms < current.score.omega_rms
+                        && significant(f, &remaining[order[*k]])
+                })
             })
             .collect();
         for (k, d) in decided.iter().enumerate() {
@@ -317,7 +337,8 @@ pub fn forward(
                     sel.notes.push(format!(
                         "step {}: {} passes the equation-error criterion (delta BIC {:.1}) but \
                          its refined model predicts the held-out record worse (omega RMS \
-                         {:.3e} against {:.3e} rad/s): not selected",
+                         {:.3e} against {:.3e} rad/s) or its size is not 2 standard errors \
+                         from zero: not selected",
                         step + 1,
                         remaining[order[k]].label(),
                         eq(k),

@@ -60,6 +60,7 @@ fn bounds(free: &FreeSet, k: &Knob) -> (f64, f64) {
         Knob::Base(p) if p.is_linear() => (0.0, f64::INFINITY),
         Knob::Base(p) => free.bounds[p.index()],
         Knob::Effect(_, "psi") => (-4.0 * std::f64::consts::PI, 4.0 * std::f64::consts::PI),
+        Knob::Effect("current_lag", "t_c") => super::select::LAG_RANGE,
         Knob::Effect(id, key) => catalogue()
             .iter()
             .find(|e| e.id == *id)

@@ -32,8 +32,11 @@ pub const THRESHOLD: f64 = -10.0;
 /// neither pays on top of the other.
 pub const CONFOUND_MARGIN: f64 = 10.0;
 
-/// Search range of the current lag's T_c, s.
-pub const LAG_RANGE: (f64, f64) = (1e-4, 0.1);
+/// Search range of the current lag's T_c, s. The lower end is half the 1 ms step at which
+/// held-out and output-error simulations run (`report::resim_method`): fixed-step RK4 on the
+/// lag equation is stable only for T_c >= h / 2.785, and a lag shorter than half a
+/// millisecond is below what the samples resolve anyway.
+pub const LAG_RANGE: (f64, f64) = (5e-4, 0.1);
 
 /// A model: the base columns plus the selected candidates, with its fitted state.
 #[derive(Debug, Clone)]
