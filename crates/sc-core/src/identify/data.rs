@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::{with_values, FreeSet, IdentifyError, Param, Values};
-use crate::dynamics::{Model, SliderFrictionReading};
+use crate::dynamics::{MassTerms, Model, SliderFrictionReading};
 use crate::kinematics::Geometry;
 use crate::params::Params;
 use crate::regressor::{Column, Regressor};
@@ -413,12 +413,15 @@ impl PlainKernel {
         let [x1, x2, x3] = x;
         let (x1, x2, x3) = (&mut x1[..n], &mut x2[..n], &mut x3[..n]);
         for i in 0..n {
-            let ([c1, c2, c3], dx_b) = self.sample(sin[i], cos[i], a[i], w2[i]);
+            let kin = self.geo.at_sin_cos(sin[i], cos[i]);
+            let t = MassTerms::new(&kin, &self.geo, self.g);
+            let col = |k: usize| t.inertia[k] * a[i] + t.half_slope[k] * w2[i] + t.gravity[k];
+            let (c1, c2, c3) = (col(0), col(1), col(2));
             x1[i] = c1;
             x2[i] = c2;
             x3[i] = c3;
-            e[i] = m1 * c1 + m2 * c2 + m3 * c3 + self.c_d * w[i] - y0[i] - self.f_e * dx_b
-                + self.f_b * dx_b.abs() * sgn[i];
+            e[i] = m1 * c1 + m2 * c2 + m3 * c3 + self.c_d * w[i] - y0[i] - self.f_e * kin.dx_b
+                + self.f_b * kin.dx_b.abs() * sgn[i];
         }
     }
 
@@ -435,42 +438,12 @@ impl PlainKernel {
         let (y0, sgn) = (&d.y0[..n], &d.sgn[..n]);
         let [m1, m2, m3] = self.m;
         for (i, ei) in e.iter_mut().enumerate() {
-            let ([c1, c2, c3], dx_b) = self.sample(sin[i], cos[i], a[i], w2[i]);
-            *ei = m1 * c1 + m2 * c2 + m3 * c3 + self.c_d * w[i] - y0[i] - self.f_e * dx_b
-                + self.f_b * dx_b.abs() * sgn[i];
+            let kin = self.geo.at_sin_cos(sin[i], cos[i]);
+            let t = MassTerms::new(&kin, &self.geo, self.g);
+            let x = |k: usize| t.inertia[k] * a[i] + t.half_slope[k] * w2[i] + t.gravity[k];
+            *ei = m1 * x(0) + m2 * x(1) + m3 * x(2) + self.c_d * w[i] - y0[i] - self.f_e * kin.dx_b
+                + self.f_b * kin.dx_b.abs() * sgn[i];
         }
-    }
-
-    /// The mass columns x_1, x_2, x_3 (N m per kg) and the slider lever x_B' (m/rad) at one
-    /// sample: [`crate::kinematics::Geometry::at_sin_cos`] and [`crate::dynamics::MassTerms::new`] written out
-    /// with one square root and one division (1/c, its powers by multiplication), the
-    /// per-geometry constants hoisted. Equal to the generic path to rounding (a test holds it
-    /// to 1e-12 relative, [`EquationData::sse_reference`]).
-    #[inline(always)]
-    fn sample(&self, s: f64, co: f64, a: f64, w2: f64) -> ([f64; 3], f64) {
-        let (r, l) = (self.geo.r, self.geo.l);
-        let rs = r * s;
-        let ic = 1.0 / (l * l - rs * rs).sqrt();
-        let k = r * co * ic;
-        let dk = -r * (l * l - r * r) * s * (ic * ic * ic);
-        let rc = r * co;
-        let dx_b = -rs * (1.0 + k);
-        let d2x_b = -rc * (1.0 + k) - rs * dk;
-        let dx_2 = -rs * (1.0 + 0.5 * k);
-        let dy_2 = 0.5 * rc;
-        let d2x_2 = -rc * (1.0 + 0.5 * k) - 0.5 * rs * dk;
-        let d2y_2 = -0.5 * rs;
-        let rod_rot = l * l / 12.0;
-        let inertia2 = dx_2 * dx_2 + dy_2 * dy_2 + rod_rot * k * k;
-        let half2 = dx_2 * d2x_2 + dy_2 * d2y_2 + rod_rot * k * dk;
-        (
-            [
-                0.5 * r * r * a,
-                inertia2 * a + half2 * w2 + self.g * dy_2,
-                dx_b * dx_b * a + dx_b * d2x_b * w2,
-            ],
-            dx_b,
-        )
     }
 }
 
