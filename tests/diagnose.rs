@@ -51,6 +51,14 @@ fn group(f: &sc_core::diagnose::Finding) -> Vec<&str> {
         .collect()
 }
 
+/// The first finding, which must name `a` and `b` in one group (leader or confounded).
+fn grouped<'a>(r: &'a Report, a: &str, b: &str) -> &'a sc_core::diagnose::Finding {
+    let f = &r.findings[0];
+    let g = group(f);
+    assert!(g.contains(&a) && g.contains(&b), "{g:?}\n{}", r.summary);
+    f
+}
+
 /// The finding that names `id` first; panics with the report's summary otherwise.
 fn first<'a>(r: &'a Report, id: &str) -> &'a sc_core::diagnose::Finding {
     r.findings
@@ -176,13 +184,7 @@ fn torque_constant_error_is_confounded_with_damping_when_masses_are_free() {
         2.0,
         Some(0.01),
     );
-    let f = &r.findings[0];
-    let group = group(f);
-    assert!(
-        group.contains(&"torque_constant_error") && group.contains(&"crank_viscous_damping"),
-        "{group:?}\n{}",
-        r.summary
-    );
+    let f = grouped(&r, "torque_constant_error", "crank_viscous_damping");
     let sep = f.separation.as_ref().expect("the separation was tried");
     assert!(!sep.separable, "{sep:?}");
     assert!(r.summary.contains("no input"), "{}", r.summary);
@@ -227,13 +229,7 @@ fn constant_current_confounds_coulomb_torque_and_torque_constant() {
         2.0,
         Some(0.01),
     );
-    let f = &r.findings[0];
-    let group = group(f);
-    assert!(
-        group.contains(&"motor_coulomb_friction") && group.contains(&"torque_constant_error"),
-        "{group:?}\n{}",
-        r.summary
-    );
+    let f = grouped(&r, "motor_coulomb_friction", "torque_constant_error");
     let sep = f.separation.as_ref().expect("an input that separates them");
     assert!(sep.likeness_there < sep.likeness_here, "{sep:?}");
 }
