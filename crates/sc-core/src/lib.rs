@@ -20,6 +20,9 @@
 //! - [`mod@simulate`]: the slider-crank as a `System`, sampled into a [`trace::Trace`];
 //! - [`trace`]: the trace type, its CSV format and the reader;
 //! - [`derivative`]: Savitzky-Golay smoothing differentiators for omega and alpha;
+//! - [`preprocess`]: IDIM-LS preprocessing of a measured axis record (zero-phase Butterworth
+//!   low-pass, central differences, trimming, decimation), as in the EMPS benchmark
+//!   (Janot, Gautier, Brunot 2019);
 //! - [`identify`]: equation error, least squares, RLS, varpro, both RGAs, polish, refinement,
 //!   uncertainty and the result report.
 //!
@@ -44,6 +47,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod measure;
 pub mod params;
+pub mod preprocess;
 pub mod regressor;
 pub mod simulate;
 pub mod trace;
