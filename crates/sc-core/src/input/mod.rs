@@ -21,6 +21,8 @@
 use std::f64::consts::PI;
 use std::fmt;
 
+use crate::trace::table::{self, Schema, Spec, TableError};
+
 /// Names of all profiles, in the order of EFFECTS.md.
 const PROFILE_NAMES: &[&str] = &[
     "const",
@@ -916,97 +918,15 @@ fn build_multisine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError>
 }
 
 // ---------------------------------------------------------------------------------------------
-// CSV tables
+// CSV tables (read by the CSV core shared with the trace readers, [`crate::trace::table`])
 
-/// Maps csv record positions to 1-based physical lines. The csv crate's own line and byte
-/// positions point to the end of the previous record, before any comment or blank lines, so
-/// the lines are recounted from the bytes.
-pub(crate) struct LineCounter<'a> {
-    data: &'a [u8],
-    pos: usize,
-    pub(crate) line: u64,
-}
-
-impl<'a> LineCounter<'a> {
-    pub(crate) fn new(data: &'a [u8]) -> Self {
-        LineCounter {
-            data,
-            pos: 0,
-            line: 1,
-        }
-    }
-
-    /// Line of the record whose scan started at byte `start` (after the previous record):
-    /// skip line terminators and `#` comment lines, then count newlines. `start` must not
-    /// decrease between calls.
-    pub(crate) fn line_at(&mut self, start: u64) -> u64 {
-        let len = self.data.len();
-        let mut i = usize::try_from(start)
-            .map_or(len, |s| s.min(len))
-            .max(self.pos);
-        loop {
-            match self.data.get(i) {
-                Some(b'\n' | b'\r') => i += 1,
-                Some(b'#') => {
-                    i = self.data[i..]
-                        .iter()
-                        .position(|&b| b == b'\n')
-                        .map_or(len, |p| i + p + 1);
-                }
-                _ => break,
-            }
-        }
-        let newlines = self.data[self.pos..i]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
-        self.line += newlines as u64;
-        self.pos = i;
-        self.line
-    }
-}
-
-/// The columns `t` and `iq` of a CSV header: their 0-based indices.
-struct Columns {
-    t: usize,
-    iq: usize,
-    header: Vec<String>,
-}
-
-fn find_columns(file: &str, header: &csv::StringRecord) -> Result<Columns, InputError> {
-    let names: Vec<String> = header.iter().map(str::to_string).collect();
-    if names.iter().all(String::is_empty) {
-        return Err(file_error(
-            file,
-            "empty file (expected a header line with columns `t` and `iq`)",
-        ));
-    }
-    let find = |column: &'static str| -> Result<usize, InputError> {
-        let mut hits = names
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| *n == column)
-            .map(|(i, _)| i);
-        match (hits.next(), hits.next()) {
-            (Some(i), None) => Ok(i),
-            (Some(_), Some(_)) => Err(file_error(
-                file,
-                &format!("column `{column}` appears more than once in the header"),
-            )),
-            (None, _) => Err(InputError::MissingColumn {
-                file: file.into(),
-                column,
-                header: names.join(", "),
-            }),
-        }
-    };
-    let (t, iq) = (find("t")?, find("iq")?);
-    Ok(Columns {
-        t,
-        iq,
-        header: names,
-    })
-}
+/// The columns of a `csv:` table: `t` (s, strictly increasing) and `iq` (A); other columns
+/// and fields beyond the header are ignored.
+const SCHEMA: Schema = Schema {
+    columns: &[Spec::required(&["t"]), Spec::required(&["iq"])],
+    reject_extra_fields: false,
+    parse_others: false,
+};
 
 fn file_error(file: &str, problem: &str) -> InputError {
     InputError::File {
@@ -1015,109 +935,66 @@ fn file_error(file: &str, problem: &str) -> InputError {
     }
 }
 
-/// Turn a csv crate error into an [`InputError`] naming the file, and the line and column if
-/// known. `header` is `None` while the header itself is being read.
-fn csv_error(
-    file: &str,
-    err: &csv::Error,
-    lines: &mut LineCounter<'_>,
-    header: Option<&[String]>,
-) -> InputError {
-    let csv::ErrorKind::Utf8 { pos, err: utf8 } = err.kind() else {
-        return file_error(file, &format!("malformed CSV: {err}"));
-    };
-    let line = pos.as_ref().map_or(lines.line, |p| lines.line_at(p.byte()));
-    let field = utf8.field();
-    match header {
-        Some(header) => InputError::Cell {
+/// Turn a [`TableError`] of the CSV core into an [`InputError`] naming `file`.
+fn input_error(file: &str, e: TableError) -> InputError {
+    match e {
+        TableError::Empty => file_error(
+            file,
+            "empty file (expected a header line with columns `t` and `iq`)",
+        ),
+        TableError::File(problem) => file_error(file, &problem),
+        TableError::Cell {
+            line,
+            column,
+            name,
+            problem,
+        } => InputError::Cell {
             file: file.into(),
             line,
-            column: field + 1,
-            name: header.get(field).cloned().unwrap_or_default(),
-            problem: ValueProblem::NotUtf8,
+            column,
+            name,
+            problem,
         },
-        None => file_error(
+        TableError::NotIncreasing { line, t, previous } => InputError::NotIncreasing {
+            file: file.into(),
+            line,
+            t,
+            previous,
+        },
+        TableError::Duplicate { column, .. } => file_error(
             file,
-            &format!(
-                "header (line {line}), column {}: not valid UTF-8",
-                field + 1
-            ),
+            &format!("column `{column}` appears more than once in the header"),
         ),
-    }
-}
-
-/// One row of the table being read.
-struct Row<'r> {
-    file: &'r str,
-    line: u64,
-    record: &'r csv::StringRecord,
-    columns: &'r Columns,
-}
-
-impl Row<'_> {
-    fn number(&self, index: usize) -> Result<f64, InputError> {
-        let cell = self.record.get(index).ok_or(ValueProblem::Missing);
-        cell.and_then(parse_number)
-            .map_err(|problem| InputError::Cell {
-                file: self.file.into(),
-                line: self.line,
-                column: index + 1,
-                name: self.columns.header.get(index).cloned().unwrap_or_default(),
-                problem,
-            })
+        TableError::Missing {
+            missing, header, ..
+        } => InputError::MissingColumn {
+            file: file.into(),
+            column: missing.first().copied().unwrap_or("t"),
+            header: header.join(", "),
+        },
+        // (not produced by this schema: extra fields are ignored, and no column has aliases)
+        TableError::ExtraField { line, column, .. } => file_error(
+            file,
+            &format!("line {line}, column {column}: beyond the last header column"),
+        ),
+        TableError::Aliases { first, second, .. } => file_error(
+            file,
+            &format!("columns `{}` and `{}` are one column", first.1, second.1),
+        ),
     }
 }
 
 /// Parse CSV bytes (the contents of `file`) into an [`Input::Csv`].
 fn parse_csv(file: &str, data: &[u8]) -> Result<Input, InputError> {
-    let mut reader = csv::ReaderBuilder::new()
-        .flexible(true)
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_reader(data);
-    let mut lines = LineCounter::new(data);
-    let header = reader
-        .headers()
-        .map_err(|e| csv_error(file, &e, &mut lines, None))?;
-    let columns = find_columns(file, header)?;
-    let (mut t, mut iq) = (Vec::new(), Vec::new());
-    let mut record = csv::StringRecord::new();
-    loop {
-        let start = reader.position().byte();
-        match reader.read_record(&mut record) {
-            Ok(true) => {}
-            Ok(false) => break,
-            Err(e) => return Err(csv_error(file, &e, &mut lines, Some(&columns.header))),
-        }
-        if record.iter().all(str::is_empty) {
-            continue; // a line of blanks
-        }
-        let row = Row {
-            file,
-            line: lines.line_at(record.position().map_or(start, |p| p.byte())),
-            record: &record,
-            columns: &columns,
-        };
-        let (time, value) = (row.number(columns.t)?, row.number(columns.iq)?);
-        if let Some(&previous) = t.last() {
-            if time <= previous {
-                return Err(InputError::NotIncreasing {
-                    file: file.into(),
-                    line: row.line,
-                    t: time,
-                    previous,
-                });
-            }
-        }
-        t.push(time);
-        iq.push(value);
-    }
-    if t.is_empty() {
+    let mut table = table::read(data, &SCHEMA).map_err(|e| input_error(file, e))?;
+    if table.rows == 0 {
         return Err(file_error(
             file,
             "no data rows (expected at least one line of `t` and `iq` values after the header)",
         ));
     }
+    let t = table.take(0).map(|c| c.values).unwrap_or_default();
+    let iq = table.take(1).map(|c| c.values).unwrap_or_default();
     Ok(Input::Csv {
         file: file.into(),
         t,

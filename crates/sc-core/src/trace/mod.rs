@@ -11,9 +11,16 @@
 //! one turn), say what they did in notes, and reject the rest with a [`TraceError`] naming the
 //! file, the 1-based physical line and the column (see [`read`] for the exact rules). A trace
 //! built in memory is checked with [`Trace::validate`].
+//!
+//! The measured record of a direct-drive axis (position q, drive force or torque u) is an
+//! [`AxisTrace`] ([`axis`]); both readers, and the `csv:` input profile's, share one
+//! column-schema CSV core (`table`), so they accept the same files and word their errors alike.
 
+pub mod axis;
 pub mod read;
+pub(crate) mod table;
 
+pub use axis::AxisTrace;
 pub use read::ReadOptions;
 
 use crate::input::ValueProblem;
@@ -94,17 +101,7 @@ impl Trace {
     /// assert_eq!(String::from_utf8(out).unwrap(), "t,theta,iq\n0,0,0.4\n0.001,0.0001,0.4\n");
     /// ```
     pub fn write_csv<W: Write>(&self, w: W) -> Result<(), csv::Error> {
-        let cols = self.columns();
-        let mut wr = csv::Writer::from_writer(w);
-        wr.write_record(cols.iter().map(|(name, _)| *name))?;
-        let mut row: Vec<String> = Vec::with_capacity(cols.len());
-        for i in 0..self.len() {
-            row.clear();
-            row.extend(cols.iter().map(|(_, v)| format!("{}", v[i])));
-            wr.write_record(&row)?;
-        }
-        wr.flush()?;
-        Ok(())
+        write_columns(w, &self.columns())
     }
 
     /// Check a trace built in memory (e.g. from arrays passed by Python): every present column
@@ -121,43 +118,7 @@ impl Trace {
     ///                  (t must be strictly increasing)");
     /// ```
     pub fn validate(&self, name: &str, min_samples: usize) -> Result<(), TraceError> {
-        let n = self.t.len();
-        for (column, values) in self.columns() {
-            if values.len() != n {
-                return Err(TraceError::Length {
-                    name: name.into(),
-                    column,
-                    len: values.len(),
-                    expected: n,
-                });
-            }
-        }
-        for (column, values) in self.columns() {
-            if let Some(index) = values.iter().position(|v| !v.is_finite()) {
-                return Err(TraceError::NotFiniteSample {
-                    name: name.into(),
-                    column,
-                    index,
-                    value: values[index],
-                });
-            }
-        }
-        if let Some(i) = self.t.windows(2).position(|w| w[1] <= w[0]) {
-            return Err(TraceError::NotIncreasingSample {
-                name: name.into(),
-                index: i + 1,
-                t: self.t[i + 1],
-                previous: self.t[i],
-            });
-        }
-        if n < min_samples {
-            return Err(TraceError::TooFewSamples {
-                name: name.into(),
-                found: n,
-                min: min_samples,
-            });
-        }
-        Ok(())
+        check_columns(name, &self.t, &self.columns(), min_samples)
     }
 
     /// The sample period in s if the sampling is uniform, else `None`.
@@ -195,6 +156,70 @@ impl Trace {
     }
 }
 
+/// Write named columns as CSV: the header, then one row per sample (as many rows as the
+/// shortest column has), each number in the shortest form that reads back bit-identically.
+pub(crate) fn write_columns<W: Write>(w: W, cols: &[(&str, &[f64])]) -> Result<(), csv::Error> {
+    let rows = cols.iter().map(|(_, v)| v.len()).min().unwrap_or(0);
+    let mut wr = csv::Writer::from_writer(w);
+    wr.write_record(cols.iter().map(|(name, _)| *name))?;
+    let mut row: Vec<String> = Vec::with_capacity(cols.len());
+    for i in 0..rows {
+        row.clear();
+        row.extend(cols.iter().map(|(_, v)| format!("{}", v[i])));
+        wr.write_record(&row)?;
+    }
+    wr.flush()?;
+    Ok(())
+}
+
+/// The checks of [`Trace::validate`] and [`AxisTrace::validate`]: every column of `columns`
+/// (named) has as many samples as `t`, every value is finite, `t` is strictly increasing, and
+/// there are at least `min_samples` samples.
+pub(crate) fn check_columns(
+    name: &str,
+    t: &[f64],
+    columns: &[(&str, &[f64])],
+    min_samples: usize,
+) -> Result<(), TraceError> {
+    let n = t.len();
+    for (column, values) in columns {
+        if values.len() != n {
+            return Err(TraceError::Length {
+                name: name.into(),
+                column: column.to_string(),
+                len: values.len(),
+                expected: n,
+            });
+        }
+    }
+    for (column, values) in columns {
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(TraceError::NotFiniteSample {
+                name: name.into(),
+                column: column.to_string(),
+                index,
+                value: values[index],
+            });
+        }
+    }
+    if let Some(i) = t.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(TraceError::NotIncreasingSample {
+            name: name.into(),
+            index: i + 1,
+            t: t[i + 1],
+            previous: t[i],
+        });
+    }
+    if n < min_samples {
+        return Err(TraceError::TooFewSamples {
+            name: name.into(),
+            found: n,
+            min: min_samples,
+        });
+    }
+    Ok(())
+}
+
 /// Errors of reading or checking a trace.
 ///
 /// File errors name the file (as given), the 1-based physical line (every line of the file
@@ -225,7 +250,7 @@ pub enum TraceError {
     #[error(
         "{file} line {line}: the header lacks the required column{} {} (header has: {header}){hint}; \
          the first line that is not blank or a `#` comment must be the header with columns \
-         t, theta, iq (and optionally omega, alpha, x_b, v_b); comment out any preamble with `#`",
+         {columns}; comment out any preamble with `#`",
         if .missing.len() > 1 { "s" } else { "" },
         .missing.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")
     )]
@@ -234,12 +259,15 @@ pub enum TraceError {
         file: String,
         /// 1-based physical line of the header.
         line: u64,
-        /// The missing required columns, in the order t, theta, iq.
+        /// The missing required columns, in the reader's order (t, theta, iq for a [`Trace`]).
         missing: Vec<&'static str>,
         /// The header's column names, each in backquotes, comma-separated.
         header: String,
         /// Extra advice (e.g. about case), starting with `; ` or empty.
         hint: String,
+        /// The columns the header must have, in words: "t, theta, iq (and optionally omega,
+        /// alpha, x_b, v_b)" for a [`Trace`].
+        columns: &'static str,
     },
     /// A trace column appears twice in the header.
     #[error(
@@ -257,6 +285,26 @@ pub enum TraceError {
         first: usize,
         /// 1-based index of its second occurrence.
         second: usize,
+    },
+    /// Two header columns are names of one column (e.g. `u` and `force`, the drive of an
+    /// [`AxisTrace`]).
+    #[error(
+        "{file} line {line}: columns {} (`{}`) and {} (`{}`) are one column under two names \
+         ({} are names of one column): keep one of them",
+        .first.0, .first.1, .second.0, .second.1,
+        .names.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")
+    )]
+    AliasedColumns {
+        /// The file.
+        file: String,
+        /// 1-based physical line of the header.
+        line: u64,
+        /// The accepted names of the column, its own name first.
+        names: &'static [&'static str],
+        /// 1-based index and name of the first of the two.
+        first: (usize, &'static str),
+        /// 1-based index and name of the second.
+        second: (usize, &'static str),
     },
     /// A cell of a trace column is missing, empty (where a value is required) or not a finite
     /// number.
@@ -334,7 +382,7 @@ pub enum TraceError {
         /// The trace name.
         name: String,
         /// The column.
-        column: &'static str,
+        column: String,
         /// Its length.
         len: usize,
         /// The length of `t`.
@@ -349,11 +397,21 @@ pub enum TraceError {
         /// The trace name.
         name: String,
         /// The column.
-        column: &'static str,
+        column: String,
         /// 0-based sample index.
         index: usize,
         /// The value.
         value: f64,
+    },
+    /// [`AxisTrace::validate`]: a name in [`AxisTrace::others`] that the reader would not keep.
+    #[error("{name}: other column `{column}`: {reason}")]
+    OtherName {
+        /// The trace name.
+        name: String,
+        /// The offending name.
+        column: String,
+        /// What is wrong with it.
+        reason: &'static str,
     },
     /// [`Trace::validate`]: `t` is not strictly increasing.
     #[error(

@@ -31,14 +31,20 @@
 //!   in (-pi, pi]. A note says so and how many jumps there were (raw counts wrapped at N are
 //!   thus unwrapped too). A theta without such jumps is left as is; one with jumps that does not
 //!   stay within one turn is left as is with a warning note (degrees? too slow a sample rate?).
+//!
+//! The CSV machinery (header, comments, blank lines, cells, line numbers, trailing commas) is
+//! the column-schema core `trace::table`, shared with the axis reader ([`crate::trace::axis`])
+//! and the `csv:` input profile ([`crate::input`]); this module adds the trace's columns, its
+//! notes, the counts conversion and the unwrapping.
 
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
 
+use super::table::{self, plural, Other, Schema, Spec, TableError};
 use super::{Trace, TraceError};
-use crate::input::{LineCounter, ValueProblem};
 
-/// Options of [`Trace::read_csv_file`] and [`Trace::read_csv_str`].
+/// Options of [`Trace::read_csv_file`] and [`Trace::read_csv_str`] (and of the axis reader,
+/// [`super::AxisTrace::read_csv_file`], where `counts_per_rev` converts `q`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReadOptions {
     /// Encoder counts per revolution N, if `theta` holds raw counts: then
@@ -69,11 +75,7 @@ impl Trace {
         path: &Path,
         opts: &ReadOptions,
     ) -> Result<(Trace, Vec<String>), TraceError> {
-        let name = path.display().to_string();
-        let data = std::fs::read(path).map_err(|source| TraceError::Read {
-            file: name.clone(),
-            source,
-        })?;
+        let (name, data) = read_file(path)?;
         parse(&name, &data, opts)
     }
 
@@ -106,224 +108,107 @@ impl Trace {
 }
 
 /// The trace columns, in file order of [`Trace::columns`].
-const NAMES: [&str; 7] = ["t", "theta", "omega", "alpha", "iq", "x_b", "v_b"];
-/// Indices into [`NAMES`] of the required columns.
-const REQUIRED: [usize; 3] = [0, 1, 4];
+const SCHEMA: Schema = Schema {
+    columns: &[
+        Spec::required(&["t"]),
+        Spec::required(&["theta"]),
+        Spec::optional(&["omega"]),
+        Spec::optional(&["alpha"]),
+        Spec::required(&["iq"]),
+        Spec::optional(&["x_b"]),
+        Spec::optional(&["v_b"]),
+    ],
+    reject_extra_fields: true,
+    parse_others: false,
+};
 
-fn is_required(k: usize) -> bool {
-    REQUIRED.contains(&k)
+/// How the messages of a reader name its columns.
+pub(super) struct Wording {
+    /// The required columns, e.g. "t, theta, iq".
+    pub required: &'static str,
+    /// All columns, e.g. "t, theta, iq (and optionally omega, alpha, x_b, v_b)".
+    pub columns: &'static str,
 }
 
-/// One trace column being read.
-struct Column {
-    /// 0-based index in the file.
-    index: usize,
-    /// Values; NaN marks "not measured" in optional columns.
-    values: Vec<f64>,
-    /// Rows where an optional column was empty or nan.
-    missing: usize,
-    /// Line of the first such row.
-    first_missing: u64,
-}
+const WORDING: Wording = Wording {
+    required: "t, theta, iq",
+    columns: "t, theta, iq (and optionally omega, alpha, x_b, v_b)",
+};
 
-/// A column of the file that is not a trace column.
-struct Ignored {
-    index: usize,
-    name: String,
-    nonempty: bool,
-}
-
-/// Cell value: a finite number, or not measured (optional columns only).
-fn cell_value(text: &str, required: bool) -> Result<Option<f64>, ValueProblem> {
-    if text.is_empty() {
-        return if required {
-            Err(ValueProblem::Empty)
-        } else {
-            Ok(None)
-        };
-    }
-    match text.parse::<f64>() {
-        Ok(x) if x.is_finite() => Ok(Some(x)),
-        Ok(x) if x.is_nan() && !required => Ok(None),
-        Ok(_) => Err(ValueProblem::NotFinite(text.into())),
-        Err(_) => Err(ValueProblem::NotANumber(text.into())),
-    }
-}
-
-fn file_error(file: &str, problem: String) -> TraceError {
-    TraceError::File {
-        file: file.into(),
-        problem,
-    }
-}
-
-/// Count bare empty lines and `#` comment lines (the lines the csv reader skips by itself).
-fn count_skipped_lines(data: &[u8]) -> (usize, usize) {
-    let (mut comments, mut blanks) = (0, 0);
-    let mut lines = data.split(|&b| b == b'\n').peekable();
-    while let Some(line) = lines.next() {
-        let line = line.strip_suffix(b"\r").unwrap_or(line);
-        if line.first() == Some(&b'#') {
-            comments += 1;
-        } else if line.is_empty() && lines.peek().is_some() {
-            blanks += 1; // (the empty piece after a final newline is not a line)
-        }
-    }
-    (comments, blanks)
-}
-
-/// The last `#` comment line before line `before` that, without its `#`, names the required
-/// columns (a header written as a comment).
-fn commented_header(data: &[u8], before: u64) -> Option<u64> {
-    let text = String::from_utf8_lossy(data);
-    let mut found = None;
-    for (i, line) in text.lines().enumerate() {
-        let number = i as u64 + 1;
-        if number >= before {
-            break;
-        }
-        if let Some(rest) = line.strip_prefix('#') {
-            let names: Vec<&str> = rest.split(',').map(str::trim).collect();
-            if REQUIRED.iter().all(|&k| names.contains(&NAMES[k])) {
-                found = Some(number);
-            }
-        }
-    }
-    found
-}
-
-/// Turn a csv crate error into a [`TraceError`] naming the file, and the line and column if
-/// known. `header` is `None` while the header itself is being read.
-fn csv_error(
-    file: &str,
-    err: &csv::Error,
-    lines: &mut LineCounter<'_>,
-    header: Option<&[String]>,
-) -> TraceError {
-    let csv::ErrorKind::Utf8 { pos, err: utf8 } = err.kind() else {
-        return file_error(file, format!("malformed CSV: {err}"));
-    };
-    let line = pos.as_ref().map_or(lines.line, |p| lines.line_at(p.byte()));
-    let field = utf8.field();
-    match header {
-        Some(header) => TraceError::Cell {
-            file: file.into(),
-            line,
-            column: field + 1,
-            name: header.get(field).cloned().unwrap_or_default(),
-            problem: ValueProblem::NotUtf8,
-        },
-        None => file_error(
+/// Turn a [`TableError`] of the CSV core into a [`TraceError`] naming `file`.
+pub(super) fn trace_error(file: &str, wording: &Wording, e: TableError) -> TraceError {
+    let file = file.to_string();
+    match e {
+        TableError::Empty => TraceError::File {
             file,
-            format!(
-                "header (line {line}), column {}: not valid UTF-8",
-                field + 1
+            problem: format!(
+                "empty file (expected a header line with columns {})",
+                wording.required
             ),
-        ),
-    }
-}
-
-fn plural(n: usize, one: &str, many: &str) -> String {
-    format!("{n} {}", if n == 1 { one } else { many })
-}
-
-/// Parse CSV bytes (the contents of `file`) into a trace and notes.
-fn parse(file: &str, data: &[u8], opts: &ReadOptions) -> Result<(Trace, Vec<String>), TraceError> {
-    if let Some(n) = opts.counts_per_rev {
-        if !(n.is_finite() && n > 0.0) {
-            return Err(TraceError::Option {
-                file: file.into(),
-                option: "counts_per_rev",
-                value: n,
-                reason: "must be a positive, finite number of encoder counts per revolution",
-            });
-        }
-    }
-    let data = data.strip_prefix(b"\xef\xbb\xbf").unwrap_or(data);
-    let mut notes = Vec::new();
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_reader(data);
-    let mut lines = LineCounter::new(data);
-    let mut record = csv::StringRecord::new();
-    let mut blank_records = 0usize;
-
-    // ---- header: the first record with a non-empty field
-    let (header, header_line) = loop {
-        let start = reader.position().byte();
-        match reader.read_record(&mut record) {
-            Ok(true) => {}
-            Ok(false) => {
-                return Err(file_error(
-                    file,
-                    "empty file (expected a header line with columns t, theta, iq)".into(),
-                ))
-            }
-            Err(e) => return Err(csv_error(file, &e, &mut lines, None)),
-        }
-        if record.iter().all(str::is_empty) {
-            blank_records += 1;
-            continue;
-        }
-        let line = lines.line_at(record.position().map_or(start, |p| p.byte()));
-        break (record.iter().map(str::to_string).collect::<Vec<_>>(), line);
-    };
-
-    let mut found: [Option<usize>; 7] = [None; 7];
-    let mut ignored = Vec::new();
-    for (index, name) in header.iter().enumerate() {
-        match NAMES.iter().position(|n| n == name) {
-            Some(k) => {
-                if let Some(first) = found[k] {
-                    return Err(TraceError::DuplicateColumn {
-                        file: file.into(),
-                        line: header_line,
-                        column: NAMES[k],
-                        first: first + 1,
-                        second: index + 1,
-                    });
-                }
-                found[k] = Some(index);
-            }
-            None => ignored.push(Ignored {
-                index,
-                name: name.clone(),
-                nonempty: false,
-            }),
-        }
-    }
-    let missing: Vec<&'static str> = REQUIRED
-        .iter()
-        .filter(|&&k| found[k].is_none())
-        .map(|&k| NAMES[k])
-        .collect();
-    if !missing.is_empty() {
-        let case_hits: Vec<String> = missing
-            .iter()
-            .filter_map(|m| {
-                header
-                    .iter()
-                    .find(|h| h.eq_ignore_ascii_case(m))
-                    .map(|h| format!("`{h}` is not `{m}`"))
-            })
-            .collect();
-        let mut hint = if case_hits.is_empty() {
-            String::new()
-        } else {
-            format!("; names are case-sensitive ({})", case_hits.join(", "))
-        };
-        if let Some(line) = commented_header(data, header_line) {
-            hint.push_str(&format!(
-                "; the comment on line {line} looks like the header: remove its `#` \
-                 (numpy.savetxt writes its header as a comment unless given comments='')"
-            ));
-        }
-        return Err(TraceError::MissingColumns {
-            file: file.into(),
-            line: header_line,
+        },
+        TableError::File(problem) => TraceError::File { file, problem },
+        TableError::Cell {
+            line,
+            column,
+            name,
+            problem,
+        } => TraceError::Cell {
+            file,
+            line,
+            column,
+            name,
+            problem,
+        },
+        TableError::ExtraField {
+            line,
+            column,
+            columns,
+            text,
+        } => TraceError::ExtraField {
+            file,
+            line,
+            column,
+            columns,
+            text,
+        },
+        TableError::NotIncreasing { line, t, previous } => TraceError::NotIncreasing {
+            file,
+            line,
+            t,
+            previous,
+        },
+        TableError::Duplicate {
+            line,
+            column,
+            first,
+            second,
+        } => TraceError::DuplicateColumn {
+            file,
+            line,
+            column,
+            first,
+            second,
+        },
+        TableError::Aliases {
+            line,
+            names,
+            first,
+            second,
+        } => TraceError::AliasedColumns {
+            file,
+            line,
+            names,
+            first,
+            second,
+        },
+        TableError::Missing {
+            line,
+            missing,
+            header,
+            hint,
+        } => TraceError::MissingColumns {
+            file,
+            line,
             missing,
             header: header
                 .iter()
@@ -331,100 +216,35 @@ fn parse(file: &str, data: &[u8], opts: &ReadOptions) -> Result<(Trace, Vec<Stri
                 .collect::<Vec<_>>()
                 .join(", "),
             hint,
-        });
+            columns: wording.columns,
+        },
     }
-    let mut columns: Vec<(usize, Column)> = found
-        .iter()
-        .enumerate()
-        .filter_map(|(k, f)| {
-            f.map(|index| {
-                (
-                    k,
-                    Column {
-                        index,
-                        values: Vec::new(),
-                        missing: 0,
-                        first_missing: 0,
-                    },
-                )
-            })
-        })
-        .collect();
-    let t_slot = columns.iter().position(|(k, _)| *k == 0).unwrap_or(0);
+}
 
-    // ---- rows
-    let mut rows = 0usize;
-    let mut padded_rows = 0usize;
-    let mut previous_t: Option<f64> = None;
-    loop {
-        let start = reader.position().byte();
-        match reader.read_record(&mut record) {
-            Ok(true) => {}
-            Ok(false) => break,
-            Err(e) => return Err(csv_error(file, &e, &mut lines, Some(&header))),
-        }
-        if record.iter().all(str::is_empty) {
-            blank_records += 1;
-            continue;
-        }
-        let line = lines.line_at(record.position().map_or(start, |p| p.byte()));
-        if record.len() > header.len() {
-            if let Some((i, text)) = record
-                .iter()
-                .enumerate()
-                .skip(header.len())
-                .find(|(_, f)| !f.is_empty())
-            {
-                return Err(TraceError::ExtraField {
-                    file: file.into(),
-                    line,
-                    column: i + 1,
-                    columns: header.len(),
-                    text: text.into(),
-                });
-            }
-            padded_rows += 1;
-        }
-        for (k, col) in columns.iter_mut() {
-            let cell = record.get(col.index).ok_or(ValueProblem::Missing);
-            let value = cell
-                .and_then(|text| cell_value(text, is_required(*k)))
-                .map_err(|problem| TraceError::Cell {
-                    file: file.into(),
-                    line,
-                    column: col.index + 1,
-                    name: header[col.index].clone(),
-                    problem,
-                })?;
-            match value {
-                Some(v) => col.values.push(v),
-                None => {
-                    if col.missing == 0 {
-                        col.first_missing = line;
-                    }
-                    col.missing += 1;
-                    col.values.push(f64::NAN);
-                }
-            }
-        }
-        let t = columns[t_slot].1.values[rows];
-        if let Some(previous) = previous_t {
-            if t <= previous {
-                return Err(TraceError::NotIncreasing {
-                    file: file.into(),
-                    line,
-                    t,
-                    previous,
-                });
-            }
-        }
-        previous_t = Some(t);
-        for ig in ignored.iter_mut() {
-            ig.nonempty |= record.get(ig.index).is_some_and(|f| !f.is_empty());
-        }
-        rows += 1;
+/// The bytes of the file at `path`, and its name for messages (`path.display()`).
+pub(super) fn read_file(path: &Path) -> Result<(String, Vec<u8>), TraceError> {
+    let name = path.display().to_string();
+    match std::fs::read(path) {
+        Ok(data) => Ok((name, data)),
+        Err(source) => Err(TraceError::Read { file: name, source }),
     }
+}
 
+/// Check [`ReadOptions::counts_per_rev`].
+pub(super) fn check_options(file: &str, opts: &ReadOptions) -> Result<(), TraceError> {
+    match opts.counts_per_rev {
+        Some(n) if !(n.is_finite() && n > 0.0) => Err(TraceError::Option {
+            file: file.into(),
+            option: "counts_per_rev",
+            value: n,
+            reason: "must be a positive, finite number of encoder counts per revolution",
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// At least [`ReadOptions::min_samples`] data rows.
+pub(super) fn check_rows(file: &str, rows: usize, opts: &ReadOptions) -> Result<(), TraceError> {
     if rows < opts.min_samples {
         return Err(TraceError::TooFewSamples {
             name: file.into(),
@@ -432,100 +252,37 @@ fn parse(file: &str, data: &[u8], opts: &ReadOptions) -> Result<(Trace, Vec<Stri
             min: opts.min_samples,
         });
     }
+    Ok(())
+}
 
-    // ---- notes on the file's shape
-    let (comments, bare_blanks) = count_skipped_lines(data);
-    let blanks = bare_blanks + blank_records;
-    match (comments, blanks) {
-        (0, 0) => {}
-        (c, 0) => notes.push(format!(
-            "skipped {}",
-            plural(c, "comment line", "comment lines")
-        )),
-        (0, b) => notes.push(format!(
-            "skipped {}",
-            plural(b, "blank line", "blank lines")
-        )),
-        (c, b) => notes.push(format!(
-            "skipped {} and {}",
-            plural(c, "comment line", "comment lines"),
-            plural(b, "blank line", "blank lines")
-        )),
-    }
-    let trailing = ignored
-        .last()
-        .filter(|ig| ig.index + 1 == header.len() && ig.name.is_empty() && !ig.nonempty)
-        .is_some();
-    let named: Vec<String> = ignored
-        .iter()
-        .take(ignored.len() - usize::from(trailing))
-        .map(|ig| {
-            if ig.name.is_empty() {
-                format!("column {} (no name)", ig.index + 1)
-            } else {
-                format!("column {} `{}`", ig.index + 1, ig.name)
-            }
-        })
-        .collect();
-    if !named.is_empty() {
-        notes.push(format!(
+/// Parse CSV bytes (the contents of `file`) into a trace and notes.
+fn parse(file: &str, data: &[u8], opts: &ReadOptions) -> Result<(Trace, Vec<String>), TraceError> {
+    check_options(file, opts)?;
+    let mut table = table::read(data, &SCHEMA).map_err(|e| trace_error(file, &WORDING, e))?;
+    let rows = table.rows;
+    check_rows(file, rows, opts)?;
+    let ignored: Vec<&Other> = table.others.iter().collect();
+    let mut notes = table.notes(&ignored, |named| {
+        let named: Vec<String> = named.iter().map(|o| o.label()).collect();
+        vec![format!(
             "ignored {} (not trace columns; the trace columns are t, theta, omega, alpha, iq, \
              x_b, v_b)",
             named.join(", ")
-        ));
-    }
-    if trailing {
-        notes.push("trailing commas: the empty last column is ignored".into());
-    }
-    if padded_rows > 0 {
-        notes.push(format!(
-            "{} empty fields beyond the header (trailing commas): ignored",
-            plural(padded_rows, "row has", "rows have")
-        ));
-    }
-
-    // ---- assemble
-    let mut take = |k: usize| -> Option<Vec<f64>> {
-        let slot = columns.iter().position(|(kk, _)| *kk == k)?;
-        let col = std::mem::replace(
-            &mut columns[slot].1,
-            Column {
-                index: 0,
-                values: Vec::new(),
-                missing: 0,
-                first_missing: 0,
-            },
-        );
-        if col.missing == 0 {
-            Some(col.values)
-        } else {
-            if col.missing == rows {
-                notes.push(format!(
-                    "{}: empty or nan in every row: not measured",
-                    NAMES[k]
-                ));
-            } else {
-                let estimated = if k == 2 || k == 3 {
-                    "not measured (it is estimated from theta or omega instead)"
-                } else {
-                    "not measured"
-                };
-                notes.push(format!(
-                    "{}: empty or nan in {} of {rows} rows (first at line {}): \
-                     column dropped, treated as {estimated}",
-                    NAMES[k], col.missing, col.first_missing
-                ));
-            }
-            None
-        }
+        )]
+    });
+    let derived = "not measured (it is estimated from theta or omega instead)";
+    let mut take = |k: usize, not_measured: &str| {
+        table
+            .take(k)
+            .and_then(|col| col.measured(rows, not_measured, &mut notes))
     };
-    let t = take(0).unwrap_or_default();
-    let mut theta = take(1).unwrap_or_default();
-    let omega = take(2);
-    let alpha = take(3);
-    let iq = take(4).unwrap_or_default();
-    let x_b = take(5);
-    let v_b = take(6);
+    let t = take(0, "").unwrap_or_default();
+    let mut theta = take(1, "").unwrap_or_default();
+    let omega = take(2, derived);
+    let alpha = take(3, derived);
+    let iq = take(4, "").unwrap_or_default();
+    let x_b = take(5, "not measured");
+    let v_b = take(6, "not measured");
 
     if let Some(n) = opts.counts_per_rev {
         for th in theta.iter_mut() {
