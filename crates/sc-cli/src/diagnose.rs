@@ -1,12 +1,13 @@
 //! `sc diagnose`: show what the simulation gets wrong on held-out data, name the physical
 //! cause from the catalogue of effects, extend the model and measure the gain.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use sc_core::diagnose::{diagnose, DiagnoseOptions, Report};
 use sc_core::identify::settings::{self, MethodName};
 use sc_core::identify::Method;
-use sc_core::trace::ReadOptions;
+use sc_core::params::Kind;
+use sc_core::trace::{ReadOptions, TraceError};
 use sc_core::{Params, Trace};
 
 use crate::error::{context, Result};
@@ -49,7 +50,17 @@ With --plots DIR: compare, residual_time, residual_angle and gain, as PNG and SV
 Examples:
   sc diagnose data/paper_story.csv
   sc diagnose run1.csv --validate run2.csv --effects crank_viscous_damping,motor_coulomb_friction
-  sc diagnose trace.csv --params known.json --out report.json --plots plots/";
+  sc diagnose trace.csv --params known.json --out report.json --plots plots/
+  sc diagnose --mechanism axis data/emps/emps_estimation.csv \\
+      --validate data/emps/emps_validation_pulses.csv --reference data/emps/emps_reference.json
+
+With --mechanism axis (a direct-drive axis, u = m q_dd + effects; README \"Real data: EMPS\"):
+IDIM-LS preprocessing (4th-order Butterworth forward-backward, central differences,
+decimation, trimmed edges), then the ladder of models by held-out delta BIC of the force
+prediction error, each rung's simulated velocity error from the measured force, the benchmark's
+model against the published values, and the localization test of what remains. Report keys:
+mechanism, verdict, summary, effects, ladder, parameters, candidates, reference, residual, data,
+notes, elapsed_s.";
 
 /// Show what the model gets wrong on held-out data, name the cause, extend it, measure the gain.
 #[derive(Debug, clap::Args)]
@@ -101,9 +112,9 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 0)]
     seed: u64,
 
-    /// Most effects to add
-    #[arg(long, value_name = "N", default_value_t = 3)]
-    max_effects: usize,
+    /// Most effects to add [default: 3; 5 with --mechanism axis, its whole catalogue]
+    #[arg(long, value_name = "N")]
+    max_effects: Option<usize>,
 
     /// The traces' theta is in raw encoder counts, N per revolution (converted to rad)
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
@@ -121,17 +132,49 @@ pub struct Args {
     /// Write plots (PNG and SVG) into DIR
     #[arg(long, value_name = "DIR")]
     plots: Option<PathBuf>,
+
+    /// Mechanism kind: slider_crank, or axis (a direct-drive axis: columns t, q and u, or
+    /// `force`/`torque`, e.g. the EMPS benchmark) [default: the kind of --params, else
+    /// slider_crank]
+    #[arg(long, value_name = "KIND", verbatim_doc_comment)]
+    mechanism: Option<String>,
+
+    /// Axis only: a record column added to the drive as a known force on the axis, N
+    /// (e.g. `pulses` of the EMPS validation record)
+    #[arg(long, value_name = "COLUMN")]
+    known_force: Option<String>,
+
+    /// Axis only: a reference model (axis params JSON, e.g. data/emps/emps_reference.json, the
+    /// EMPS benchmark's published model) whose structure is fitted and compared value by value
+    #[arg(long, value_name = "REF.json", verbatim_doc_comment)]
+    reference: Option<PathBuf>,
+
+    /// Axis only: the preprocessing's low-pass cutoff, Hz [default: min(100 Hz, 0.2 fs)]
+    #[arg(long, value_name = "HZ")]
+    cutoff: Option<f64>,
+
+    /// Axis only: the preprocessing's decimation factor [default: to the cutoff's Nyquist]
+    #[arg(long, value_name = "N")]
+    decimate: Option<usize>,
 }
 
-/// Named traces as read, and the reader's notes.
-type Read = (Vec<(String, Trace)>, Vec<String>);
+/// Named records as read, and the readers' notes.
+pub(crate) type Read<T> = (Vec<(String, T)>, Vec<String>);
 
-fn read_all(paths: &[PathBuf], opts: &ReadOptions) -> Result<Read> {
+/// A trace reader (`Trace::read_csv_file`, `AxisTrace::read_csv_file`).
+pub(crate) type Reader<T> = fn(&Path, &ReadOptions) -> Result<(T, Vec<String>), TraceError>;
+
+/// Read every file with `read`, prefixing its notes with the file.
+pub(crate) fn read_all<T>(
+    paths: &[PathBuf],
+    opts: &ReadOptions,
+    read: Reader<T>,
+) -> Result<Read<T>> {
     let mut out = Vec::new();
     let mut notes = Vec::new();
     for p in paths {
         let name = p.display().to_string();
-        let (trace, more) = Trace::read_csv_file(p, opts)?;
+        let (trace, more) = read(p, opts)?;
         notes.extend(more.into_iter().map(|n| format!("{name}: {n}")));
         out.push((name, trace));
     }
@@ -146,23 +189,9 @@ impl Args {
         };
         let free = settings::free_set(MethodName::Rga, Some(&names), false)
             .map_err(|e| context("invalid --free", e))?;
-        let effects: Vec<String> = self
-            .effects
-            .iter()
-            .map(|s| s.trim().to_string())
-            .filter(|s| !s.is_empty())
-            .collect();
-        let effects = if effects.iter().any(|e| e == "all") {
-            if effects.len() > 1 {
-                return Err("--effects: `all` cannot be combined with a list".into());
-            }
-            None
-        } else if effects.is_empty() {
-            return Err("--effects: give `all` or at least one identifier".into());
-        } else {
-            Some(effects)
-        };
-        if self.max_effects == 0 {
+        let effects = effect_list(&self.effects)?;
+        let max_effects = self.max_effects.unwrap_or(3);
+        if max_effects == 0 {
             return Err("--max-effects must be at least 1".into());
         }
         Ok(DiagnoseOptions {
@@ -170,14 +199,91 @@ impl Args {
             effects,
             free,
             method: Method::default_rga(self.seed),
-            max_effects: self.max_effects,
+            max_effects,
             refine: !self.no_refine,
         })
     }
 }
 
+/// The mechanism kind: --mechanism, else the kind of --params, else slider_crank.
+fn kind(args: &Args) -> Result<Kind> {
+    if let Some(m) = &args.mechanism {
+        return Kind::parse(m)
+            .ok_or_else(|| format!("--mechanism {m}: expected slider_crank or axis").into());
+    }
+    match &args.params {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| context(format!("cannot read {}", path.display()), e))?;
+            let value: serde_json::Value = serde_json::from_str(&text)
+                .map_err(|e| context(format!("{}: parameters JSON", path.display()), e))?;
+            Ok(Kind::of_json(&value).map_err(|e| context(path.display().to_string(), e))?)
+        }
+        None => Ok(Kind::SliderCrank),
+    }
+}
+
+/// Run `sc diagnose --mechanism axis`.
+fn run_axis(args: &Args) -> Result<()> {
+    let axis_only =
+        |flag: &str| format!("{flag} applies to the slider-crank only, not to --mechanism axis");
+    if args.free.is_some() {
+        return Err(axis_only("--free").into());
+    }
+    if args.no_refine {
+        return Err(axis_only("--no-refine").into());
+    }
+    let effects = effect_list(&args.effects)?;
+    crate::diagnose_axis::run(&crate::diagnose_axis::AxisArgs {
+        traces: &args.traces,
+        validate: &args.validate,
+        holdout: args.holdout,
+        effects,
+        max_effects: args.max_effects.unwrap_or(5),
+        reference: args.reference.as_deref(),
+        known_force: args.known_force.clone(),
+        cutoff_hz: args.cutoff,
+        decimate: args.decimate,
+        counts_per_rev: args.counts_per_rev,
+        out: args.out.as_deref(),
+        plots: args.plots.as_deref(),
+    })
+}
+
+/// `--effects`: `all` (None) or a list.
+fn effect_list(raw: &[String]) -> Result<Option<Vec<String>>> {
+    let effects: Vec<String> = raw
+        .iter()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect();
+    if effects.iter().any(|e| e == "all") {
+        if effects.len() > 1 {
+            return Err("--effects: `all` cannot be combined with a list".into());
+        }
+        Ok(None)
+    } else if effects.is_empty() {
+        Err("--effects: give `all` or at least one identifier".into())
+    } else {
+        Ok(Some(effects))
+    }
+}
+
 /// Run `sc diagnose`.
 pub fn run(args: &Args) -> Result<()> {
+    if kind(args)? == Kind::Axis {
+        return run_axis(args);
+    }
+    for (flag, given) in [
+        ("--known-force", args.known_force.is_some()),
+        ("--reference", args.reference.is_some()),
+        ("--cutoff", args.cutoff.is_some()),
+        ("--decimate", args.decimate.is_some()),
+    ] {
+        if given {
+            return Err(format!("{flag} applies to --mechanism axis only").into());
+        }
+    }
     let opts = args.options()?;
     let params = match &args.params {
         Some(path) => Params::from_json_file(path)?,
@@ -188,8 +294,8 @@ pub fn run(args: &Args) -> Result<()> {
         counts_per_rev: args.counts_per_rev,
         ..ReadOptions::default()
     };
-    let (est, mut notes) = read_all(&args.traces, &read)?;
-    let (val, more) = read_all(&args.validate, &read)?;
+    let (est, mut notes) = read_all(&args.traces, &read, Trace::read_csv_file)?;
+    let (val, more) = read_all(&args.validate, &read, Trace::read_csv_file)?;
     notes.extend(more);
     let (mut report, curves) = diagnose(&est, &val, &params, &opts)?;
     notes.append(&mut report.notes);

@@ -6,11 +6,13 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod diagnose;
+mod diagnose_axis;
 mod effects;
 mod error;
 mod identify;
 mod output;
 mod plots;
+mod plots_axis;
 mod simulate;
 
 /// Model, simulate, identify and diagnose servo-driven slider-crank mechanisms.

@@ -17,6 +17,7 @@
 use crate::effects::Effects;
 use crate::error::ParamError;
 use crate::kinematics::{Geometry, Kinematics};
+use crate::mechanism::{Mechanism, Terms};
 use crate::params::Params;
 
 /// How the paper's table value `F_B = 0.100 N` is read (PHYSICS.md Sec. 4, item 10).
@@ -327,6 +328,56 @@ impl Model {
             - damping * omega * omega
             - slider_viscous * vb * vb
             - a.capacity * omega.abs()
+    }
+}
+
+/// The slider-crank as a [`Mechanism`]: q = theta, lever xB'(theta), drive `(1 + eps) Kt iq`.
+impl Mechanism for Model {
+    type At = AngleTerms;
+
+    #[inline]
+    fn at(&self, q: f64) -> AngleTerms {
+        self.angle_terms(q)
+    }
+
+    #[inline]
+    fn terms(&self, a: &AngleTerms) -> Terms {
+        Terms {
+            inertia: a.inertia,
+            half_slope: a.half_slope,
+            gravity: a.gravity,
+            lever: a.kin.dx_b,
+            coulomb_pos: a.capacity,
+            coulomb_neg: a.capacity,
+        }
+    }
+
+    #[inline]
+    fn drive(&self, iq: f64) -> f64 {
+        self.commanded_torque(iq)
+    }
+
+    fn drive_lag(&self) -> Option<f64> {
+        self.current_lag()
+    }
+
+    #[inline]
+    fn smooth_force(&self, a: &AngleTerms, q: f64, qd: f64, drive: f64) -> f64 {
+        self.smooth_torque(a, q, qd, drive)
+    }
+
+    /// The slider's dead centres sin(theta) = 0, where |xB'| has a corner, when slider
+    /// Coulomb friction is present.
+    fn kink(&self, q: f64) -> f64 {
+        let fx = self.effects();
+        let slider_coulomb = (self.reading == SliderFrictionReading::Coulomb
+            && self.params.load.f_b > 0.0)
+            || fx.slider_coulomb_friction.is_some_and(|e| e.f_c > 0.0);
+        if slider_coulomb {
+            q.sin()
+        } else {
+            1.0
+        }
     }
 }
 

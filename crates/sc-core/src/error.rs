@@ -29,6 +29,17 @@ pub enum ParamError {
         #[source]
         source: std::io::Error,
     },
+    /// The parameters are for another mechanism kind than the one asked for.
+    #[error("the parameters are for a `{found}` mechanism, but a `{expected}` is needed here (set \"kind\", or choose the mechanism with --mechanism)")]
+    WrongKind {
+        /// The kind the parameters declare.
+        found: &'static str,
+        /// The kind needed.
+        expected: &'static str,
+    },
+    /// `"kind"` is not a known mechanism kind.
+    #[error("unknown mechanism kind {0}: expected \"slider_crank\" or \"axis\"")]
+    UnknownKind(String),
     /// An error inside a named file.
     #[error("{path}: {source}")]
     InFile {

@@ -11,6 +11,8 @@
 //! Modules:
 //! - [`params`]: typed parameters with units, the JSON keys of EFFECTS.md, validation;
 //! - [`kinematics`]: the slider-crank geometry, Eqs. 4-9;
+//! - [`mechanism`]: the trait shared by every mechanism kind (inertia, its slope, gravity, lever);
+//! - [`axis`]: the direct-drive axis kind (EMPS benchmark), its effects and identification;
 //! - [`dynamics`]: M(theta), (1/2) M'(theta), gravity, the generalised forces, the crank acceleration;
 //! - [`effects`]: the catalogue of extra physical effects;
 //! - [`regressor`]: the linear-in-parameters form y = X p (correct Appendix C);
@@ -36,6 +38,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod axis;
 pub mod derivative;
 pub mod diagnose;
 pub mod dynamics;
@@ -46,6 +49,7 @@ pub mod input;
 pub mod integrate;
 pub mod kinematics;
 pub mod measure;
+pub mod mechanism;
 pub mod params;
 pub mod preprocess;
 pub mod regressor;

@@ -57,13 +57,51 @@ pub struct Load {
     pub f_e: f64,
 }
 
-/// The mechanism kind. Only the slider-crank exists so far; the key is optional.
+/// The mechanism kind: the JSON key `"kind"`, optional for a slider-crank (the default),
+/// required for an axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Kind {
-    /// The slider-crank of the paper (Eq. 35).
+    /// The slider-crank of the paper (Eq. 35): [`Params`].
     #[default]
     SliderCrank,
+    /// A direct-drive axis (issue 5, the EMPS benchmark): [`crate::axis::AxisParams`].
+    Axis,
+}
+
+impl Kind {
+    /// The JSON spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::SliderCrank => "slider_crank",
+            Kind::Axis => "axis",
+        }
+    }
+
+    /// Parse the CLI/JSON spelling (`slider_crank` or `axis`).
+    pub fn parse(text: &str) -> Option<Kind> {
+        match text {
+            "slider_crank" | "slider-crank" => Some(Kind::SliderCrank),
+            "axis" => Some(Kind::Axis),
+            _ => None,
+        }
+    }
+
+    /// The kind a parameter JSON value declares (a result file's `"parameters"` member is
+    /// looked into): its `"kind"`, or slider_crank when absent.
+    pub fn of_json(value: &serde_json::Value) -> Result<Kind, ParamError> {
+        let obj = match value.get("parameters") {
+            Some(inner) if value.get("mechanism").is_none() => inner,
+            _ => value,
+        };
+        match obj.get("kind") {
+            None => Ok(Kind::SliderCrank),
+            Some(k) => k
+                .as_str()
+                .and_then(Kind::parse)
+                .ok_or_else(|| ParamError::UnknownKind(k.to_string())),
+        }
+    }
 }
 
 /// All known parameters of a servo-driven slider-crank.
@@ -82,8 +120,8 @@ pub enum Kind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Params {
-    /// Mechanism kind (`"slider_crank"`, the default).
-    #[serde(default, skip_serializing_if = "is_default_kind")]
+    /// Mechanism kind (`"slider_crank"`, the default when the key is absent; always written).
+    #[serde(default)]
     pub kind: Kind,
     /// Geometry and masses.
     pub mechanism: Mechanism,
@@ -96,10 +134,6 @@ pub struct Params {
     /// Extra physical effects from the catalogue (optional).
     #[serde(default, skip_serializing_if = "Effects::is_empty")]
     pub effects: Effects,
-}
-
-fn is_default_kind(k: &Kind) -> bool {
-    *k == Kind::SliderCrank
 }
 
 /// The paper's parameters (Sec. 5.1) as JSON, also shipped as `data/paper_params.json`.
@@ -141,13 +175,13 @@ impl Params {
 
     /// Parse and validate parameters from JSON text.
     pub fn from_json_str(text: &str) -> Result<Self, ParamError> {
-        let p: Params = serde_json::from_str(text).map_err(ParamError::Json)?;
-        p.validate()?;
-        Ok(p)
+        let v: serde_json::Value = serde_json::from_str(text).map_err(ParamError::Json)?;
+        Self::from_json_value(v)
     }
 
     /// Parse and validate parameters from an already parsed JSON value (e.g. a Python dict).
     pub fn from_json_value(value: serde_json::Value) -> Result<Self, ParamError> {
+        Self::expect_slider_crank(&value)?;
         let p: Params = serde_json::from_value(value).map_err(ParamError::Json)?;
         p.validate()?;
         Ok(p)
@@ -171,6 +205,7 @@ impl Params {
         {
             if let Some(inner) = map.get("parameters") {
                 if !map.contains_key("mechanism") {
+                    Self::expect_slider_crank(inner).map_err(wrap)?;
                     let p: Params = serde_json::from_value(inner.clone())
                         .map_err(|e| wrap(ParamError::Json(e)))?;
                     p.validate().map_err(wrap)?;
@@ -186,8 +221,25 @@ impl Params {
         serde_json::to_string_pretty(self).expect("parameters always serialise")
     }
 
+    /// A clear error for an axis's parameters where a slider-crank's are needed.
+    fn expect_slider_crank(value: &serde_json::Value) -> Result<(), ParamError> {
+        match Kind::of_json(value)? {
+            Kind::SliderCrank => Ok(()),
+            k => Err(ParamError::WrongKind {
+                found: k.name(),
+                expected: Kind::SliderCrank.name(),
+            }),
+        }
+    }
+
     /// Check every value; the error names the offending field.
     pub fn validate(&self) -> Result<(), ParamError> {
+        if self.kind != Kind::SliderCrank {
+            return Err(ParamError::WrongKind {
+                found: self.kind.name(),
+                expected: Kind::SliderCrank.name(),
+            });
+        }
         let m = &self.mechanism;
         let finite = [
             ("mechanism.m1", m.m1),

@@ -23,10 +23,11 @@ use crate::dynamics::{Model, SliderFrictionReading};
 use crate::error::SimError;
 use crate::input::Input;
 use crate::integrate::{integrate, Method, Stats, System};
+use crate::mechanism::{Mechanism, Terms};
 use crate::params::Params;
 use crate::trace::Trace;
 
-/// Friction mode of the crank.
+/// Friction mode of the crank (or of any [`Mechanism`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CrankMode {
     /// Turning with theta_dot > 0 (Coulomb sign +1).
@@ -47,53 +48,51 @@ impl CrankMode {
     }
 }
 
-/// The slider-crank driven by an input profile: a hybrid ODE system.
-pub struct CrankSystem<'a> {
-    model: &'a Model,
+/// A mechanism driven by an input profile: a hybrid ODE system, the same code for every
+/// [`Mechanism`] kind.
+pub struct DriveSystem<'a, M: Mechanism> {
+    model: &'a M,
     input: &'a Input,
     lag: Option<f64>,
-    has_kinks: bool,
 }
 
-impl<'a> CrankSystem<'a> {
+/// The slider-crank driven by an input current profile.
+pub type CrankSystem<'a> = DriveSystem<'a, Model>;
+
+impl<'a, M: Mechanism> DriveSystem<'a, M> {
     /// Couple a model to an input.
-    pub fn new(model: &'a Model, input: &'a Input) -> Self {
-        let fx = model.effects();
-        let slider_coulomb = (model.friction_reading() == SliderFrictionReading::Coulomb
-            && model.params().load.f_b > 0.0)
-            || fx.slider_coulomb_friction.is_some_and(|e| e.f_c > 0.0);
-        CrankSystem {
+    pub fn new(model: &'a M, input: &'a Input) -> Self {
+        DriveSystem {
             model,
             input,
-            lag: model.current_lag(),
-            has_kinks: slider_coulomb,
+            lag: model.drive_lag(),
         }
     }
 
-    /// Delivered motor torque at `t` for state `y`, N m.
+    /// Delivered drive (motor torque, or the axis force) at `t` for state `y`.
     #[inline]
     pub fn motor_torque(&self, t: f64, y: &SVector<f64, 3>) -> f64 {
         match self.lag {
             Some(_) => y[2],
-            None => self.model.commanded_torque(self.input.iq(t)),
+            None => self.model.drive(self.input.iq(t)),
         }
     }
 
-    /// Smooth torque D and the Coulomb capacity at rest (theta_dot = 0), N m.
-    fn rest_balance(&self, t: f64, y: &SVector<f64, 3>) -> (f64, f64) {
-        let a = self.model.angle_terms(y[0]);
+    /// Smooth force D and the Coulomb capacities at rest (q_dot = 0).
+    fn rest_balance(&self, t: f64, y: &SVector<f64, 3>) -> (f64, Terms) {
+        let at = self.model.at(y[0]);
         let d = self
             .model
-            .smooth_torque(&a, y[0], 0.0, self.motor_torque(t, y));
-        (d, a.capacity)
+            .smooth_force(&at, y[0], 0.0, self.motor_torque(t, y));
+        (d, self.model.terms(&at))
     }
 
-    /// The mode of a crank at rest: stuck within the friction capacity, else sliding off.
+    /// The mode at rest: stuck within the friction capacity, else sliding off.
     fn rest_mode(&self, t: f64, y: &SVector<f64, 3>) -> CrankMode {
-        let (d, cap) = self.rest_balance(t, y);
+        let (d, terms) = self.rest_balance(t, y);
         // Strictly inside the capacity: consistent with the Stuck guard, which fires at
         // |D| >= cap (1 + 1e-12), so a located release always releases.
-        if d.abs() < cap * (1.0 + 1e-12) {
+        if d.abs() < capacity_towards(d, &terms) * (1.0 + 1e-12) {
             CrankMode::Stuck
         } else if d > 0.0 {
             CrankMode::Forward
@@ -103,7 +102,17 @@ impl<'a> CrankSystem<'a> {
     }
 }
 
-impl System<3> for CrankSystem<'_> {
+/// The static-friction capacity that holds against a smooth force `d` at rest.
+#[inline]
+fn capacity_towards(d: f64, terms: &Terms) -> f64 {
+    if d > 0.0 {
+        terms.coulomb_pos
+    } else {
+        terms.coulomb_neg
+    }
+}
+
+impl<M: Mechanism> System<3> for DriveSystem<'_, M> {
     type Mode = CrankMode;
 
     fn initial_mode(&self, t: f64, y: &SVector<f64, 3>) -> CrankMode {
@@ -120,14 +129,14 @@ impl System<3> for CrankSystem<'_> {
     fn derivative(&self, t: f64, y: &SVector<f64, 3>, mode: CrankMode) -> SVector<f64, 3> {
         let tau = self.motor_torque(t, y);
         let tau_dot = match self.lag {
-            Some(t_c) => (self.model.commanded_torque(self.input.iq(t)) - y[2]) / t_c,
+            Some(t_c) => (self.model.drive(self.input.iq(t)) - y[2]) / t_c,
             None => 0.0,
         };
         match mode {
             CrankMode::Stuck => SVector::from([0.0, 0.0, tau_dot]),
             _ => SVector::from([
                 y[1],
-                self.model.acceleration(y[0], y[1], tau, mode.sign()),
+                self.model.accel(y[0], y[1], tau, mode.sign()),
                 tau_dot,
             ]),
         }
@@ -138,8 +147,8 @@ impl System<3> for CrankSystem<'_> {
             CrankMode::Forward => y[1],
             CrankMode::Backward => -y[1],
             CrankMode::Stuck => {
-                let (d, cap) = self.rest_balance(t, y);
-                cap * (1.0 + 1e-12) - d.abs()
+                let (d, terms) = self.rest_balance(t, y);
+                capacity_towards(d, &terms) * (1.0 + 1e-12) - d.abs()
             }
         }
     }
@@ -155,11 +164,7 @@ impl System<3> for CrankSystem<'_> {
     }
 
     fn kink(&self, y: &SVector<f64, 3>) -> f64 {
-        if self.has_kinks {
-            y[0].sin()
-        } else {
-            1.0
-        }
+        self.model.kink(y[0])
     }
 
     fn next_breakpoint(&self, t: f64) -> Option<f64> {

@@ -258,13 +258,8 @@ pub struct Gain {
 pub fn gain(old: &Model, new: &Model, n_eff: f64) -> Gain {
     let dof = |m: &Model| m.selected.iter().map(Candidate::dof).sum::<usize>() as f64;
     let dk = dof(new) - dof(old);
-    let ratio = new.holdout_sse / old.holdout_sse;
-    let delta_bic = if ratio > 0.0 && ratio.is_finite() {
-        n_eff * ratio.ln() + dk * n_eff.ln()
-    } else if ratio == 0.0 {
-        f64::NEG_INFINITY
-    } else {
-        f64::INFINITY
-    };
-    Gain { delta_bic, n_eff }
+    Gain {
+        delta_bic: super::stats::delta_bic(old.holdout_sse, new.holdout_sse, dk, n_eff),
+        n_eff,
+    }
 }

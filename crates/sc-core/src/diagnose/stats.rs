@@ -55,6 +55,20 @@ pub fn effective_samples(x: &[f64]) -> f64 {
     x.len() as f64 / autocorrelation_time(x)
 }
 
+/// Delta BIC of a model with sum of squares `sse_new` and `dk` more parameters against one
+/// with `sse_old`, on `n_eff` effective samples: `n_eff ln(sse_new / sse_old) + dk ln(n_eff)`
+/// (negative: the new model pays; below -10 is "very strong" on Kass and Raftery's scale).
+pub fn delta_bic(sse_old: f64, sse_new: f64, dk: f64, n_eff: f64) -> f64 {
+    let ratio = sse_new / sse_old;
+    if ratio > 0.0 && ratio.is_finite() {
+        n_eff * ratio.ln() + dk * n_eff.ln()
+    } else if ratio == 0.0 {
+        f64::NEG_INFINITY
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// The whiteness test of a residual.
 #[derive(Debug, Clone, Serialize)]
 pub struct Whiteness {

@@ -1,0 +1,130 @@
+//! `sc diagnose --mechanism axis`: the ladder of axis models on measured records (the EMPS
+//! benchmark's servo axis), judged on held-out data; see `sc_core::axis::diagnose`.
+
+use std::path::{Path, PathBuf};
+
+use sc_core::axis::diagnose::report::AxisReport;
+use sc_core::axis::diagnose::{diagnose_axis, AxisDiagnoseOptions, AxisRecord};
+use sc_core::axis::AxisParams;
+use sc_core::preprocess::IdimOptions;
+use sc_core::trace::{AxisTrace, ReadOptions};
+
+use crate::diagnose::read_all;
+use crate::error::Result;
+use crate::output::Sink;
+
+/// The axis options of `sc diagnose`.
+pub struct AxisArgs<'a> {
+    pub traces: &'a [PathBuf],
+    pub validate: &'a [PathBuf],
+    pub holdout: f64,
+    pub effects: Option<Vec<String>>,
+    pub max_effects: usize,
+    pub reference: Option<&'a Path>,
+    pub known_force: Option<String>,
+    pub cutoff_hz: Option<f64>,
+    pub decimate: Option<usize>,
+    pub counts_per_rev: Option<f64>,
+    pub out: Option<&'a Path>,
+    pub plots: Option<&'a Path>,
+}
+
+fn records(read: &[(String, AxisTrace)]) -> Vec<AxisRecord<'_>> {
+    read.iter()
+        .map(|(name, tr)| AxisRecord {
+            name,
+            t: &tr.t,
+            q: &tr.q,
+            u: &tr.u,
+            others: tr
+                .others
+                .iter()
+                .map(|(n, v)| (n.as_str(), v.as_slice()))
+                .collect(),
+        })
+        .collect()
+}
+
+/// Run the axis diagnosis.
+pub fn run(a: &AxisArgs) -> Result<()> {
+    if a.max_effects == 0 {
+        return Err("--max-effects must be at least 1".into());
+    }
+    let opts = AxisDiagnoseOptions {
+        idim: IdimOptions {
+            cutoff_hz: a.cutoff_hz,
+            decimate: a.decimate,
+            ..IdimOptions::default()
+        },
+        holdout: a.holdout,
+        effects: a.effects.clone(),
+        known_force: a.known_force.clone(),
+        max_effects: a.max_effects,
+        reference: a.reference.map(AxisParams::from_json_file).transpose()?,
+        ..AxisDiagnoseOptions::default()
+    };
+    let sink = Sink::open(a.out)?;
+    let read = ReadOptions {
+        counts_per_rev: a.counts_per_rev,
+        ..ReadOptions::default()
+    };
+    let (est, mut notes) = read_all(a.traces, &read, AxisTrace::read_csv_file)?;
+    let (val, more) = read_all(a.validate, &read, AxisTrace::read_csv_file)?;
+    notes.extend(more);
+    if let Some(k) = &a.known_force {
+        let anywhere = est
+            .iter()
+            .chain(&val)
+            .any(|(_, tr)| tr.others.iter().any(|(n, _)| n == k));
+        if !anywhere {
+            return Err(format!(
+                "--known-force {k}: no record has a column `{k}` (the records' extra columns: {})",
+                extra_columns(&est, &val)
+            )
+            .into());
+        }
+    }
+    let est_r = records(&est);
+    let val_r = records(&val);
+    let (mut report, curves) = diagnose_axis(
+        &est_r,
+        (!val_r.is_empty()).then_some(val_r.as_slice()),
+        &opts,
+    )?;
+    notes.append(&mut report.notes);
+    report.notes = notes;
+    if let Some(dir) = a.plots {
+        let written = crate::plots_axis::write_axis_plots(dir, &curves, &report)
+            .map_err(|e| format!("cannot write the plots: {e}"))?;
+        eprintln!("plots: {} files in {}", written.len(), dir.display());
+    }
+    let json = serde_json::to_string_pretty(&report)?;
+    let name = sink.name();
+    sink.write(|w| writeln!(w, "{json}"))?;
+    eprint!("{}", summary(&report, &name));
+    Ok(())
+}
+
+fn extra_columns(est: &[(String, AxisTrace)], val: &[(String, AxisTrace)]) -> String {
+    let mut names: Vec<&str> = est
+        .iter()
+        .chain(val)
+        .flat_map(|(_, tr)| tr.others.iter().map(|(n, _)| n.as_str()))
+        .collect();
+    names.sort();
+    names.dedup();
+    if names.is_empty() {
+        "none".into()
+    } else {
+        names.join(", ")
+    }
+}
+
+fn summary(r: &AxisReport, out: &str) -> String {
+    let mut s = format!("verdict: {}\n{}", r.verdict.as_str(), r.summary);
+    for n in &r.notes {
+        s.push_str(&format!("note: {n}\n"));
+    }
+    s.push_str(&format!("report written to {out} ({:.2} s)\n", r.elapsed_s));
+    s
+}

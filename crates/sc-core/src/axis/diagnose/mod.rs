@@ -1,0 +1,499 @@
+//! `sc diagnose --mechanism axis`: what an inertia-only axis model gets wrong on measured data,
+//! which catalogue effects explain it, and what each one gains on held-out data (issue 5).
+//!
+//! 1. **Preprocessing** as the EMPS benchmark documents it (IDIM-LS, [`crate::preprocess`]):
+//!    zero-phase Butterworth low-pass of q, central differences, the same filter on the force
+//!    (parallel filtering), trimmed edges, decimation. Every choice is in the report.
+//! 2. **Held-out data**: the validation records when given (`--validate`, the benchmark's
+//!    protocol), else the last `holdout` share of each record.
+//! 3. **The ladder** ([`ladder`]): from `u = m q_dd`, forward selection over the axis catalogue
+//!    by held-out delta BIC of the force prediction error. Each rung also reports the simulated
+//!    velocity error: the model driven open-loop by the measured force on the held-out
+//!    records, against the velocity from the preprocessing.
+//! 4. **A reference model** (`--reference`, e.g. the EMPS benchmark's published
+//!    `u = M q_dd + Fv q_d + Fc sgn(q_d) + f_0`): its structure fitted on the estimation data
+//!    with standard errors, compared with its values.
+//! 5. **What is left**: whiteness and the residual against velocity (the Coulomb step shows in
+//!    the baseline's), and a localization test ([`localized`]): a disturbance outside the
+//!    catalogue (the EMPS validation pulses) shows as a residual concentrated in short windows,
+//!    named with the record column its windows coincide with. Verdict `unexplained_residual`
+//!    then, even when effects were found (they are listed).
+
+pub mod ladder;
+pub mod localized;
+pub mod report;
+
+use std::time::Instant;
+
+use nalgebra::SVector;
+
+use super::fit::{fit, Samples};
+use super::model::AxisModel;
+use super::params::{AxisParams, AXIS_EFFECTS};
+use super::regressor::{columns_of, params_from};
+use crate::diagnose::stats::{binned, quantile_edges, whiteness};
+use crate::input::Input;
+use crate::integrate::{integrate, Method};
+use crate::preprocess::{idim, IdimOptions, Prepared};
+use crate::simulate::DriveSystem;
+use report::{AxisReport, Benchmark, DataInfo, RecordInfo, RungReport};
+
+pub use report::AxisCurves;
+
+/// One measured axis record.
+#[derive(Debug, Clone)]
+pub struct AxisRecord<'a> {
+    /// Its name in messages and the report (the file).
+    pub name: &'a str,
+    /// Time, s.
+    pub t: &'a [f64],
+    /// Position, m.
+    pub q: &'a [f64],
+    /// Drive force, N.
+    pub u: &'a [f64],
+    /// Other numeric columns by name (candidates for a known force).
+    pub others: Vec<(&'a str, &'a [f64])>,
+}
+
+/// Options of the axis diagnosis.
+#[derive(Debug, Clone)]
+pub struct AxisDiagnoseOptions {
+    /// Preprocessing (defaults: 4th order, 100 Hz, decimation to the cutoff's Nyquist).
+    pub idim: IdimOptions,
+    /// Held-out share of each record when no validation record is given (0.3).
+    pub holdout: f64,
+    /// Effects to try (None: the whole axis catalogue).
+    pub effects: Option<Vec<String>>,
+    /// A record column to add to the drive as a known force on the axis, N (`--known-force`).
+    pub known_force: Option<String>,
+    /// Most effects to add (5).
+    pub max_effects: usize,
+    /// Held-out delta BIC an effect must beat (-10).
+    pub threshold: f64,
+    /// Window of the localization test, s (0.025).
+    pub window_s: f64,
+    /// Samples with |q_d| below this, m/s, are left out of the fits and scores: at rest static
+    /// friction holds the axis with any force up to f_c, so the equation has no single value
+    /// there (IDIM practice). None: 1 % of the largest |q_d| of the estimation records.
+    pub rest_velocity: Option<f64>,
+    /// A reference model whose structure is fitted on the estimation data and compared with
+    /// its values parameter by parameter (e.g. the EMPS benchmark's published model).
+    pub reference: Option<AxisParams>,
+}
+
+impl Default for AxisDiagnoseOptions {
+    fn default() -> Self {
+        AxisDiagnoseOptions {
+            idim: IdimOptions::default(),
+            holdout: 0.3,
+            effects: None,
+            known_force: None,
+            max_effects: 5,
+            threshold: -10.0,
+            window_s: 0.025,
+            rest_velocity: None,
+            reference: None,
+        }
+    }
+}
+
+/// A failed axis diagnosis (bad option or data).
+#[derive(Debug, thiserror::Error)]
+pub enum AxisDiagnoseError {
+    /// An option is out of range.
+    #[error("invalid option `{option}`: {reason}")]
+    Option {
+        /// The option.
+        option: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Preprocessing failed on a record.
+    #[error("{record}: {source}")]
+    Preprocess {
+        /// The record.
+        record: String,
+        /// The cause.
+        #[source]
+        source: crate::preprocess::PreprocessError,
+    },
+    /// Too little data to fit.
+    #[error("too few samples to fit the axis model ({0})")]
+    TooFew(String),
+}
+
+/// A record preprocessed, with what the simulation needs.
+struct Piece {
+    name: String,
+    prep: Prepared,
+    /// The samples that move (|q_d| >= the rest velocity): what fits and scores use.
+    moving: Prepared,
+    /// Raw time and drive (+ known force) over the piece's raw span, for the simulation.
+    raw_t: Vec<f64>,
+    raw_u: Vec<f64>,
+    /// Index into raw_t of each prepared sample.
+    at: Vec<usize>,
+}
+
+impl Piece {
+    fn samples(&self) -> Samples<'_> {
+        Samples {
+            q: &self.moving.q,
+            qd: &self.moving.qd,
+            qdd: &self.moving.qdd,
+            u: &self.moving.u,
+        }
+    }
+
+    /// Prepared samples in `range` as a new piece (the held-out tail of a record).
+    fn split(&self, range: std::ops::Range<usize>, rest: f64) -> Piece {
+        let keep: Vec<usize> = range.clone().collect();
+        let prep = select(&self.prep, &keep);
+        let (a, b) = (self.at[range.start], self.at[range.end - 1]);
+        Piece {
+            name: self.name.clone(),
+            raw_t: self.raw_t[a..=b].to_vec(),
+            raw_u: self.raw_u[a..=b].to_vec(),
+            at: self.at[range].iter().map(|k| k - a).collect(),
+            moving: moving(&prep, rest),
+            prep,
+        }
+    }
+}
+
+/// The samples `keep` of a prepared record.
+fn select(p: &Prepared, keep: &[usize]) -> Prepared {
+    let cut = |v: &Vec<f64>| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+    let mut out = p.clone();
+    out.t = cut(&p.t);
+    out.q = cut(&p.q);
+    out.qd = cut(&p.qd);
+    out.qdd = cut(&p.qdd);
+    out.u = cut(&p.u);
+    out.others = p.others.iter().map(|(n, v)| (n.clone(), cut(v))).collect();
+    out.index = keep.iter().map(|&k| p.index[k]).collect();
+    out
+}
+
+/// The samples of `p` that move: |q_d| >= `rest`.
+fn moving(p: &Prepared, rest: f64) -> Prepared {
+    let keep: Vec<usize> = (0..p.qd.len()).filter(|&k| p.qd[k].abs() >= rest).collect();
+    select(p, &keep)
+}
+
+fn prepare(
+    rec: &AxisRecord,
+    opts: &AxisDiagnoseOptions,
+    notes: &mut Vec<String>,
+) -> Result<Piece, AxisDiagnoseError> {
+    let mut u = rec.u.to_vec();
+    if let Some(name) = &opts.known_force {
+        match rec.others.iter().find(|(n, _)| n == name) {
+            Some((_, f)) => {
+                for (a, b) in u.iter_mut().zip(f.iter()) {
+                    *a += b;
+                }
+            }
+            None => notes.push(format!(
+                "{}: no column `{name}`; the known force is taken as 0 there",
+                rec.name
+            )),
+        }
+    }
+    let prep = idim(rec.t, rec.q, &u, &rec.others, &opts.idim).map_err(|source| {
+        AxisDiagnoseError::Preprocess {
+            record: rec.name.to_string(),
+            source,
+        }
+    })?;
+    Ok(Piece {
+        name: rec.name.to_string(),
+        at: prep.index.clone(),
+        moving: prep.clone(),
+        raw_t: rec.t.to_vec(),
+        raw_u: u,
+        prep,
+    })
+}
+
+/// Simulate the model open-loop from the measured force (sampled and held at the raw rate)
+/// from the piece's first prepared sample, with the preprocessed velocity there; returns
+/// the simulated velocity at the prepared samples, or None when the simulation fails.
+pub(crate) fn simulate_velocity(
+    params: &AxisParams,
+    piece_t: &[f64],
+    piece_u: &[f64],
+    at: &[usize],
+    q0: f64,
+    qd0: f64,
+) -> Option<Vec<f64>> {
+    let model = AxisModel::new(params).ok()?;
+    let (a, b) = (at[0], *at.last()?);
+    let t0 = piece_t[a];
+    let times: Vec<f64> = piece_t[a..=b].iter().map(|t| t - t0).collect();
+    let force = Input::Csv {
+        file: "(measured force)".into(),
+        t: times.clone(),
+        iq: piece_u[a..=b].to_vec(),
+    };
+    let sys = DriveSystem::new(&model, &force);
+    let sol = integrate(&sys, &times, SVector::from([q0, qd0, 0.0]), Method::RK4).ok()?;
+    Some(at.iter().map(|k| sol.states[k - a][1]).collect())
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+/// Run the axis diagnosis on estimation records, judged on `validation` records when given.
+pub fn diagnose_axis(
+    estimation: &[AxisRecord],
+    validation: Option<&[AxisRecord]>,
+    opts: &AxisDiagnoseOptions,
+) -> Result<(AxisReport, AxisCurves), AxisDiagnoseError> {
+    let started = Instant::now();
+    let allowed: Vec<&'static str> = match &opts.effects {
+        None => AXIS_EFFECTS.to_vec(),
+        Some(list) => {
+            let mut out = Vec::new();
+            for id in list {
+                match AXIS_EFFECTS.iter().find(|e| *e == id) {
+                    Some(e) => out.push(*e),
+                    None => {
+                        return Err(AxisDiagnoseError::Option {
+                            option: "effects",
+                            reason: format!(
+                                "`{id}` is not an axis effect (one of {})",
+                                AXIS_EFFECTS.join(", ")
+                            ),
+                        })
+                    }
+                }
+            }
+            out
+        }
+    };
+    if !(opts.holdout > 0.0 && opts.holdout < 0.9) {
+        return Err(AxisDiagnoseError::Option {
+            option: "holdout",
+            reason: format!("{} must be in (0, 0.9)", opts.holdout),
+        });
+    }
+    if estimation.is_empty() {
+        return Err(AxisDiagnoseError::TooFew("no estimation record".into()));
+    }
+    let mut notes = Vec::new();
+    let mut prepared = Vec::new();
+    for rec in estimation {
+        prepared.push(prepare(rec, opts, &mut notes)?);
+    }
+    let rest = match opts.rest_velocity {
+        Some(v) if v.is_finite() && v >= 0.0 => v,
+        Some(v) => {
+            return Err(AxisDiagnoseError::Option {
+                option: "rest_velocity",
+                reason: format!("{v} must be a finite speed >= 0"),
+            })
+        }
+        None => {
+            0.01 * prepared
+                .iter()
+                .flat_map(|p| p.prep.qd.iter())
+                .fold(0.0_f64, |a, v| a.max(v.abs()))
+        }
+    };
+    let mut est = Vec::new();
+    let mut held = Vec::new();
+    let mut info = DataInfo {
+        rest_velocity: rest,
+        ..DataInfo::default()
+    };
+    for (rec, p) in estimation.iter().zip(prepared) {
+        info.estimation.push(RecordInfo {
+            file: rec.name.to_string(),
+            samples: rec.t.len(),
+            prepared: p.prep.t.len(),
+        });
+        let n = p.prep.t.len();
+        if validation.is_none() {
+            let cut = ((1.0 - opts.holdout) * n as f64).round() as usize;
+            if cut < 20 || n - cut < 20 {
+                return Err(AxisDiagnoseError::TooFew(format!(
+                    "{}: {n} preprocessed samples",
+                    rec.name
+                )));
+            }
+            held.push(p.split(cut..n, rest));
+            est.push(p.split(0..cut, rest));
+        } else {
+            est.push(p.split(0..n, rest));
+        }
+    }
+    info.preprocessing = Some(est[0].prep.report.clone());
+    if let Some(val) = validation {
+        for rec in val {
+            let p = prepare(rec, opts, &mut notes)?;
+            info.validation.push(RecordInfo {
+                file: rec.name.to_string(),
+                samples: rec.t.len(),
+                prepared: p.prep.t.len(),
+            });
+            let n = p.prep.t.len();
+            held.push(p.split(0..n, rest));
+        }
+        info.held_out = "validation records".into();
+    } else {
+        info.held_out = format!("last {:.0} % of each record", 100.0 * opts.holdout);
+    }
+    let moving: usize = est.iter().chain(&held).map(|p| p.moving.t.len()).sum();
+    let all: usize = est.iter().chain(&held).map(|p| p.prep.t.len()).sum();
+    if all > moving {
+        notes.push(format!(
+            "{} of {all} preprocessed samples are at rest (|q_d| < {rest:.3e} m/s) and left out of the fits and scores",
+            all - moving
+        ));
+    }
+    info.known_force = opts.known_force.clone();
+    let est_s: Vec<Samples> = est.iter().map(Piece::samples).collect();
+    let held_s: Vec<Samples> = held.iter().map(Piece::samples).collect();
+    let (rungs, tried, _) =
+        ladder::forward(&allowed, &est_s, &held_s, opts.max_effects, opts.threshold)
+            .ok_or_else(|| AxisDiagnoseError::TooFew("the estimation data".into()))?;
+
+    // Each rung's report, with the simulated velocity error on the held-out records.
+    let mut ladder_out = Vec::new();
+    let mut velocity_curves = Vec::new();
+    for (i, r) in rungs.iter().enumerate() {
+        let params = params_from(&r.cols, &r.fit.coef);
+        let mut err = Vec::new();
+        let mut sims = Vec::new();
+        let mut failed = params.validate().is_err();
+        for h in &held {
+            let sim = if failed {
+                None
+            } else {
+                simulate_velocity(
+                    &params,
+                    &h.raw_t,
+                    &h.raw_u,
+                    &h.at,
+                    h.prep.q[0],
+                    h.prep.qd[0],
+                )
+            };
+            match sim {
+                Some(v) => {
+                    err.extend(v.iter().zip(&h.prep.qd).map(|(a, b)| a - b));
+                    sims.push(v);
+                }
+                None => failed = true,
+            }
+        }
+        let prev = i.checked_sub(1).map(|j| &rungs[j]);
+        ladder_out.push(RungReport::new(
+            i,
+            r,
+            prev,
+            &params,
+            (!failed).then(|| rms(&err)),
+        ));
+        velocity_curves.push(sims);
+    }
+
+    // The reference model's structure on the estimation data.
+    let benchmark = opts.reference.as_ref().and_then(|r| {
+        let (cols, values) = columns_of(r);
+        fit(&est_s, &cols).map(|f| Benchmark::new(&f, &values, &held_s))
+    });
+
+    // Residual analysis on the held-out records: baseline and final.
+    let base = &rungs[0];
+    let last = rungs.last().expect("baseline present");
+    let resid = |r: &ladder::Rung, pieces: &[Samples]| -> Vec<Vec<f64>> {
+        pieces
+            .iter()
+            .map(|p| p.residual(&r.cols, &r.fit.coef))
+            .collect()
+    };
+    let held_base = resid(base, &held_s);
+    let held_last = resid(last, &held_s);
+    let est_last = resid(last, &est_s);
+    let flat = |v: &[Vec<f64>]| v.concat();
+    let qd_all: Vec<f64> = held.iter().flat_map(|h| h.moving.qd.clone()).collect();
+    let edges = quantile_edges(&qd_all, 12);
+    let n_eff_base = crate::diagnose::stats::effective_samples(&flat(&held_base));
+    let n_eff_last = crate::diagnose::stats::effective_samples(&flat(&held_last));
+    let vs_velocity = [
+        binned(
+            "velocity (m/s)",
+            &qd_all,
+            &flat(&held_base),
+            &edges,
+            n_eff_base,
+        ),
+        binned(
+            "velocity (m/s)",
+            &qd_all,
+            &flat(&held_last),
+            &edges,
+            n_eff_last,
+        ),
+    ];
+    let dt = est[0].prep.t.get(1).map_or(1.0, |t1| t1 - est[0].prep.t[0]);
+    let loc = localized::test(
+        &est_last,
+        &held
+            .iter()
+            .zip(&held_last)
+            .map(|(h, r)| (h.moving.t.clone(), r.clone()))
+            .collect::<Vec<_>>(),
+        &held
+            .iter()
+            .map(|h| h.moving.others.clone())
+            .collect::<Vec<_>>(),
+        dt,
+        opts.window_s,
+    );
+    let white = whiteness(&flat(&held_last), 20);
+    let est_rms = rms(&flat(&est_last));
+    let held_rms = last.held_rms();
+    let report = AxisReport::assemble(
+        info,
+        ladder_out,
+        tried,
+        &rungs,
+        benchmark,
+        vs_velocity,
+        white,
+        loc,
+        est_rms,
+        held_rms,
+        notes,
+        started.elapsed().as_secs_f64(),
+    );
+    let curves = AxisCurves {
+        t: held.iter().map(|h| h.moving.t.clone()).collect(),
+        force: held.iter().map(|h| h.moving.u.clone()).collect(),
+        predicted_baseline: held
+            .iter()
+            .zip(&held_base)
+            .map(|(h, r)| h.moving.u.iter().zip(r).map(|(u, e)| u - e).collect())
+            .collect(),
+        predicted_final: held
+            .iter()
+            .zip(&held_last)
+            .map(|(h, r)| h.moving.u.iter().zip(r).map(|(u, e)| u - e).collect())
+            .collect(),
+        velocity_t: held.iter().map(|h| h.prep.t.clone()).collect(),
+        velocity: held.iter().map(|h| h.prep.qd.clone()).collect(),
+        velocity_final: velocity_curves.last().cloned().unwrap_or_default(),
+        residual_baseline: held_base,
+        residual_final: held_last,
+        labels: rungs
+            .iter()
+            .map(|r| report::rung_label(&r.effects))
+            .collect(),
+        ladder_force_rms: rungs.iter().map(|r| r.held_rms()).collect(),
+    };
+    Ok((report, curves))
+}

@@ -1,0 +1,407 @@
+//! The axis diagnosis report (JSON with stable field names, documented in README "Real data:
+//! EMPS") and its paragraph for a person.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::super::fit::{AxisFit, Samples};
+use super::super::params::AxisParams;
+use super::ladder::{Rung, Tried};
+use super::localized::Localized;
+use crate::diagnose::report::Verdict;
+use crate::diagnose::stats::{Binned, Whiteness};
+use crate::preprocess::IdimReport;
+
+/// One input record.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordInfo {
+    /// The file.
+    pub file: String,
+    /// Samples read.
+    pub samples: usize,
+    /// Samples after preprocessing.
+    pub prepared: usize,
+}
+
+/// What data was used and how.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct DataInfo {
+    /// Estimation records.
+    pub estimation: Vec<RecordInfo>,
+    /// Validation records (`--validate`).
+    pub validation: Vec<RecordInfo>,
+    /// What the held-out data is.
+    pub held_out: String,
+    /// The preprocessing (of the first estimation record; all records use the same options).
+    pub preprocessing: Option<IdimReport>,
+    /// The column added to the drive as a known force, if any.
+    pub known_force: Option<String>,
+    /// Samples slower than this, m/s, are at rest and left out of fits and scores.
+    pub rest_velocity: f64,
+}
+
+/// One rung of the ladder.
+#[derive(Debug, Clone, Serialize)]
+pub struct RungReport {
+    /// 0 = inertia only.
+    pub rung: usize,
+    /// The effects in the model, in the order added.
+    pub effects: Vec<&'static str>,
+    /// The effect this rung added.
+    pub added: Option<&'static str>,
+    /// The identified parameters (the params JSON of an axis).
+    pub parameters: AxisParams,
+    /// Estimates and standard errors by column name.
+    pub estimates: BTreeMap<&'static str, f64>,
+    /// Standard errors (autocorrelation-corrected) by column name.
+    pub stderr: BTreeMap<&'static str, f64>,
+    /// RMS force error on the estimation data (in sample), N.
+    pub estimation_rms_force: f64,
+    /// RMS force prediction error on the held-out data, N.
+    pub heldout_rms_force: f64,
+    /// RMS simulated-velocity error on the held-out data (open loop from the measured force),
+    /// m/s; null when the simulation failed.
+    pub heldout_rms_velocity: Option<f64>,
+    /// Held-out delta BIC against the previous rung.
+    pub delta_bic: Option<f64>,
+    /// Effective held-out samples.
+    pub n_eff: f64,
+}
+
+impl RungReport {
+    pub(super) fn new(
+        i: usize,
+        r: &Rung,
+        prev: Option<&Rung>,
+        params: &AxisParams,
+        vel: Option<f64>,
+    ) -> Self {
+        RungReport {
+            rung: i,
+            effects: r.effects.clone(),
+            added: r.effects.last().copied().filter(|_| i > 0),
+            parameters: params.clone(),
+            estimates: r
+                .fit
+                .names
+                .iter()
+                .copied()
+                .zip(r.fit.coef.clone())
+                .collect(),
+            stderr: r
+                .fit
+                .names
+                .iter()
+                .copied()
+                .zip(r.fit.stderr.clone())
+                .collect(),
+            estimation_rms_force: r.fit.rms(),
+            heldout_rms_force: r.held_rms(),
+            heldout_rms_velocity: vel,
+            delta_bic: prev.map(|p| {
+                crate::diagnose::stats::delta_bic(
+                    p.held_sse,
+                    r.held_sse,
+                    r.cols.len() as f64 - p.cols.len() as f64,
+                    r.held_n_eff,
+                )
+            }),
+            n_eff: r.held_n_eff,
+        }
+    }
+}
+
+/// One parameter of the reference model's structure, fitted, against the reference value.
+#[derive(Debug, Clone, Serialize)]
+pub struct Compared {
+    /// Estimate.
+    pub value: f64,
+    /// Standard error (autocorrelation-corrected).
+    pub stderr: f64,
+    /// Classical standard error (white residual).
+    pub stderr_white: f64,
+    /// The reference value.
+    pub published: f64,
+    /// Relative difference, %.
+    pub difference_percent: f64,
+}
+
+/// The reference model's structure (for EMPS `u = M q_dd + Fv q_d + Fc sgn(q_d) + f_0`) fitted
+/// on the estimation data.
+#[derive(Debug, Clone, Serialize)]
+pub struct Benchmark {
+    /// Each coefficient (by column name: `m`, `f_v`, `f_c`, `f_0`, ...) against the reference.
+    pub parameters: BTreeMap<&'static str, Compared>,
+    /// Largest |difference|, %.
+    pub worst_difference_percent: f64,
+    /// RMS force error in sample, N.
+    pub estimation_rms_force: f64,
+    /// RMS force prediction error on the held-out data, N.
+    pub heldout_rms_force: f64,
+}
+
+impl Benchmark {
+    pub(super) fn new(f: &AxisFit, reference: &[f64], held: &[Samples]) -> Self {
+        let mut parameters = BTreeMap::new();
+        let mut worst: f64 = 0.0;
+        for (k, (name, published)) in f.names.iter().zip(reference).enumerate() {
+            let d = 100.0 * (f.coef[k] - published) / published.abs();
+            worst = worst.max(d.abs());
+            parameters.insert(
+                *name,
+                Compared {
+                    value: f.coef[k],
+                    stderr: f.stderr[k],
+                    stderr_white: f.stderr_white[k],
+                    published: *published,
+                    difference_percent: d,
+                },
+            );
+        }
+        let (mut sse, mut n) = (0.0, 0);
+        for h in held {
+            let r = h.residual(&f.cols, &f.coef);
+            sse += r.iter().map(|v| v * v).sum::<f64>();
+            n += r.len();
+        }
+        Benchmark {
+            parameters,
+            worst_difference_percent: worst,
+            estimation_rms_force: f.rms(),
+            heldout_rms_force: (sse / n.max(1) as f64).sqrt(),
+        }
+    }
+}
+
+/// The held-out residual that remains.
+#[derive(Debug, Clone, Serialize)]
+pub struct Remaining {
+    /// RMS force error of the final model in sample, N.
+    pub estimation_rms_force: f64,
+    /// RMS force prediction error of the final model on the held-out data, N.
+    pub heldout_rms_force: f64,
+    /// Their ratio (1.5 or more: the held-out data holds what the estimation data did not).
+    pub ratio: f64,
+    /// Whiteness of the final held-out residual.
+    pub whiteness: Whiteness,
+    /// Residual against velocity: the baseline's (the Coulomb step and the viscous slope) and
+    /// the final model's.
+    pub versus_velocity: [Binned; 2],
+    /// The localization test.
+    pub localized: Localized,
+}
+
+/// The axis diagnosis report.
+#[derive(Debug, Clone, Serialize)]
+pub struct AxisReport {
+    /// Always `axis`.
+    pub mechanism: &'static str,
+    /// `effects_found`, `no_significant_effect` or `unexplained_residual` (structure remains
+    /// that no catalogue effect explains; the effects found are still listed).
+    pub verdict: Verdict,
+    /// The paragraph.
+    pub summary: String,
+    /// The effects found, in the order added.
+    pub effects: Vec<&'static str>,
+    /// The ladder of models, inertia only first.
+    pub ladder: Vec<RungReport>,
+    /// The final model's parameters (re-simulates with `sc simulate`... as an axis).
+    pub parameters: AxisParams,
+    /// Every candidate tried at each step with its held-out delta BIC.
+    pub candidates: Vec<Tried>,
+    /// The reference model's structure fitted, against its values (`--reference`).
+    pub reference: Option<Benchmark>,
+    /// What remains.
+    pub residual: Remaining,
+    /// Data and preprocessing.
+    pub data: DataInfo,
+    /// Notes.
+    pub notes: Vec<String>,
+    /// Wall time, s.
+    pub elapsed_s: f64,
+}
+
+/// A rung's name: "inertia only", or "+ viscous_friction + ...".
+pub fn rung_label(effects: &[&str]) -> String {
+    if effects.is_empty() {
+        "inertia only".into()
+    } else {
+        format!("+ {}", effects.join(" + "))
+    }
+}
+
+/// Curves for the plots (held-out records).
+#[derive(Debug, Clone, Default)]
+pub struct AxisCurves {
+    /// Time per held-out record, s.
+    pub t: Vec<Vec<f64>>,
+    /// Measured (preprocessed) force, N.
+    pub force: Vec<Vec<f64>>,
+    /// Baseline's predicted force, N.
+    pub predicted_baseline: Vec<Vec<f64>>,
+    /// Final model's predicted force, N.
+    pub predicted_final: Vec<Vec<f64>>,
+    /// Time of the velocity curves (all prepared samples, at rest too), s.
+    pub velocity_t: Vec<Vec<f64>>,
+    /// Velocity from preprocessing, m/s.
+    pub velocity: Vec<Vec<f64>>,
+    /// Final model's simulated velocity, m/s.
+    pub velocity_final: Vec<Vec<f64>>,
+    /// Baseline residual, N.
+    pub residual_baseline: Vec<Vec<f64>>,
+    /// Final residual, N.
+    pub residual_final: Vec<Vec<f64>>,
+    /// Rung labels.
+    pub labels: Vec<String>,
+    /// Held-out RMS force error per rung, N.
+    pub ladder_force_rms: Vec<f64>,
+}
+
+impl AxisReport {
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn assemble(
+        data: DataInfo,
+        ladder: Vec<RungReport>,
+        candidates: Vec<Tried>,
+        rungs: &[Rung],
+        benchmark: Option<Benchmark>,
+        versus_velocity: [Binned; 2],
+        whiteness: Whiteness,
+        localized: Localized,
+        est_rms: f64,
+        held_rms: f64,
+        notes: Vec<String>,
+        elapsed_s: f64,
+    ) -> Self {
+        let last = rungs.last().expect("baseline present");
+        let ratio = held_rms / est_rms;
+        let unexplained = localized.localized || ratio >= 1.5;
+        let verdict = if unexplained {
+            Verdict::UnexplainedResidual
+        } else if last.effects.is_empty() {
+            Verdict::NoSignificantEffect
+        } else {
+            Verdict::EffectsFound
+        };
+        let parameters = ladder
+            .last()
+            .map(|r| r.parameters.clone())
+            .expect("baseline present");
+        let mut r = AxisReport {
+            mechanism: "axis",
+            verdict,
+            summary: String::new(),
+            effects: last.effects.clone(),
+            ladder,
+            parameters,
+            candidates,
+            reference: benchmark,
+            residual: Remaining {
+                estimation_rms_force: est_rms,
+                heldout_rms_force: held_rms,
+                ratio,
+                whiteness,
+                versus_velocity,
+                localized,
+            },
+            data,
+            notes,
+            elapsed_s,
+        };
+        r.summary = summary(&r);
+        r
+    }
+}
+
+/// The paragraph for a person.
+pub fn summary(r: &AxisReport) -> String {
+    let mut s = String::new();
+    let base = &r.ladder[0];
+    s.push_str(&format!(
+        "Axis diagnosis ({}). The inertia-only model u = m q_dd (m = {:.4}) predicts the held-out force with RMS error {:.3} N",
+        r.data.held_out,
+        base.parameters.mechanism.m,
+        base.heldout_rms_force
+    ));
+    if let Some(v) = base.heldout_rms_velocity {
+        s.push_str(&format!(
+            " and, driven by the measured force, its velocity drifts (RMS error {v:.4} m/s)"
+        ));
+    }
+    s.push_str(".\n");
+    for rung in &r.ladder[1..] {
+        s.push_str(&format!(
+            "  + {}: force RMS {:.3} N, velocity RMS {}, held-out delta BIC {:.1}\n",
+            rung.added.unwrap_or("?"),
+            rung.heldout_rms_force,
+            rung.heldout_rms_velocity
+                .map_or("(simulation failed)".into(), |v| format!("{v:.4} m/s")),
+            rung.delta_bic.unwrap_or(f64::NAN)
+        ));
+    }
+    let rejected: Vec<String> = {
+        let step = r.ladder.len();
+        r.candidates
+            .iter()
+            .filter(|c| c.step == step)
+            .map(|c| format!("{} ({:+.1})", c.effect, c.delta_bic))
+            .collect()
+    };
+    if !rejected.is_empty() {
+        s.push_str(&format!(
+            "  Not paying on held-out data (delta BIC): {}.\n",
+            rejected.join(", ")
+        ));
+    }
+    if let Some(b) = &r.reference {
+        let items: Vec<String> = b
+            .parameters
+            .iter()
+            .map(|(k, c)| {
+                format!(
+                    "{k} = {:.4} +- {:.4} ({:+.2} % of {})",
+                    c.value, c.stderr, c.difference_percent, c.published
+                )
+            })
+            .collect();
+        s.push_str(&format!(
+            "  The reference model's structure on the estimation data: {}.\n",
+            items.join(", ")
+        ));
+    }
+    let l = &r.residual.localized;
+    match r.verdict {
+        Verdict::UnexplainedResidual => {
+            s.push_str(&format!(
+                "  Unexplained: the held-out residual ({:.3} N, {:.2}x the in-sample {:.3} N)",
+                r.residual.heldout_rms_force, r.residual.ratio, r.residual.estimation_rms_force
+            ));
+            if l.localized {
+                s.push_str(&format!(
+                    " is localized: {} of {} windows of {:.0} ms ({:.0} % of the time) carry {:.0} % of it",
+                    l.flagged,
+                    l.windows,
+                    1e3 * l.window_s,
+                    100.0 * l.time_fraction,
+                    100.0 * l.energy_fraction
+                ));
+                if let Some(g) = l.median_spacing_s {
+                    s.push_str(&format!(", repeating every {g:.3} s"));
+                }
+                for c in &l.coincides_with {
+                    s.push_str(&format!(
+                        "; they coincide with the changes of column `{}` ({} of {})",
+                        c.column, c.in_flagged, c.changes
+                    ));
+                }
+            }
+            s.push_str(". No catalogue effect explains it.\n");
+        }
+        Verdict::NoSignificantEffect => {
+            s.push_str("  No catalogue effect pays: no significant effect.\n")
+        }
+        Verdict::EffectsFound => s.push_str("  No structured residual remains.\n"),
+    }
+    s
+}

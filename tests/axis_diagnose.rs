@@ -1,0 +1,161 @@
+//! Hidden-effect tests of the axis diagnosis: generated records with a known effect (or none,
+//! or a disturbance outside the catalogue), measured like a real axis (encoder quantisation,
+//! noise on the force), and the diagnosis must find exactly what was hidden.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use sc_core::axis::diagnose::report::AxisReport;
+use sc_core::axis::diagnose::{diagnose_axis, AxisDiagnoseOptions, AxisRecord};
+use sc_core::axis::{
+    simulate_axis, AsymmetricFriction, AxisModel, AxisParams, CoulombFriction, OffsetForce,
+    PositionRipple, ViscousFriction,
+};
+use sc_core::diagnose::Verdict;
+use sc_core::{Input, SimOptions};
+
+const T_END: f64 = 20.0;
+
+/// A record of `params` driven by a multisine force (plus `disturbance(t)` acting on the axis
+/// but not in the recorded force), at 1 kHz: q quantised to 1 um, force noise 0.5 N.
+fn record(
+    params: &AxisParams,
+    seed: u64,
+    disturbance: impl Fn(f64) -> f64,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let drive = Input::parse("multisine:amp=150,freqs=0.2;0.45;0.9;1.7;3.1", T_END).unwrap();
+    let times: Vec<f64> = (0..=(T_END * 1000.0) as usize)
+        .map(|k| k as f64 * 1e-3)
+        .collect();
+    let total = Input::Csv {
+        file: "drive + disturbance".into(),
+        t: times.clone(),
+        iq: times
+            .iter()
+            .map(|t| drive.iq(*t) + disturbance(*t))
+            .collect(),
+    };
+    let model = AxisModel::new(params).unwrap();
+    let opts = SimOptions {
+        t_end: T_END,
+        dt: 1e-3,
+        ..SimOptions::default()
+    };
+    let sim = simulate_axis(&model, &total, &opts).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    // Box-Muller normal deviates, sigma 0.5 N.
+    let mut noise = move || {
+        let (a, b): (f64, f64) = (rng.random_range(1e-300..1.0), rng.random_range(0.0..1.0));
+        0.5 * (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    };
+    let q = sim.q.iter().map(|q| (q / 1e-6).round() * 1e-6).collect();
+    let u = times.iter().map(|t| drive.iq(*t) + noise()).collect();
+    (times, q, u)
+}
+
+fn diagnose(params: &AxisParams, disturbance: impl Fn(f64) -> f64) -> AxisReport {
+    let (t, q, u) = record(params, 7, disturbance);
+    let rec = AxisRecord {
+        name: "generated",
+        t: &t,
+        q: &q,
+        u: &u,
+        others: vec![],
+    };
+    let (report, _) = diagnose_axis(&[rec], None, &AxisDiagnoseOptions::default()).unwrap();
+    eprintln!("{}", report.summary);
+    report
+}
+
+fn base() -> AxisParams {
+    AxisParams::inertia_only(20.0)
+}
+
+fn with_friction() -> AxisParams {
+    let mut p = base();
+    p.effects.viscous_friction = Some(ViscousFriction { f_v: 60.0 });
+    p.effects.coulomb_friction = Some(CoulombFriction { f_c: 12.0 });
+    p
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+#[test]
+fn null_axis_is_no_significant_effect() {
+    let r = diagnose(&base(), |_| 0.0);
+    assert_eq!(r.verdict, Verdict::NoSignificantEffect, "{}", r.summary);
+    assert!(r.effects.is_empty());
+    assert!(rel(r.parameters.mechanism.m, 20.0) < 0.01);
+}
+
+#[test]
+fn viscous_and_coulomb_are_found_and_sized() {
+    let r = diagnose(&with_friction(), |_| 0.0);
+    assert_eq!(r.verdict, Verdict::EffectsFound, "{}", r.summary);
+    let mut found = r.effects.clone();
+    found.sort();
+    assert_eq!(found, ["coulomb_friction", "viscous_friction"]);
+    let fx = r.parameters.effects;
+    assert!(rel(fx.viscous_friction.unwrap().f_v, 60.0) < 0.02);
+    assert!(rel(fx.coulomb_friction.unwrap().f_c, 12.0) < 0.05);
+    // Each rung predicts the held-out force and simulated velocity better.
+    for w in r.ladder.windows(2) {
+        assert!(w[1].heldout_rms_force < w[0].heldout_rms_force);
+        assert!(w[1].heldout_rms_velocity.unwrap() < w[0].heldout_rms_velocity.unwrap());
+    }
+}
+
+#[test]
+fn offset_is_found() {
+    let mut p = with_friction();
+    p.effects.offset_force = Some(OffsetForce { f_0: -4.0 });
+    let r = diagnose(&p, |_| 0.0);
+    assert!(r.effects.contains(&"offset_force"), "{}", r.summary);
+    assert!(!r.effects.contains(&"asymmetric_friction"), "{}", r.summary);
+    assert!((r.parameters.effects.offset_force.unwrap().f_0 + 4.0).abs() < 0.4);
+}
+
+#[test]
+fn asymmetric_viscous_friction_is_kept_only_when_there() {
+    let mut p = with_friction();
+    p.effects.asymmetric_friction = Some(AsymmetricFriction {
+        f_c_pos: 0.0,
+        f_c_neg: 0.0,
+        f_v_pos: 15.0,
+        f_v_neg: -15.0,
+    });
+    let r = diagnose(&p, |_| 0.0);
+    assert!(r.effects.contains(&"asymmetric_friction"), "{}", r.summary);
+    let a = r.parameters.effects.asymmetric_friction.unwrap();
+    assert!(
+        rel(a.f_v_pos, 75.0) < 0.03 && rel(a.f_v_neg, 45.0) < 0.03,
+        "{a:?}"
+    );
+    // and the symmetric axis does not get it
+    let r = diagnose(&with_friction(), |_| 0.0);
+    assert!(!r.effects.contains(&"asymmetric_friction"), "{}", r.summary);
+}
+
+#[test]
+fn position_ripple_is_found_with_its_period() {
+    let mut p = with_friction();
+    p.effects.position_ripple = Some(PositionRipple {
+        a: 6.0,
+        period: 0.02,
+        psi: 0.4,
+    });
+    let r = diagnose(&p, |_| 0.0);
+    assert!(r.effects.contains(&"position_ripple"), "{}", r.summary);
+    let e = r.parameters.effects.position_ripple.unwrap();
+    assert!(rel(e.period, 0.02) < 0.02 && rel(e.a, 6.0) < 0.1, "{e:?}");
+}
+
+#[test]
+fn force_pulses_outside_the_catalogue_are_unexplained() {
+    // 8 N pulses of 30 ms every 0.7 s, in the last 30 % (the held-out part) as everywhere.
+    let pulses = |t: f64| if (t % 0.7) < 0.03 { 8.0 } else { 0.0 };
+    let r = diagnose(&with_friction(), pulses);
+    assert_eq!(r.verdict, Verdict::UnexplainedResidual, "{}", r.summary);
+}
