@@ -4,51 +4,27 @@
 
 use std::path::Path;
 
+use sc_core::axis::diagnose::report::AxisReport;
 use sc_core::axis::diagnose::{diagnose_axis, AxisDiagnoseOptions, AxisRecord};
+use sc_core::axis::AxisParams;
 use sc_core::diagnose::Verdict;
+use sc_core::trace::{AxisTrace, ReadOptions};
 
-struct Rec {
-    name: String,
-    t: Vec<f64>,
-    q: Vec<f64>,
-    u: Vec<f64>,
-    others: Vec<(String, Vec<f64>)>,
-}
-
-fn read(file: &str) -> Rec {
+fn read(file: &str) -> (String, AxisTrace) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("data/emps")
         .join(file);
-    let text = std::fs::read_to_string(&path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); header.len()];
-    for row in lines {
-        for (k, v) in row.split(',').enumerate() {
-            cols[k].push(v.parse().unwrap());
-        }
-    }
-    let col = |n: &str| cols[header.iter().position(|h| h == n).unwrap()].clone();
-    Rec {
-        name: file.into(),
-        t: col("t"),
-        q: col("q"),
-        u: col("force"),
-        others: header
-            .iter()
-            .filter(|h| !["t", "q", "q_ref", "force"].contains(&h.as_str()))
-            .map(|h| (h.clone(), col(h)))
-            .collect(),
-    }
+    let (trace, _) = AxisTrace::read_csv_file(&path, &ReadOptions::default()).unwrap();
+    (file.to_string(), trace)
 }
 
-fn record(r: &Rec) -> AxisRecord<'_> {
+fn record((name, tr): &(String, AxisTrace)) -> AxisRecord<'_> {
     AxisRecord {
-        name: &r.name,
-        t: &r.t,
-        q: &r.q,
-        u: &r.u,
-        others: r
+        name,
+        t: &tr.t,
+        q: &tr.q,
+        u: &tr.u,
+        others: tr
             .others
             .iter()
             .map(|(n, v)| (n.as_str(), v.as_slice()))
@@ -56,34 +32,108 @@ fn record(r: &Rec) -> AxisRecord<'_> {
     }
 }
 
-#[test]
-fn emps_ladder_reference_and_pulses() {
+fn run(validate: bool, known_force: Option<&str>) -> AxisReport {
     let est = read("emps_estimation.csv");
     let val = read("emps_validation_pulses.csv");
-    let (report, _) = diagnose_axis(
-        &[record(&est)],
-        Some(&[record(&val)]),
-        &AxisDiagnoseOptions {
-            reference: Some(sc_core::axis::AxisParams::emps_reference()),
-            ..AxisDiagnoseOptions::default()
-        },
-    )
-    .unwrap();
+    let opts = AxisDiagnoseOptions {
+        reference: Some(AxisParams::emps_reference()),
+        known_force: known_force.map(String::from),
+        ..AxisDiagnoseOptions::default()
+    };
+    let vals = [record(&val)];
+    let (report, _) = diagnose_axis(&[record(&est)], validate.then_some(&vals[..]), &opts).unwrap();
     eprintln!("{}", report.summary);
-    eprintln!(
-        "{}",
-        serde_json::to_string_pretty(&report.residual.localized).unwrap()
-    );
+    report
+}
+
+/// The benchmark's protocol: identify on the estimation record, judge on the validation record.
+#[test]
+fn emps_ladder_reference_and_pulses() {
+    let report = run(true, None);
+    // The reference model, within 2 % of each published value, with standard errors.
     let b = report.reference.as_ref().unwrap();
+    assert_eq!(b.parameters.len(), 4);
     for (k, c) in &b.parameters {
         assert!(c.difference_percent.abs() < 2.0, "{k}: {c:?}");
-        assert!(c.stderr > 0.0 && c.stderr.is_finite());
+        assert!(c.stderr > 0.0 && c.stderr.is_finite() && c.stderr >= c.stderr_white);
     }
-    assert!(
-        report.effects.contains(&"viscous_friction")
-            || report.effects.contains(&"asymmetric_friction")
+    // The ladder: viscous, Coulomb friction and the offset named in turn, each paying on the
+    // held-out record and lowering both the force and the simulated-velocity error.
+    assert_eq!(
+        &report.effects[..3],
+        ["viscous_friction", "coulomb_friction", "offset_force"]
     );
-    assert!(report.effects.contains(&"offset_force"));
+    for w in report.ladder.windows(2) {
+        assert!(w[1].delta_bic.unwrap() < -10.0);
+        assert!(w[1].heldout_rms_force < w[0].heldout_rms_force);
+        assert!(w[1].heldout_rms_velocity.unwrap() < w[0].heldout_rms_velocity.unwrap());
+    }
+    // Asymmetric friction was tried on top, and is kept only because it pays.
+    assert!(report
+        .candidates
+        .iter()
+        .any(|c| c.effect == "asymmetric_friction"));
+    if let Some(r) = report
+        .ladder
+        .iter()
+        .find(|r| r.added == Some("asymmetric_friction"))
+    {
+        assert!(r.delta_bic.unwrap() < -10.0);
+    }
+    // The validation pulses: a localized residual, no catalogue effect, named by its column.
     assert_eq!(report.verdict, Verdict::UnexplainedResidual);
-    assert!(report.residual.localized.localized);
+    let l = &report.residual.localized;
+    assert!(
+        l.localized && l.energy_fraction > 0.5 && l.time_fraction < 0.15,
+        "{l:?}"
+    );
+    let c = &l.coincides_with[0];
+    assert_eq!(c.column, "pulses");
+    assert!(c.in_flagged * 10 >= c.changes * 9, "{c:?}");
+}
+
+/// Held-out tail of the estimation record alone: the same effects, nothing unexplained.
+#[test]
+fn emps_estimation_alone() {
+    let report = run(false, None);
+    assert!(
+        report
+            .effects
+            .starts_with(&["viscous_friction", "coulomb_friction"]),
+        "{:?}",
+        report.effects
+    );
+    assert!(!report.residual.localized.localized);
+    let b = report.reference.as_ref().unwrap();
+    for (k, c) in &b.parameters {
+        assert!(c.difference_percent.abs() < 5.0, "{k}: {c:?}");
+    }
+}
+
+/// The pulses as a known force: the report says what they do to the residual.
+#[test]
+fn emps_pulses_as_a_known_force() {
+    let without = run(true, None);
+    let with = run(true, Some("pulses"));
+    assert_eq!(with.data.known_force.as_deref(), Some("pulses"));
+    assert!(with
+        .notes
+        .iter()
+        .any(|n| n.contains("emps_estimation.csv") && n.contains("pulses")));
+    // The column enters the force balance, and the report compares the final model's held-out
+    // error with it and without it. (On EMPS a steady force on the cart does not explain the
+    // residual: the pulses show as short transients at their edges.)
+    let k = with.known_force.as_ref().unwrap();
+    assert_eq!(k.column, "pulses");
+    assert!((k.heldout_rms_force_with - with.residual.heldout_rms_force).abs() < 1e-12);
+    assert!((k.heldout_rms_force_without - without.residual.heldout_rms_force).abs() < 1e-12);
+    assert_eq!(k.effects_without, without.effects);
+    // A steady force on the cart makes the prediction worse, and the report says so.
+    assert!(
+        k.heldout_rms_force_with > k.heldout_rms_force_without,
+        "{k:?}"
+    );
+    assert!(with.summary.contains("does not explain"));
+    assert!(with.summary.contains("Known force `pulses`"));
+    assert!(without.known_force.is_none());
 }

@@ -9,6 +9,7 @@ import pytest
 import slidercrank as sc
 
 PAPER = {
+    "kind": "slider_crank",
     "mechanism": {"m1": 0.232, "m2": 0.332, "m3": 0.600, "r": 0.030, "l": 0.217},
     "motor": {"kt": 0.5652, "jm": 6.7e-5, "bm": 1.43e-2},
     "load": {"f_b": 0.100, "f_e": 0.0},
@@ -26,7 +27,7 @@ def assert_same_run(a, b):
 def test_paper_params_are_the_papers():
     p = sc.paper_params()
     assert p == PAPER
-    assert list(p) == ["mechanism", "motor", "load", "g"]  # the JSON key order
+    assert list(p) == ["kind", "mechanism", "motor", "load", "g"]  # the JSON key order
     p["g"] = 1.0
     assert sc.paper_params()["g"] == 9.81  # a fresh dict each call
 

@@ -3,7 +3,7 @@
 
 use std::io::Write;
 
-use sc_core::effects::catalogue::{catalogue, EffectInfo, Enters};
+use sc_core::effects::catalogue::{axis_catalogue, catalogue, EffectInfo, Enters};
 
 use crate::error::{context, Result};
 
@@ -13,6 +13,8 @@ parameter file's \"effects\" object by its identifier, with its parameters (JSON
 search bounds) and whether the equation is linear in them (then it has a regressor column).";
 
 const AFTER_HELP: &str = "\
+`sc effects --mechanism axis` lists the direct-drive axis's catalogue (README \"Real data: EMPS\").
+
 Example parameter file fragment:
   \"effects\": {\"crank_viscous_damping\": {\"c_d\": 3.145e-4},
               \"torque_ripple\": {\"a\": 0.005, \"k\": 6, \"psi\": 0.0}}";
@@ -24,11 +26,19 @@ pub struct Args {
     /// Print the catalogue as JSON (identifier, term, enters, params, columns) instead of a table
     #[arg(long)]
     json: bool,
+
+    /// Which catalogue: slider_crank (the default) or axis (a direct-drive axis)
+    #[arg(long, value_name = "KIND", default_value = "slider_crank")]
+    mechanism: String,
 }
 
 /// Run `sc effects`.
 pub fn run(args: &Args) -> Result<()> {
-    let cat = catalogue();
+    let cat = match args.mechanism.as_str() {
+        "slider_crank" | "slider-crank" => catalogue(),
+        "axis" => axis_catalogue(),
+        other => return Err(format!("--mechanism {other}: expected slider_crank or axis").into()),
+    };
     let text = if args.json {
         serde_json::to_string_pretty(&cat)? + "\n"
     } else {
@@ -49,6 +59,7 @@ fn table(cat: &[EffectInfo]) -> String {
             Enters::CrankTorque => "crank torque",
             Enters::SliderForce => "slider force (through xB')",
             Enters::MotorTorque => "motor torque",
+            Enters::AxisForce => "axis force",
         };
         s += &format!("{}  [{enters}]\n    {}\n", e.id, e.term);
         for p in &e.params {

@@ -104,3 +104,37 @@ pub trait Mechanism {
         t.inertia * qdd - self.smooth_force(&at, q, qd, drive) + t.coulomb(sgn)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Model, Params};
+
+    /// The trait's provided equation is the slider-crank's own Eq. 35 (residual and
+    /// acceleration), every effect on, in both directions and at rest.
+    #[test]
+    fn slider_crank_through_the_trait_is_eq35() {
+        let mut p = Params::paper();
+        p.effects = serde_json::from_str(
+            r#"{"crank_viscous_damping": {"c_d": 3e-4}, "slider_coulomb_friction": {"f_c": 0.3},
+                "motor_coulomb_friction": {"tau_c": 0.01}, "torque_ripple": {"a": 0.004, "k": 6, "psi": 0.2},
+                "torque_constant_error": {"eps": 0.05}, "slider_spring": {"k_s": 20.0, "x0": 0.23}}"#,
+        )
+        .unwrap();
+        let m = Model::new(&p).unwrap();
+        for i in 0..500 {
+            let th = -7.0 + 0.029 * i as f64;
+            let w = [-12.0, 0.0, 9.0][i % 3];
+            let (a, iq) = (30.0 - 0.1 * i as f64, 0.4 - 0.001 * i as f64);
+            let direct = m.residual(th, w, a, m.commanded_torque(iq));
+            let trait_ = m.equation_residual(th, w, a, m.drive(iq));
+            assert!((direct - trait_).abs() < 1e-14, "theta {th}");
+            let dir = w.signum() * (w != 0.0) as i32 as f64;
+            let acc = m.acceleration(th, w, m.commanded_torque(iq), dir);
+            assert_eq!(acc, m.accel(th, w, m.drive(iq), dir));
+            let t = m.terms(&m.at(th));
+            assert_eq!(t.lever, m.geometry().at(th).dx_b);
+            assert_eq!(t.inertia, m.inertia(th));
+        }
+    }
+}

@@ -138,6 +138,7 @@ pub struct Params {
 
 /// The paper's parameters (Sec. 5.1) as JSON, also shipped as `data/paper_params.json`.
 pub const PAPER_PARAMS_JSON: &str = r#"{
+  "kind": "slider_crank",
   "mechanism": {"m1": 0.232, "m2": 0.332, "m3": 0.600, "r": 0.030, "l": 0.217},
   "motor": {"kt": 0.5652, "jm": 6.7e-5, "bm": 1.43e-2},
   "load": {"f_b": 0.100, "f_e": 0.0},

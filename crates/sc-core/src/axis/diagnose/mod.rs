@@ -36,7 +36,7 @@ use crate::input::Input;
 use crate::integrate::{integrate, Method};
 use crate::preprocess::{idim, IdimOptions, Prepared};
 use crate::simulate::DriveSystem;
-use report::{AxisReport, Benchmark, DataInfo, RecordInfo, RungReport};
+use report::{AxisReport, Benchmark, DataInfo, KnownForce, RecordInfo, RungReport};
 
 pub use report::AxisCurves;
 
@@ -457,7 +457,25 @@ pub fn diagnose_axis(
     let white = whiteness(&flat(&held_last), 20);
     let est_rms = rms(&flat(&est_last));
     let held_rms = last.held_rms();
-    let report = AxisReport::assemble(
+    // With a known force: the same diagnosis without it, for comparison.
+    let known = match &opts.known_force {
+        Some(name) => {
+            let plain = AxisDiagnoseOptions {
+                known_force: None,
+                ..opts.clone()
+            };
+            let (other, _) = diagnose_axis(estimation, validation, &plain)?;
+            Some(KnownForce {
+                column: name.clone(),
+                heldout_rms_force_with: held_rms,
+                heldout_rms_force_without: other.residual.heldout_rms_force,
+                effects_without: other.effects,
+                verdict_without: other.verdict,
+            })
+        }
+        None => None,
+    };
+    let mut report = AxisReport::assemble(
         info,
         ladder_out,
         tried,
@@ -471,6 +489,22 @@ pub fn diagnose_axis(
         notes,
         started.elapsed().as_secs_f64(),
     );
+    if let Some(k) = known {
+        report.summary.push_str(&format!(
+            "  Known force `{}` added to the drive: the final held-out force error is {:.3} N with it, {:.3} N without it (effects then: {}; {}): {}.\n",
+            k.column,
+            k.heldout_rms_force_with,
+            k.heldout_rms_force_without,
+            k.effects_without.join(", "),
+            k.verdict_without.as_str(),
+            if k.heldout_rms_force_with < k.heldout_rms_force_without {
+                "it explains part of the residual"
+            } else {
+                "as a force on the axis it does not explain the residual"
+            }
+        ));
+        report.known_force = Some(k);
+    }
     let curves = AxisCurves {
         t: held.iter().map(|h| h.moving.t.clone()).collect(),
         force: held.iter().map(|h| h.moving.u.clone()).collect(),

@@ -174,6 +174,21 @@ impl Benchmark {
     }
 }
 
+/// A record column used as a known force (`--known-force`): does it explain the residual?
+#[derive(Debug, Clone, Serialize)]
+pub struct KnownForce {
+    /// The column.
+    pub column: String,
+    /// The final model's held-out RMS force error with the known force in the balance, N.
+    pub heldout_rms_force_with: f64,
+    /// The final held-out RMS force error of the same diagnosis without the known force, N.
+    pub heldout_rms_force_without: f64,
+    /// The effects that diagnosis found.
+    pub effects_without: Vec<&'static str>,
+    /// Its verdict.
+    pub verdict_without: Verdict,
+}
+
 /// The held-out residual that remains.
 #[derive(Debug, Clone, Serialize)]
 pub struct Remaining {
@@ -214,6 +229,9 @@ pub struct AxisReport {
     pub reference: Option<Benchmark>,
     /// What remains.
     pub residual: Remaining,
+    /// The known force's effect (`--known-force`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub known_force: Option<KnownForce>,
     /// Data and preprocessing.
     pub data: DataInfo,
     /// Notes.
@@ -305,6 +323,7 @@ impl AxisReport {
                 versus_velocity,
                 localized,
             },
+            known_force: None,
             data,
             notes,
             elapsed_s,

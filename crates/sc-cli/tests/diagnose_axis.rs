@@ -1,0 +1,165 @@
+//! `sc diagnose --mechanism axis` from the command line on the real EMPS records: the report's
+//! stable fields, the kind taken from --params, and bad input.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{assert_dir_holds, assert_fails_with, path_str, sc, stderr};
+use serde_json::Value;
+
+fn emps(file: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/emps")
+        .join(file)
+}
+
+/// The README's EMPS command: the ladder, the reference comparison and the pulses.
+#[test]
+fn emps_report_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("emps.json");
+    let run = sc(&[
+        "diagnose",
+        "--mechanism",
+        "axis",
+        path_str(&emps("emps_estimation.csv")),
+        "--validate",
+        path_str(&emps("emps_validation_pulses.csv")),
+        "--reference",
+        path_str(&emps("emps_reference.json")),
+        "--out",
+        path_str(&out),
+    ]);
+    let err = stderr(&run);
+    assert!(run.status.success(), "{err}");
+    assert!(err.contains("verdict: unexplained_residual"), "{err}");
+    assert!(err.contains("column `pulses`"), "{err}");
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    for key in [
+        "mechanism",
+        "verdict",
+        "summary",
+        "effects",
+        "ladder",
+        "parameters",
+        "candidates",
+        "reference",
+        "residual",
+        "data",
+        "notes",
+        "elapsed_s",
+    ] {
+        assert!(r.get(key).is_some(), "report lacks {key}");
+    }
+    assert_eq!(r["mechanism"], "axis");
+    assert_eq!(r["parameters"]["kind"], "axis");
+    let rungs = r["ladder"].as_array().unwrap();
+    assert_eq!(rungs[0]["effects"].as_array().unwrap().len(), 0);
+    for rung in rungs {
+        for key in [
+            "heldout_rms_force",
+            "heldout_rms_velocity",
+            "estimation_rms_force",
+        ] {
+            assert!(rung[key].is_number(), "{key}");
+        }
+    }
+    for k in ["m", "f_v", "f_c", "f_0"] {
+        let d = r["reference"]["parameters"][k]["difference_percent"]
+            .as_f64()
+            .unwrap();
+        assert!(d.abs() < 2.0, "{k}: {d}");
+    }
+    assert_eq!(r["data"]["preprocessing"]["order"], 4);
+    assert_eq!(r["data"]["preprocessing"]["decimate"], 5);
+    // The final parameters are an axis params file: feed them back as the reference.
+    let params = dir.path().join("final.json");
+    std::fs::write(&params, r["parameters"].to_string()).unwrap();
+    let again = sc(&[
+        "diagnose",
+        path_str(&emps("emps_estimation.csv")),
+        "--params",
+        path_str(&params),
+        "--reference",
+        path_str(&params),
+        "--max-effects",
+        "1",
+        "--out",
+        path_str(&dir.path().join("again.json")),
+    ]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    assert!(
+        stderr(&again).contains("Axis diagnosis"),
+        "kind taken from --params"
+    );
+}
+
+#[test]
+fn axis_bad_input_is_named() {
+    let est = emps("emps_estimation.csv");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.json");
+    let base = [
+        "diagnose",
+        "--mechanism",
+        "axis",
+        path_str(&est),
+        "--out",
+        path_str(&out),
+    ];
+    let with = |more: &[&str]| {
+        let mut v: Vec<&str> = base.to_vec();
+        v.extend_from_slice(more);
+        sc(&v)
+    };
+    assert_fails_with(&with(&["--free", "m1"]), &["--free", "slider-crank only"]);
+    assert_fails_with(
+        &with(&["--effects", "torque_ripple"]),
+        &["torque_ripple", "not an axis effect", "viscous_friction"],
+    );
+    assert_fails_with(
+        &with(&["--known-force", "pulses"]),
+        &["--known-force pulses", "no record has a column `pulses`"],
+    );
+    assert_fails_with(&with(&["--cutoff", "900"]), &["cutoff"]);
+    assert_fails_with(
+        &sc(&["diagnose", "--mechanism", "gantry", path_str(&est)]),
+        &["gantry"],
+    );
+    // A slider-crank trace read as an axis: the missing columns are named.
+    let crank = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/paper_story.csv");
+    assert_fails_with(
+        &sc(&["diagnose", "--mechanism", "axis", path_str(&crank)]),
+        &["paper_story.csv", "`q`"],
+    );
+    // Axis-only flags on a slider-crank run.
+    assert_fails_with(
+        &sc(&["diagnose", path_str(&crank), "--known-force", "x"]),
+        &["--known-force", "axis only"],
+    );
+    assert_dir_holds(dir.path(), &[]);
+}
+
+#[test]
+fn effects_lists_the_axis_catalogue() {
+    let run = sc(&["effects", "--mechanism", "axis", "--json"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let cat: Value = serde_json::from_slice(&run.stdout).unwrap();
+    let ids: Vec<&str> = cat
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        ids,
+        [
+            "viscous_friction",
+            "coulomb_friction",
+            "offset_force",
+            "asymmetric_friction",
+            "position_ripple"
+        ]
+    );
+}
