@@ -212,15 +212,18 @@ fn kind(args: &Args) -> Result<Kind> {
             .ok_or_else(|| format!("--mechanism {m}: expected slider_crank or axis").into());
     }
     match &args.params {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| context(format!("cannot read {}", path.display()), e))?;
-            let value: serde_json::Value = serde_json::from_str(&text)
-                .map_err(|e| context(format!("{}: parameters JSON", path.display()), e))?;
-            Ok(Kind::of_json(&value).map_err(|e| context(path.display().to_string(), e))?)
-        }
+        Some(path) => kind_of_params(path),
         None => Ok(Kind::SliderCrank),
     }
+}
+
+/// The kind a parameter file declares (`"kind"`, slider_crank when absent).
+pub(crate) fn kind_of_params(path: &Path) -> Result<Kind> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| context(format!("cannot read parameter file {}", path.display()), e))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| context(format!("{}: parameters JSON", path.display()), e))?;
+    Ok(Kind::of_json(&value).map_err(|e| context(path.display().to_string(), e))?)
 }
 
 /// Run `sc diagnose --mechanism axis`.

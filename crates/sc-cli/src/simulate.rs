@@ -3,8 +3,11 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
+use sc_core::axis::{simulate_axis, AxisModel, AxisParams};
 use sc_core::dynamics::SliderFrictionReading;
 use sc_core::measure::Measurement;
+use sc_core::params::Kind;
+use sc_core::trace::AxisTrace;
 use sc_core::{Input, Method, Params, SimOptions, Simulation};
 
 use crate::error::Result;
@@ -39,7 +42,12 @@ Examples:
   sc simulate --out data/paper_sec52.csv
   sc simulate --input \"square:amp=0.4,period=1\" --method adaptive --rtol 1e-10
   sc simulate --params my.json --t-end 5 --dt 0.02
-  sc simulate --t-end 4 --dt 0.02 --noise-theta 4.4e-4 --noise-omega 0.01 --no-alpha --out noisy.csv";
+  sc simulate --t-end 4 --dt 0.02 --noise-theta 4.4e-4 --noise-omega 0.01 --no-alpha --out noisy.csv
+  sc simulate --params data/emps/emps_reference.json --input \"square:amp=60,period=2\" --t-end 4
+
+With an axis parameter file (\"kind\": \"axis\", README \"Real data: EMPS\") the input is the drive
+force u in N, --theta0/--omega0 are q0 (m) and qd0 (m/s), and the CSV has columns t, q, u, qd,
+qdd (the axis record format).";
 
 /// Simulate a slider-crank under a current profile and write the trace as CSV.
 #[derive(Debug, clap::Args)]
@@ -223,8 +231,65 @@ impl Args {
     }
 }
 
+/// `sc simulate` with an axis parameter file (`"kind": "axis"`): the input is the force.
+fn run_axis(args: &Args, path: &std::path::Path) -> Result<()> {
+    let params = AxisParams::from_json_file(path)?;
+    for (flag, given) in [
+        ("--fb-reading", args.fb_reading != FbReading::Coulomb),
+        ("--counts-per-rev", args.counts_per_rev.is_some()),
+        ("--noise-theta", args.noise_theta != 0.0),
+        ("--noise-omega", args.noise_omega != 0.0),
+        ("--no-omega", args.no_omega),
+        ("--no-alpha", args.no_alpha),
+        ("--no-slider", args.no_slider),
+    ] {
+        if given {
+            return Err(format!("{flag} applies to the slider-crank only, not to an axis").into());
+        }
+    }
+    let opts = args.options();
+    opts.validate()?;
+    let mut force = Input::parse(&args.input, opts.t_end)?;
+    if args.hold {
+        force = force.held(&opts.sample_times()?);
+    }
+    let sink = Sink::open(args.out.as_deref())?;
+    let model = AxisModel::new(&params)?;
+    let sim = simulate_axis(&model, &force, &opts)?;
+    let trace = AxisTrace {
+        t: sim.t.clone(),
+        q: sim.q.clone(),
+        u: sim.u.clone(),
+        q_ref: None,
+        others: vec![
+            ("qd".into(), sim.qd.clone()),
+            ("qdd".into(), sim.qdd.clone()),
+        ],
+    };
+    let name = sink.name();
+    sink.write(|w| trace.write_csv(w))?;
+    let last = |v: &[f64]| v.last().copied().unwrap_or(f64::NAN);
+    eprintln!(
+        "sc simulate (axis): {} samples, t = 0..{} s, dt = {} s, force {force}; q(end) = {:.6} m, \
+         qd(end) = {:.6} m/s; {} steps, {} friction events -> {name}",
+        sim.t.len(),
+        round9(last(&sim.t)),
+        opts.dt,
+        last(&sim.q),
+        last(&sim.qd),
+        sim.stats.steps,
+        sim.stats.events,
+    );
+    Ok(())
+}
+
 /// Run `sc simulate`.
 pub fn run(args: &Args) -> Result<()> {
+    if let Some(path) = &args.params {
+        if crate::diagnose::kind_of_params(path)? == Kind::Axis {
+            return run_axis(args, path);
+        }
+    }
     let params = match &args.params {
         Some(path) => Params::from_json_file(path)?,
         None => Params::paper(),

@@ -163,3 +163,57 @@ fn effects_lists_the_axis_catalogue() {
         ]
     );
 }
+
+/// `sc simulate` with an axis parameter file writes an axis record that `sc diagnose` reads
+/// back, recovering the parameters it was simulated with.
+#[test]
+fn simulate_then_diagnose_an_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("axis.csv");
+    let sim = sc(&[
+        "simulate",
+        "--params",
+        path_str(&emps("emps_reference.json")),
+        "--input",
+        "square:amp=60,period=2",
+        "--t-end",
+        "4",
+        "--out",
+        path_str(&rec),
+    ]);
+    assert!(sim.status.success(), "{}", stderr(&sim));
+    assert!(stderr(&sim).contains("sc simulate (axis)"));
+    let text = std::fs::read_to_string(&rec).unwrap();
+    assert!(text.starts_with("t,q,u,qd,qdd\n"), "{}", &text[..40]);
+    let out = dir.path().join("r.json");
+    let run = sc(&[
+        "diagnose",
+        "--mechanism",
+        "axis",
+        path_str(&rec),
+        "--out",
+        path_str(&out),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let p = &r["parameters"];
+    let close = |v: &Value, want: f64, tol: f64| {
+        let v = v.as_f64().unwrap();
+        assert!((v - want).abs() <= tol * want.abs(), "{v} vs {want}");
+    };
+    close(&p["mechanism"]["m"], 95.1089, 0.01);
+    close(&p["effects"]["viscous_friction"]["f_v"], 203.5034, 0.02);
+    close(&p["effects"]["coulomb_friction"]["f_c"], 20.3935, 0.02);
+    close(&p["effects"]["offset_force"]["f_0"], -3.1648, 0.03);
+    // Slider-crank measurement options are refused for an axis.
+    assert_fails_with(
+        &sc(&[
+            "simulate",
+            "--params",
+            path_str(&emps("emps_reference.json")),
+            "--noise-theta",
+            "0.1",
+        ]),
+        &["--noise-theta", "slider-crank only"],
+    );
+}
