@@ -223,7 +223,7 @@ pub(crate) fn kind_of_params(path: &Path) -> Result<Kind> {
         .map_err(|e| context(format!("cannot read parameter file {}", path.display()), e))?;
     let value: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| context(format!("{}: parameters JSON", path.display()), e))?;
-    Ok(Kind::of_json(&value).map_err(|e| context(path.display().to_string(), e))?)
+    Kind::of_json(&value).map_err(|e| context(path.display().to_string(), e))
 }
 
 /// Run `sc diagnose --mechanism axis`.

@@ -160,6 +160,60 @@ pub fn catalogue() -> Vec<EffectInfo> {
     ]
 }
 
+/// The axis catalogue (issue 5; the EMPS benchmark's convention
+/// `u = m q_dd + f_v q_d + f_c sgn(q_d) + f_0`), in the order of [`crate::axis::AXIS_EFFECTS`].
+pub fn axis_catalogue() -> Vec<EffectInfo> {
+    use crate::axis::regressor::AxisColumn as A;
+    let names = |c: &[A]| c.iter().map(|c| c.name().to_string()).collect();
+    let e = Enters::AxisForce;
+    vec![
+        EffectInfo {
+            id: "viscous_friction",
+            term: "force f_v q_d",
+            enters: e,
+            params: vec![p("f_v", "N s/m", (0.0, 1e4), true)],
+            columns: names(&[A::Viscous]),
+        },
+        EffectInfo {
+            id: "coulomb_friction",
+            term: "force f_c sgn(q_d); static friction holds the axis at rest while |u - f_0| <= f_c",
+            enters: e,
+            params: vec![p("f_c", "N", (0.0, 1e3), true)],
+            columns: names(&[A::Coulomb]),
+        },
+        EffectInfo {
+            id: "offset_force",
+            term: "constant force f_0 (force-measurement offset, incline, cable)",
+            enters: e,
+            params: vec![p("f_0", "N", (-1e3, 1e3), true)],
+            columns: names(&[A::Offset]),
+        },
+        EffectInfo {
+            id: "asymmetric_friction",
+            term: "friction per direction: f_c_pos + f_v_pos q_d (q_d > 0), -f_c_neg + f_v_neg q_d (q_d < 0), added to the symmetric terms",
+            enters: e,
+            params: vec![
+                p("f_c_pos", "N", (0.0, 1e3), true),
+                p("f_c_neg", "N", (0.0, 1e3), true),
+                p("f_v_pos", "N s/m", (-1e4, 1e4), true),
+                p("f_v_neg", "N s/m", (-1e4, 1e4), true),
+            ],
+            columns: names(&[A::CoulombPos, A::CoulombNeg, A::ViscousPos, A::ViscousNeg]),
+        },
+        EffectInfo {
+            id: "position_ripple",
+            term: "force a sin(2 pi q / period + psi) (cogging, screw pitch)",
+            enters: e,
+            params: vec![
+                p("a", "N", (0.0, 1e3), true),
+                p("period", "m", (1e-4, 1.0), false),
+                p("psi", "rad", (-std::f64::consts::PI, std::f64::consts::PI), false),
+            ],
+            columns: names(&[A::RippleSin(1.0), A::RippleCos(1.0)]),
+        },
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -233,58 +287,4 @@ mod tests {
             assert_eq!(keys, ours, "{}", e.id);
         }
     }
-}
-
-/// The axis catalogue (issue 5; the EMPS benchmark's convention
-/// `u = m q_dd + f_v q_d + f_c sgn(q_d) + f_0`), in the order of [`crate::axis::AXIS_EFFECTS`].
-pub fn axis_catalogue() -> Vec<EffectInfo> {
-    use crate::axis::regressor::AxisColumn as A;
-    let names = |c: &[A]| c.iter().map(|c| c.name().to_string()).collect();
-    let e = Enters::AxisForce;
-    vec![
-        EffectInfo {
-            id: "viscous_friction",
-            term: "force f_v q_d",
-            enters: e,
-            params: vec![p("f_v", "N s/m", (0.0, 1e4), true)],
-            columns: names(&[A::Viscous]),
-        },
-        EffectInfo {
-            id: "coulomb_friction",
-            term: "force f_c sgn(q_d); static friction holds the axis at rest while |u - f_0| <= f_c",
-            enters: e,
-            params: vec![p("f_c", "N", (0.0, 1e3), true)],
-            columns: names(&[A::Coulomb]),
-        },
-        EffectInfo {
-            id: "offset_force",
-            term: "constant force f_0 (force-measurement offset, incline, cable)",
-            enters: e,
-            params: vec![p("f_0", "N", (-1e3, 1e3), true)],
-            columns: names(&[A::Offset]),
-        },
-        EffectInfo {
-            id: "asymmetric_friction",
-            term: "friction per direction: f_c_pos + f_v_pos q_d (q_d > 0), -f_c_neg + f_v_neg q_d (q_d < 0), added to the symmetric terms",
-            enters: e,
-            params: vec![
-                p("f_c_pos", "N", (0.0, 1e3), true),
-                p("f_c_neg", "N", (0.0, 1e3), true),
-                p("f_v_pos", "N s/m", (-1e4, 1e4), true),
-                p("f_v_neg", "N s/m", (-1e4, 1e4), true),
-            ],
-            columns: names(&[A::CoulombPos, A::CoulombNeg, A::ViscousPos, A::ViscousNeg]),
-        },
-        EffectInfo {
-            id: "position_ripple",
-            term: "force a sin(2 pi q / period + psi) (cogging, screw pitch)",
-            enters: e,
-            params: vec![
-                p("a", "N", (0.0, 1e3), true),
-                p("period", "m", (1e-4, 1.0), false),
-                p("psi", "rad", (-std::f64::consts::PI, std::f64::consts::PI), false),
-            ],
-            columns: names(&[A::RippleSin(1.0), A::RippleCos(1.0)]),
-        },
-    ]
 }
