@@ -19,17 +19,7 @@ fn read(file: &str) -> (String, AxisTrace) {
 }
 
 fn record((name, tr): &(String, AxisTrace)) -> AxisRecord<'_> {
-    AxisRecord {
-        name,
-        t: &tr.t,
-        q: &tr.q,
-        u: &tr.u,
-        others: tr
-            .others
-            .iter()
-            .map(|(n, v)| (n.as_str(), v.as_slice()))
-            .collect(),
-    }
+    AxisRecord::of(name, tr)
 }
 
 fn run(validate: bool, known_force: Option<&str>) -> AxisReport {

@@ -7,6 +7,7 @@ import os
 from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union
 
 from slidercrank._types import (
+    AxisRecordsLike,
     DiagnoseReport,
     IdentifyResult,
     ParamsDict,
@@ -20,6 +21,7 @@ __all__ = [
     "__version__",
     "check_params",
     "diagnose",
+    "diagnose_axis",
     "effects",
     "identify",
     "paper_params",
@@ -281,6 +283,53 @@ def diagnose(
         ValueError: Bad parameters, an unknown effect, a holdout outside (0, 1), too few
             samples, or a malformed file (the message names the file and line).
         FileNotFoundError: A trace file that does not exist.
+    """
+
+def diagnose_axis(
+    records: AxisRecordsLike,
+    validate: Optional[AxisRecordsLike] = None,
+    reference: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None,
+    known_force: Optional[str] = None,
+    holdout: float = 0.3,
+    effects: Union[None, str, Sequence[str]] = None,
+    max_effects: int = 5,
+    cutoff: Optional[float] = None,
+    decimate: Optional[int] = None,
+) -> Dict[str, Any]:
+    """Diagnose a direct-drive axis (``u = m q_dd + effects``) on measured records: the
+    computation of ``sc diagnose --mechanism axis`` with the same defaults and the same report
+    (README, "Real data: EMPS"): IDIM-LS preprocessing, the ladder of models by held-out delta
+    BIC of the force error with each rung's simulated velocity error, the reference model's
+    structure against its values, and the localization test of what remains.
+
+    >>> import slidercrank as sc
+    >>> r = sc.diagnose_axis("data/emps/emps_estimation.csv",               # doctest: +SKIP
+    ...                      validate="data/emps/emps_validation_pulses.csv",
+    ...                      reference="data/emps/emps_reference.json")
+    >>> r["effects"][:3]                                                     # doctest: +SKIP
+    ['viscous_friction', 'coulomb_friction', 'offset_force']
+
+    Runs without holding the GIL.
+
+    Args:
+        records: One record or a list: CSV paths (columns t, q and u, or force/torque), or
+            dicts of arrays with those keys (other keys are kept as named columns).
+        validate: Records to judge on (the benchmark's protocol); None: each record's last
+            ``holdout`` fraction.
+        reference: An axis params dict, JSON string or path whose structure is fitted and
+            compared value by value (``data/emps/emps_reference.json``).
+        known_force: A record column added to the drive as a known force on the axis, N.
+        holdout: Held-out fraction of each record without ``validate``, in (0, 0.9).
+        effects: Axis effect identifiers to try (None or ``"all"``: the axis catalogue).
+        max_effects: Most effects to add (>= 1).
+        cutoff: The preprocessing's low-pass cutoff, Hz (None: min(100 Hz, 0.2 fs)).
+        decimate: The preprocessing's decimation factor (None: to the cutoff's Nyquist).
+
+    Raises:
+        TypeError: An argument of the wrong type.
+        ValueError: A malformed record (the message names the file, line and column), bad
+            options, an unknown effect, or too few samples.
+        FileNotFoundError: A record file that does not exist.
     """
 
 def effects() -> List[Dict[str, Any]]:

@@ -16,6 +16,8 @@ __all__ = [
     "ParamsLike",
     "SimulationResult",
     "SimulationStats",
+    "AxisRecordLike",
+    "AxisRecordsLike",
     "TraceLike",
     "TracesLike",
 ]
@@ -91,6 +93,14 @@ dict of one-dimensional arrays with the keys ``t``, ``theta``, ``iq`` and option
 
 TracesLike = Union[TraceLike, Sequence[TraceLike]]
 """What ``identify(traces=...)`` accepts: one trace or a list of traces, fitted together."""
+
+AxisRecordLike = Union[str, os.PathLike, Mapping[str, Any]]
+"""One axis record for :func:`slidercrank.diagnose_axis`: a CSV file (columns ``t``, ``q`` and
+the drive ``u``, or ``force``/``torque``), or a dict of one-dimensional arrays with those keys
+(other keys are kept as named columns, e.g. for ``known_force``)."""
+
+AxisRecordsLike = Union[AxisRecordLike, Sequence[AxisRecordLike]]
+"""One axis record or a list of them."""
 
 
 class Generation(TypedDict):

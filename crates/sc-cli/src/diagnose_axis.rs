@@ -29,20 +29,8 @@ pub struct AxisArgs<'a> {
     pub plots: Option<&'a Path>,
 }
 
-fn records(read: &[(String, AxisTrace)]) -> Vec<AxisRecord<'_>> {
-    read.iter()
-        .map(|(name, tr)| AxisRecord {
-            name,
-            t: &tr.t,
-            q: &tr.q,
-            u: &tr.u,
-            others: tr
-                .others
-                .iter()
-                .map(|(n, v)| (n.as_str(), v.as_slice()))
-                .collect(),
-        })
-        .collect()
+fn as_records(read: &[(String, AxisTrace)]) -> Vec<AxisRecord<'_>> {
+    read.iter().map(|(n, tr)| AxisRecord::of(n, tr)).collect()
 }
 
 /// Run the axis diagnosis.
@@ -84,8 +72,8 @@ pub fn run(a: &AxisArgs) -> Result<()> {
             .into());
         }
     }
-    let est_r = records(&est);
-    let val_r = records(&val);
+    let est_r = as_records(&est);
+    let val_r = as_records(&val);
     let (mut report, curves) = diagnose_axis(
         &est_r,
         (!val_r.is_empty()).then_some(val_r.as_slice()),

@@ -90,7 +90,7 @@ pub(crate) fn sources_from_py(
 }
 
 /// One channel as a float64 vector.
-fn channel(value: &Bound<'_, PyAny>, name: &str, key: &str) -> PyResult<Vec<f64>> {
+pub(crate) fn channel(value: &Bound<'_, PyAny>, name: &str, key: &str) -> PyResult<Vec<f64>> {
     let py = value.py();
     let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", "float64")?;

@@ -9,10 +9,12 @@
 //! - [`simulate`]: `simulate`, `paper_params`;
 //! - [`identify`]: `identify` (the computation of `sc identify`);
 //! - [`diagnose`]: `diagnose` (the computation of `sc diagnose`);
+//! - [`axis`]: `diagnose_axis` (the computation of `sc diagnose --mechanism axis`);
 //! - [`catalog`]: `effects`, `check_params`, `read_trace`.
 
 use pyo3::prelude::*;
 
+mod axis;
 mod catalog;
 mod convert;
 mod diagnose;
@@ -32,6 +34,7 @@ fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate::paper_params, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose::diagnose, m)?)?;
+    m.add_function(wrap_pyfunction!(axis::diagnose_axis, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::effects, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::check_params, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::read_trace, m)?)?;

@@ -36,6 +36,7 @@ use crate::input::Input;
 use crate::integrate::{integrate, Method};
 use crate::preprocess::{idim, IdimOptions, Prepared};
 use crate::simulate::DriveSystem;
+use crate::trace::AxisTrace;
 use report::{AxisReport, Benchmark, DataInfo, KnownForce, RecordInfo, RungReport};
 
 pub use report::AxisCurves;
@@ -53,6 +54,23 @@ pub struct AxisRecord<'a> {
     pub u: &'a [f64],
     /// Other numeric columns by name (candidates for a known force).
     pub others: Vec<(&'a str, &'a [f64])>,
+}
+
+impl<'a> AxisRecord<'a> {
+    /// A record read by [`AxisTrace::read_csv_file`], named `name`.
+    pub fn of(name: &'a str, tr: &'a AxisTrace) -> Self {
+        AxisRecord {
+            name,
+            t: &tr.t,
+            q: &tr.q,
+            u: &tr.u,
+            others: tr
+                .others
+                .iter()
+                .map(|(n, v)| (n.as_str(), v.as_slice()))
+                .collect(),
+        }
+    }
 }
 
 /// Options of the axis diagnosis.
