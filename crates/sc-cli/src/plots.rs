@@ -10,6 +10,10 @@
 //! in `assets/` (registered with plotters' pure-Rust `ab_glyph` renderer), so no system font or
 //! fontconfig is needed. Non-finite values are skipped, ragged series are cut to the shorter
 //! length, and a figure without data still gets written, with a "no data" note.
+//!
+//! The machinery (font, atomic writing through [`write_figures`] and [`FigureSpec`], title and
+//! legend strip, time panels, thinning, ranges) is shared with the axis figures in
+//! `plots_axis`.
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::fs;
@@ -20,6 +24,7 @@ use std::sync::OnceLock;
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
+use plotters::data::float::FloatPrettyPrinter;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::FontStyle;
@@ -36,13 +41,13 @@ const PLOTTABLE_LIMIT: f64 = 1e300;
 /// A line run longer than this is thinned (keeping each bucket's minimum and maximum).
 const MAX_LINE_POINTS: usize = 4000;
 /// A scatter series longer than this is thinned by a regular stride.
-const MAX_SCATTER_POINTS: usize = 10_000;
+pub(crate) const MAX_SCATTER_POINTS: usize = 10_000;
 /// Height of the legend strip under each title, px.
 const LEGEND_HEIGHT: u32 = 30;
 
-const MEASURED_COLOR: RGBColor = RGBColor(60, 60, 60);
-const BASELINE_COLOR: RGBColor = RGBColor(214, 39, 40);
-const EXTENDED_COLOR: RGBColor = RGBColor(31, 119, 180);
+pub(crate) const MEASURED_COLOR: RGBColor = RGBColor(60, 60, 60);
+pub(crate) const BASELINE_COLOR: RGBColor = RGBColor(214, 39, 40);
+pub(crate) const EXTENDED_COLOR: RGBColor = RGBColor(31, 119, 180);
 const SELECTED_COLOR: RGBColor = RGBColor(44, 160, 44);
 const UNSELECTED_COLOR: RGBColor = RGBColor(170, 170, 170);
 const SEPARATOR_COLOR: RGBColor = RGBColor(150, 150, 150);
@@ -50,13 +55,36 @@ const SEPARATOR_COLOR: RGBColor = RGBColor(150, 150, 150);
 /// Write the four figures into `dir` (created if missing), each as `.png` and `.svg`, and
 /// return the paths written, in order.
 pub fn write_plots(dir: &Path, curves: &Curves) -> Result<Vec<PathBuf>, String> {
+    write_figures(
+        dir,
+        &Figure::ALL.map(|figure| SliderFigure { figure, curves }),
+    )
+}
+
+/// A figure [`write_figures`] can render: its file name, its size and how to draw it on any
+/// plotters backend (the background is already white).
+pub(crate) trait FigureSpec {
+    /// File name without extension.
+    fn stem(&self) -> &'static str;
+    /// Image size in px.
+    fn size(&self) -> (u32, u32);
+    /// Draw the figure on `root`.
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// Write `figures` into `dir` (created if missing), each as `.png` and `.svg`, each file
+/// atomically, and return the paths written, in order.
+pub(crate) fn write_figures<F: FigureSpec>(
+    dir: &Path,
+    figures: &[F],
+) -> Result<Vec<PathBuf>, String> {
     register_bundled_font()?;
     fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let mut written = Vec::with_capacity(2 * Figure::ALL.len());
-    for figure in Figure::ALL {
+    let mut written = Vec::with_capacity(2 * figures.len());
+    for figure in figures {
         for format in [Format::Png, Format::Svg] {
             let path = dir.join(format!("{}.{}", figure.stem(), format.extension()));
-            write_atomically(dir, &path, figure, format, curves)
+            write_atomically(dir, &path, figure, format)
                 .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
             written.push(path);
         }
@@ -122,6 +150,26 @@ impl Figure {
     }
 }
 
+/// One slider-crank figure with its data.
+struct SliderFigure<'a> {
+    figure: Figure,
+    curves: &'a Curves,
+}
+
+impl FigureSpec for SliderFigure<'_> {
+    fn stem(&self) -> &'static str {
+        self.figure.stem()
+    }
+
+    fn size(&self) -> (u32, u32) {
+        self.figure.size(self.curves)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw_figure(root, self.figure, self.curves)
+    }
+}
+
 /// The two file formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Format {
@@ -140,12 +188,11 @@ impl Format {
 
 /// Render `figure` into a temporary file in `dir`, then rename it onto `target`. On error the
 /// temporary file is removed and `target` is untouched.
-fn write_atomically(
+fn write_atomically<F: FigureSpec>(
     dir: &Path,
     target: &Path,
-    figure: Figure,
+    figure: &F,
     format: Format,
-    curves: &Curves,
 ) -> Result<(), String> {
     let mut builder = tempfile::Builder::new();
     // The extension stays last: the PNG encoder picks the format from it.
@@ -162,10 +209,9 @@ fn write_atomically(
         .tempfile_in(dir)
         .map_err(|e| format!("cannot create a temporary file in {}: {e}", dir.display()))?
         .into_temp_path();
-    let size = figure.size(curves);
     match format {
-        Format::Png => render_png(&temp, size, figure, curves)?,
-        Format::Svg => render_svg(&temp, size, figure, curves)?,
+        Format::Png => render_png(&temp, figure)?,
+        Format::Svg => render_svg(&temp, figure)?,
     }
     fs::File::open(&temp)
         .and_then(|f| f.sync_all())
@@ -174,33 +220,25 @@ fn write_atomically(
         .map_err(|e| format!("cannot rename the temporary file onto it: {}", e.error))
 }
 
-fn render_png(
-    path: &Path,
-    size: (u32, u32),
-    figure: Figure,
-    curves: &Curves,
-) -> Result<(), String> {
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    draw_figure(&root, figure, curves)?;
+fn render_png<F: FigureSpec>(path: &Path, figure: &F) -> Result<(), String> {
+    let root = BitMapBackend::new(path, figure.size()).into_drawing_area();
+    root.fill(&WHITE).map_err(to_string)?;
+    figure.draw(&root)?;
     root.present().map_err(to_string)
 }
 
-fn render_svg(
-    path: &Path,
-    size: (u32, u32),
-    figure: Figure,
-    curves: &Curves,
-) -> Result<(), String> {
+fn render_svg<F: FigureSpec>(path: &Path, figure: &F) -> Result<(), String> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        draw_figure(&root, figure, curves)?;
+        let root = SVGBackend::with_string(&mut svg, figure.size()).into_drawing_area();
+        root.fill(&WHITE).map_err(to_string)?;
+        figure.draw(&root)?;
         root.present().map_err(to_string)?;
     }
     fs::write(path, svg).map_err(to_string)
 }
 
-fn to_string<E: std::fmt::Display>(e: E) -> String {
+pub(crate) fn to_string<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
@@ -213,7 +251,6 @@ fn draw_figure<DB: DrawingBackend>(
     figure: Figure,
     curves: &Curves,
 ) -> Result<(), String> {
-    root.fill(&WHITE).map_err(to_string)?;
     match figure {
         Figure::Compare => draw_compare(root, curves),
         Figure::ResidualTime => draw_residual_time(root, curves),
@@ -245,22 +282,9 @@ fn draw_compare<DB: DrawingBackend>(
         [&p.omega_measured, &p.omega_baseline, &p.omega_extended]
     });
     let x_desc = timeline.x_desc();
-    draw_time_panel(
-        &top,
-        &timeline,
-        &curves.holdout,
-        &theta,
-        &x_desc,
-        "theta (rad)",
-    )?;
-    draw_time_panel(
-        &bottom,
-        &timeline,
-        &curves.holdout,
-        &omega,
-        &x_desc,
-        "omega (rad/s)",
-    )
+    let names = piece_names(&curves.holdout);
+    draw_time_panel(&top, &timeline, &names, &theta, &x_desc, "theta (rad)")?;
+    draw_time_panel(&bottom, &timeline, &names, &omega, &x_desc, "omega (rad/s)")
 }
 
 /// The measured, baseline and extended curves that `pick` takes from each piece, in drawing
@@ -319,7 +343,7 @@ fn draw_residual_time<DB: DrawingBackend>(
     draw_time_panel(
         &body,
         &timeline,
-        &curves.holdout,
+        &piece_names(&curves.holdout),
         &series,
         &x_desc,
         "residual torque (N m)",
@@ -514,6 +538,11 @@ fn draw_bar<DB: DrawingBackend>(
         .map_err(to_string)
 }
 
+/// The held-out pieces' names, for the time panels.
+fn piece_names(pieces: &[HoldoutCurves]) -> Vec<&str> {
+    pieces.iter().map(|p| p.name.as_str()).collect()
+}
+
 /// Legend names of the two residual series, with their RMS over all pieces.
 fn residual_names(curves: &Curves) -> (String, String) {
     let name = |what: &str, residual: fn(&HoldoutCurves) -> &[f64]| {
@@ -534,19 +563,19 @@ fn residual_names(curves: &Curves) -> (String, String) {
 // ---------------------------------------------------------------------------------------------
 
 /// One curve across the held-out pieces.
-struct TimeSeries<'a> {
-    style: ShapeStyle,
-    /// Per piece (same order as `Curves::holdout`): times and values.
-    parts: Vec<(&'a [f64], &'a [f64])>,
+pub(crate) struct TimeSeries<'a> {
+    pub(crate) style: ShapeStyle,
+    /// Per piece (same order as the timeline's pieces): times and values.
+    pub(crate) parts: Vec<(&'a [f64], &'a [f64])>,
     /// The vertical range is set by the reference series (the measurement); the others are
     /// clipped when they run far off it (a diverging simulation would flatten everything).
-    reference: bool,
+    pub(crate) reference: bool,
 }
 
 /// Where each held-out piece sits on the shared time axis: in order, end to end, with a small
 /// gap, so that pieces whose own clocks overlap (validation traces all start at 0) do not
 /// overlap on the plot. A lone piece keeps its own times.
-struct Timeline {
+pub(crate) struct Timeline {
     /// Per piece: the shift added to its times and its placed start and end (`None` when the
     /// piece has no plottable time).
     placed: Vec<Option<Placed>>,
@@ -561,10 +590,16 @@ struct Placed {
 
 impl Timeline {
     fn new(pieces: &[HoldoutCurves]) -> Timeline {
-        let own: Vec<Extent> = pieces
-            .iter()
-            .map(|p| Extent::of(p.t.iter().chain(&p.residual_t).copied()))
-            .collect();
+        Timeline::of_extents(
+            pieces
+                .iter()
+                .map(|p| Extent::of(p.t.iter().chain(&p.residual_t).copied()))
+                .collect(),
+        )
+    }
+
+    /// The timeline of pieces spanning `own` (each piece's own time extent), in order.
+    pub(crate) fn of_extents(own: Vec<Extent>) -> Timeline {
         let total: f64 = own.iter().filter(|e| !e.is_empty()).map(Extent::span).sum();
         let gap = if total > 0.0 && total.is_finite() {
             0.02 * total
@@ -606,7 +641,7 @@ impl Timeline {
             .collect()
     }
 
-    fn x_desc(&self) -> String {
+    pub(crate) fn x_desc(&self) -> String {
         if self.placed.iter().flatten().count() > 1 {
             "time (s); held-out pieces placed end to end".to_string()
         } else {
@@ -615,14 +650,29 @@ impl Timeline {
     }
 }
 
-/// One panel of curves against time: mesh, piece separators and names, the series.
+/// One panel of curves against time: mesh, piece separators and names (one per piece of the
+/// timeline), the series.
 fn draw_time_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     timeline: &Timeline,
-    pieces: &[HoldoutCurves],
+    names: &[&str],
     series: &[TimeSeries],
     x_desc: &str,
     y_desc: &str,
+) -> Result<(), String> {
+    draw_time_panel_ticks(area, timeline, names, series, x_desc, y_desc, false)
+}
+
+/// [`draw_time_panel`]; with `clean_zero`, a value tick within round-off of zero is labelled
+/// "0.0" (plotters' own labels may print it as "-0.0").
+pub(crate) fn draw_time_panel_ticks<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    timeline: &Timeline,
+    names: &[&str],
+    series: &[TimeSeries],
+    x_desc: &str,
+    y_desc: &str,
+    clean_zero: bool,
 ) -> Result<(), String> {
     let runs: Vec<Vec<Vec<Point>>> = series.iter().map(|s| series_runs(s, timeline)).collect();
     let y_of = |reference: bool| {
@@ -643,15 +693,18 @@ fn draw_time_panel<DB: DrawingBackend>(
         .y_label_area_size(80)
         .build_cartesian_2d(timeline.extent().padded(0.0), y_range.clone())
         .map_err(to_string)?;
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
+    let span = y_range.end - y_range.start;
+    let snapped = |v: &f64| tick_label(*v, span);
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(x_desc)
         .y_desc(y_desc)
         .label_style(text_style(15.0))
         .axis_desc_style(text_style(17.0))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(to_string)?;
+        .light_line_style(RGBColor(235, 235, 235));
+    if clean_zero {
+        mesh.y_label_formatter(&snapped);
+    }
+    mesh.draw().map_err(to_string)?;
     for x in timeline.separators() {
         let line = [(x, y_range.start), (x, y_range.end)];
         let style = SEPARATOR_COLOR.stroke_width(1);
@@ -659,7 +712,7 @@ fn draw_time_panel<DB: DrawingBackend>(
             .draw_series(DashedLineSeries::new(line, 6, 4, style))
             .map_err(to_string)?;
     }
-    label_pieces(area, &chart, timeline, pieces, y_range.end)?;
+    label_pieces(area, &chart, timeline, names, y_range.end)?;
     for (s, runs) in series.iter().zip(runs) {
         let clipped = runs.iter().flat_map(|r| clip_to_band(r, y_range.clone()));
         for run in clipped {
@@ -698,26 +751,26 @@ fn label_pieces<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     chart: &ChartContext<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     timeline: &Timeline,
-    pieces: &[HoldoutCurves],
+    names: &[&str],
     y_top: f64,
 ) -> Result<(), String> {
-    let placed: Vec<(&HoldoutCurves, Placed)> = pieces
+    let placed: Vec<(&str, Placed)> = names
         .iter()
         .zip(&timeline.placed)
-        .filter_map(|(piece, p)| p.map(|p| (piece, p)))
+        .filter_map(|(name, p)| p.map(|p| (*name, p)))
         .collect();
     let (area_x, area_y) = area.get_base_pixel();
     let plot_right = chart.plotting_area().get_pixel_range().0.end;
     let style = text_style(14.0)
         .color(&RGBColor(80, 80, 80))
         .pos(Pos::new(HPos::Left, VPos::Bottom));
-    for (i, (piece, p)) in placed.iter().enumerate() {
+    for (i, (name, p)) in placed.iter().enumerate() {
         let (x0, y0) = chart.backend_coord(&(p.start, y_top));
         let x1 = match placed.get(i + 1) {
             Some((_, next)) => chart.backend_coord(&(next.start, y_top)).0,
             None => plot_right,
         };
-        let Some(text) = fit_text(area, &piece.name, &style, (x1 - x0 - 8).max(0))? else {
+        let Some(text) = fit_text(area, name, &style, (x1 - x0 - 8).max(0))? else {
             continue;
         };
         area.draw_text(&text, &style, (x0 - area_x + 2, y0 - area_y - 4))
@@ -732,13 +785,13 @@ fn label_pieces<DB: DrawingBackend>(
 
 /// A linear axis with ticks at given values (plotters' `WithKeyPoints` cannot take a label
 /// formatter over `f64`).
-struct FixedTicks {
+pub(crate) struct FixedTicks {
     inner: RangedCoordf64,
     ticks: Vec<f64>,
 }
 
 impl FixedTicks {
-    fn new(range: Range<f64>, ticks: Vec<f64>) -> FixedTicks {
+    pub(crate) fn new(range: Range<f64>, ticks: Vec<f64>) -> FixedTicks {
         FixedTicks {
             inner: range.into(),
             ticks,
@@ -769,20 +822,20 @@ impl Ranged for FixedTicks {
 
 /// How a legend entry is drawn.
 #[derive(Debug, Clone, Copy)]
-enum Swatch {
+pub(crate) enum Swatch {
     Line(RGBColor),
     Dashed(RGBColor),
     Dot(RGBColor),
     Block(RGBColor),
 }
 
-fn text_style(size: f64) -> TextStyle<'static> {
+pub(crate) fn text_style(size: f64) -> TextStyle<'static> {
     TextStyle::from((FONT, size).into_font())
 }
 
 /// Draw the title and a one-row legend under it (outside the plotting areas, so it never hides
 /// data); return the area left for the charts.
-fn title_and_legend<DB: DrawingBackend>(
+pub(crate) fn title_and_legend<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
     entries: &[(&str, Swatch)],
@@ -844,7 +897,9 @@ fn draw_swatch<DB: DrawingBackend>(
 }
 
 /// Write "no data" in the middle of a plotting area.
-fn note_no_data<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+pub(crate) fn note_no_data<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), String> {
     let (w, h) = area.dim_in_pixel();
     let style = text_style(28.0)
         .color(&RGBColor(120, 120, 120))
@@ -854,7 +909,7 @@ fn note_no_data<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>) -> Result<(),
 }
 
 /// The widest of `texts` in px.
-fn widest_text<DB: DrawingBackend>(
+pub(crate) fn widest_text<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     texts: &[String],
     style: &TextStyle,
@@ -869,7 +924,7 @@ fn widest_text<DB: DrawingBackend>(
 
 /// `text`, cut (with an ellipsis) to fit `max_width` px; `None` when not even one character
 /// fits.
-fn fit_text<DB: DrawingBackend>(
+pub(crate) fn fit_text<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     text: &str,
     style: &TextStyle,
@@ -893,6 +948,18 @@ fn fit_text<DB: DrawingBackend>(
     Ok(None)
 }
 
+/// plotters' own label of an f64 tick (see `RangedCoordf64`), but "0.0" for a value within
+/// round-off of zero on an axis spanning `span` (plotters may print it as "-0.0").
+pub(crate) fn tick_label(v: f64, span: f64) -> String {
+    let v = if v.abs() <= 1e-9 * span.abs() { 0.0 } else { v };
+    FloatPrettyPrinter {
+        allow_scientific: false,
+        min_decimal: 1,
+        max_decimal: 5,
+    }
+    .print(v)
+}
+
 /// Tick label for a multiple of pi/2.
 fn angle_label(v: f64) -> String {
     let quarter_turns = (v / FRAC_PI_2).round() as i64;
@@ -911,18 +978,18 @@ fn angle_label(v: f64) -> String {
 // ---------------------------------------------------------------------------------------------
 
 /// A point in data coordinates.
-type Point = (f64, f64);
+pub(crate) type Point = (f64, f64);
 
 /// Finite and not absurdly large.
-fn plottable(v: f64) -> bool {
+pub(crate) fn plottable(v: f64) -> bool {
     v.is_finite() && v.abs() <= PLOTTABLE_LIMIT
 }
 
 /// The range spanned by some values (empty when none is plottable).
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Extent {
-    lo: f64,
-    hi: f64,
+pub(crate) struct Extent {
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
 }
 
 impl Extent {
@@ -932,7 +999,7 @@ impl Extent {
     };
 
     /// The extent of the plottable values among `values`.
-    fn of(values: impl IntoIterator<Item = f64>) -> Extent {
+    pub(crate) fn of(values: impl IntoIterator<Item = f64>) -> Extent {
         values
             .into_iter()
             .filter(|v| plottable(*v))
@@ -942,11 +1009,11 @@ impl Extent {
             })
     }
 
-    fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         self.lo > self.hi
     }
 
-    fn span(&self) -> f64 {
+    pub(crate) fn span(&self) -> f64 {
         if self.is_empty() {
             0.0
         } else {
@@ -963,7 +1030,7 @@ impl Extent {
 
     /// An axis range: the extent widened by `fraction` of its span on each side; `0..1` when
     /// empty, and a small window around a single value.
-    fn padded(&self, fraction: f64) -> Range<f64> {
+    pub(crate) fn padded(&self, fraction: f64) -> Range<f64> {
         if self.is_empty() {
             return 0.0..1.0;
         }
@@ -1120,7 +1187,7 @@ fn thin_line(run: Vec<Point>, max: usize) -> Vec<Point> {
 }
 
 /// Thin a scatter series to at most about `max` points by a regular stride.
-fn thin_points(points: Vec<Point>, max: usize) -> Vec<Point> {
+pub(crate) fn thin_points(points: Vec<Point>, max: usize) -> Vec<Point> {
     if points.len() <= max {
         return points;
     }
@@ -1134,7 +1201,7 @@ fn signed_log(x: f64) -> f64 {
 }
 
 /// Root mean square of the plottable values, if any.
-fn rms<'a>(values: impl IntoIterator<Item = &'a f64>) -> Option<f64> {
+pub(crate) fn rms<'a>(values: impl IntoIterator<Item = &'a f64>) -> Option<f64> {
     let (sum, n) = values
         .into_iter()
         .filter(|v| plottable(**v))
@@ -1143,7 +1210,7 @@ fn rms<'a>(values: impl IntoIterator<Item = &'a f64>) -> Option<f64> {
 }
 
 /// A compact human-readable number.
-fn format_number(v: f64) -> String {
+pub(crate) fn format_number(v: f64) -> String {
     let a = v.abs();
     if !v.is_finite() || v == 0.0 {
         format!("{v}")
