@@ -308,10 +308,19 @@ pub fn run(args: &Args) -> Result<()> {
             .map_err(|e| format!("cannot write the plots: {e}"))?;
         eprintln!("plots: {} files in {}", written.len(), dir.display());
     }
-    let json = serde_json::to_string_pretty(&report)?;
+    write_report(sink, &report, |out| summary(&report, out))
+}
+
+/// Write a report's JSON to `sink` (atomically), then its summary for a person to stderr.
+pub(crate) fn write_report<R: serde::Serialize>(
+    sink: Sink,
+    report: &R,
+    summary: impl FnOnce(&str) -> String,
+) -> Result<()> {
+    let json = serde_json::to_string_pretty(report)?;
     let name = sink.name();
     sink.write(|w| writeln!(w, "{json}"))?;
-    eprint!("{}", summary(&report, &name));
+    eprint!("{}", summary(&name));
     Ok(())
 }
 

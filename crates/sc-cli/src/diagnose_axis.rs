@@ -9,7 +9,7 @@ use sc_core::axis::AxisParams;
 use sc_core::preprocess::IdimOptions;
 use sc_core::trace::{AxisTrace, ReadOptions};
 
-use crate::diagnose::read_all;
+use crate::diagnose::{read_all, write_report};
 use crate::error::Result;
 use crate::output::Sink;
 
@@ -86,11 +86,7 @@ pub fn run(a: &AxisArgs) -> Result<()> {
             .map_err(|e| format!("cannot write the plots: {e}"))?;
         eprintln!("plots: {} files in {}", written.len(), dir.display());
     }
-    let json = serde_json::to_string_pretty(&report)?;
-    let name = sink.name();
-    sink.write(|w| writeln!(w, "{json}"))?;
-    eprint!("{}", summary(&report, &name));
-    Ok(())
+    write_report(sink, &report, |out| summary(&report, out))
 }
 
 fn extra_columns(est: &[(String, AxisTrace)], val: &[(String, AxisTrace)]) -> String {
