@@ -6,12 +6,16 @@ use std::time::Instant;
 
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
+use sc_core::axis::diagnose::AxisRecord;
+use sc_core::axis::identify::{identify_axis, BENCHMARK_EFFECTS};
 use sc_core::identify::job::{self, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::rga::Generation;
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
 use sc_core::identify::{EquationData, Fit, FreeSet, IdentifyError, Method, Param};
-use sc_core::trace::ReadOptions;
+use sc_core::params::Kind;
+use sc_core::preprocess::IdimOptions;
+use sc_core::trace::{AxisTrace, ReadOptions};
 use sc_core::{Params, Trace};
 
 use crate::error::{context, BoxError, Result};
@@ -74,7 +78,8 @@ standard error, with a progress bar for the GA when standard error is a terminal
 Examples:
   sc identify --rga data/paper_sec52.csv
   sc identify --rls data/paper_sec52.csv --with-damping
-  sc identify --method varpro trace.csv --free m1,m2,m3,r,l,c_d --out fit.json";
+  sc identify --method varpro trace.csv --free m1,m2,m3,r,l,c_d --out fit.json
+  sc identify --mechanism axis data/emps/emps_estimation.csv     (IDIM-LS, the EMPS model)";
 
 /// Identify the parameters of a slider-crank from measured traces and write the result JSON.
 #[derive(Debug, clap::Args)]
@@ -193,6 +198,80 @@ pub struct Args {
     /// they pin the geometry r, l that crank data alone trades against the masses.
     #[arg(long)]
     no_slider: bool,
+
+    /// Mechanism kind: slider_crank, or axis (a direct-drive axis record: t, q, u|force|torque;
+    /// identified by IDIM-LS, README "Real data: EMPS") [default: the kind of --params]
+    #[arg(long, value_name = "KIND", verbatim_doc_comment)]
+    mechanism: Option<String>,
+
+    /// Axis only: the effects to identify, comma separated [default: the EMPS benchmark's
+    /// model, viscous_friction,coulomb_friction,offset_force; see `sc effects --mechanism axis`]
+    #[arg(long, value_name = "LIST", value_delimiter = ',', verbatim_doc_comment)]
+    effects: Option<Vec<String>>,
+
+    /// Axis only: the preprocessing's low-pass cutoff, Hz [default: min(100 Hz, 0.2 fs)]
+    #[arg(long, value_name = "HZ")]
+    cutoff: Option<f64>,
+
+    /// Axis only: the preprocessing's decimation factor [default: to the cutoff's Nyquist]
+    #[arg(long, value_name = "N")]
+    decimate: Option<usize>,
+}
+
+/// `sc identify --mechanism axis`: IDIM-LS of the chosen effects.
+fn run_axis(args: &Args) -> Result<()> {
+    for (flag, given) in [
+        ("--rga", args.rga),
+        ("--rls", args.rls),
+        ("--method", args.method.is_some()),
+        ("--free", args.free.is_some()),
+        ("--with-damping", args.with_damping),
+        ("--bounds", args.bounds.is_some()),
+        ("--refine", args.refine),
+        ("--seed", args.seed.is_some()),
+    ] {
+        if given {
+            return Err(format!(
+                "{flag} applies to the slider-crank only; an axis is identified by IDIM-LS (--effects)"
+            )
+            .into());
+        }
+    }
+    let effects: Vec<String> = match &args.effects {
+        Some(v) => v
+            .iter()
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect(),
+        None => BENCHMARK_EFFECTS.iter().map(|s| s.to_string()).collect(),
+    };
+    let idim = IdimOptions {
+        cutoff_hz: args.cutoff,
+        decimate: args.decimate,
+        ..IdimOptions::default()
+    };
+    let read = ReadOptions {
+        counts_per_rev: args.counts_per_rev,
+        ..ReadOptions::default()
+    };
+    let sink = Sink::open(args.out.as_deref())?;
+    let (recs, _) = crate::diagnose::read_all(&args.traces, &read, AxisTrace::read_csv_file)?;
+    let records: Vec<AxisRecord> = recs.iter().map(|(n, tr)| AxisRecord::of(n, tr)).collect();
+    let result = identify_axis(&records, &effects, &idim)?;
+    crate::diagnose::write_report(sink, &result, |out| {
+        let mut s = format!(
+            "sc identify (axis, IDIM-LS, {} samples, RMS force residual {:.3} N):\n",
+            result.samples, result.rms_force
+        );
+        for (k, v) in &result.estimates {
+            s.push_str(&format!("  {k:<10} {v:>14.6} +- {:.6}\n", result.stderr[k]));
+        }
+        s.push_str(&format!(
+            "result written to {out} ({:.2} s)\n",
+            result.elapsed_s
+        ));
+        s
+    })
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -337,6 +416,24 @@ fn load(path: &std::path::Path, opts: &ReadOptions) -> Result<Loaded> {
 
 /// Run `sc identify`.
 pub fn run(args: &Args) -> Result<()> {
+    let kind = match (&args.mechanism, &args.params) {
+        (Some(m), _) => Kind::parse(m)
+            .ok_or_else(|| format!("--mechanism {m}: expected slider_crank or axis"))?,
+        (None, Some(path)) => crate::diagnose::kind_of_params(path)?,
+        (None, None) => Kind::SliderCrank,
+    };
+    if kind == Kind::Axis {
+        return run_axis(args);
+    }
+    for (flag, given) in [
+        ("--effects", args.effects.is_some()),
+        ("--cutoff", args.cutoff.is_some()),
+        ("--decimate", args.decimate.is_some()),
+    ] {
+        if given {
+            return Err(format!("{flag} applies to --mechanism axis only").into());
+        }
+    }
     let method = args.method()?;
     let free = args.free_set(&method)?;
     let params = match &args.params {

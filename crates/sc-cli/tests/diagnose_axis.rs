@@ -217,3 +217,51 @@ fn simulate_then_diagnose_an_axis() {
         &["--noise-theta", "slider-crank only"],
     );
 }
+
+/// `sc identify --mechanism axis`: IDIM-LS of the benchmark's model reproduces the published
+/// values; the result file re-simulates; slider-crank options are refused.
+#[test]
+fn identify_an_axis_by_idim_ls() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fit.json");
+    let run = sc(&[
+        "identify",
+        "--mechanism",
+        "axis",
+        path_str(&emps("emps_estimation.csv")),
+        "--out",
+        path_str(&out),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(r["method"], "idim-ls");
+    for (k, want) in [
+        ("m", 95.1089),
+        ("f_v", 203.5034),
+        ("f_c", 20.3935),
+        ("f_0", -3.1648),
+    ] {
+        let v = r["estimates"][k].as_f64().unwrap();
+        assert!((v - want).abs() < 0.02 * want.abs(), "{k}: {v}");
+        assert!(r["stderr"][k].as_f64().unwrap() > 0.0);
+    }
+    let sim = sc(&["simulate", "--params", path_str(&out), "--t-end", "0.5"]);
+    assert!(sim.status.success(), "{}", stderr(&sim));
+    let asym = sc(&[
+        "identify",
+        "--mechanism",
+        "axis",
+        path_str(&emps("emps_estimation.csv")),
+        "--effects",
+        "asymmetric_friction",
+    ]);
+    assert_fails_with(&asym, &["asymmetric_friction refines"]);
+    let rga = sc(&[
+        "identify",
+        "--mechanism",
+        "axis",
+        path_str(&emps("emps_estimation.csv")),
+        "--rga",
+    ]);
+    assert_fails_with(&rga, &["--rga", "slider-crank only"]);
+}

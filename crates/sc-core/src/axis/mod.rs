@@ -13,10 +13,12 @@
 //! - [`model`]: the equation as a [`crate::mechanism::Mechanism`], energy, simulation;
 //! - [`regressor`]: the linear-in-parameters form `u = X p` for least squares;
 //! - [`fit`]: least squares with standard errors (IDIM-LS);
+//! - [`identify`]: IDIM-LS identification of a chosen set of effects;
 //! - [`diagnose`]: the ladder of models on measured data, judged on held-out records.
 
 pub mod diagnose;
 pub mod fit;
+pub mod identify;
 pub mod model;
 pub mod params;
 pub mod regressor;

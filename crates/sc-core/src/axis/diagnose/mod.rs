@@ -141,11 +141,11 @@ pub enum AxisDiagnoseError {
 }
 
 /// A record preprocessed, with what the simulation needs.
-struct Piece {
+pub(crate) struct Piece {
     name: String,
-    prep: Prepared,
+    pub(crate) prep: Prepared,
     /// The samples that move (|q_d| >= the rest velocity): what fits and scores use.
-    moving: Prepared,
+    pub(crate) moving: Prepared,
     /// Raw time and drive (+ known force) over the piece's raw span, for the simulation.
     raw_t: Vec<f64>,
     raw_u: Vec<f64>,
@@ -154,7 +154,7 @@ struct Piece {
 }
 
 impl Piece {
-    fn samples(&self) -> Samples<'_> {
+    pub(crate) fn samples(&self) -> Samples<'_> {
         Samples {
             q: &self.moving.q,
             qd: &self.moving.qd,
@@ -164,7 +164,7 @@ impl Piece {
     }
 
     /// Prepared samples in `range` as a new piece (the held-out tail of a record).
-    fn split(&self, range: std::ops::Range<usize>, rest: f64) -> Piece {
+    pub(crate) fn split(&self, range: std::ops::Range<usize>, rest: f64) -> Piece {
         let keep: Vec<usize> = range.clone().collect();
         let prep = select(&self.prep, &keep);
         let (a, b) = (self.at[range.start], self.at[range.end - 1]);
@@ -199,7 +199,7 @@ fn moving(p: &Prepared, rest: f64) -> Prepared {
     select(p, &keep)
 }
 
-fn prepare(
+pub(crate) fn prepare(
     rec: &AxisRecord,
     opts: &AxisDiagnoseOptions,
     notes: &mut Vec<String>,
@@ -232,6 +232,25 @@ fn prepare(
         raw_u: u,
         prep,
     })
+}
+
+/// The rest velocity, m/s: the option, or 1 % of the largest |q_d| of the prepared records.
+pub(crate) fn rest_velocity(
+    option: Option<f64>,
+    prepared: &[Piece],
+) -> Result<f64, AxisDiagnoseError> {
+    match option {
+        Some(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Some(v) => Err(AxisDiagnoseError::Option {
+            option: "rest_velocity",
+            reason: format!("{v} must be a finite speed >= 0"),
+        }),
+        None => Ok(0.01
+            * prepared
+                .iter()
+                .flat_map(|p| p.prep.qd.iter())
+                .fold(0.0_f64, |a, v| a.max(v.abs()))),
+    }
 }
 
 /// Simulate the model open-loop from the measured force (sampled and held at the raw rate)
@@ -305,21 +324,7 @@ pub fn diagnose_axis(
     for rec in estimation {
         prepared.push(prepare(rec, opts, &mut notes)?);
     }
-    let rest = match opts.rest_velocity {
-        Some(v) if v.is_finite() && v >= 0.0 => v,
-        Some(v) => {
-            return Err(AxisDiagnoseError::Option {
-                option: "rest_velocity",
-                reason: format!("{v} must be a finite speed >= 0"),
-            })
-        }
-        None => {
-            0.01 * prepared
-                .iter()
-                .flat_map(|p| p.prep.qd.iter())
-                .fold(0.0_f64, |a, v| a.max(v.abs()))
-        }
-    };
+    let rest = rest_velocity(opts.rest_velocity, &prepared)?;
     let mut est = Vec::new();
     let mut held = Vec::new();
     let mut info = DataInfo {
