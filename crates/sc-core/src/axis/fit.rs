@@ -90,9 +90,22 @@ impl AxisFit {
     }
 }
 
-/// Fit the columns `cols` to the records `data` jointly. None when there are fewer samples
-/// than columns.
-pub fn fit(data: &[Samples], cols: &[AxisColumn]) -> Option<AxisFit> {
+/// The least-squares coefficients and the residual sum of squares only (no standard errors):
+/// what a search over a nonlinear parameter needs.
+pub fn coefficients(data: &[Samples], cols: &[AxisColumn]) -> Option<(Vec<f64>, f64)> {
+    let (normal, _) = normal_equations(data, cols)?;
+    let (coef, _) = solve(&normal);
+    let coef: Vec<f64> = coef.iter().copied().collect();
+    let sse = data
+        .iter()
+        .map(|d| d.residual(cols, &coef).iter().map(|v| v * v).sum::<f64>())
+        .sum();
+    Some((coef, sse))
+}
+
+/// `X^T X`, `X^T u`, `u^T u` over every record, and the sample count; None when there are
+/// fewer samples than columns.
+fn normal_equations(data: &[Samples], cols: &[AxisColumn]) -> Option<(Normal, usize)> {
     let p = cols.len();
     let n: usize = data.iter().map(Samples::len).sum();
     if n <= p || p == 0 {
@@ -121,7 +134,14 @@ pub fn fit(data: &[Samples], cols: &[AxisColumn]) -> Option<AxisFit> {
             gram[(j, i)] = gram[(i, j)];
         }
     }
-    let normal = Normal { gram, xty, yty };
+    Some((Normal { gram, xty, yty }, n))
+}
+
+/// Fit the columns `cols` to the records `data` jointly, with standard errors. None when there
+/// are fewer samples than columns.
+pub fn fit(data: &[Samples], cols: &[AxisColumn]) -> Option<AxisFit> {
+    let p = cols.len();
+    let (normal, n) = normal_equations(data, cols)?;
     let (coef, _) = solve(&normal);
     let coef: Vec<f64> = coef.iter().copied().collect();
     // Exact residuals (the normal-equation SSE loses digits when the fit is good).

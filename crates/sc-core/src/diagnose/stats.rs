@@ -12,38 +12,53 @@ pub fn autocorrelation(x: &[f64], max_lag: usize) -> Vec<f64> {
     if n < 2 {
         return Vec::new();
     }
-    let mean = x.iter().sum::<f64>() / n as f64;
-    let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
-    let c0: f64 = d.iter().map(|v| v * v).sum();
-    (1..=max_lag.min(n - 1))
-        .map(|k| {
-            if c0 > 0.0 {
-                d[..n - k]
-                    .iter()
-                    .zip(&d[k..])
-                    .map(|(a, b)| a * b)
-                    .sum::<f64>()
-                    / c0
-            } else {
-                0.0
-            }
-        })
-        .collect()
+    let lags = Lags::new(x);
+    (1..=max_lag.min(n - 1)).map(|k| lags.at(k)).collect()
+}
+
+/// The mean-removed series and its energy, for autocorrelations lag by lag.
+struct Lags {
+    d: Vec<f64>,
+    c0: f64,
+}
+
+impl Lags {
+    fn new(x: &[f64]) -> Self {
+        let mean = x.iter().sum::<f64>() / x.len().max(1) as f64;
+        let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
+        let c0 = d.iter().map(|v| v * v).sum();
+        Lags { d, c0 }
+    }
+
+    /// r_k (0 for a constant series).
+    fn at(&self, k: usize) -> f64 {
+        let n = self.d.len();
+        if self.c0 > 0.0 {
+            self.d[..n - k]
+                .iter()
+                .zip(&self.d[k..])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / self.c0
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Integrated autocorrelation time `tau = 1 + 2 sum_k r_k` with Sokal's automatic window (the
 /// smallest M with M >= 5 tau(M)), at least 1 and at most n / 4: white noise gives 1, a
-/// residual smoothed over m samples about m.
+/// residual smoothed over m samples about m. The lags are computed only up to the window.
 pub fn autocorrelation_time(x: &[f64]) -> f64 {
     let n = x.len();
     if n < 8 {
         return 1.0;
     }
-    let r = autocorrelation(x, n / 4);
+    let lags = Lags::new(x);
     let mut tau = 1.0;
-    for (m, rk) in r.iter().enumerate() {
-        tau += 2.0 * rk;
-        if (m + 1) as f64 >= 5.0 * tau {
+    for m in 1..=n / 4 {
+        tau += 2.0 * lags.at(m);
+        if m as f64 >= 5.0 * tau {
             break;
         }
     }

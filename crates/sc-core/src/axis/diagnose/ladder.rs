@@ -5,7 +5,7 @@
 //! is tried once both are in the model and no new effect pays ([`columns`] says how it enters).
 //! `position_ripple` searches its period on a logarithmic grid.
 
-use super::super::fit::{fit, AxisFit, Samples};
+use super::super::fit::{coefficients, fit, AxisFit, Samples};
 use super::super::regressor::AxisColumn;
 use crate::diagnose::stats::{delta_bic, effective_samples};
 
@@ -131,9 +131,9 @@ pub fn best_period(effects: &[&'static str], est: &[Samples]) -> Option<f64> {
     let mut best: Option<(f64, f64)> = None;
     for i in 0..=n {
         let period = lo * (hi / lo).powf(i as f64 / n as f64);
-        if let Some(f) = fit(est, &columns(&with, period)) {
-            if best.is_none_or(|(s, _)| f.sse < s) {
-                best = Some((f.sse, period));
+        if let Some((_, sse)) = coefficients(est, &columns(&with, period)) {
+            if best.is_none_or(|(s, _)| sse < s) {
+                best = Some((sse, period));
             }
         }
     }
