@@ -73,7 +73,8 @@ pub struct Args {
     /// Known parameters, JSON in SI units [default: the paper's Sec. 5.1 values]
     ///
     /// The motor, load and g, and the values of the parameters the baseline does not fit.
-    /// Effects given here are known: kept as given and not searched.
+    /// Effects given here are known: kept as given and not searched. With an axis parameter
+    /// file ("kind": "axis") only its kind is used: it selects --mechanism axis.
     #[arg(long, value_name = "P.json", verbatim_doc_comment)]
     params: Option<PathBuf>,
 

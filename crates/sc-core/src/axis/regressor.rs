@@ -20,13 +20,13 @@ pub enum AxisColumn {
     Coulomb,
     /// f_0, N (`offset_force`): column 1.
     Offset,
-    /// f_c_pos, N (`asymmetric_friction`): column [q_d > 0].
+    /// f_c_pos, N (`asymmetric_friction`): column `[q_d > 0]`.
     CoulombPos,
-    /// f_c_neg, N (`asymmetric_friction`): column -[q_d < 0].
+    /// f_c_neg, N (`asymmetric_friction`): column `-[q_d < 0]`.
     CoulombNeg,
-    /// f_v_pos, N s/m (`asymmetric_friction`): column q_d [q_d > 0].
+    /// f_v_pos, N s/m (`asymmetric_friction`): column `q_d [q_d > 0]`.
     ViscousPos,
-    /// f_v_neg, N s/m (`asymmetric_friction`): column q_d [q_d < 0].
+    /// f_v_neg, N s/m (`asymmetric_friction`): column `q_d [q_d < 0]`.
     ViscousNeg,
     /// a cos(psi), N (`position_ripple` of the given period, m): column sin(2 pi q / period).
     RippleSin(f64),

@@ -15,7 +15,7 @@ use crate::regressor::{Column, Regressor};
 pub struct Design {
     /// The columns, in order.
     pub columns: Vec<Column>,
-    /// Column-major values x[j][i].
+    /// Column-major values `x[j][i]`.
     pub x: Vec<Vec<f64>>,
     /// y with every column's parameter at zero (the template's other terms known), N m.
     pub y: Vec<f64>,

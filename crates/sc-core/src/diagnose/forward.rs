@@ -163,7 +163,7 @@ fn copy_effect(from: &Params, to: &mut Params, id: &str) {
 
 /// Held-out output-error delta BIC of `new` against `old` on `n_eff` effective samples (one
 /// value for every comparison of a step, so that the candidates are ranked on the same data;
-/// see [`step_samples`]).
+/// see `step_samples`).
 pub fn output_gain(old: &Fitted, new: &Fitted, n_eff: f64) -> f64 {
     let ratio = new.held_sse() / old.held_sse();
     if ratio > 0.0 && ratio.is_finite() {

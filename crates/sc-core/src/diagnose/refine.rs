@@ -200,7 +200,7 @@ pub fn refine(
 
 /// Delete-one-window jackknife standard errors of the knobs at the refined `params`: the
 /// refinement is repeated with each estimation window left out (from `params`;
-/// [`crate::identify::refine::jackknife_windows`]). Unlike the Gauss-Newton covariance it also
+/// `identify::refine::jackknife_windows`). Unlike the Gauss-Newton covariance it also
 /// counts what varies from window to window (each window's initial state is measured, not
 /// known), so it is the honest figure for a record of a few windows. None with fewer than 3
 /// windows.
