@@ -159,3 +159,19 @@ fn force_pulses_outside_the_catalogue_are_unexplained() {
     let r = diagnose(&with_friction(), pulses);
     assert_eq!(r.verdict, Verdict::UnexplainedResidual, "{}", r.summary);
 }
+
+#[test]
+fn an_axis_that_never_moves_is_an_error_not_a_fit() {
+    let t: Vec<f64> = (0..2000).map(|k| k as f64 * 1e-3).collect();
+    let q = vec![0.0; t.len()];
+    let u = vec![3.0; t.len()];
+    let rec = AxisRecord {
+        name: "stuck.csv",
+        t: &t,
+        q: &q,
+        u: &u,
+        others: vec![],
+    };
+    let err = diagnose_axis(&[rec], None, &AxisDiagnoseOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("never moves"), "{err}");
+}

@@ -133,7 +133,7 @@ pub enum AxisDiagnoseError {
         source: crate::preprocess::PreprocessError,
     },
     /// Too little data to fit.
-    #[error("too few samples to fit the axis model ({0})")]
+    #[error("cannot fit the axis model: {0}")]
     TooFew(String),
 }
 
@@ -201,7 +201,7 @@ pub fn diagnose_axis(
             let cut = ((1.0 - opts.holdout) * n as f64).round() as usize;
             if cut < 20 || n - cut < 20 {
                 return Err(AxisDiagnoseError::TooFew(format!(
-                    "{}: {n} preprocessed samples",
+                    "{}: {n} preprocessed samples, too few to hold out a share",
                     rec.name
                 )));
             }
@@ -239,8 +239,13 @@ pub fn diagnose_axis(
     let est_s: Vec<Samples> = est.iter().map(Piece::samples).collect();
     let held_s: Vec<Samples> = held.iter().map(Piece::samples).collect();
     let (rungs, tried, _) =
-        ladder::forward(&allowed, &est_s, &held_s, opts.max_effects, opts.threshold)
-            .ok_or_else(|| AxisDiagnoseError::TooFew("the estimation data".into()))?;
+        ladder::forward(&allowed, &est_s, &held_s, opts.max_effects, opts.threshold).ok_or_else(
+            || {
+                AxisDiagnoseError::TooFew(
+                    "fewer samples than parameters in the estimation data".into(),
+                )
+            },
+        )?;
 
     // Each rung's report, with the simulated velocity error on the held-out records.
     let mut ladder_out = Vec::new();

@@ -118,11 +118,19 @@ pub(crate) fn rest_velocity(
             option: "rest_velocity",
             reason: format!("{v} must be a finite speed >= 0"),
         }),
-        None => Ok(0.01
-            * prepared
+        None => {
+            let top = prepared
                 .iter()
                 .flat_map(|p| p.prep.qd.iter())
-                .fold(0.0_f64, |a, v| a.max(v.abs()))),
+                .fold(0.0_f64, |a, v| a.max(v.abs()));
+            if top > 0.0 {
+                Ok(0.01 * top)
+            } else {
+                Err(AxisDiagnoseError::TooFew(
+                    "the axis never moves in the estimation records (q is constant)".into(),
+                ))
+            }
+        }
     }
 }
 
