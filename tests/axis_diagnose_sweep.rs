@@ -31,6 +31,7 @@
 //! held 1 ms like the recipe; plus a control setting (1 um, 0.5 N, the force held only 0.1 ms)
 //! that shows what the half-sample lag of the 1 ms hold costs.
 
+use sc_workspace_tests::{run_child, ChildOutcome};
 use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
@@ -743,57 +744,22 @@ fn run_case(sc: &Scenario, seed: u64) -> Value {
 
 /// Run one call in a child process (`SC_SWEEP_CHILD=index:seed`), killed after `timeout_s`.
 fn run_isolated(index: usize, sc: &Scenario, seed: u64, timeout_s: f64) -> Value {
-    use std::io::Read;
-    use std::process::{Command, Stdio};
-    let exe = std::env::current_exe().expect("test binary");
-    let mut child = Command::new(exe)
-        .args([
-            "axis_diagnose_sweep",
-            "--exact",
-            "--ignored",
-            "--nocapture",
-            "--test-threads=1",
-        ])
-        .env("SC_SWEEP_CHILD", format!("{index}:{seed}"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("spawn the case");
-    let start = Instant::now();
-    let status = loop {
-        if let Some(st) = child.try_wait().expect("wait") {
-            break st;
-        }
-        if start.elapsed().as_secs_f64() > timeout_s {
-            let _ = child.kill();
-            let _ = child.wait();
-            return failed(
-                sc,
-                seed,
-                "timeout",
-                format!("no result after {timeout_s:.0} s (killed)"),
-                timeout_s,
-            );
-        }
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    };
-    let mut out = String::new();
-    if let Some(mut so) = child.stdout.take() {
-        let _ = so.read_to_string(&mut out);
-    }
-    let tag = "SWEEP_RESULT ";
-    match out
-        .lines()
-        .find_map(|l| l.find(tag).map(|i| &l[i + tag.len()..]))
-    {
-        Some(line) => serde_json::from_str(line)
+    match run_child("axis_diagnose_sweep", index, seed, timeout_s) {
+        ChildOutcome::Result(line, _) => serde_json::from_str(&line)
             .unwrap_or_else(|e| failed(sc, seed, "error", format!("bad child output: {e}"), 0.0)),
-        None => failed(
+        ChildOutcome::Timeout(t) => failed(
+            sc,
+            seed,
+            "timeout",
+            format!("no result after {t:.0} s (killed)"),
+            t,
+        ),
+        ChildOutcome::NoResult(status, el) => failed(
             sc,
             seed,
             "panic",
             format!("child exited ({status}) without a result"),
-            start.elapsed().as_secs_f64(),
+            el,
         ),
     }
 }

@@ -28,7 +28,7 @@ use sc_core::diagnose::{diagnose, DiagnoseOptions, Report};
 use sc_core::integrate::Method;
 use sc_core::measure::Measurement;
 use sc_core::{Input, Params, SimOptions, Trace};
-use sc_workspace_tests::Generated;
+use sc_workspace_tests::{run_child, ChildOutcome, Generated};
 use serde_json::json;
 
 /// The input profiles (EFFECTS.md), rotated over the scenarios.
@@ -1138,60 +1138,24 @@ fn case_from_json(sc: &Scenario, seed: u64, v: &serde_json::Value) -> Case {
 /// diagnose call that never returns is killed after `timeout_s` and counted as a failure
 /// instead of stopping the sweep.
 fn run_isolated(index: usize, sc: &Scenario, seed: u64, timeout_s: f64) -> Case {
-    use std::io::Read;
-    use std::process::{Command, Stdio};
-    let exe = std::env::current_exe().expect("test binary");
-    let mut child = Command::new(exe)
-        .args([
-            "diagnose_sweep",
-            "--exact",
-            "--ignored",
-            "--nocapture",
-            "--test-threads=1",
-        ])
-        .env("SC_SWEEP_CHILD", format!("{index}:{seed}"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("spawn the case");
-    let start = Instant::now();
-    let status = loop {
-        if let Some(st) = child.try_wait().expect("wait") {
-            break st;
-        }
-        if start.elapsed().as_secs_f64() > timeout_s {
-            let _ = child.kill();
-            let _ = child.wait();
-            return failed(
-                sc,
-                seed,
-                f64::NAN,
-                format!("timeout: no result after {timeout_s:.0} s (killed)"),
-                timeout_s,
-            );
-        }
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    };
-    let mut out = String::new();
-    if let Some(mut so) = child.stdout.take() {
-        let _ = so.read_to_string(&mut out);
-    }
-    // The harness may print `test diagnose_sweep ... ` before the line.
-    let tag = "SWEEP_RESULT ";
-    match out
-        .lines()
-        .find_map(|l| l.find(tag).map(|i| &l[i + tag.len()..]))
-    {
-        Some(line) => match serde_json::from_str(line) {
+    match run_child("diagnose_sweep", index, seed, timeout_s) {
+        ChildOutcome::Result(line, _) => match serde_json::from_str(&line) {
             Ok(v) => case_from_json(sc, seed, &v),
             Err(e) => failed(sc, seed, f64::NAN, format!("bad child output: {e}"), 0.0),
         },
-        None => failed(
+        ChildOutcome::Timeout(t) => failed(
+            sc,
+            seed,
+            f64::NAN,
+            format!("timeout: no result after {t:.0} s (killed)"),
+            t,
+        ),
+        ChildOutcome::NoResult(status, el) => failed(
             sc,
             seed,
             f64::NAN,
             format!("child exited ({status}) without a result"),
-            start.elapsed().as_secs_f64(),
+            el,
         ),
     }
 }

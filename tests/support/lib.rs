@@ -152,3 +152,61 @@ impl Generated<'_> {
         .apply(&clean)
     }
 }
+
+/// What a sweep's child process gave back ([`run_child`]).
+pub enum ChildOutcome {
+    /// The `SWEEP_RESULT {json}` line's JSON text, and the wall time, s.
+    Result(String, f64),
+    /// Killed after the timeout, s.
+    Timeout(f64),
+    /// Exited without a result line (a panic): its exit status and wall time, s.
+    NoResult(String, f64),
+}
+
+/// Run one case of an ignored sweep test in a child process: this test binary again, running
+/// only `test` with `SC_SWEEP_CHILD=index:seed`, killed after `timeout_s`, so that a call that
+/// never returns is counted as a failure instead of stopping the sweep. The child prints its
+/// result as one line `SWEEP_RESULT {json}` (the harness may print `test ... ` before it).
+pub fn run_child(test: &str, index: usize, seed: u64, timeout_s: f64) -> ChildOutcome {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    let exe = std::env::current_exe().expect("test binary");
+    let mut child = Command::new(exe)
+        .args([
+            test,
+            "--exact",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env("SC_SWEEP_CHILD", format!("{index}:{seed}"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("spawn the case");
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().expect("wait") {
+            break st;
+        }
+        if start.elapsed().as_secs_f64() > timeout_s {
+            let _ = child.kill();
+            let _ = child.wait();
+            return ChildOutcome::Timeout(timeout_s);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
+    let mut out = String::new();
+    if let Some(mut so) = child.stdout.take() {
+        let _ = so.read_to_string(&mut out);
+    }
+    let tag = "SWEEP_RESULT ";
+    let elapsed = start.elapsed().as_secs_f64();
+    match out
+        .lines()
+        .find_map(|l| l.find(tag).map(|i| l[i + tag.len()..].to_string()))
+    {
+        Some(line) => ChildOutcome::Result(line, elapsed),
+        None => ChildOutcome::NoResult(status.to_string(), elapsed),
+    }
+}
