@@ -31,7 +31,7 @@
 //! held 1 ms like the recipe; plus a control setting (1 um, 0.5 N, the force held only 0.1 ms)
 //! that shows what the half-sample lag of the 1 ms hold costs.
 
-use sc_workspace_tests::{run_child, ChildOutcome};
+use sc_workspace_tests::{run_child, ChildOutcome, SweepEnv};
 use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
@@ -1337,28 +1337,14 @@ fn family_row(k: &str, cs: &[&Value]) {
 #[ignore = "the axis accuracy sweep (about two minutes): SC_SWEEP_SEEDS=3 cargo test --release --test axis_diagnose_sweep -- --ignored --nocapture"]
 fn axis_diagnose_sweep() {
     let all = scenarios();
-    if let Ok(spec) = std::env::var("SC_SWEEP_CHILD") {
-        let (i, seed) = spec.split_once(':').expect("index:seed");
-        let (i, seed): (usize, u64) = (i.parse().expect("index"), seed.parse().expect("seed"));
+    let env = SweepEnv::read();
+    if let Some((i, seed)) = env.child {
         let c = run_case(&all[i], seed);
         println!("SWEEP_RESULT {c}");
         return;
     }
-    let seeds: u64 = std::env::var("SC_SWEEP_SEEDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(3);
-    let timeout_s: f64 = std::env::var("SC_SWEEP_TIMEOUT")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(30.0);
-    let only = std::env::var("SC_SWEEP_ONLY").ok();
-    // Seeds depend on the scenario's index in the full list, so a filtered re-run reproduces.
-    let chosen: Vec<(usize, &Scenario)> = all
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| only.as_ref().is_none_or(|o| s.id.contains(o.as_str())))
-        .collect();
+    let (seeds, timeout_s) = (env.seeds, env.timeout_s);
+    let chosen: Vec<(usize, &Scenario)> = env.chosen(&all, |s| &s.id);
     eprintln!(
         "axis diagnose sweep: {} scenarios, {seeds} seeds (x5 for null and friction base), {timeout_s} s timeout per call",
         chosen.len()

@@ -28,7 +28,7 @@ use sc_core::diagnose::{diagnose, DiagnoseOptions, Report};
 use sc_core::integrate::Method;
 use sc_core::measure::Measurement;
 use sc_core::{Input, Params, SimOptions, Trace};
-use sc_workspace_tests::{run_child, ChildOutcome, Generated};
+use sc_workspace_tests::{run_child, ChildOutcome, Generated, SweepEnv};
 use serde_json::json;
 
 /// The input profiles (EFFECTS.md), rotated over the scenarios.
@@ -1165,28 +1165,14 @@ fn run_isolated(index: usize, sc: &Scenario, seed: u64, timeout_s: f64) -> Case 
 fn diagnose_sweep() {
     let all = scenarios();
     // Child mode: one case, its result as one JSON line.
-    if let Ok(spec) = std::env::var("SC_SWEEP_CHILD") {
-        let (i, seed) = spec.split_once(':').expect("index:seed");
-        let (i, seed): (usize, u64) = (i.parse().expect("index"), seed.parse().expect("seed"));
+    let env = SweepEnv::read();
+    if let Some((i, seed)) = env.child {
         let c = run_case(&all[i], seed, f64::NAN);
         println!("SWEEP_RESULT {}", case_json(&c));
         return;
     }
-    let seeds: u64 = std::env::var("SC_SWEEP_SEEDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(3);
-    let timeout_s: f64 = std::env::var("SC_SWEEP_TIMEOUT")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(30.0);
-    let only = std::env::var("SC_SWEEP_ONLY").ok();
-    // Seeds depend on the scenario's index in the full list, so a filtered re-run reproduces.
-    let chosen: Vec<(usize, &Scenario)> = all
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| only.as_ref().is_none_or(|o| s.id.contains(o.as_str())))
-        .collect();
+    let (seeds, timeout_s) = (env.seeds, env.timeout_s);
+    let chosen: Vec<(usize, &Scenario)> = env.chosen(&all, |s| &s.id);
     eprintln!(
         "diagnose sweep: {} scenarios x {seeds} seeds, {} threads, {timeout_s} s timeout per case",
         chosen.len(),

@@ -210,3 +210,46 @@ pub fn run_child(test: &str, index: usize, seed: u64, timeout_s: f64) -> ChildOu
         None => ChildOutcome::NoResult(status.to_string(), elapsed),
     }
 }
+
+/// The environment of an ignored sweep test: `SC_SWEEP_CHILD=index:seed` (child mode, one
+/// case), `SC_SWEEP_SEEDS` (default 3), `SC_SWEEP_TIMEOUT` in s (default 30) and
+/// `SC_SWEEP_ONLY` (a substring of the scenario ids to run).
+pub struct SweepEnv {
+    /// The case to run in child mode.
+    pub child: Option<(usize, u64)>,
+    /// Seeds per scenario.
+    pub seeds: u64,
+    /// Seconds before a case is killed.
+    pub timeout_s: f64,
+    /// Only the scenarios whose id contains this.
+    pub only: Option<String>,
+}
+
+impl SweepEnv {
+    /// Read the variables.
+    pub fn read() -> Self {
+        let num = |key: &str| std::env::var(key).ok().and_then(|s| s.parse::<f64>().ok());
+        SweepEnv {
+            child: std::env::var("SC_SWEEP_CHILD").ok().map(|spec| {
+                let (i, seed) = spec.split_once(':').expect("index:seed");
+                (i.parse().expect("index"), seed.parse().expect("seed"))
+            }),
+            seeds: num("SC_SWEEP_SEEDS").map_or(3, |v| v as u64),
+            timeout_s: num("SC_SWEEP_TIMEOUT").unwrap_or(30.0),
+            only: std::env::var("SC_SWEEP_ONLY").ok(),
+        }
+    }
+
+    /// The scenarios to run with their index in the full list (seeds depend on the index, so a
+    /// filtered re-run reproduces).
+    pub fn chosen<'a, S>(&self, all: &'a [S], id: impl Fn(&S) -> &str) -> Vec<(usize, &'a S)> {
+        all.iter()
+            .enumerate()
+            .filter(|(_, s)| {
+                self.only
+                    .as_ref()
+                    .is_none_or(|o| id(s).contains(o.as_str()))
+            })
+            .collect()
+    }
+}
