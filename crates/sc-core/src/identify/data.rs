@@ -4,6 +4,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::expansion::{Coefficients, Columns, Sample};
 use super::{with_values, FreeSet, IdentifyError, Param, Values};
 use crate::dynamics::{MassTerms, Model, SliderFrictionReading};
 use crate::kinematics::Geometry;
@@ -28,6 +29,8 @@ pub struct EquationData {
     sgn: Vec<f64>,
     /// True when the template's only effect is crank_viscous_damping (the fast path applies).
     plain: bool,
+    /// The data columns of the expanded equation error (filled when `plain`).
+    expansion: Columns,
 }
 
 /// Normal equations of the linear columns at one geometry: `G = X^T X`, `b = X^T y`, `yy = y^T y`.
@@ -56,6 +59,7 @@ impl EquationData {
             y0: Vec::new(),
             omega2: Vec::new(),
             sgn: Vec::new(),
+            expansion: Columns::default(),
             plain: template
                 .effects
                 .identifiers()
@@ -94,6 +98,18 @@ impl EquationData {
                 }
             })
             .collect();
+        if d.plain {
+            for i in 0..d.theta.len() {
+                let x = Sample {
+                    sin: d.sin[i],
+                    cos: d.cos[i],
+                    omega: d.omega[i],
+                    alpha: d.alpha[i],
+                    y0: d.y0[i],
+                };
+                d.expansion.push(&x, template.load.f_b, template.load.f_e);
+            }
+        }
         Ok(d)
     }
 
@@ -143,11 +159,11 @@ impl EquationData {
     /// values are not a valid mechanism.
     ///
     /// The hot path of the paper's RGA. When the template has no effect other than
-    /// crank_viscous_damping, it uses the regressor form of Eq. 35,
-    /// `E = sum_k m_k (a_k th_dd + b_k th_d^2 + g_k) + C_d th_d - y0 - F_E xB' + f_b |xB'| sgn(th_d)`
-    /// with `y0 = Kt iq - Bm th_d - Jm th_dd` precomputed, the per-mass terms from the shared
-    /// [`MassTerms`] and structure-of-arrays data, so the loop vectorises. A test keeps it equal
-    /// to [`EquationData::sse_reference`] (the general residual of [`Model::residual`]).
+    /// crank_viscous_damping, it uses the expansion of Eq. 35 in powers of
+    /// `q = 1/sqrt(l^2 - r^2 sin^2(theta))` ([`super::expansion`]): the data-only columns are
+    /// precomputed, so each sample costs one square root, one division and 17
+    /// multiplications, and the loop vectorises. A test keeps it equal to
+    /// [`EquationData::sse_reference`] (the general residual of [`Model::residual`]).
     pub fn sse(&self, v: &Values) -> f64 {
         let Some(model) = self.model(v) else {
             return f64::INFINITY;
@@ -155,34 +171,9 @@ impl EquationData {
         if !self.plain || model.friction_reading() != SliderFrictionReading::Coulomb {
             return self.sse_reference(v);
         }
-        let geo = *model.geometry();
-        let p = model.params();
-        let (m1, m2, m3, c_d) = (v[0], v[1], v[2], v[5]);
-        let (g, f_b, f_e) = (p.g, p.load.f_b, p.load.f_e);
-        let n = self.len();
-        // Two passes: the residuals (a branch-free map over the samples, which vectorises),
-        // then their squares summed in LANES fixed partial sums (a fixed order: the same
-        // result on every machine and thread count).
-        let mut e = vec![0.0; n];
-        let k = PlainKernel {
-            geo,
-            g,
-            m: [m1, m2, m3],
-            c_d,
-            f_b,
-            f_e,
-        };
-        k.residuals(self, &mut e);
-        const LANES: usize = 4;
-        let mut acc = [0.0f64; LANES];
-        let chunks = e.chunks_exact(LANES);
-        let tail: f64 = chunks.remainder().iter().map(|v| v * v).sum();
-        for c in chunks {
-            for j in 0..LANES {
-                acc[j] += c[j] * c[j];
-            }
-        }
-        acc.iter().sum::<f64>() + tail
+        let g = model.params().g;
+        let c = Coefficients::new([v[0], v[1], v[2]], v[3], v[4], v[5], g);
+        self.expansion.sse(&c)
     }
 
     /// [`EquationData::sse`] through the general residual of [`Model::residual`] (every effect).
@@ -344,8 +335,8 @@ impl EquationData {
     }
 }
 
-/// The fast equation error of a template whose only effect is crank_viscous_damping (see
-/// [`EquationData::sse`]).
+/// The equation error and mass columns of a template whose only effect is
+/// crank_viscous_damping (see [`EquationData::normal_equations`]).
 struct PlainKernel {
     geo: Geometry,
     g: f64,
@@ -356,30 +347,9 @@ struct PlainKernel {
 }
 
 impl PlainKernel {
-    /// Residuals of every sample into `e`, with the widest vectors the CPU offers. Every
-    /// operation is an exactly rounded IEEE one (no fused multiply-add), so the AVX2 and the
-    /// baseline paths give bit-identical results.
-    fn residuals(&self, d: &EquationData, e: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                unsafe { self.residuals_avx2(d, e) };
-                return;
-            }
-        }
-        self.residuals_body(d, e);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn residuals_avx2(&self, d: &EquationData, e: &mut [f64]) {
-        self.residuals_body(d, e);
-    }
-
-    /// Residuals into `e` and the mass columns x_1, x_2, x_3 into `x` (as [`residuals`]).
-    ///
-    /// [`residuals`]: PlainKernel::residuals
+    /// Residuals into `e` and the mass columns x_1, x_2, x_3 into `x`, with the widest vectors
+    /// the CPU offers. Every operation is an exactly rounded IEEE one (no fused multiply-add),
+    /// so the AVX2 and the baseline paths give bit-identical results.
     fn columns(&self, d: &EquationData, e: &mut [f64], x: &mut [Vec<f64>; 3]) {
         #[cfg(target_arch = "x86_64")]
         {
@@ -421,27 +391,6 @@ impl PlainKernel {
             x2[i] = c2;
             x3[i] = c3;
             e[i] = m1 * c1 + m2 * c2 + m3 * c3 + self.c_d * w[i] - y0[i] - self.f_e * kin.dx_b
-                + self.f_b * kin.dx_b.abs() * sgn[i];
-        }
-    }
-
-    #[inline(always)]
-    fn residuals_body(&self, d: &EquationData, e: &mut [f64]) {
-        let n = e.len();
-        let (sin, cos, w, w2, a) = (
-            &d.sin[..n],
-            &d.cos[..n],
-            &d.omega[..n],
-            &d.omega2[..n],
-            &d.alpha[..n],
-        );
-        let (y0, sgn) = (&d.y0[..n], &d.sgn[..n]);
-        let [m1, m2, m3] = self.m;
-        for (i, ei) in e.iter_mut().enumerate() {
-            let kin = self.geo.at_sin_cos(sin[i], cos[i]);
-            let t = MassTerms::new(&kin, &self.geo, self.g);
-            let x = |k: usize| t.inertia[k] * a[i] + t.half_slope[k] * w2[i] + t.gravity[k];
-            *ei = m1 * x(0) + m2 * x(1) + m3 * x(2) + self.c_d * w[i] - y0[i] - self.f_e * kin.dx_b
                 + self.f_b * kin.dx_b.abs() * sgn[i];
         }
     }
@@ -503,6 +452,61 @@ mod tests {
                 assert!(close(a.gram[(i, j)], b.gram[(i, j)]));
             }
         }
+    }
+
+    /// Every sample's expanded residual equals the general one of `Model::residual`, relative
+    /// to the size of the torques involved, at random parameters on a reversing trace.
+    #[test]
+    fn expanded_residuals_equal_the_general_ones() {
+        let (d, template) = reversing_data();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let n = d.len();
+        let (mut general, mut fast) = (vec![0.0; n], vec![0.0; n]);
+        for _ in 0..50 {
+            let mut v = values_of(&template);
+            for m in v.iter_mut().take(3) {
+                *m = rng.random_range(0.0..1.0);
+            }
+            v[3] = rng.random_range(0.005..0.1);
+            v[4] = v[3] * rng.random_range(1.05..10.0);
+            v[5] = rng.random_range(0.0..1e-3);
+            assert!(d.residuals(&v, &mut general));
+            let c = Coefficients::new([v[0], v[1], v[2]], v[3], v[4], v[5], template.g);
+            d.expansion.residuals_into(&c, &mut fast);
+            let scale = d.y0.iter().map(|y| y.abs()).fold(0.0, f64::max)
+                + general.iter().map(|e| e.abs()).fold(0.0, f64::max);
+            for i in 0..n {
+                assert!(
+                    (fast[i] - general[i]).abs() <= 1e-13 * scale,
+                    "sample {i}: {} vs {} (scale {scale})",
+                    fast[i],
+                    general[i]
+                );
+            }
+        }
+    }
+
+    /// At the true parameters of a noise-free trace the expanded sum of squares is as small
+    /// as the general one: the expansion loses no precision where the optimum is.
+    #[test]
+    fn expanded_sse_vanishes_at_the_truth() {
+        let opts = SimOptions {
+            method: crate::integrate::Method::adaptive(1e-12),
+            ..SimOptions::default()
+        };
+        let tr = simulate(
+            &Params::paper(),
+            &Input::parse("const:0.4", 2.0).unwrap(),
+            &opts,
+        )
+        .unwrap()
+        .trace;
+        let d = EquationData::new(&[("paper", &tr)], &Params::paper()).unwrap();
+        let v = values_of(&Params::paper());
+        let (fast, slow) = (d.sse(&v), d.sse_reference(&v));
+        // The torques are ~0.2 N m, so a rounding-level residual is ~1e-17 N m per sample.
+        assert!(fast < 1e-28 && slow < 1e-28, "{fast} vs {slow}");
+        assert!(d.sse(&[v[0] * 1.001, v[1], v[2], v[3], v[4], v[5]]) > 1e6 * fast.max(1e-40));
     }
 
     /// The fast sum of squares equals the general one for random parameters on a reversing
