@@ -6,8 +6,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::expansion::{Coefficients, Columns, Sample};
 use super::{with_values, FreeSet, IdentifyError, Param, Values};
-use crate::dynamics::{MassTerms, Model, SliderFrictionReading};
-use crate::kinematics::Geometry;
+use crate::dynamics::{Model, SliderFrictionReading};
 use crate::params::Params;
 use crate::regressor::{Column, Regressor};
 use crate::trace::Trace;
@@ -23,10 +22,8 @@ pub struct EquationData {
     omega: Vec<f64>,
     alpha: Vec<f64>,
     iq: Vec<f64>,
-    /// Fast-path columns (see [`EquationData::sse`]): y0 = Kt iq - Bm w - Jm a, w^2, sgn(w).
+    /// y0 = Kt iq - Bm w - Jm a (N m), the known part of the equation error.
     y0: Vec<f64>,
-    omega2: Vec<f64>,
-    sgn: Vec<f64>,
     /// True when the template's only effect is crank_viscous_damping (the fast path applies).
     plain: bool,
     /// The data columns of the expanded equation error (filled when `plain`).
@@ -57,8 +54,6 @@ impl EquationData {
             alpha: Vec::new(),
             iq: Vec::new(),
             y0: Vec::new(),
-            omega2: Vec::new(),
-            sgn: Vec::new(),
             expansion: Columns::default(),
             plain: template
                 .effects
@@ -83,20 +78,6 @@ impl EquationData {
         let m = &template.motor;
         d.y0 = (0..d.theta.len())
             .map(|i| m.kt * d.iq[i] - m.bm * d.omega[i] - m.jm * d.alpha[i])
-            .collect();
-        d.omega2 = d.omega.iter().map(|w| w * w).collect();
-        d.sgn = d
-            .omega
-            .iter()
-            .map(|w| {
-                if *w > 0.0 {
-                    1.0
-                } else if *w < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
-            })
             .collect();
         if d.plain {
             for i in 0..d.theta.len() {
@@ -204,6 +185,7 @@ impl EquationData {
         let model = self.model(v)?;
         let fast = self.plain
             && model.friction_reading() == SliderFrictionReading::Coulomb
+            && columns.len() <= 4
             && columns.iter().all(|c| {
                 matches!(
                     c,
@@ -245,57 +227,36 @@ impl EquationData {
         Some(Normal { gram, xty, yty })
     }
 
-    /// [`EquationData::normal_equations`] for a plain template and mass/C_d columns: the columns
-    /// and the residual from the vectorised kernel, then `y = X p - E` (the regressor identity
-    /// X p - y = E of [`crate::regressor`]), accumulated in sample order.
+    /// [`EquationData::normal_equations`] for a plain template and mass/C_d columns: the
+    /// columns from the expansion of [`super::expansion`] (`X p - y` is the residual that
+    /// [`EquationData::sse`] sums), accumulated per block in fixed partial sums.
     fn normal_equations_plain(&self, model: &Model, v: &Values, columns: &[Column]) -> Normal {
-        let p = model.params();
-        let n = self.len();
-        let kernel = PlainKernel {
-            geo: *model.geometry(),
-            g: p.g,
-            m: [v[0], v[1], v[2]],
-            c_d: v[5],
-            f_b: p.load.f_b,
-            f_e: p.load.f_e,
+        let index = |c: &Column| match c {
+            Column::M1 => 0,
+            Column::M2 => 1,
+            Column::M3 => 2,
+            _ => 3,
         };
-        let mut e = vec![0.0; n];
-        let mut x = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-        kernel.columns(self, &mut e, &mut x);
-        let col: Vec<(&[f64], f64)> = columns
-            .iter()
-            .map(|c| match c {
-                Column::M1 => (&x[0][..], v[0]),
-                Column::M2 => (&x[1][..], v[1]),
-                Column::M3 => (&x[2][..], v[2]),
-                _ => (&self.omega[..], v[5]),
-            })
-            .collect();
+        let free: Vec<usize> = columns.iter().map(index).collect();
+        let geo = model.geometry();
+        let known = [v[0], v[1], v[2], v[5]];
+        let sums = self
+            .expansion
+            .normal(geo.r, geo.l, model.params().g, known, &free);
         let k = columns.len();
         let mut gram = DMatrix::zeros(k, k);
-        let mut xty = DVector::zeros(k);
-        let mut yty = 0.0;
-        let mut row = [0.0f64; 4];
-        for i in 0..n {
-            let mut y = -e[i];
-            for (j, (c, val)) in col.iter().enumerate() {
-                row[j] = c[i];
-                y += c[i] * val;
-            }
-            for a in 0..k {
-                xty[a] += row[a] * y;
-                for b in a..k {
-                    gram[(a, b)] += row[a] * row[b];
-                }
-            }
-            yty += y * y;
-        }
         for a in 0..k {
-            for b in 0..a {
-                gram[(a, b)] = gram[(b, a)];
+            for b in a..k {
+                gram[(a, b)] = sums.gram[a][b];
+                gram[(b, a)] = sums.gram[a][b];
             }
         }
-        Normal { gram, xty, yty }
+        let xty = DVector::from_iterator(k, sums.xty.iter().take(k).copied());
+        Normal {
+            gram,
+            xty,
+            yty: sums.yty,
+        }
     }
 
     /// Regressor rows (y_i, x_i) of `columns` at the geometry in `v`, in sample order (for RLS).
@@ -332,67 +293,6 @@ impl EquationData {
             });
         }
         Ok(())
-    }
-}
-
-/// The equation error and mass columns of a template whose only effect is
-/// crank_viscous_damping (see [`EquationData::normal_equations`]).
-struct PlainKernel {
-    geo: Geometry,
-    g: f64,
-    m: [f64; 3],
-    c_d: f64,
-    f_b: f64,
-    f_e: f64,
-}
-
-impl PlainKernel {
-    /// Residuals into `e` and the mass columns x_1, x_2, x_3 into `x`, with the widest vectors
-    /// the CPU offers. Every operation is an exactly rounded IEEE one (no fused multiply-add),
-    /// so the AVX2 and the baseline paths give bit-identical results.
-    fn columns(&self, d: &EquationData, e: &mut [f64], x: &mut [Vec<f64>; 3]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                unsafe { self.columns_avx2(d, e, x) };
-                return;
-            }
-        }
-        self.columns_body(d, e, x);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn columns_avx2(&self, d: &EquationData, e: &mut [f64], x: &mut [Vec<f64>; 3]) {
-        self.columns_body(d, e, x);
-    }
-
-    #[inline(always)]
-    fn columns_body(&self, d: &EquationData, e: &mut [f64], x: &mut [Vec<f64>; 3]) {
-        let n = e.len();
-        let (sin, cos, w, w2, a) = (
-            &d.sin[..n],
-            &d.cos[..n],
-            &d.omega[..n],
-            &d.omega2[..n],
-            &d.alpha[..n],
-        );
-        let (y0, sgn) = (&d.y0[..n], &d.sgn[..n]);
-        let [m1, m2, m3] = self.m;
-        let [x1, x2, x3] = x;
-        let (x1, x2, x3) = (&mut x1[..n], &mut x2[..n], &mut x3[..n]);
-        for i in 0..n {
-            let kin = self.geo.at_sin_cos(sin[i], cos[i]);
-            let t = MassTerms::new(&kin, &self.geo, self.g);
-            let col = |k: usize| t.inertia[k] * a[i] + t.half_slope[k] * w2[i] + t.gravity[k];
-            let (c1, c2, c3) = (col(0), col(1), col(2));
-            x1[i] = c1;
-            x2[i] = c2;
-            x3[i] = c3;
-            e[i] = m1 * c1 + m2 * c2 + m3 * c3 + self.c_d * w[i] - y0[i] - self.f_e * kin.dx_b
-                + self.f_b * kin.dx_b.abs() * sgn[i];
-        }
     }
 }
 
@@ -435,21 +335,33 @@ mod tests {
         let (fast, template) = reversing_data();
         let mut slow = fast.clone();
         slow.plain = false;
-        let cols = [Column::M1, Column::M3, Column::CrankViscousDamping];
         let mut v = values_of(&template);
         v[3] = 0.041;
         v[4] = 0.25;
         v[5] = 2e-4;
-        let (a, b) = (
-            fast.normal_equations(&v, &cols).unwrap(),
-            slow.normal_equations(&v, &cols).unwrap(),
-        );
-        let close = |x: f64, y: f64| (x - y).abs() <= 1e-11 * (x.abs() + y.abs()) + 1e-300;
-        assert!(close(a.yty, b.yty), "{} vs {}", a.yty, b.yty);
-        for i in 0..3 {
-            assert!(close(a.xty[i], b.xty[i]));
-            for j in 0..3 {
-                assert!(close(a.gram[(i, j)], b.gram[(i, j)]));
+        let subsets: [&[Column]; 4] = [
+            &[Column::M1, Column::M3, Column::CrankViscousDamping],
+            &[Column::M2],
+            &[Column::M3, Column::M2, Column::M1],
+            &[
+                Column::M1,
+                Column::M2,
+                Column::M3,
+                Column::CrankViscousDamping,
+            ],
+        ];
+        for cols in subsets {
+            let (a, b) = (
+                fast.normal_equations(&v, cols).unwrap(),
+                slow.normal_equations(&v, cols).unwrap(),
+            );
+            let close = |x: f64, y: f64| (x - y).abs() <= 1e-11 * (x.abs() + y.abs()) + 1e-300;
+            assert!(close(a.yty, b.yty), "{cols:?}: {} vs {}", a.yty, b.yty);
+            for i in 0..cols.len() {
+                assert!(close(a.xty[i], b.xty[i]), "{cols:?}");
+                for j in 0..cols.len() {
+                    assert!(close(a.gram[(i, j)], b.gram[(i, j)]), "{cols:?}");
+                }
             }
         }
     }

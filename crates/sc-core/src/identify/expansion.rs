@@ -1,7 +1,7 @@
 //! The equation error of Eq. 36 for a plain template (no effect but crank_viscous_damping),
 //! expanded in powers of `q = 1/sqrt(l^2 - r^2 sin^2(theta))` so that everything that depends
 //! only on the data is computed once: the paper RGA's fitness (Eq. 37a) then costs one square
-//! root, one division, 17 multiplications and 13 additions per sample.
+//! root, one division, 17 multiplications and 13 additions per sample (before squaring).
 //!
 //! # Derivation
 //!
@@ -28,6 +28,12 @@
 //! coefficients times data columns ([`Columns`]); the coefficients of the `theta_dd` and
 //! `theta_d^2` columns coincide up to `q^2` (B is half of A's slope), which merges them.
 //! The tests keep the expansion equal to the general residual of [`crate::Model::residual`].
+
+/// Partial sums per lane in the sums (four doubles: one AVX2 register).
+const LANES: usize = 4;
+
+/// Samples per block of the kernels (a multiple of [`LANES`]; 2 KiB of residuals).
+const BLOCK: usize = 256;
 
 /// The data-only columns of the expansion (structure of arrays, one entry per sample).
 #[derive(Debug, Clone, Default)]
@@ -111,9 +117,9 @@ impl Columns {
     }
 
     /// Sum of squared equation errors for `c`, N^2 m^2: per-lane partial sums over groups of
-    /// [`LANES`] samples, the tail of each block apart, in a fixed order (the same bits on every machine,
-    /// with or without AVX2: every operation is an exactly rounded IEEE one, no fused
-    /// multiply-add).
+    /// [`LANES`] samples, the tail of each block apart, in a fixed order. The same bits on
+    /// every machine, with or without AVX2: every operation is an exactly rounded IEEE one
+    /// (no fused multiply-add).
     pub(crate) fn sse(&self, c: &Coefficients) -> f64 {
         #[cfg(target_arch = "x86_64")]
         {
@@ -152,12 +158,7 @@ impl Columns {
         }
         acc.iter().sum::<f64>() + tail
     }
-}
 
-/// Samples per block of [`Columns::sse`] (a multiple of [`LANES`]; 2 KiB of residuals).
-const BLOCK: usize = 256;
-
-impl Columns {
     /// The equation errors E_i (Eq. 36, N m) of samples `start..start + e.len()` into `e`.
     #[inline(always)]
     fn residuals(&self, c: &Coefficients, start: usize, e: &mut [f64]) {
@@ -199,6 +200,205 @@ impl Columns {
     }
 }
 
+/// Sums of the normal equations of [`Columns::normal`], in the order of its `free` argument.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct NormalSums {
+    /// X^T X (upper triangle filled, a <= b).
+    pub gram: [[f64; 4]; 4],
+    /// X^T y.
+    pub xty: [f64; 4],
+    /// y^T y.
+    pub yty: f64,
+}
+
+impl Columns {
+    /// Normal equations of the regressor columns x_1, x_2, x_3 (the masses) and x_4 = theta_d
+    /// (C_d) of Eq. 42/51 at the geometry r, l (m), g (m/s^2), for the columns listed in
+    /// `free` (indices 0-3); `known` holds the values of the others (kg, N m s/rad; ignored
+    /// for the free ones), whose terms move into y. The columns are the expansion's mass
+    /// parts with unit masses, and `y = y0 - r (1 + k) f` minus the known terms, so
+    /// `X p - y` is the residual of [`Columns::sse`].
+    pub(crate) fn normal(
+        &self,
+        r: f64,
+        l: f64,
+        g: f64,
+        known: [f64; 4],
+        free: &[usize],
+    ) -> NormalSums {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { self.normal_avx2(r, l, g, known, free) };
+            }
+        }
+        self.normal_body(r, l, g, known, free)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn normal_avx2(
+        &self,
+        r: f64,
+        l: f64,
+        g: f64,
+        known: [f64; 4],
+        free: &[usize],
+    ) -> NormalSums {
+        self.normal_body(r, l, g, known, free)
+    }
+
+    #[inline(always)]
+    fn normal_body(&self, r: f64, l: f64, g: f64, known: [f64; 4], free: &[usize]) -> NormalSums {
+        let mut known = known;
+        for &k in free {
+            known[k] = 0.0;
+        }
+        let unit = |k: usize| {
+            let mut m = [0.0; 3];
+            m[k] = 1.0;
+            Coefficients::new(m, r, l, 0.0, g)
+        };
+        let (m2, m3) = (unit(1), unit(2));
+        let half_r2 = 0.5 * r * r;
+        let n = self.len();
+        let mut x = [[0.0f64; BLOCK]; 3];
+        let mut y = [0.0f64; BLOCK];
+        let mut out = NormalSums::default();
+        for start in (0..n).step_by(BLOCK) {
+            let len = BLOCK.min(n - start);
+            let [x1, x2, x3] = &mut x;
+            let (x1, x2, x3, yb) = (
+                &mut x1[..len],
+                &mut x2[..len],
+                &mut x3[..len],
+                &mut y[..len],
+            );
+            let unit = Unit {
+                m2: &m2,
+                m3: &m3,
+                half_r2,
+                known,
+            };
+            self.mass_columns(&unit, start, x1, x2, x3, yb);
+            let omega = &self.omega[start..start + len];
+            let col = |k: usize| -> &[f64] {
+                if k < 3 {
+                    &x[k][..len]
+                } else {
+                    omega
+                }
+            };
+            let yb = &y[..len];
+            for (a, &ka) in free.iter().enumerate() {
+                for (b, &kb) in free.iter().enumerate().skip(a) {
+                    out.gram[a][b] += dot(col(ka), col(kb));
+                }
+                out.xty[a] += dot(col(ka), yb);
+            }
+            out.yty += dot(yb, yb);
+        }
+        out
+    }
+
+    /// The mass columns x_1, x_2, x_3 and y (see [`Columns::normal`]) of samples
+    /// `start..start + y.len()`.
+    #[inline(always)]
+    fn mass_columns(
+        &self,
+        unit: &Unit,
+        start: usize,
+        x1: &mut [f64],
+        x2: &mut [f64],
+        x3: &mut [f64],
+        y: &mut [f64],
+    ) {
+        let n = y.len();
+        let r = start..start + n;
+        let (m2, m3, half_r2, known) = (unit.m2, unit.m3, unit.half_r2, unit.known);
+        let (x1, x2, x3) = (&mut x1[..n], &mut x2[..n], &mut x3[..n]);
+        let (s2, alpha, q0_mass, cos, omega) = (
+            &self.s2[r.clone()],
+            &self.alpha[r.clone()],
+            &self.q0_mass[r.clone()],
+            &self.cos[r.clone()],
+            &self.omega[r.clone()],
+        );
+        let (y0, slider, q1_mass, q1_slider, q2_mass) = (
+            &self.y0[r.clone()],
+            &self.slider[r.clone()],
+            &self.q1_mass[r.clone()],
+            &self.q1_slider[r.clone()],
+            &self.q2_mass[r.clone()],
+        );
+        let (q2_rod, q3, q4_mass, q4_rod) = (
+            &self.q2_rod[r.clone()],
+            &self.q3[r.clone()],
+            &self.q4_mass[r.clone()],
+            &self.q4_rod[r.clone()],
+        );
+        let c = m2;
+        for i in 0..n {
+            let q = 1.0 / (c.ll - c.r2 * s2[i]).sqrt();
+            let a = half_r2 * alpha[i];
+            let b = c.p0 * alpha[i]
+                + c.p2 * q0_mass[i]
+                + c.gravity * cos[i]
+                + q * (c.p3 * q1_mass[i]
+                    + q * (c.p4 * q2_mass[i]
+                        + c.p5 * q2_rod[i]
+                        + q * (c.q3 * q3[i] + q * (c.q4 * q4_mass[i] + c.q5 * q4_rod[i]))));
+            let d = m3.p2 * q0_mass[i]
+                + q * (m3.p3 * q1_mass[i]
+                    + q * (m3.p4 * q2_mass[i] + q * (m3.q3 * q3[i] + q * (m3.q4 * q4_mass[i]))));
+            x1[i] = a;
+            x2[i] = b;
+            x3[i] = d;
+            y[i] = y0[i]
+                - c.r * slider[i]
+                - q * (c.r2 * q1_slider[i])
+                - known[0] * a
+                - known[1] * b
+                - known[2] * d
+                - known[3] * omega[i];
+        }
+    }
+}
+
+/// The unit-mass coefficients and known values of [`Columns::mass_columns`].
+struct Unit<'a> {
+    /// Coefficients of m2 = 1 (the others 0).
+    m2: &'a Coefficients,
+    /// Coefficients of m3 = 1.
+    m3: &'a Coefficients,
+    /// r^2/2, m^2 (x_1 = r^2/2 theta_dd).
+    half_r2: f64,
+    /// Values of the known columns (0 for the free ones).
+    known: [f64; 4],
+}
+
+/// The dot product of `a` and `b` (same length) in [`LANES`] partial sums, then the tail.
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; LANES];
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(u, v)| u * v)
+        .sum();
+    for (u, v) in ca.zip(cb) {
+        for j in 0..LANES {
+            acc[j] += u[j] * v[j];
+        }
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
 #[cfg(test)]
 impl Columns {
     /// Every sample's equation error into `e` (as [`Columns::sse`] computes them).
@@ -209,9 +409,6 @@ impl Columns {
         }
     }
 }
-
-/// Partial sums per lane in [`Columns::sse`] (four doubles: one AVX2 register).
-const LANES: usize = 4;
 
 /// The parameter coefficients of the expansion for one candidate (see the module docs).
 #[derive(Debug, Clone, Copy)]
@@ -264,6 +461,7 @@ mod tests {
     use super::*;
 
     /// The AVX2 path and the baseline path give the same bits (the claim of [`Columns::sse`]),
+    /// for the sum of squares and the normal equations,
     /// over lengths that leave every possible tail and span several blocks.
     #[test]
     fn avx2_and_baseline_paths_agree_bit_for_bit() {
@@ -281,6 +479,19 @@ mod tests {
             let c = Coefficients::new([0.2, 0.3, 0.6], 0.03, 0.2, 3e-4, 9.81);
             let (fast, base) = (cols.sse(&c), cols.sse_body(&c));
             assert_eq!(fast.to_bits(), base.to_bits(), "n = {}", cols.len());
+            let known = [0.2, 0.3, 0.6, 3e-4];
+            let free = [2, 0, 3];
+            let (fast, base) = (
+                cols.normal(0.03, 0.2, 9.81, known, &free),
+                cols.normal_body(0.03, 0.2, 9.81, known, &free),
+            );
+            let bits = |n: &NormalSums| {
+                let mut b: Vec<u64> = n.gram.iter().flatten().map(|v| v.to_bits()).collect();
+                b.extend(n.xty.iter().map(|v| v.to_bits()));
+                b.push(n.yty.to_bits());
+                b
+            };
+            assert_eq!(bits(&fast), bits(&base), "n = {}", cols.len());
         }
     }
 }
