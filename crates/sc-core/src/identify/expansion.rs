@@ -25,7 +25,7 @@
 //! with `y0 = K_t i_q - B_m theta_d - J_m theta_dd`. Putting `k`, `k^2 = r^2 c^2 q^2`,
 //! `k' = -r (l^2 - r^2) s q^3` in and collecting powers of `q` gives
 //! `E = t0 + q (t1 + q (t2 + q (t3 + q t4)))` where every `t_j` is a sum of parameter
-//! coefficients times data columns ([`Columns`]); the coefficients of the `theta_dd` and
+//! coefficients times data columns (`Columns`); the coefficients of the `theta_dd` and
 //! `theta_d^2` columns coincide up to `q^2` (B is half of A's slope), which merges them.
 //! The tests keep the expansion equal to the general residual of [`crate::Model::residual`].
 

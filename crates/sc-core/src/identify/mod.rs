@@ -7,7 +7,7 @@
 //! free keep the values of the template [`Params`] (the known motor, load and fixed values).
 
 pub mod data;
-mod expansion;
+pub mod expansion;
 pub mod fit;
 pub mod job;
 pub mod lsq;
