@@ -1,5 +1,5 @@
 //! The real-coded genetic algorithm of the paper's Sec. 3.1, with its operators configurable,
-//! fitness evaluated in parallel with rayon, and every draw taken from a counter-based stream
+//! offspring bred and evaluated in parallel with rayon, and every draw taken from a counter-based stream
 //! (seed, purpose, generation, index), so a run is bit-identical for any thread count.
 //!
 //! One generation (steps 5-9): roulette-wheel selection of a mating pool (Eq. 39), arithmetic
@@ -117,18 +117,9 @@ where
     opts.validate()?;
     let n = opts.population;
     let seed = opts.seed;
+    let feasible = |f: f64| if f.is_finite() && f > 0.0 { f } else { 0.0 };
     let score = |genes: &[Vec<f64>]| -> Vec<f64> {
-        genes
-            .par_iter()
-            .map(|g| {
-                let f = fitness(g);
-                if f.is_finite() && f > 0.0 {
-                    f
-                } else {
-                    0.0
-                }
-            })
-            .collect()
+        genes.par_iter().map(|g| feasible(fitness(g))).collect()
     };
     let mut pop: Vec<Vec<f64>> = (0..n)
         .map(|j| {
@@ -156,48 +147,50 @@ where
                 Some(*acc)
             })
             .collect();
-        let pool: Vec<usize> = (0..n)
-            .map(|j| {
-                let mut rng = stream(seed, Purpose::Select, g, j as u64);
-                let u: f64 = rng.random();
-                if total > 0.0 {
-                    let target = u * total;
-                    cumulative.partition_point(|c| *c <= target).min(n - 1)
-                } else {
-                    (u * n as f64) as usize % n
-                }
-            })
-            .collect();
-        // Steps 6-7: arithmetic crossover of pool pairs, then uniform mutation.
-        let mut offspring: Vec<Vec<f64>> = Vec::with_capacity(n);
-        for i in 0..n / 2 {
-            let (p1, p2) = (&pop[pool[2 * i]], &pop[pool[2 * i + 1]]);
-            let mut rng = stream(seed, Purpose::Crossover, g, i as u64);
-            let (mut c1, mut c2) = (p1.clone(), p2.clone());
-            if rng.random::<f64>() < opts.crossover {
-                for k in 0..bounds.len() {
-                    let a: f64 = rng.random();
-                    c1[k] = (1.0 - a) * p1[k] + a * p2[k];
-                    c2[k] = a * p1[k] + (1.0 - a) * p2[k];
-                }
+        let pick = |j: usize| {
+            let mut rng = stream(seed, Purpose::Select, g, j as u64);
+            let u: f64 = rng.random();
+            if total > 0.0 {
+                let target = u * total;
+                cumulative.partition_point(|c| *c <= target).min(n - 1)
+            } else {
+                (u * n as f64) as usize % n
             }
-            offspring.push(c1);
-            offspring.push(c2);
-        }
-        for (j, child) in offspring.iter_mut().enumerate() {
+        };
+        // Steps 6-7: arithmetic crossover of pool pairs, then uniform mutation; step 8: the
+        // offspring's fitness. Pair i is built from its own streams (pool places 2i and 2i+1,
+        // crossover i, mutation 2i and 2i+1), so the pairs are bred and scored in parallel
+        // with the same result as in sequence.
+        let mutate = |child: &mut Vec<f64>, j: usize| {
             let mut rng = stream(seed, Purpose::Mutation, g, j as u64);
             for (k, (lo, hi)) in bounds.iter().enumerate() {
                 if rng.random::<f64>() < opts.mutation {
                     child[k] = lo + rng.random::<f64>() * (hi - lo);
                 }
             }
-        }
-        // Step 8: evaluate the offspring.
-        let off_fit = score(&offspring);
-        evaluations += n as u64;
+        };
+        let pairs: Vec<[(f64, Vec<f64>); 2]> = (0..n / 2)
+            .into_par_iter()
+            .map(|i| {
+                let (p1, p2) = (&pop[pick(2 * i)], &pop[pick(2 * i + 1)]);
+                let mut rng = stream(seed, Purpose::Crossover, g, i as u64);
+                let (mut c1, mut c2) = (p1.clone(), p2.clone());
+                if rng.random::<f64>() < opts.crossover {
+                    for k in 0..bounds.len() {
+                        let a: f64 = rng.random();
+                        c1[k] = (1.0 - a) * p1[k] + a * p2[k];
+                        c2[k] = a * p1[k] + (1.0 - a) * p2[k];
+                    }
+                }
+                mutate(&mut c1, 2 * i);
+                mutate(&mut c2, 2 * i + 1);
+                [(feasible(fitness(&c1)), c1), (feasible(fitness(&c2)), c2)]
+            })
+            .collect();
+        evaluations += 2 * pairs.len() as u64;
         // Step 9: the best of parents and offspring (stable: ties keep parents first).
         let mut all: Vec<(f64, Vec<f64>)> = fit.into_iter().zip(pop).collect();
-        all.extend(off_fit.into_iter().zip(offspring));
+        all.extend(pairs.into_iter().flatten());
         all.sort_by(|a, b| b.0.total_cmp(&a.0));
         all.truncate(n);
         (fit, pop) = all.into_iter().unzip();
