@@ -118,7 +118,7 @@ fn offset_is_found() {
 }
 
 #[test]
-fn asymmetric_viscous_friction_is_kept_only_when_there() {
+fn asymmetric_viscous_friction_is_kept_only_when_there_and_takes_no_offset_along() {
     let mut p = with_friction();
     p.effects.asymmetric_friction = Some(AsymmetricFriction {
         f_c_pos: 0.0,
@@ -128,6 +128,10 @@ fn asymmetric_viscous_friction_is_kept_only_when_there() {
     });
     let r = diagnose(&p, |_| 0.0);
     assert!(r.effects.contains(&"asymmetric_friction"), "{}", r.summary);
+    // On this record an offset pays before the asymmetry is tried (it takes part of it); the
+    // backward step drops it once the asymmetry is in, so no offset is reported.
+    assert!(!r.effects.contains(&"offset_force"), "{}", r.summary);
+    assert!(r.parameters.effects.offset_force.is_none());
     let a = r.parameters.effects.asymmetric_friction.unwrap();
     assert!(
         rel(a.f_v_pos, 75.0) < 0.03 && rel(a.f_v_neg, 45.0) < 0.03,

@@ -653,9 +653,10 @@ fn score(sc: &Scenario, seed: u64, rec: &Rec, p: &AxisParams, rep: &AxisReport, 
         })
         .collect();
     let next: Vec<Value> = {
-        let step = rep.ladder.len();
-        rep.candidates
-            .iter()
+        // The forward selection's last step (the backward step's removal trials aside).
+        let forward = rep.candidates.iter().filter(|c| !c.removal);
+        let step = forward.clone().map(|c| c.step).max().unwrap_or(0);
+        forward
             .filter(|c| c.step == step)
             .map(|c| json!({"effect": c.effect, "delta_bic": c.delta_bic, "period": c.period}))
             .collect()

@@ -47,13 +47,15 @@ fn emps_ladder_reference_and_pulses() {
         assert!(c.difference_percent.abs() < 2.0, "{k}: {c:?}");
         assert!(c.stderr > 0.0 && c.stderr.is_finite() && c.stderr >= c.stderr_white);
     }
-    // The ladder: viscous, Coulomb friction and the offset named in turn, each paying on the
-    // held-out record and lowering both the force and the simulated-velocity error.
+    // The ladder: viscous, Coulomb friction and the offset named in turn, then the viscous
+    // asymmetry; each pays on the held-out record and lowers both the force and the
+    // simulated-velocity error.
+    let added: Vec<&str> = report.ladder.iter().filter_map(|r| r.added).collect();
     assert_eq!(
-        &report.effects[..3],
+        &added[..3],
         ["viscous_friction", "coulomb_friction", "offset_force"]
     );
-    for w in report.ladder.windows(2) {
+    for w in report.ladder.windows(2).filter(|w| w[1].added.is_some()) {
         assert!(w[1].delta_bic.unwrap() < -10.0);
         assert!(w[1].heldout_rms_force < w[0].heldout_rms_force);
         assert!(w[1].heldout_rms_velocity.unwrap() < w[0].heldout_rms_velocity.unwrap());
@@ -69,6 +71,21 @@ fn emps_ladder_reference_and_pulses() {
         .find(|r| r.added == Some("asymmetric_friction"))
     {
         assert!(r.delta_bic.unwrap() < -10.0);
+        // It takes over the offset, which the backward step then drops: its return would
+        // not pay, and the held-out force error stays within 1 %.
+        let last = report.ladder.last().unwrap();
+        assert_eq!(last.removed, Some("offset_force"), "{}", report.summary);
+        assert!(last.delta_bic.unwrap() > -10.0 && last.delta_bic.unwrap() < 10.0);
+        let before = &report.ladder[report.ladder.len() - 2];
+        assert!(last.heldout_rms_force < 1.01 * before.heldout_rms_force);
+        assert_eq!(
+            report.effects,
+            [
+                "viscous_friction",
+                "coulomb_friction",
+                "asymmetric_friction"
+            ]
+        );
     }
     // The validation pulses: a localized residual, no catalogue effect, named by its column.
     assert_eq!(report.verdict, Verdict::UnexplainedResidual);

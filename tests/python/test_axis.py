@@ -23,7 +23,11 @@ def test_emps_report_matches_the_cli(emps, tmp_path):
     r = sc.diagnose_axis(str(emps / "emps_estimation.csv"), **args)
     assert r["mechanism"] == "axis"
     assert r["verdict"] == "unexplained_residual"
-    assert r["effects"][:3] == ["viscous_friction", "coulomb_friction", "offset_force"]
+    added = [rung["added"] for rung in r["ladder"] if rung["added"]]
+    assert added[:3] == ["viscous_friction", "coulomb_friction", "offset_force"]
+    # the viscous asymmetry takes over the offset, which the backward step drops
+    assert r["ladder"][-1]["removed"] == "offset_force"
+    assert r["effects"] == ["viscous_friction", "coulomb_friction", "asymmetric_friction"]
     for k in ("m", "f_v", "f_c", "f_0"):
         assert abs(r["reference"]["parameters"][k]["difference_percent"]) < 2.0
     exe = find_sc()

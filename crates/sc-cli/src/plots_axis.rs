@@ -139,10 +139,11 @@ impl Summary {
                 .ladder
                 .iter()
                 .map(|r| RungBar {
-                    label: match r.added {
-                        Some(effect) => format!("+ {effect}"),
-                        None if r.effects.is_empty() => "inertia only".to_string(),
-                        None => format!("+ {}", r.effects.join(" + ")),
+                    label: match (r.added, r.removed) {
+                        (_, Some(gone)) => format!("− {gone}"),
+                        (Some(effect), None) => format!("+ {effect}"),
+                        (None, None) if r.effects.is_empty() => "inertia only".to_string(),
+                        (None, None) => format!("+ {}", r.effects.join(" + ")),
                     },
                     force_rms: r.heldout_rms_force,
                     velocity_rms: r.heldout_rms_velocity,
@@ -683,7 +684,7 @@ fn draw_ladder<DB: DrawingBackend>(
 ) -> Result<(), String> {
     let body = title_and_legend(
         root,
-        "Gain ladder: held-out errors as effects are added (ΔBIC vs the rung above)",
+        "Gain ladder: held-out errors as effects are added or dropped (ΔBIC vs the rung above)",
         &[
             ("inertia only", Swatch::Block(BASELINE_COLOR)),
             ("intermediate rung", Swatch::Block(INTERMEDIATE_COLOR)),

@@ -71,8 +71,8 @@ fn emps_axis_plots_are_written_and_replaced() {
         ("axis_force", (1200, 800)),
         ("axis_velocity", (1200, 800)),
         ("axis_residual_velocity", (1100, 700)),
-        // Five rungs: inertia only and four effects.
-        ("axis_ladder", (1200, 510)),
+        // Six rungs: inertia only, four effects added, the offset dropped.
+        ("axis_ladder", (1200, 574)),
     ];
     for (stem, size) in sizes {
         let path = plots.join(format!("{stem}.png"));

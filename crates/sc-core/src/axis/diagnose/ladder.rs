@@ -3,7 +3,10 @@
 //! with the best held-out delta BIC on the force prediction error, while it pays (below the
 //! threshold, -10 by default). `asymmetric_friction` refines viscous and Coulomb friction: it
 //! is tried once both are in the model and no new effect pays ([`columns`] says how it enters).
-//! `position_ripple` searches its period on a logarithmic grid.
+//! `position_ripple` searches its period on a logarithmic grid. A backward step follows: an
+//! effect accepted early can stop paying once later ones are in (an offset taken before the
+//! viscous asymmetry that explains it), so effects whose return would no longer pay are
+//! dropped, one rung each.
 
 use super::super::fit::{coefficients, fit, AxisFit, Samples};
 use super::super::regressor::AxisColumn;
@@ -24,6 +27,8 @@ pub struct Rung {
     pub held_n: usize,
     /// Effective held-out samples of its residual.
     pub held_n_eff: f64,
+    /// The effect this rung dropped (a backward step), if any.
+    pub removed: Option<&'static str>,
 }
 
 impl Rung {
@@ -47,6 +52,10 @@ pub struct Tried {
     /// Ripple period searched, m, for `position_ripple`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub period: Option<f64>,
+    /// True for a backward step: the effect's removal was tried, and `delta_bic` is what
+    /// adding it back to the model without it would gain.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub removal: bool,
 }
 
 /// Build a rung from effects (in order), fitting on `est` and scoring on `held`.
@@ -70,6 +79,7 @@ pub fn rung(
         cols,
         fit: f,
         held_sse,
+        removed: None,
     })
 }
 
@@ -96,6 +106,20 @@ pub fn columns(effects: &[&str], ripple_period: f64) -> Vec<AxisColumn> {
 /// A refinement of effects already in the model, tried only when no other effect pays.
 fn is_refinement(id: &str) -> bool {
     id == "asymmetric_friction"
+}
+
+/// True when every refinement in `effects` has what it refines.
+fn refinements_supported(effects: &[&str]) -> bool {
+    effects.iter().filter(|e| is_refinement(e)).all(|e| {
+        !excluded(
+            e,
+            &effects
+                .iter()
+                .copied()
+                .filter(|x| x != e)
+                .collect::<Vec<_>>(),
+        )
+    })
 }
 
 /// True when `id` is no candidate on top of `effects`.
@@ -185,6 +209,7 @@ pub fn forward(
                     delta_bic: d,
                     heldout_rms_force: next.held_rms(),
                     period: (*id == "position_ripple").then_some(p),
+                    removal: false,
                 });
                 if best.as_ref().is_none_or(|(b, _, _)| d < *b) {
                     best = Some((d, next, p));
@@ -207,5 +232,51 @@ pub fn forward(
             None => break,
         }
     }
+    backward(&mut rungs, &mut tried, period_used, est, held, threshold);
     Some((rungs, tried, period_used))
+}
+
+/// The backward step of [`forward`]: while some effect of the last rung would not pay if it
+/// were added back (delta BIC of its return >= `threshold`), drop the one that would gain
+/// least, as a new rung. Viscous and Coulomb friction stay while `asymmetric_friction` refines
+/// them.
+fn backward(
+    rungs: &mut Vec<Rung>,
+    tried: &mut Vec<Tried>,
+    period: f64,
+    est: &[Samples],
+    held: &[Samples],
+    threshold: f64,
+) {
+    loop {
+        let cur = rungs.last().expect("baseline present");
+        let mut worst: Option<(f64, Rung)> = None;
+        for id in &cur.effects {
+            let rest: Vec<&'static str> = cur.effects.iter().copied().filter(|e| e != id).collect();
+            if !refinements_supported(&rest) {
+                continue;
+            }
+            let Some(mut without) = rung(&rest, period, est, held) else {
+                continue;
+            };
+            let dk = cur.cols.len() as f64 - without.cols.len() as f64;
+            let back = delta_bic(without.held_sse, cur.held_sse, dk, cur.held_n_eff);
+            tried.push(Tried {
+                step: rungs.len(),
+                effect: id,
+                delta_bic: back,
+                heldout_rms_force: without.held_rms(),
+                period: (*id == "position_ripple").then_some(period),
+                removal: true,
+            });
+            if back >= threshold && worst.as_ref().is_none_or(|(b, _)| back > *b) {
+                without.removed = Some(id);
+                worst = Some((back, without));
+            }
+        }
+        match worst {
+            Some((_, without)) => rungs.push(without),
+            None => break,
+        }
+    }
 }

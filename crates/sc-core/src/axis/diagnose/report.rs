@@ -50,6 +50,10 @@ pub struct RungReport {
     pub effects: Vec<&'static str>,
     /// The effect this rung added.
     pub added: Option<&'static str>,
+    /// The effect this rung dropped (the backward step: it no longer paid once later effects
+    /// were in).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub removed: Option<&'static str>,
     /// The identified parameters (the params JSON of an axis).
     pub parameters: AxisParams,
     /// Estimates and standard errors by column name.
@@ -80,7 +84,12 @@ impl RungReport {
         RungReport {
             rung: i,
             effects: r.effects.clone(),
-            added: r.effects.last().copied().filter(|_| i > 0),
+            added: r
+                .effects
+                .last()
+                .copied()
+                .filter(|_| i > 0 && r.removed.is_none()),
+            removed: r.removed,
             parameters: params.clone(),
             estimates: r
                 .fit
@@ -350,9 +359,13 @@ pub fn summary(r: &AxisReport) -> String {
     }
     s.push_str(".\n");
     for rung in &r.ladder[1..] {
+        let step = match (rung.added, rung.removed) {
+            (_, Some(gone)) => format!("- {gone} (no longer pays)"),
+            (Some(new), None) => format!("+ {new}"),
+            (None, None) => "?".into(),
+        };
         s.push_str(&format!(
-            "  + {}: force RMS {:.3} N, velocity RMS {}, held-out delta BIC {:.1}\n",
-            rung.added.unwrap_or("?"),
+            "  {step}: force RMS {:.3} N, velocity RMS {}, held-out delta BIC {:.1}\n",
             rung.heldout_rms_force,
             rung.heldout_rms_velocity
                 .map_or("(simulation failed)".into(), |v| format!("{v:.4} m/s")),
@@ -360,9 +373,10 @@ pub fn summary(r: &AxisReport) -> String {
         ));
     }
     let rejected: Vec<String> = {
-        let step = r.ladder.len();
-        r.candidates
-            .iter()
+        // The forward selection's last step (the backward step's trials come after it).
+        let forward = r.candidates.iter().filter(|c| !c.removal);
+        let step = forward.clone().map(|c| c.step).max().unwrap_or(0);
+        forward
             .filter(|c| c.step == step)
             .map(|c| format!("{} ({:+.1})", c.effect, c.delta_bic))
             .collect()
