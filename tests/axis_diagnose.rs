@@ -17,20 +17,35 @@ use sc_core::{Input, SimOptions};
 const T_END: f64 = 20.0;
 
 /// A record of `params` driven by a multisine force (plus `disturbance(t)` acting on the axis
-/// but not in the recorded force), at 1 kHz: q quantised to 1 um, force noise 0.5 N.
+/// but not in the recorded force), at 1 kHz: q quantised to 1 um, force noise 0.5 N. The
+/// force is held over each 1 ms sample, as a digital controller applies it.
 fn record(
     params: &AxisParams,
     seed: u64,
     disturbance: impl Fn(f64) -> f64,
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    record_held(params, seed, disturbance, 1e-3)
+}
+
+/// [`record`] with the applied force held over `hold` s (1 ms: as recorded; shorter: a force
+/// that changes within the sample period, recorded at the sample instants).
+fn record_held(
+    params: &AxisParams,
+    seed: u64,
+    disturbance: impl Fn(f64) -> f64,
+    hold: f64,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let drive = Input::parse("multisine:amp=150,freqs=0.2;0.45;0.9;1.7;3.1", T_END).unwrap();
     let times: Vec<f64> = (0..=(T_END * 1000.0) as usize)
         .map(|k| k as f64 * 1e-3)
         .collect();
+    let steps: Vec<f64> = (0..=(T_END / hold).round() as usize)
+        .map(|k| k as f64 * hold)
+        .collect();
     let total = Input::Csv {
         file: "drive + disturbance".into(),
-        t: times.clone(),
-        iq: times
+        t: steps.clone(),
+        iq: steps
             .iter()
             .map(|t| drive.iq(*t) + disturbance(*t))
             .collect(),
@@ -178,4 +193,47 @@ fn an_axis_that_never_moves_is_an_error_not_a_fit() {
     };
     let err = diagnose_axis(&[rec], None, &AxisDiagnoseOptions::default()).unwrap_err();
     assert!(err.to_string().contains("never moves"), "{err}");
+}
+
+/// The force's timing: a force held over each sample is recognised (the report's
+/// `force_timing` says the held reading pays) and `held_force` then sizes viscous friction
+/// better; a force that changes within the sample period is not taken for a held one.
+#[test]
+fn a_held_force_is_recognised_and_a_smooth_one_is_not() {
+    let run = |hold: f64, held_force: bool| {
+        let (t, q, u) = record_held(&with_friction(), 7, |_| 0.0, hold);
+        let rec = AxisRecord {
+            name: "generated",
+            t: &t,
+            q: &q,
+            u: &u,
+            others: vec![],
+        };
+        let mut opts = AxisDiagnoseOptions::default();
+        opts.idim.held_force = held_force;
+        let (report, _) = diagnose_axis(&[rec], None, &opts).unwrap();
+        eprintln!("{}", report.summary);
+        report
+    };
+    let held = run(1e-3, false);
+    let timing = held.force_timing.as_ref().unwrap();
+    assert!(timing.held_pays, "{}", held.summary);
+    assert!(timing.heldout_rms_force_held < timing.heldout_rms_force_as_recorded);
+    let f_v = |r: &AxisReport| r.parameters.effects.viscous_friction.unwrap().f_v;
+    let aligned = run(1e-3, true);
+    assert!(aligned.force_timing.is_none());
+    let prep = aligned.data.preprocessing.as_ref().unwrap();
+    assert!(prep.force_alignment.starts_with("held"));
+    assert!(
+        rel(f_v(&aligned), 60.0) < 0.5 * rel(f_v(&held), 60.0),
+        "f_v {} aligned, {} as recorded",
+        f_v(&aligned),
+        f_v(&held)
+    );
+    let smooth = run(1e-4, false);
+    assert!(
+        !smooth.force_timing.as_ref().unwrap().held_pays,
+        "{}",
+        smooth.summary
+    );
 }

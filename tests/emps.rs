@@ -97,6 +97,14 @@ fn emps_ladder_reference_and_pulses() {
     let c = &l.coincides_with[0];
     assert_eq!(c.column, "pulses");
     assert!(c.in_flagged * 10 >= c.changes * 9, "{c:?}");
+    // The force's timing: read as held over each sample (the controller's zero-order hold),
+    // the final model predicts the validation force markedly better.
+    let timing = report.force_timing.as_ref().unwrap();
+    assert!(timing.held_pays, "{}", report.summary);
+    assert!(
+        timing.heldout_rms_force_held < 0.7 * timing.heldout_rms_force_as_recorded,
+        "{timing:?}"
+    );
 }
 
 /// Held-out tail of the estimation record alone: the same effects, nothing unexplained.

@@ -295,6 +295,7 @@ def diagnose_axis(
     max_effects: int = 5,
     cutoff: Optional[float] = None,
     decimate: Optional[int] = None,
+    held_force: bool = False,
 ) -> Dict[str, Any]:
     """Diagnose a direct-drive axis (``u = m q_dd + effects``) on measured records: the
     computation of ``sc diagnose --mechanism axis`` with the same defaults and the same report
@@ -306,8 +307,8 @@ def diagnose_axis(
     >>> r = sc.diagnose_axis("data/emps/emps_estimation.csv",               # doctest: +SKIP
     ...                      validate="data/emps/emps_validation_pulses.csv",
     ...                      reference="data/emps/emps_reference.json")
-    >>> r["effects"][:3]                                                     # doctest: +SKIP
-    ['viscous_friction', 'coulomb_friction', 'offset_force']
+    >>> r["effects"]                                                         # doctest: +SKIP
+    ['viscous_friction', 'coulomb_friction', 'asymmetric_friction']
 
     Runs without holding the GIL.
 
@@ -324,6 +325,9 @@ def diagnose_axis(
         max_effects: Most effects to add (>= 1).
         cutoff: The preprocessing's low-pass cutoff, Hz (None: min(100 Hz, 0.2 fs)).
         decimate: The preprocessing's decimation factor (None: to the cutoff's Nyquist).
+        held_force: The recorded force was held over each sample period (zero-order hold):
+            align it with the acceleration before fitting. When False, the report's
+            ``force_timing`` says whether the held reading would predict better.
 
     Raises:
         TypeError: An argument of the wrong type.

@@ -28,6 +28,12 @@ def test_emps_report_matches_the_cli(emps, tmp_path):
     # the viscous asymmetry takes over the offset, which the backward step drops
     assert r["ladder"][-1]["removed"] == "offset_force"
     assert r["effects"] == ["viscous_friction", "coulomb_friction", "asymmetric_friction"]
+    # the force reads better as held over each sample, and held_force does so
+    assert r["force_timing"]["held_pays"]
+    h = sc.diagnose_axis(str(emps / "emps_estimation.csv"), held_force=True, **args)
+    assert h["data"]["preprocessing"]["force_alignment"].startswith("held")
+    assert "force_timing" not in h
+    assert h["residual"]["heldout_rms_force"] < 0.7 * r["residual"]["heldout_rms_force"]
     for k in ("m", "f_v", "f_c", "f_0"):
         assert abs(r["reference"]["parameters"][k]["difference_percent"]) < 2.0
     exe = find_sc()

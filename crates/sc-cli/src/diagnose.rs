@@ -157,6 +157,11 @@ pub struct Args {
     /// Axis only: the preprocessing's decimation factor [default: to the cutoff's Nyquist]
     #[arg(long, value_name = "N")]
     decimate: Option<usize>,
+
+    /// Axis only: the recorded force was held over each sample period (a digital controller's
+    /// zero-order hold); align it with the acceleration before fitting [default: as recorded]
+    #[arg(long, verbatim_doc_comment)]
+    held_force: bool,
 }
 
 /// Named records as read, and the readers' notes.
@@ -248,6 +253,7 @@ fn run_axis(args: &Args) -> Result<()> {
         known_force: args.known_force.clone(),
         cutoff_hz: args.cutoff,
         decimate: args.decimate,
+        held_force: args.held_force,
         counts_per_rev: args.counts_per_rev,
         out: args.out.as_deref(),
         plots: args.plots.as_deref(),
@@ -283,6 +289,7 @@ pub fn run(args: &Args) -> Result<()> {
         ("--reference", args.reference.is_some()),
         ("--cutoff", args.cutoff.is_some()),
         ("--decimate", args.decimate.is_some()),
+        ("--held-force", args.held_force),
     ] {
         if given {
             return Err(format!("{flag} applies to --mechanism axis only").into());

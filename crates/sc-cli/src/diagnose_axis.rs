@@ -24,6 +24,7 @@ pub struct AxisArgs<'a> {
     pub known_force: Option<String>,
     pub cutoff_hz: Option<f64>,
     pub decimate: Option<usize>,
+    pub held_force: bool,
     pub counts_per_rev: Option<f64>,
     pub out: Option<&'a Path>,
     pub plots: Option<&'a Path>,
@@ -42,6 +43,7 @@ pub fn run(a: &AxisArgs) -> Result<()> {
         idim: IdimOptions {
             cutoff_hz: a.cutoff_hz,
             decimate: a.decimate,
+            held_force: a.held_force,
             ..IdimOptions::default()
         },
         holdout: a.holdout,

@@ -216,6 +216,11 @@ pub struct Args {
     /// Axis only: the preprocessing's decimation factor [default: to the cutoff's Nyquist]
     #[arg(long, value_name = "N")]
     decimate: Option<usize>,
+
+    /// Axis only: the recorded force was held over each sample period (a digital controller's
+    /// zero-order hold); align it with the acceleration before fitting [default: as recorded]
+    #[arg(long, verbatim_doc_comment)]
+    held_force: bool,
 }
 
 /// `sc identify --mechanism axis`: IDIM-LS of the chosen effects.
@@ -248,6 +253,7 @@ fn run_axis(args: &Args) -> Result<()> {
     let idim = IdimOptions {
         cutoff_hz: args.cutoff,
         decimate: args.decimate,
+        held_force: args.held_force,
         ..IdimOptions::default()
     };
     let read = ReadOptions {
@@ -429,6 +435,7 @@ pub fn run(args: &Args) -> Result<()> {
         ("--effects", args.effects.is_some()),
         ("--cutoff", args.cutoff.is_some()),
         ("--decimate", args.decimate.is_some()),
+        ("--held-force", args.held_force),
     ] {
         if given {
             return Err(format!("{flag} applies to --mechanism axis only").into());

@@ -146,6 +146,7 @@ fn reference_from_py(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<AxisPara
     max_effects = 5,
     cutoff = None,
     decimate = None,
+    held_force = false,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn diagnose_axis<'py>(
@@ -159,6 +160,7 @@ pub fn diagnose_axis<'py>(
     max_effects: usize,
     cutoff: Option<f64>,
     decimate: Option<usize>,
+    held_force: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     if max_effects == 0 {
         return Err(PyValueError::new_err("max_effects must be at least 1"));
@@ -169,6 +171,7 @@ pub fn diagnose_axis<'py>(
         idim: IdimOptions {
             cutoff_hz: cutoff,
             decimate,
+            held_force,
             ..IdimOptions::default()
         },
         holdout,

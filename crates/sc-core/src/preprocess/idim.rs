@@ -23,6 +23,12 @@ pub struct IdimOptions {
     /// Edge dropped at each end, s, rounded to the nearest sample. `None`: 10 / cutoff (ten
     /// periods of the cutoff; 0.1 s at 100 Hz), at least 5 samples.
     pub trim_s: Option<f64>,
+    /// The recorded force u_k was held over [t_k, t_k+1) (a zero-order hold, as a digital
+    /// controller applies it). The acceleration by central differences of central differences
+    /// then sees `(u[k-2] + 3 u[k-1] + 3 u[k] + u[k+1]) / 8`, not u_k (exactly so for a pure
+    /// inertia), so u is replaced by that average before filtering. Without it the force leads
+    /// the acceleration by half a sample. Default false (the EMPS benchmark's practice).
+    pub held_force: bool,
 }
 
 impl Default for IdimOptions {
@@ -32,6 +38,7 @@ impl Default for IdimOptions {
             cutoff_hz: None,
             decimate: None,
             trim_s: None,
+            held_force: false,
         }
     }
 }
@@ -59,6 +66,9 @@ pub struct IdimReport {
     pub filter: String,
     /// `"central differences"`.
     pub derivative: String,
+    /// `"as recorded"`, or `"held: (u[k-2] + 3 u[k-1] + 3 u[k] + u[k+1]) / 8"` with
+    /// [`IdimOptions::held_force`].
+    pub force_alignment: String,
 }
 
 /// The preprocessed record, every column at the kept (decimated) sample instants.
@@ -150,7 +160,11 @@ pub fn idim(
     let qf = filter.apply("q", q)?;
     let qd = central_difference(&qf, dt);
     let qdd = central_difference(&qd, dt);
-    let uf = filter.apply("u", u)?;
+    let uf = if opts.held_force {
+        filter.apply("u", &held_alignment(u))?
+    } else {
+        filter.apply("u", u)?
+    };
     let pick = |x: &[f64]| index.iter().map(|&k| x[k]).collect::<Vec<f64>>();
     let mut others_out = Vec::with_capacity(others.len());
     for (name, x) in others {
@@ -167,6 +181,11 @@ pub fn idim(
         samples_out: index.len(),
         filter: "butterworth forward-backward (zero phase)".into(),
         derivative: "central differences".into(),
+        force_alignment: if opts.held_force {
+            "held: (u[k-2] + 3 u[k-1] + 3 u[k] + u[k+1]) / 8".into()
+        } else {
+            "as recorded".into()
+        },
     };
     Ok(Prepared {
         t: pick(t),
@@ -178,6 +197,20 @@ pub fn idim(
         index,
         report,
     })
+}
+
+/// A force held over each sample period, seen at the sample instants through the acceleration
+/// stencil of [`idim`]: with `m q_dd = u` piecewise constant, the second difference
+/// `q[j+1] - 2 q[j] + q[j-1]` is `(u[j-1] + u[j]) dt^2 / (2 m)`, and the central difference of
+/// central differences is `(D[k-1] + 2 D[k] + D[k+1]) / (4 dt^2)` of those, which gives the
+/// weights 1, 3, 3, 1 (/8) on u[k-2..=k+1]. The indices are clamped at the ends (which the trim
+/// drops).
+fn held_alignment(u: &[f64]) -> Vec<f64> {
+    let n = u.len();
+    let at = |k: isize| u[k.clamp(0, n as isize - 1) as usize];
+    (0..n as isize)
+        .map(|k| (at(k - 2) + 3.0 * at(k - 1) + 3.0 * at(k) + at(k + 1)) / 8.0)
+        .collect()
 }
 
 /// The median time step of `t`, s, after checking that every step is within

@@ -29,12 +29,12 @@ use std::time::Instant;
 use super::fit::{fit, Samples};
 use super::params::{AxisParams, AXIS_EFFECTS};
 use super::regressor::{columns_of, params_from};
-use crate::diagnose::stats::{binned, quantile_edges, whiteness};
+use crate::diagnose::stats::{binned, delta_bic, quantile_edges, whiteness};
 use crate::preprocess::IdimOptions;
 use crate::trace::AxisTrace;
 pub(crate) use pieces::{prepare, rest_velocity};
 use pieces::{simulate_velocity, Piece};
-use report::{AxisReport, Benchmark, DataInfo, KnownForce, RecordInfo, RungReport};
+use report::{AxisReport, Benchmark, DataInfo, ForceTiming, KnownForce, RecordInfo, RungReport};
 
 pub use report::AxisCurves;
 
@@ -392,6 +392,45 @@ pub fn diagnose_axis(
         ));
         report.known_force = Some(k);
     }
+    // The force's timing: the same diagnosis with the force read as held over each sample
+    // period (a digital controller's zero-order hold), which the acceleration stencil sees half
+    // a sample late. Compared on the final models' held-out errors.
+    if !opts.idim.held_force && opts.known_force.is_none() {
+        let mut held_opts = opts.clone();
+        held_opts.idim.held_force = true;
+        let (held, _) = diagnose_axis(estimation, validation, &held_opts)?;
+        let n_eff = held.ladder.last().map_or(0.0, |r| r.n_eff);
+        let d = delta_bic(
+            held_rms * held_rms,
+            held.residual.heldout_rms_force.powi(2),
+            0.0,
+            n_eff,
+        );
+        let timing = ForceTiming {
+            heldout_rms_force_as_recorded: held_rms,
+            heldout_rms_force_held: held.residual.heldout_rms_force,
+            delta_bic: d,
+            held_pays: d < opts.threshold,
+            effects_held: held.effects,
+            verdict_held: held.verdict,
+        };
+        report.summary.push_str(&format!(
+            "  Force timing: read as held over each sample (--held-force), the final held-out force error is {:.3} N against {:.3} N as recorded (delta BIC {:+.1}; effects then: {}; {}): {}.\n",
+            timing.heldout_rms_force_held,
+            timing.heldout_rms_force_as_recorded,
+            timing.delta_bic,
+            timing.effects_held.join(", "),
+            timing.verdict_held.as_str(),
+            if timing.held_pays {
+                "the force was probably held; rerun with --held-force"
+            } else {
+                "no sign of a held force"
+            }
+        ));
+        report.force_timing = Some(timing);
+    }
+    // Wall time of everything, the comparison runs included.
+    report.elapsed_s = started.elapsed().as_secs_f64();
     let curves = AxisCurves {
         t: held.iter().map(|h| h.moving.t.clone()).collect(),
         force: held.iter().map(|h| h.moving.u.clone()).collect(),

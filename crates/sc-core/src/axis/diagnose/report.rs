@@ -198,6 +198,25 @@ pub struct KnownForce {
     pub verdict_without: Verdict,
 }
 
+/// The timing of the recorded force: the same diagnosis with the force read as held over each
+/// sample period (`--held-force`, [`crate::preprocess::IdimOptions::held_force`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct ForceTiming {
+    /// The final held-out RMS force error with the force as recorded, N.
+    pub heldout_rms_force_as_recorded: f64,
+    /// The final held-out RMS force error of the diagnosis with the force read as held, N.
+    pub heldout_rms_force_held: f64,
+    /// Held-out delta BIC of the held reading against the recorded one (same parameter count).
+    pub delta_bic: f64,
+    /// True when the held reading pays (delta BIC below the threshold): rerun with
+    /// `--held-force`.
+    pub held_pays: bool,
+    /// The effects the held reading found.
+    pub effects_held: Vec<&'static str>,
+    /// Its verdict.
+    pub verdict_held: Verdict,
+}
+
 /// The held-out residual that remains.
 #[derive(Debug, Clone, Serialize)]
 pub struct Remaining {
@@ -241,6 +260,10 @@ pub struct AxisReport {
     /// The known force's effect (`--known-force`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub known_force: Option<KnownForce>,
+    /// The force read as held over each sample, compared (absent when the diagnosis already
+    /// read it so, or with a known force).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub force_timing: Option<ForceTiming>,
     /// Data and preprocessing.
     pub data: DataInfo,
     /// Notes.
@@ -333,6 +356,7 @@ impl AxisReport {
                 localized,
             },
             known_force: None,
+            force_timing: None,
             data,
             notes,
             elapsed_s,

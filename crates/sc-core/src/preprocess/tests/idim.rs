@@ -1,6 +1,6 @@
 //! idim on a synthetic record with known derivatives and a known inverse model.
 
-use super::super::{idim, IdimOptions};
+use super::super::{idim, IdimOptions, Prepared};
 use super::{lstsq, sine_fit};
 use std::f64::consts::PI;
 
@@ -134,6 +134,7 @@ fn explicit_options_are_used_as_given() {
         cutoff_hz: Some(40.0),
         decimate: Some(3),
         trim_s: Some(0.05),
+        held_force: false,
     };
     let p = idim(&t, &q, &q, &[], &opts).unwrap();
     let r = &p.report;
@@ -181,4 +182,49 @@ fn report_serialises_with_stable_names() {
     }
     assert_eq!(v["filter"], "butterworth forward-backward (zero phase)");
     assert_eq!(v["derivative"], "central differences");
+}
+
+/// A pure inertia driven by a force held over each sample period (zero-order hold), integrated
+/// exactly: with `held_force` the prepared force equals m times the prepared acceleration to
+/// round-off; as recorded, it leads by half a sample (an error of order dt u_dot).
+#[test]
+fn a_held_force_is_aligned_with_the_acceleration() {
+    let (n, dt, m) = (4001, 1e-3, 20.0);
+    let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+    let u: Vec<f64> = t
+        .iter()
+        .map(|&t| 150.0 * (2.0 * PI * 0.7 * t).sin() + 60.0 * (2.0 * PI * 9.0 * t).cos())
+        .collect();
+    // Exact ZOH solution of m q_dd = u.
+    let (mut q, mut v) = (vec![0.0; n], 0.0);
+    for k in 0..n - 1 {
+        q[k + 1] = q[k] + v * dt + u[k] * dt * dt / (2.0 * m);
+        v += u[k] * dt / m;
+    }
+    let worst = |p: &Prepared| {
+        p.u.iter()
+            .zip(&p.qdd)
+            .map(|(u, a)| (u - m * a).abs())
+            .fold(0.0, f64::max)
+    };
+    let held = IdimOptions {
+        held_force: true,
+        ..IdimOptions::default()
+    };
+    let aligned = idim(&t, &q, &u, &[], &held).unwrap();
+    let recorded = idim(&t, &q, &u, &[], &IdimOptions::default()).unwrap();
+    assert_eq!(
+        aligned.report.force_alignment,
+        "held: (u[k-2] + 3 u[k-1] + 3 u[k] + u[k+1]) / 8"
+    );
+    assert_eq!(recorded.report.force_alignment, "as recorded");
+    eprintln!(
+        "max |u - m qdd|: aligned {:.2e} N, as recorded {:.2e} N",
+        worst(&aligned),
+        worst(&recorded)
+    );
+    // Round-off of q (~1e-16 relative of a few metres) through two differences over dt^2.
+    assert!(worst(&aligned) < 1e-5, "aligned: {}", worst(&aligned));
+    // Half a sample of a 150 N, 0.7 Hz and a 60 N, 9 Hz force: about dt/2 |u_dot| ~ 1.7 N.
+    assert!(worst(&recorded) > 0.5, "as recorded: {}", worst(&recorded));
 }
