@@ -12,7 +12,6 @@ mod error;
 mod identify;
 mod output;
 mod plots;
-mod plots_axis;
 mod simulate;
 
 /// Model, simulate, identify and diagnose servo-driven slider-crank mechanisms.
