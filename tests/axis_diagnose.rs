@@ -69,7 +69,14 @@ fn record_held(
 }
 
 fn diagnose(params: &AxisParams, disturbance: impl Fn(f64) -> f64) -> AxisReport {
-    let (t, q, u) = record(params, 7, disturbance);
+    diagnose_record(record(params, 7, disturbance), &AxisDiagnoseOptions::default())
+}
+
+/// The diagnosis of one generated record `(t, q, u)` (its summary printed).
+fn diagnose_record(
+    (t, q, u): (Vec<f64>, Vec<f64>, Vec<f64>),
+    opts: &AxisDiagnoseOptions,
+) -> AxisReport {
     let rec = AxisRecord {
         name: "generated",
         t: &t,
@@ -77,7 +84,7 @@ fn diagnose(params: &AxisParams, disturbance: impl Fn(f64) -> f64) -> AxisReport
         u: &u,
         others: vec![],
     };
-    let (report, _) = diagnose_axis(&[rec], None, &AxisDiagnoseOptions::default()).unwrap();
+    let (report, _) = diagnose_axis(&[rec], None, opts).unwrap();
     eprintln!("{}", report.summary);
     report
 }
@@ -201,19 +208,9 @@ fn an_axis_that_never_moves_is_an_error_not_a_fit() {
 #[test]
 fn a_held_force_is_recognised_and_a_smooth_one_is_not() {
     let run = |hold: f64, held_force: bool| {
-        let (t, q, u) = record_held(&with_friction(), 7, |_| 0.0, hold);
-        let rec = AxisRecord {
-            name: "generated",
-            t: &t,
-            q: &q,
-            u: &u,
-            others: vec![],
-        };
         let mut opts = AxisDiagnoseOptions::default();
         opts.idim.held_force = held_force;
-        let (report, _) = diagnose_axis(&[rec], None, &opts).unwrap();
-        eprintln!("{}", report.summary);
-        report
+        diagnose_record(record_held(&with_friction(), 7, |_| 0.0, hold), &opts)
     };
     let held = run(1e-3, false);
     let timing = held.force_timing.as_ref().unwrap();

@@ -35,6 +35,15 @@ const LANES: usize = 4;
 /// Samples per block of the kernels (a multiple of [`LANES`]; 2 KiB of residuals).
 const BLOCK: usize = 256;
 
+/// `let name = &self.name[range];` for each column named: local slices of one length, so that
+/// the kernels' loops index them without bounds checks and vectorise (a struct of slices, or
+/// indexing the `Vec`s, measured 25 % slower).
+macro_rules! cut {
+    ($self:ident, $r:ident; $($col:ident),* $(,)?) => {
+        $(let $col = &$self.$col[$r.clone()];)*
+    };
+}
+
 /// The data-only columns of the expansion (structure of arrays, one entry per sample).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Columns {
@@ -166,26 +175,8 @@ impl Columns {
         // columns in registers.
         let n = e.len();
         let r = start..start + n;
-        let (s2, alpha, q0_mass, cos, omega) = (
-            &self.s2[r.clone()],
-            &self.alpha[r.clone()],
-            &self.q0_mass[r.clone()],
-            &self.cos[r.clone()],
-            &self.omega[r.clone()],
-        );
-        let (y0, slider, q1_mass, q1_slider, q2_mass) = (
-            &self.y0[r.clone()],
-            &self.slider[r.clone()],
-            &self.q1_mass[r.clone()],
-            &self.q1_slider[r.clone()],
-            &self.q2_mass[r.clone()],
-        );
-        let (q2_rod, q3, q4_mass, q4_rod) = (
-            &self.q2_rod[r.clone()],
-            &self.q3[r.clone()],
-            &self.q4_mass[r.clone()],
-            &self.q4_rod[r.clone()],
-        );
+        cut!(self, r; s2, alpha, q0_mass, cos, omega, y0, slider, q1_mass, q1_slider, q2_mass,
+            q2_rod, q3, q4_mass, q4_rod);
         for i in 0..n {
             let q = 1.0 / (c.ll - c.r2 * s2[i]).sqrt();
             let t0 = c.p0 * alpha[i] + c.p2 * q0_mass[i] + c.gravity * cos[i] + c.c_d * omega[i]
@@ -318,26 +309,8 @@ impl Columns {
         let r = start..start + n;
         let (m2, m3, half_r2, known) = (unit.m2, unit.m3, unit.half_r2, unit.known);
         let (x1, x2, x3) = (&mut x1[..n], &mut x2[..n], &mut x3[..n]);
-        let (s2, alpha, q0_mass, cos, omega) = (
-            &self.s2[r.clone()],
-            &self.alpha[r.clone()],
-            &self.q0_mass[r.clone()],
-            &self.cos[r.clone()],
-            &self.omega[r.clone()],
-        );
-        let (y0, slider, q1_mass, q1_slider, q2_mass) = (
-            &self.y0[r.clone()],
-            &self.slider[r.clone()],
-            &self.q1_mass[r.clone()],
-            &self.q1_slider[r.clone()],
-            &self.q2_mass[r.clone()],
-        );
-        let (q2_rod, q3, q4_mass, q4_rod) = (
-            &self.q2_rod[r.clone()],
-            &self.q3[r.clone()],
-            &self.q4_mass[r.clone()],
-            &self.q4_rod[r.clone()],
-        );
+        cut!(self, r; s2, alpha, q0_mass, cos, omega, y0, slider, q1_mass, q1_slider, q2_mass,
+            q2_rod, q3, q4_mass, q4_rod);
         let c = m2;
         for i in 0..n {
             let q = 1.0 / (c.ll - c.r2 * s2[i]).sqrt();
