@@ -69,7 +69,10 @@ fn record_held(
 }
 
 fn diagnose(params: &AxisParams, disturbance: impl Fn(f64) -> f64) -> AxisReport {
-    diagnose_record(record(params, 7, disturbance), &AxisDiagnoseOptions::default())
+    diagnose_record(
+        record(params, 7, disturbance),
+        &AxisDiagnoseOptions::default(),
+    )
 }
 
 /// The diagnosis of one generated record `(t, q, u)` (its summary printed).
