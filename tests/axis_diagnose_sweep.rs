@@ -15,7 +15,9 @@
 //!
 //! Environment: `SC_SWEEP_SEEDS` (seeds per scenario, default 3; the null and friction-base
 //! scenarios run five times as many), `SC_SWEEP_ONLY` (run only the scenarios whose id
-//! contains this substring), `SC_SWEEP_TIMEOUT` (seconds per call, default 30).
+//! contains this substring), `SC_SWEEP_TIMEOUT` (seconds per call, default 30),
+//! `SC_SWEEP_HELD_FORCE` (set: every call reads the force as held over each sample,
+//! `--held-force`).
 //!
 //! Each call runs in a child process (this binary with `SC_SWEEP_CHILD=index:seed`), so that a
 //! call that never returns is killed at the timeout and reported instead of stopping the sweep.
@@ -724,10 +726,11 @@ fn run_case(sc: &Scenario, seed: u64) -> Value {
             vec![]
         },
     };
+    // SC_SWEEP_HELD_FORCE: read the force as held over each sample (`--held-force`).
+    let mut opts = AxisDiagnoseOptions::default();
+    opts.idim.held_force = std::env::var_os("SC_SWEEP_HELD_FORCE").is_some();
     let start = Instant::now();
-    let out = catch_unwind(AssertUnwindSafe(|| {
-        diagnose_axis(&[r], None, &AxisDiagnoseOptions::default())
-    }));
+    let out = catch_unwind(AssertUnwindSafe(|| diagnose_axis(&[r], None, &opts)));
     let el = start.elapsed().as_secs_f64();
     match out {
         Ok(Ok((rep, _))) => score(sc, seed, &rec, &params, &rep, el),
