@@ -150,18 +150,8 @@ pub struct Args {
     #[arg(long, value_name = "REF.json", verbatim_doc_comment)]
     reference: Option<PathBuf>,
 
-    /// Axis only: the preprocessing's low-pass cutoff, Hz [default: min(100 Hz, 0.2 fs)]
-    #[arg(long, value_name = "HZ")]
-    cutoff: Option<f64>,
-
-    /// Axis only: the preprocessing's decimation factor [default: to the cutoff's Nyquist]
-    #[arg(long, value_name = "N")]
-    decimate: Option<usize>,
-
-    /// Axis only: the recorded force was held over each sample period (a digital controller's
-    /// zero-order hold); align it with the acceleration before fitting [default: as recorded]
-    #[arg(long, verbatim_doc_comment)]
-    held_force: bool,
+    #[command(flatten)]
+    preprocess: crate::diagnose_axis::PreprocessArgs,
 }
 
 /// Named records as read, and the readers' notes.
@@ -251,9 +241,7 @@ fn run_axis(args: &Args) -> Result<()> {
         max_effects: args.max_effects.unwrap_or(5),
         reference: args.reference.as_deref(),
         known_force: args.known_force.clone(),
-        cutoff_hz: args.cutoff,
-        decimate: args.decimate,
-        held_force: args.held_force,
+        idim: args.preprocess.idim(),
         counts_per_rev: args.counts_per_rev,
         out: args.out.as_deref(),
         plots: args.plots.as_deref(),
@@ -287,10 +275,10 @@ pub fn run(args: &Args) -> Result<()> {
     for (flag, given) in [
         ("--known-force", args.known_force.is_some()),
         ("--reference", args.reference.is_some()),
-        ("--cutoff", args.cutoff.is_some()),
-        ("--decimate", args.decimate.is_some()),
-        ("--held-force", args.held_force),
-    ] {
+    ]
+    .into_iter()
+    .chain(args.preprocess.given())
+    {
         if given {
             return Err(format!("{flag} applies to --mechanism axis only").into());
         }

@@ -13,6 +13,44 @@ use crate::diagnose::{read_all, write_report};
 use crate::error::Result;
 use crate::output::Sink;
 
+/// The axis preprocessing options shared by `sc diagnose` and `sc identify`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PreprocessArgs {
+    /// Axis only: the preprocessing's low-pass cutoff, Hz [default: min(100 Hz, 0.2 fs)]
+    #[arg(long, value_name = "HZ")]
+    pub cutoff: Option<f64>,
+
+    /// Axis only: the preprocessing's decimation factor [default: to the cutoff's Nyquist]
+    #[arg(long, value_name = "N")]
+    pub decimate: Option<usize>,
+
+    /// Axis only: the recorded force was held over each sample period (a digital controller's
+    /// zero-order hold); align it with the acceleration before fitting [default: as recorded]
+    #[arg(long, verbatim_doc_comment)]
+    pub held_force: bool,
+}
+
+impl PreprocessArgs {
+    /// The IDIM-LS options they set (the rest at their defaults).
+    pub fn idim(&self) -> IdimOptions {
+        IdimOptions {
+            cutoff_hz: self.cutoff,
+            decimate: self.decimate,
+            held_force: self.held_force,
+            ..IdimOptions::default()
+        }
+    }
+
+    /// Each flag with whether it was given (to reject them for a slider-crank).
+    pub fn given(&self) -> [(&'static str, bool); 3] {
+        [
+            ("--cutoff", self.cutoff.is_some()),
+            ("--decimate", self.decimate.is_some()),
+            ("--held-force", self.held_force),
+        ]
+    }
+}
+
 /// The axis options of `sc diagnose`.
 pub struct AxisArgs<'a> {
     pub traces: &'a [PathBuf],
@@ -22,9 +60,7 @@ pub struct AxisArgs<'a> {
     pub max_effects: usize,
     pub reference: Option<&'a Path>,
     pub known_force: Option<String>,
-    pub cutoff_hz: Option<f64>,
-    pub decimate: Option<usize>,
-    pub held_force: bool,
+    pub idim: IdimOptions,
     pub counts_per_rev: Option<f64>,
     pub out: Option<&'a Path>,
     pub plots: Option<&'a Path>,
@@ -40,12 +76,7 @@ pub fn run(a: &AxisArgs) -> Result<()> {
         return Err("--max-effects must be at least 1".into());
     }
     let opts = AxisDiagnoseOptions {
-        idim: IdimOptions {
-            cutoff_hz: a.cutoff_hz,
-            decimate: a.decimate,
-            held_force: a.held_force,
-            ..IdimOptions::default()
-        },
+        idim: a.idim.clone(),
         holdout: a.holdout,
         effects: a.effects.clone(),
         known_force: a.known_force.clone(),

@@ -14,7 +14,6 @@ use sc_core::identify::rga::Generation;
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
 use sc_core::identify::{EquationData, Fit, FreeSet, IdentifyError, Method, Param};
 use sc_core::params::Kind;
-use sc_core::preprocess::IdimOptions;
 use sc_core::trace::{AxisTrace, ReadOptions};
 use sc_core::{Params, Trace};
 
@@ -209,18 +208,8 @@ pub struct Args {
     #[arg(long, value_name = "LIST", value_delimiter = ',', verbatim_doc_comment)]
     effects: Option<Vec<String>>,
 
-    /// Axis only: the preprocessing's low-pass cutoff, Hz [default: min(100 Hz, 0.2 fs)]
-    #[arg(long, value_name = "HZ")]
-    cutoff: Option<f64>,
-
-    /// Axis only: the preprocessing's decimation factor [default: to the cutoff's Nyquist]
-    #[arg(long, value_name = "N")]
-    decimate: Option<usize>,
-
-    /// Axis only: the recorded force was held over each sample period (a digital controller's
-    /// zero-order hold); align it with the acceleration before fitting [default: as recorded]
-    #[arg(long, verbatim_doc_comment)]
-    held_force: bool,
+    #[command(flatten)]
+    preprocess: crate::diagnose_axis::PreprocessArgs,
 }
 
 /// `sc identify --mechanism axis`: IDIM-LS of the chosen effects.
@@ -250,12 +239,7 @@ fn run_axis(args: &Args) -> Result<()> {
             .collect(),
         None => BENCHMARK_EFFECTS.iter().map(|s| s.to_string()).collect(),
     };
-    let idim = IdimOptions {
-        cutoff_hz: args.cutoff,
-        decimate: args.decimate,
-        held_force: args.held_force,
-        ..IdimOptions::default()
-    };
+    let idim = args.preprocess.idim();
     let read = ReadOptions {
         counts_per_rev: args.counts_per_rev,
         ..ReadOptions::default()
@@ -431,12 +415,10 @@ pub fn run(args: &Args) -> Result<()> {
     if kind == Kind::Axis {
         return run_axis(args);
     }
-    for (flag, given) in [
-        ("--effects", args.effects.is_some()),
-        ("--cutoff", args.cutoff.is_some()),
-        ("--decimate", args.decimate.is_some()),
-        ("--held-force", args.held_force),
-    ] {
+    for (flag, given) in [("--effects", args.effects.is_some())]
+        .into_iter()
+        .chain(args.preprocess.given())
+    {
         if given {
             return Err(format!("{flag} applies to --mechanism axis only").into());
         }
