@@ -18,13 +18,28 @@
 //! Each case runs in a child process (this binary with `SC_SWEEP_CHILD=index:seed`), so that a
 //! call that never returns is killed at the timeout and reported instead of stopping the sweep.
 //! The wall time of each call is measured in the child around `diagnose` alone.
+//!
+//! `SC_SWEEP_EXPORT=DIR` also exports every case for an outside scorer and for other tools
+//! (bench/peers/README.md, "sc diagnose side by side"): the parent writes `DIR/params.json`
+//! (the known parameters diagnose is given, what a user passes as `--params`) and at the end
+//! `DIR/manifest.json` (each case's category, difficulty, hidden effects with their parameters,
+//! expected verdict and acceptable groups; [`acceptable_groups`]); each child writes
+//! `DIR/traces/<case>.csv` (the measured trace exactly as diagnosed, sc's trace CSV) and
+//! `DIR/sc/<case>.json` (sc's full report, as the CLI writes it). `<case>` is the scenario id
+//! and the seed, filesystem-safe ([`case_file_id`]). Unset, nothing changes.
 
 use std::collections::{BTreeMap, HashMap};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use sc_core::diagnose::candidates::{all, all_columns};
+use sc_core::diagnose::design::Design;
+use sc_core::diagnose::pieces::Piece;
 use sc_core::diagnose::report::unexplained;
+use sc_core::diagnose::separate::likeness;
 use sc_core::diagnose::{diagnose, DiagnoseOptions, Report};
+use sc_core::identify::data::linear_columns;
 use sc_core::integrate::Method;
 use sc_core::measure::Measurement;
 use sc_core::{Input, Params, SimOptions, Trace};
@@ -628,17 +643,35 @@ fn case_json(c: &Case) -> serde_json::Value {
     })
 }
 
-fn run_case(sc: &Scenario, seed: u64, vis: f64) -> Case {
+/// Run one case; with `export`, also write its trace and sc's report there (module docs).
+fn run_case(sc: &Scenario, seed: u64, vis: f64, export: Option<&Path>) -> Case {
     let trace = match catch_unwind(AssertUnwindSafe(|| trace_of(sc, seed, false))) {
         Ok(t) => t,
         Err(_) => return failed(sc, seed, vis, "trace generation panicked".into(), 0.0),
     };
+    if let Some(dir) = export {
+        let path = dir
+            .join("traces")
+            .join(format!("{}.csv", case_file_id(sc, seed)));
+        let file = std::fs::File::create(&path).expect("create the trace CSV");
+        trace
+            .write_csv(std::io::BufWriter::new(file))
+            .expect("write the trace CSV");
+    }
     let est = [(sc.id.clone(), trace)];
     let start = Instant::now();
     let r = catch_unwind(AssertUnwindSafe(|| {
         diagnose(&est, &[], &Params::paper(), &DiagnoseOptions::new(seed))
     }));
     let elapsed = start.elapsed().as_secs_f64();
+    if let (Some(dir), Ok(Ok((rep, _)))) = (export, &r) {
+        // As `sc diagnose --out` writes it: pretty JSON and a newline.
+        let path = dir
+            .join("sc")
+            .join(format!("{}.json", case_file_id(sc, seed)));
+        let json = serde_json::to_string_pretty(rep).expect("report JSON");
+        std::fs::write(&path, format!("{json}\n")).expect("write the report");
+    }
     match r {
         Ok(Ok((rep, _))) => score(sc, seed, vis, &rep, elapsed),
         Ok(Err(e)) => failed(sc, seed, vis, format!("Err: {e}"), elapsed),
@@ -1160,17 +1193,137 @@ fn run_isolated(index: usize, sc: &Scenario, seed: u64, timeout_s: f64) -> Case 
     }
 }
 
+// ---------- export (SC_SWEEP_EXPORT) ----------
+
+/// The export directory, if `SC_SWEEP_EXPORT` is set (and not empty).
+fn export_dir() -> Option<PathBuf> {
+    std::env::var_os("SC_SWEEP_EXPORT")
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+}
+
+/// The case's file name stem: scenario id and seed, '/' and '+' (and anything else that is not
+/// alphanumeric, '-', '.' or '_') replaced by '_'.
+fn case_file_id(sc: &Scenario, seed: u64) -> String {
+    let safe: String = sc
+        .id
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '.' | '_') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{safe}_s{seed}")
+}
+
+/// Canonical correlation at or above which a catalogue effect is an acceptable stand-in for a
+/// hidden one.
+const ACCEPTABLE_LIKENESS: f64 = 0.99;
+
+/// The acceptable groups of a scenario, one per hidden effect, decided from the physics before
+/// the tool runs, by this rule: the group of hidden effect h is {h} plus every other catalogue
+/// candidate c whose regressor columns, on the noise-free truth of this case (the true
+/// trajectory with exact theta, omega and alpha, `Generated::clean`), have a canonical
+/// correlation >= 0.99 with h's columns once the baseline's mass columns (m1, m2, m3) are
+/// projected out (`separate::likeness`, the measure the diagnosis itself uses for "alike").
+/// The design mirrors `diagnose::run` (the baseline's linear columns of the default free set,
+/// every catalogue column, the base indices of the masses), built at the true parameters
+/// (`Params::paper()` with the hidden effects). A hidden ripple is represented by its true
+/// k; as a stand-in, `torque_ripple` joins a group when a ripple of some order k is alike
+/// (a report names the ripple by its identifier; an order-1 ripple is the same torque as a
+/// crank imbalance, so it is an honest stand-in for one). The
+/// current lag's column is the derivative of the lagged torque in T_c at the true T_c when it
+/// is hidden, else at 2 ms (the value the diagnosis uses when it has none). The null and
+/// out-of-catalogue scenarios have no hidden effect and no group. Noise-free, so the same for
+/// every seed.
+fn acceptable_groups(sc: &Scenario) -> Vec<Vec<String>> {
+    if sc.hidden.is_empty() {
+        return Vec::new();
+    }
+    let g = generated(sc, 0, true);
+    let truth = g.truth();
+    let clean = g.clean();
+    let base_cols = linear_columns(&DiagnoseOptions::new(0).free.free);
+    let columns = all_columns(&base_cols);
+    let design = Design::new(&truth, &[Piece::exact(&sc.id, clean)], &columns)
+        .expect("the truth is a valid mechanism");
+    let base: Vec<usize> = base_cols.iter().filter_map(|c| design.index(*c)).collect();
+    let true_k = truth.effects.torque_ripple.map(|e| e.k);
+    let t_c = truth.effects.current_lag.map_or(2e-3, |e| e.t_c);
+    let cands = all();
+    sc.hidden
+        .iter()
+        .map(|h| {
+            let hc = cands
+                .iter()
+                .find(|c| c.id == *h && (c.k.is_none() || c.k == true_k))
+                .expect("a hidden effect is a candidate");
+            let mut group = vec![h.to_string()];
+            for c in cands.iter().filter(|c| c.id != *h) {
+                if !group.iter().any(|g| g == c.id)
+                    && likeness(&design, &base, hc, c, t_c) >= ACCEPTABLE_LIKENESS
+                {
+                    group.push(c.id.to_string());
+                }
+            }
+            group
+        })
+        .collect()
+}
+
+/// One case of the manifest, in the outside scorer's format
+/// (bench/peers/score_diagnose.py).
+fn manifest_case(sc: &Scenario, seed: u64, groups: &[Vec<String>]) -> serde_json::Value {
+    let (category, verdict) = match sc.kind {
+        Kind::Single => ("single", "effects_found"),
+        Kind::Pair => ("combo", "effects_found"),
+        Kind::Null => ("null", "no_significant_effect"),
+        Kind::Unexplained => ("ooc", "unexplained_residual"),
+    };
+    let effects: serde_json::Value = serde_json::from_str(&sc.effects).expect("effects JSON");
+    let hidden: Vec<serde_json::Value> = sc
+        .hidden
+        .iter()
+        .map(|h| json!({"effect": h, "parameters": effects[*h]}))
+        .collect();
+    json!({
+        "id": case_file_id(sc, seed),
+        "scenario": sc.id,
+        "seed": seed,
+        "category": category,
+        "difficulty": format!("{}/{}/{}", sc.strength, short(sc.input), dt_label(sc.meas.dt)),
+        "hidden_effects": hidden,
+        "expected": {
+            "verdict": verdict,
+            "effects": sc.hidden,
+            "acceptable_groups": groups,
+        },
+    })
+}
+
 #[test]
 #[ignore = "the accuracy sweep (minutes): cargo test --release --test diagnose_sweep -- --ignored --nocapture"]
 fn diagnose_sweep() {
     let all = scenarios();
     // Child mode: one case, its result as one JSON line.
     let env = SweepEnv::read();
+    let export = export_dir();
     if let Some((i, seed)) = env.child {
-        let c = run_case(&all[i], seed, f64::NAN);
+        let c = run_case(&all[i], seed, f64::NAN, export.as_deref());
         println!("SWEEP_RESULT {}", case_json(&c));
         return;
     }
+    if let Some(dir) = &export {
+        for sub in ["traces", "sc"] {
+            std::fs::create_dir_all(dir.join(sub)).expect("create the export directory");
+        }
+        let params = serde_json::to_string_pretty(&Params::paper()).expect("params JSON");
+        std::fs::write(dir.join("params.json"), format!("{params}\n")).expect("params.json");
+    }
+    let mut manifest = Vec::new();
     let (seeds, timeout_s) = (env.seeds, env.timeout_s);
     let chosen: Vec<(usize, &Scenario)> = env.chosen(&all, |s| &s.id);
     eprintln!(
@@ -1183,13 +1336,28 @@ fn diagnose_sweep() {
     let mut cases = Vec::new();
     for &(i, sc) in &chosen {
         let vis = visibility(sc, &mut nulls);
+        // Decided from the noise-free truth before any case of the scenario runs.
+        let groups = export.as_ref().map(|_| acceptable_groups(sc));
         for s in 0..seeds {
             let seed = 1 + s + 100 * i as u64;
             let mut c = run_isolated(i, sc, seed, timeout_s);
             c.visibility = vis;
             println!("SWEEP_CASE {}", case_json(&c));
             cases.push(c);
+            if let Some(g) = &groups {
+                manifest.push(manifest_case(sc, seed, g));
+            }
         }
+    }
+    if let Some(dir) = &export {
+        let m = json!({
+            "source": "tests/diagnose_sweep.rs (SC_SWEEP_EXPORT)",
+            "params": "params.json",
+            "cases": manifest,
+        });
+        let text = serde_json::to_string_pretty(&m).expect("manifest JSON");
+        std::fs::write(dir.join("manifest.json"), format!("{text}\n")).expect("manifest.json");
+        eprintln!("exported {} cases to {}", manifest.len(), dir.display());
     }
     let total = start.elapsed().as_secs_f64();
     print_tables(&cases);

@@ -128,18 +128,6 @@ impl Generated<'_> {
     /// The measured trace: the truth integrated by the adaptive Dormand-Prince integrator
     /// (rtol 1e-10, not the model being fitted at its step), then measured.
     pub fn trace(&self) -> sc_core::Trace {
-        let opts = sc_core::SimOptions {
-            t_end: self.t_end,
-            dt: self.dt,
-            method: Method::adaptive(1e-10),
-            ..sc_core::SimOptions::default()
-        };
-        let input = Input::parse(self.input, self.t_end)
-            .expect("input spec")
-            .held(&opts.sample_times().expect("options"));
-        let clean = sc_core::simulate(&self.truth(), &input, &opts)
-            .expect("simulation")
-            .trace;
         sc_core::measure::Measurement {
             counts_per_rev: self.counts_per_rev,
             theta_noise: self.theta_noise,
@@ -149,7 +137,23 @@ impl Generated<'_> {
             drop_slider: true,
             seed: self.seed,
         }
-        .apply(&clean)
+        .apply(&self.clean())
+    }
+
+    /// The truth before measurement: every channel exact, alpha the model's acceleration.
+    pub fn clean(&self) -> sc_core::Trace {
+        let opts = sc_core::SimOptions {
+            t_end: self.t_end,
+            dt: self.dt,
+            method: Method::adaptive(1e-10),
+            ..sc_core::SimOptions::default()
+        };
+        let input = Input::parse(self.input, self.t_end)
+            .expect("input spec")
+            .held(&opts.sample_times().expect("options"));
+        sc_core::simulate(&self.truth(), &input, &opts)
+            .expect("simulation")
+            .trace
     }
 }
 

@@ -335,14 +335,20 @@ fn summary(r: &Report, out: &str) -> String {
             .unwrap_or(f64::INFINITY)
             .total_cmp(&b.delta_bic.unwrap_or(f64::INFINITY))
     });
-    s.push_str("candidates against the baseline (held-out delta BIC; below -10 pays):\n");
+    s.push_str(
+        "candidates against the baseline (held-out delta BIC: equation-error screen, then \
+         output error of the refined shortlist, which decides; below -10 pays):\n",
+    );
     for c in ladder.iter().take(6) {
         let label = match &c.variant {
             Some(v) => format!("{} ({v})", c.effect),
             None => c.effect.clone(),
         };
+        let output = c
+            .delta_bic_output
+            .map_or_else(|| "-".to_string(), |d| format!("{d:.1}"));
         s.push_str(&format!(
-            "  {label:<36} {:>10.1}\n",
+            "  {label:<36} {:>10.1} {output:>10}\n",
             c.delta_bic.unwrap_or(f64::NAN)
         ));
     }

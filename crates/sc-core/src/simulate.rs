@@ -277,6 +277,20 @@ pub fn simulate(params: &Params, input: &Input, opts: &SimOptions) -> Result<Sim
     simulate_model(&model, input, opts)
 }
 
+/// The states (theta rad, omega rad/s, delivered torque N m) of `model` at the sample times of
+/// `opts`, without the derived channels of a [`Trace`]: what an output-error criterion needs,
+/// at about two thirds of the cost of [`simulate_model`].
+pub fn sample_states(
+    model: &Model,
+    input: &Input,
+    opts: &SimOptions,
+) -> Result<Vec<SVector<f64, 3>>, SimError> {
+    let times = opts.sample_times()?;
+    let sys = CrankSystem::new(model, input);
+    let y0 = SVector::from([opts.theta0, opts.omega0, opts.torque0]);
+    Ok(integrate(&sys, &times, y0, opts.method)?.states)
+}
+
 /// [`simulate`] for an already built model.
 pub fn simulate_model(
     model: &Model,

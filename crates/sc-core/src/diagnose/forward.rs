@@ -26,16 +26,24 @@ use super::holdout::{score, Score};
 use super::pieces::Piece;
 use super::refine::{knobs, refine, residuals};
 use super::report::CandidateScore;
+use super::score::{predicted_gains, AtOptimum};
 use super::select::{gain, Model, Problem, CONFOUND_MARGIN, THRESHOLD};
 use super::separate::likeness;
-use super::stats::effective_samples;
+use super::stats::{autocorrelation_time, effective_samples};
 use crate::effects::catalogue::catalogue;
 use crate::identify::refine::Channel;
+use crate::identify::shooting::State;
 use crate::identify::FreeSet;
 use crate::params::Params;
 
-/// Candidates refined per step.
-pub const SHORTLIST: usize = 4;
+/// Candidates refined per step: the best by the score test of the output error (with
+/// refinement; else by the equation-error screen), plus the equation error's best if it is
+/// not among them.
+pub const SHORTLIST: usize = 3;
+
+/// The screens' bar for refinement: the predicted (score test) or held-out equation-error
+/// delta BIC must be below this. It is lenient on purpose: the output error decides.
+pub const SCREEN: f64 = 10.0;
 
 /// Candidates whose columns have a canonical correlation of at least this on the data
 /// ([`likeness`]) count as alike, however their delta BICs differ.
@@ -57,6 +65,9 @@ pub struct Fitted {
     pub held: Vec<f64>,
     /// Held-out prediction of the whole pieces.
     pub score: Score,
+    /// With refinement: the estimation residuals, their Jacobian over the knobs and the
+    /// window states, and the states, at the optimum (for the score test).
+    pub optimum: Option<(Vec<f64>, nalgebra::DMatrix<f64>, Vec<State>)>,
 }
 
 impl Fitted {
@@ -101,12 +112,13 @@ impl Context<'_> {
         self.finish_from(ls, None)
     }
 
-    /// [`Context::finish`], refining also from `warm` (the current refined model) with the
-    /// newest effect's least-squares parameters written in, and keeping the better of the two:
+    /// [`Context::finish`], starting also from `warm` (the current refined model) with the
+    /// newest effect's least-squares parameters written in, and refining the start whose
+    /// output error (window states fitted) is lower:
     /// the least-squares estimates of a term and its look-alikes can be far off together, and
     /// a warm start can sit in the valley of a misspecified model.
     pub fn finish_from(&self, ls: Model, warm: Option<&Params>) -> Option<Fitted> {
-        let (params, stderr, est) = match self.refine {
+        let (params, stderr, est, optimum) = match self.refine {
             true => {
                 let ks = knobs(self.free, &ls.selected);
                 let mut starts = vec![ls.params.clone()];
@@ -114,22 +126,41 @@ impl Context<'_> {
                     let mut p = w.clone();
                     copy_effect(&ls.params, &mut p, newest.id);
                     if p.validate().is_ok() {
+                        // The nested start: the current model with the newest effect at
+                        // zero size, so the refined model ends no worse than the current.
+                        if let Some(z) = zero_size(&p, newest.id) {
+                            starts.push(z);
+                        }
                         starts.push(p);
                     }
                 }
-                let r = starts
+                // The start the data like better (each window's state fitted) is refined.
+                let start_cost: Vec<f64> = starts
                     .par_iter()
-                    .filter_map(|p| refine(p, &ks, self.free, self.est))
-                    .min_by(|a, b| a.cost.1.total_cmp(&b.cost.1))?;
+                    .map(|p| {
+                        residuals(p, self.est)
+                            .map_or(f64::INFINITY, |r| r.iter().map(|v| v * v).sum())
+                    })
+                    .collect();
+                let pick = (0..starts.len())
+                    .min_by(|a, b| start_cost[*a].total_cmp(&start_cost[*b]))
+                    .filter(|i| start_cost[*i].is_finite())?;
+                let r = refine(&starts[pick], &ks, self.free, self.est)?;
                 let n = r.residuals.len();
                 let n_eff = effective_samples(&r.residuals).max(1.0);
-                (r.params, r.stderr, (r.cost.1, n, n_eff))
+                let optimum = Some((r.residuals, r.jacobian, r.states));
+                (r.params, r.stderr, (r.cost.1, n, n_eff), optimum)
             }
             false => {
                 let r = residuals(&ls.params, self.est)?;
                 let n_eff = effective_samples(&r).max(1.0);
                 let sse = r.iter().map(|v| v * v).sum();
-                (ls.params.clone(), BTreeMap::new(), (sse, r.len(), n_eff))
+                (
+                    ls.params.clone(),
+                    BTreeMap::new(),
+                    (sse, r.len(), n_eff),
+                    None,
+                )
             }
         };
         let held = residuals(&params, self.held_windows)?;
@@ -141,8 +172,25 @@ impl Context<'_> {
             est,
             held,
             score,
+            optimum,
         })
     }
+}
+
+/// `p` with effect `id`'s size (its first catalogue parameter) set to zero.
+fn zero_size(p: &Params, id: &str) -> Option<Params> {
+    let key = catalogue()
+        .into_iter()
+        .find(|e| e.id == id)?
+        .params
+        .first()?
+        .key;
+    let mut v = serde_json::to_value(p.effects).ok()?;
+    *v.get_mut(id)?.get_mut(key)? = serde_json::json!(0.0);
+    let mut out = p.clone();
+    out.effects = serde_json::from_value(v).ok()?;
+    out.validate().ok()?;
+    Some(out)
 }
 
 /// Copy effect `id` from `from` into `to` (JSON round trip: one place knows the fields).
@@ -161,16 +209,73 @@ fn copy_effect(from: &Params, to: &mut Params, id: &str) {
     }
 }
 
-/// Held-out output-error delta BIC of `new` against `old` on `n_eff` effective samples (one
-/// value for every comparison of a step, so that the candidates are ranked on the same data;
-/// see `step_samples`).
+/// Held-out output-error delta BIC of `new` against `old` on the effective sample size: the
+/// smaller of `n_eff` (the replica's: measurement noise through the same processing) and the
+/// held-out residual count over the autocorrelation time of `new`'s own held-out residual
+/// (the fuller model's: it is close to the noise when `new` is right, and it counts what the
+/// replica's noise model misses, such as the correlated error of a coarse encoder at low
+/// speed).
 pub fn output_gain(old: &Fitted, new: &Fitted, n_eff: f64) -> f64 {
     let ratio = new.held_sse() / old.held_sse();
+    let own = new.held.len() as f64 / autocorrelation_time(&new.held);
+    let n_eff = n_eff.min(own).max(1.0);
     if ratio > 0.0 && ratio.is_finite() {
         n_eff * ratio.ln() + (new.dof() - old.dof()) * n_eff.ln()
     } else {
         f64::INFINITY
     }
+}
+
+/// An effect must lower the held-out output-error sum of squares by at least this fraction.
+/// The delta BIC says whether a gain is real; this says whether it is worth a finding: an
+/// effect that the catalogue's detectability rule calls visible (its torque 2 to 4 times the
+/// torque noise) removes far more, while a term that only soaks up a few percent of a
+/// slightly misfitted record would otherwise be named on long, finely sampled records.
+pub const MIN_RELATIVE_GAIN: f64 = 0.05;
+
+/// Whether `new` lowers the held-out output error of `old` by [`MIN_RELATIVE_GAIN`] or more.
+fn relevant(old: &Fitted, new: &Fitted) -> bool {
+    new.held_sse() <= (1.0 - MIN_RELATIVE_GAIN) * old.held_sse()
+}
+
+/// Keep the first of each identifier (ripple orders compete among themselves: the best k
+/// only).
+fn dedupe_ids(order: &mut Vec<usize>, cands: &[Candidate]) {
+    let mut seen: Vec<&str> = Vec::new();
+    order.retain(|i| {
+        let id = cands[*i].id;
+        let fresh = !seen.contains(&id);
+        seen.push(id);
+        fresh
+    });
+}
+
+/// Predicted delta BIC of each candidate on top of `current` by the score test
+/// ([`super::score`]) on the estimation output error: n_eff ln(1 - dSSE / SSE) + dof
+/// ln(n_eff). None without refinement.
+fn score_test(ctx: &Context, current: &Fitted, cands: &[Candidate]) -> Option<Vec<f64>> {
+    let (r, jac, states) = current.optimum.as_ref()?;
+    let at = AtOptimum {
+        params: &current.params,
+        residuals: r,
+        jacobian: jac,
+        states,
+    };
+    let (sse, _, n_eff) = current.est;
+    let gains = predicted_gains(&at, ctx.est, cands);
+    Some(
+        gains
+            .iter()
+            .zip(cands)
+            .map(|(g, c)| match g {
+                Some(g) if sse > 0.0 => {
+                    let ratio = (1.0 - g / sse).max(1e-12);
+                    n_eff * ratio.ln() + c.dof() as f64 * n_eff.ln()
+                }
+                _ => f64::INFINITY,
+            })
+            .collect(),
+    )
 }
 
 /// One selected effect.
@@ -270,19 +375,36 @@ pub fn forward(
                 }
             })
             .collect();
-        let mut order: Vec<usize> = (0..remaining.len())
-            .filter(|i| screened[*i].0.is_ok() && screened[*i].1 < THRESHOLD)
+        let mut by_eq: Vec<usize> = (0..remaining.len())
+            .filter(|i| screened[*i].0.is_ok() && screened[*i].1 < SCREEN)
             .collect();
-        order.sort_by(|a, b| screened[*a].1.total_cmp(&screened[*b].1).then(a.cmp(b)));
-        // Ripple orders compete among themselves: the best k only.
-        let mut seen: Vec<&str> = Vec::new();
-        order.retain(|i| {
-            let id = remaining[*i].id;
-            let fresh = !seen.contains(&id);
-            seen.push(id);
-            fresh
-        });
-        order.truncate(SHORTLIST);
+        by_eq.sort_by(|a, b| screened[*a].1.total_cmp(&screened[*b].1).then(a.cmp(b)));
+        // The score test on the output error (with refinement), else the equation error.
+        let predicted = score_test(ctx, &current, &remaining);
+        let mut order: Vec<usize> = match &predicted {
+            Some(pred) => {
+                let mut o: Vec<usize> = (0..remaining.len())
+                    .filter(|i| screened[*i].0.is_ok() && pred[*i] < SCREEN)
+                    .collect();
+                o.sort_by(|a, b| pred[*a].total_cmp(&pred[*b]).then(a.cmp(b)));
+                dedupe_ids(&mut o, &remaining);
+                o.truncate(SHORTLIST);
+                // The equation error's favourite too, if the score test passed it over.
+                if let Some(&e) = by_eq.first() {
+                    if !o.iter().any(|i| remaining[*i].id == remaining[e].id) {
+                        o.push(e);
+                    }
+                }
+                o
+            }
+            None => {
+                let mut o = by_eq.clone();
+                dedupe_ids(&mut o, &remaining);
+                o.truncate(SHORTLIST);
+                o
+            }
+        };
+        dedupe_ids(&mut order, &remaining);
         // 2. Decide.
         let fitted: Vec<Option<Fitted>> = order
             .par_iter()
@@ -323,32 +445,31 @@ pub fn forward(
             }
         }
         let eq = |k: usize| screened[order[k]].1;
+        let oe = |k: usize| decided[k].as_ref().map_or(f64::INFINITY, |(_, d, _)| *d);
         let mut paying: Vec<usize> = (0..order.len())
             .filter(|k| {
-                decided[*k].as_ref().is_some_and(|(f, _, _)| {
-                    f.score.omega_rms < current.score.omega_rms
-                        && significant(f, &remaining[order[*k]])
+                decided[*k].as_ref().is_some_and(|(f, d, _)| {
+                    *d < THRESHOLD && relevant(&current, f) && significant(f, &remaining[order[*k]])
                 })
             })
             .collect();
         for (k, d) in decided.iter().enumerate() {
             if let Some((f, _, _)) = d {
                 if !paying.contains(&k) {
+                    let _ = f;
                     sel.notes.push(format!(
-                        "step {}: {} passes the equation-error criterion (delta BIC {:.1}) but \
-                         its refined model predicts the held-out record worse (omega RMS \
-                         {:.3e} against {:.3e} rad/s) or its size is not 2 standard errors \
-                         from zero: not selected",
+                        "step {}: {} was refined (equation-error delta BIC {:.1}) but its \
+                         held-out output-error delta BIC is {:.1} (pays below {THRESHOLD}) or \
+                         its size is not 2 standard errors from zero: not selected",
                         step + 1,
                         remaining[order[k]].label(),
                         eq(k),
-                        f.score.omega_rms,
-                        current.score.omega_rms
+                        oe(k),
                     ));
                 }
             }
         }
-        paying.sort_by(|a, b| eq(*a).total_cmp(&eq(*b)).then(a.cmp(b)));
+        paying.sort_by(|a, b| oe(*a).total_cmp(&oe(*b)).then(a.cmp(b)));
         let Some(&best_k) = paying.first() else {
             break;
         };
@@ -362,17 +483,19 @@ pub fn forward(
         for &k in &paying[1..] {
             let (f, _, _) = decided[k].as_ref().expect("paying");
             let cand = &remaining[order[k]];
-            let alike = eq(k) - eq(best_k) < CONFOUND_MARGIN
+            let alike = oe(k) - oe(best_k) < CONFOUND_MARGIN
                 || likeness(ctx.problem.est, &base_idx, best_cand, cand, t_c) >= ALIKE;
             if !alike {
                 continue;
             }
+            // Does it add anything on top of the best, by the same criterion?
             let mut s = best.ls.selected.clone();
             s.push(cand.clone());
-            let adds = ctx
-                .problem
-                .fit(&s)
-                .is_ok_and(|joint| gain(&best.ls, &joint, ctx.n_eff.0).delta_bic < THRESHOLD);
+            let adds = ctx.problem.fit(&s).ok().is_some_and(|joint| {
+                ctx.finish_from(joint, Some(&best.params)).is_some_and(|j| {
+                    output_gain(&best, &j, n_eff) < THRESHOLD && relevant(&best, &j)
+                })
+            });
             if !adds {
                 group.push((k, f.clone()));
             }
@@ -419,6 +542,53 @@ pub fn forward(
         remaining.retain(|c| !drop.contains(&c.id));
         current = lead;
     }
+    backward(ctx, &mut sel, &mut current);
     sel.current = current;
     sel
+}
+
+/// `p` without effect `id`.
+fn without_effect(p: &Params, id: &str) -> Option<Params> {
+    let mut v = serde_json::to_value(p.effects).ok()?;
+    v.as_object_mut()?.remove(id);
+    let mut out = p.clone();
+    out.effects = serde_json::from_value(v).ok()?;
+    Some(out)
+}
+
+/// The backward step: with two or more effects selected, each is refitted away (from the
+/// final model without it); an effect whose return would no longer pay (held-out output-error
+/// delta BIC of adding it back at or above [`THRESHOLD`]) is dropped, with a note. A later
+/// effect can make an earlier one redundant, and a step taken from a model that was not
+/// quite at its optimum can add a term that the optimum does not need.
+fn backward(ctx: &Context, sel: &mut Selection, current: &mut Fitted) {
+    let n_eff = ctx.n_eff.1;
+    let mut i = sel.steps.len();
+    while sel.steps.len() >= 2 && i > 0 {
+        i -= 1;
+        let id = sel.steps[i].leader.id;
+        let kept: Vec<Candidate> = current
+            .ls
+            .selected
+            .iter()
+            .filter(|c| c.id != id)
+            .cloned()
+            .collect();
+        let Ok(ls) = ctx.problem.fit(&kept) else {
+            continue;
+        };
+        let warm = without_effect(&current.params, id);
+        let Some(reduced) = ctx.finish_from(ls, warm.as_ref()) else {
+            continue;
+        };
+        let back = output_gain(&reduced, current, n_eff);
+        if back >= THRESHOLD || !relevant(&reduced, current) {
+            sel.notes.push(format!(
+                "backward step: {id} dropped (adding it back to the other effects: held-out \
+                 output-error delta BIC {back:.1}, pays below {THRESHOLD})"
+            ));
+            sel.steps.remove(i);
+            *current = reduced;
+        }
+    }
 }

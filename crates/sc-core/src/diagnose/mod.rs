@@ -29,6 +29,7 @@ pub mod pieces;
 pub mod refine;
 pub mod report;
 pub mod run;
+pub mod score;
 pub mod sections;
 pub mod select;
 pub mod separate;

@@ -1,7 +1,7 @@
 //! Output-error refinement of a diagnosed model: Levenberg-Marquardt on simulated versus
 //! measured theta (and omega where measured) over the estimation data in windows of
-//! [`SEGMENT_S`] seconds, each simulated from its own first state (as `sc identify --refine`
-//! does; [`crate::identify::refine`]). The equation error differentiates measured signals and
+//! [`SEGMENT_S`] seconds, each simulated from its own initial state, estimated with the
+//! parameters (multiple shooting, [`crate::identify::shooting`]). The equation error differentiates measured signals and
 //! is biased by their noise and by coarse sampling; the output error is not. The baseline and
 //! the extended model are refined alike, so that their held-out comparison measures the
 //! effects, not the refinement.
@@ -12,10 +12,9 @@ use super::candidates::Candidate;
 use super::pieces::Piece;
 use super::stats::autocorrelation_time;
 use crate::effects::catalogue::catalogue;
-use crate::identify::polish::{levenberg_marquardt, LmOptions};
-use crate::identify::refine::{
-    channel_from, jackknife_windows, output_errors, segments, Channel, SEGMENT_S,
-};
+use crate::identify::polish::LmOptions;
+use crate::identify::refine::{channel_from, jackknife_windows, segments, Channel, SEGMENT_S};
+use crate::identify::shooting::{fit_joint, fit_states};
 use crate::identify::uncertainty::at_optimum;
 use crate::identify::{values_of, with_values, FreeSet, Param};
 use crate::params::Params;
@@ -104,6 +103,10 @@ pub struct Refined {
     pub cost: (f64, f64),
     /// The weighted output errors at the optimum.
     pub residuals: Vec<f64>,
+    /// The Jacobian of those errors over the knobs and the window states there.
+    pub jacobian: nalgebra::DMatrix<f64>,
+    /// The windows' fitted states.
+    pub states: Vec<crate::identify::shooting::State>,
 }
 
 /// Pieces as output-error windows of [`SEGMENT_S`]: (window, initial omega). Build the
@@ -134,15 +137,16 @@ pub fn channels(windows: &[(Trace, f64)]) -> Vec<Channel<'_>> {
     windows.iter().map(|(w, w0)| channel_from(w, *w0)).collect()
 }
 
-/// Weighted output errors of `params` on `channels`; None when it cannot be simulated.
+/// Weighted output errors of `params` on `channels`, each window simulated from its own
+/// fitted state (multiple shooting, [`crate::identify::shooting::fit_states`]): the likelihood
+/// of what was measured, not of a first sample taken as exact. None when it cannot be
+/// simulated.
 pub fn residuals(params: &Params, channels: &[Channel]) -> Option<Vec<f64>> {
-    let n: usize = channels.iter().map(|c| c.count()).sum();
-    let mut out = vec![0.0; n];
-    output_errors(params, channels, &mut out).then_some(out)
+    fit_states(params, channels).map(|(r, _)| r)
 }
 
-/// Refine `knobs` of `params` on the estimation `channels`. None when nothing can be
-/// simulated.
+/// Refine `knobs` of `params` on the estimation `channels` by output error with every
+/// window's state estimated with them ([`fit_joint`]). None when nothing can be simulated.
 pub fn refine(
     params: &Params,
     knobs: &[Knob],
@@ -152,11 +156,7 @@ pub fn refine(
     if knobs.is_empty() {
         return None;
     }
-    let n_res: usize = channels.iter().map(|c| c.count()).sum();
-    let f = |x: &[f64], out: &mut [f64]| match with_knobs(params, knobs, x) {
-        Some(p) => output_errors(&p, channels, out),
-        None => false,
-    };
+    let make = |x: &[f64]| with_knobs(params, knobs, x);
     let x0: Vec<f64> = knobs
         .iter()
         .map(|k| match k {
@@ -170,31 +170,39 @@ pub fn refine(
         .zip(lower.iter().zip(&upper))
         .map(|(x, (lo, hi))| x.clamp(*lo, *hi))
         .collect();
-    let mut r0 = vec![0.0; n_res];
-    if !f(&x0, &mut r0) {
-        return None;
-    }
-    let cost_before: f64 = r0.iter().map(|v| v * v).sum();
+    // Converged when a step, and the undamped Gauss-Newton step after it, would lower the
+    // cost by less than 1e-6 of itself (a few thousandths of a unit of the weighted chi-square
+    // on these records: nothing a delta BIC can see).
     let opts = LmOptions {
-        max_iter: 25,
-        ftol: 1e-8,
+        max_iter: 40,
+        ftol: 1e-6,
         xtol: 1e-8,
         fd_step: 1e-6,
+        gtol: 1e-6,
     };
-    let res = levenberg_marquardt(f, &x0, &lower, &upper, n_res, &opts)?;
-    let scale: Vec<f64> = res.x.iter().map(|v| v.abs().max(1e-12)).collect();
-    let unc = at_optimum(&res.jacobian, &res.residuals, &scale);
-    let inflate = autocorrelation_time(&res.residuals).sqrt();
+    let shot = fit_joint(make, &x0, (&lower, &upper), channels, &opts)?;
+    // Covariance over the knobs and the states together; the knobs' block is their
+    // marginal covariance, so the states' uncertainty is counted.
+    let mut scale: Vec<f64> = shot.x.iter().map(|v| v.abs().max(1e-12)).collect();
+    scale.extend(
+        shot.states
+            .iter()
+            .flat_map(|s| [s[0].abs().max(1.0), s[1].abs().max(1.0)]),
+    );
+    let unc = at_optimum(&shot.jacobian, &shot.residuals, &scale);
+    let inflate = autocorrelation_time(&shot.residuals).sqrt();
     let stderr = knobs
         .iter()
         .zip(&unc.stderr)
         .map(|(k, s)| (k.name(), s * inflate))
         .collect();
     Some(Refined {
-        params: with_knobs(params, knobs, &res.x)?,
+        params: with_knobs(params, knobs, &shot.x)?,
         stderr,
-        cost: (cost_before, res.cost),
-        residuals: res.residuals,
+        cost: shot.cost,
+        residuals: shot.residuals,
+        jacobian: shot.jacobian,
+        states: shot.states,
     })
 }
 

@@ -76,11 +76,13 @@ pub struct Gain {
     pub fit_percent_before: f64,
     /// ... after.
     pub fit_percent_after: f64,
-    /// Held-out equation-error delta BIC of adding it (negative pays; the criterion).
+    /// Held-out equation-error delta BIC of adding it (the screen that chose which
+    /// candidates to refine; negative pays).
     pub delta_bic: f64,
     /// Effective held-out samples behind it.
     pub effective_samples: f64,
-    /// Held-out output-error delta BIC of the refined models (for information).
+    /// Held-out output-error delta BIC of the refined models, window states estimated (the
+    /// criterion: below the threshold pays).
     pub delta_bic_output: f64,
 }
 
@@ -111,11 +113,11 @@ pub struct CandidateScore {
     pub effect: String,
     /// The variant (`k = 6` for the ripple), if any.
     pub variant: Option<String>,
-    /// Held-out equation-error delta BIC against the baseline (the criterion); null when the
+    /// Held-out equation-error delta BIC against the baseline (the screen); null when the
     /// fit is unphysical.
     pub delta_bic: Option<f64>,
-    /// Held-out output-error delta BIC after refinement, for the shortlisted candidates (for
-    /// information).
+    /// Held-out output-error delta BIC after refinement, window states estimated, for the
+    /// shortlisted candidates (the criterion).
     pub delta_bic_output: Option<f64>,
     /// Held-out simulated omega RMS of the baseline plus this effect (shortlisted), rad/s.
     pub omega_rms: Option<f64>,
@@ -208,14 +210,14 @@ pub fn summary(r: &Report) -> String {
         r.baseline.residual_tests.replica_equation_rms,
     );
     match r.verdict {
-        Verdict::EffectsFound => {
+        _ if !r.findings.is_empty() => {
             for f in &r.findings {
                 s.push_str(&format!(
-                    " Cause: {} ({}), held-out delta BIC {:.1}; adding it cuts the omega error \
-                     from {:.3e} to {:.3e} rad/s ({}).",
+                    " Cause: {} ({}), held-out output-error delta BIC {:.1}; adding it cuts \
+                     the omega error from {:.3e} to {:.3e} rad/s ({}).",
                     f.effect,
                     params_text(f),
-                    f.gain.delta_bic,
+                    f.gain.delta_bic_output,
                     f.gain.omega_rms_before,
                     f.gain.omega_rms_after,
                     pct(f.gain.omega_rms_before, f.gain.omega_rms_after),
@@ -252,13 +254,18 @@ pub fn summary(r: &Report) -> String {
             " No catalogue effect pays on the held-out data and the residual is what the model \
              itself leaves: no significant effect.",
         ),
+        Verdict::EffectsFound => {}
         Verdict::UnexplainedResidual => s.push_str(
             " No catalogue effect explains it: the residual is structured beyond what the model \
              leaves on its own replica (unexplained residual).",
         ),
     }
-    if r.verdict == Verdict::EffectsFound && unexplained(&r.extended.residual_tests) {
-        s.push_str(" A structured residual remains that the catalogue does not explain.");
+    if r.verdict == Verdict::UnexplainedResidual && !r.findings.is_empty() {
+        s.push_str(
+            " A structured residual remains that these effects do not explain, beyond what the \
+             extended model leaves on its own replica: unexplained residual (the effects above \
+             are what the catalogue could name; something outside it is at work too).",
+        );
     }
     s
 }

@@ -212,8 +212,14 @@ pub fn run(
     // b, d. What each model gets wrong on the held-out data.
     let (base_section, base_preds) = section(&baseline.params, &held);
     let (ext_section, ext_preds) = section(&current.params, &held);
+    // A structured residual that the extended model leaves is reported as such, with the
+    // effects found still listed.
     let verdict = if !findings.is_empty() {
-        Verdict::EffectsFound
+        if report::unexplained(&ext_section.residual_tests) {
+            Verdict::UnexplainedResidual
+        } else {
+            Verdict::EffectsFound
+        }
     } else if report::unexplained(&base_section.residual_tests) {
         Verdict::UnexplainedResidual
     } else {
@@ -247,17 +253,24 @@ pub fn run(
         candidates: ladder,
         criterion: Criterion {
             statement: format!(
-                "each candidate is fitted by least squares on the estimation data (the current \
-                 model plus the candidate) and scored on the held-out equation error by delta \
-                 BIC = n_eff ln(SSE_new / SSE_old) + delta_k ln(n_eff), n_eff the held-out \
-                 sample count over the autocorrelation time of the residual the baseline leaves \
-                 on its own replica (measurement noise through the same processing); it pays \
-                 below {THRESHOLD}; the {} best that pay are refined by output error and must \
-                 also predict the whole held-out record better; candidates within \
-                 {CONFOUND_MARGIN} of the best, or whose columns are alike on this data \
-                 (canonical correlation >= {}), that add nothing on top of it are confounded \
-                 with it",
+                "the likelihood of what was measured: each model is refined by output error on \
+                 the estimation data (theta, and omega where measured, simulated window by \
+                 window of {} s from initial states estimated with the parameters: multiple \
+                 shooting) and judged on the held-out windows (their states fitted, the model \
+                 fixed) by delta BIC = n_eff ln(SSE_new / SSE_old) + delta_k ln(n_eff), n_eff \
+                 the held-out residual count over the autocorrelation time of the residual the \
+                 baseline leaves on its own replica (measurement noise through the same \
+                 processing). The {} candidates with the best held-out equation-error delta \
+                 BIC (below {}) are refined; one is selected when it pays below {THRESHOLD}, \
+                 lowers the held-out output error by at least {:.0} % and its size lies 2 \
+                 standard errors from zero. Candidates within {CONFOUND_MARGIN} of the best, \
+                 or whose columns are alike on this data (canonical correlation >= {}), that \
+                 add nothing on top of it by the same criterion are confounded with it. With \
+                 two or more effects, a backward step drops any whose return no longer pays",
+                crate::identify::refine::SEGMENT_S,
                 super::forward::SHORTLIST,
+                super::forward::SCREEN,
+                100.0 * super::forward::MIN_RELATIVE_GAIN,
                 super::forward::ALIKE
             ),
             threshold: THRESHOLD,

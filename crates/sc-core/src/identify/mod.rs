@@ -18,6 +18,7 @@ pub mod rga;
 pub mod rls;
 pub mod rng;
 pub mod settings;
+pub mod shooting;
 pub mod slider;
 pub mod uncertainty;
 pub mod varpro;

@@ -17,6 +17,10 @@ pub struct LmOptions {
     pub xtol: f64,
     /// Relative finite-difference step.
     pub fd_step: f64,
+    /// When positive, the `ftol`/`xtol` tests stop the solver only if the undamped
+    /// Gauss-Newton step at the new point also predicts a relative cost decrease below
+    /// this: a small step taken under heavy damping is not convergence. 0 turns it off.
+    pub gtol: f64,
 }
 
 impl Default for LmOptions {
@@ -26,6 +30,7 @@ impl Default for LmOptions {
             ftol: 1e-15,
             xtol: 1e-13,
             fd_step: 1e-6,
+            gtol: 0.0,
         }
     }
 }
@@ -60,6 +65,27 @@ pub fn levenberg_marquardt<F>(
 where
     F: Fn(&[f64], &mut [f64]) -> bool + Sync,
 {
+    let jac = |x: &[f64], r: &[f64]| jacobian(&f, x, r, lower, upper, opts.fd_step);
+    levenberg_marquardt_with(&f, jac, x0, lower, upper, n_res, opts)
+}
+
+/// [`levenberg_marquardt`] with the Jacobian from `jac(x, r(x))` (for problems whose
+/// Jacobian has a structure the dense central differences would waste, such as the
+/// block-sparse one of multiple shooting, [`super::shooting`]). Each Jacobian is counted as
+/// `2 k` evaluations.
+pub fn levenberg_marquardt_with<F, J>(
+    f: F,
+    jac_of: J,
+    x0: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    n_res: usize,
+    opts: &LmOptions,
+) -> Option<LmResult>
+where
+    F: Fn(&[f64], &mut [f64]) -> bool + Sync,
+    J: Fn(&[f64], &[f64]) -> DMatrix<f64>,
+{
     let k = x0.len();
     let mut evaluations = 0u64;
     let eval = |x: &[f64], evaluations: &mut u64| -> Option<Vec<f64>> {
@@ -75,15 +101,39 @@ where
         .collect();
     let mut r = eval(&x, &mut evaluations)?;
     let mut cost = cost_of(&r);
-    let mut mu = 1e-3;
+    let mut mu: f64 = 1e-3;
     let mut iterations = 0;
-    let mut jac = jacobian(&f, &x, &r, lower, upper, opts.fd_step);
+    let mut jac = jac_of(&x, &r);
     evaluations += 2 * k as u64;
+    let mut converging = false;
     while iterations < opts.max_iter {
         iterations += 1;
         let jtj = jac.transpose() * &jac;
         let jtr = jac.transpose() * DVector::from_column_slice(&r);
         let diag: Vec<f64> = (0..k).map(|i| jtj[(i, i)].max(1e-300)).collect();
+        if converging {
+            // The decrease an undamped Gauss-Newton step predicts: g^T (J^T J)^+ g.
+            let root: Vec<f64> = diag.iter().map(|d| d.sqrt()).collect();
+            let scaled = DMatrix::from_fn(k, k, |i, j| jtj[(i, j)] / root[i] / root[j]);
+            // A parameter held at a bound by the descent direction is out of the step.
+            let held =
+                |i: usize| (x[i] <= lower[i] && jtr[i] > 0.0) || (x[i] >= upper[i] && jtr[i] < 0.0);
+            let g = DVector::from_fn(k, |i, _| if held(i) { 0.0 } else { jtr[i] / root[i] });
+            // (A non-finite entry would stall the SVD: then there is nothing to predict.)
+            let finite = scaled.iter().chain(g.iter()).all(|v| v.is_finite());
+            let pred = if finite {
+                scaled
+                    .pseudo_inverse(1e-12)
+                    .map_or(0.0, |inv| g.dot(&(inv * &g)))
+            } else {
+                0.0
+            };
+            if pred <= opts.gtol * cost.max(f64::MIN_POSITIVE) {
+                break;
+            }
+            converging = false;
+            mu = mu.min(1e-3);
+        }
         let mut accepted = false;
         for _ in 0..30 {
             let mut a = jtj.clone();
@@ -110,7 +160,11 @@ where
                     mu = (mu * 0.3).max(1e-15);
                     accepted = true;
                     if rel_decrease < opts.ftol || rel_step < opts.xtol {
-                        iterations = opts.max_iter;
+                        if opts.gtol > 0.0 {
+                            converging = true;
+                        } else {
+                            iterations = opts.max_iter;
+                        }
                     }
                     break;
                 }
@@ -120,7 +174,7 @@ where
         if !accepted {
             break;
         }
-        jac = jacobian(&f, &x, &r, lower, upper, opts.fd_step);
+        jac = jac_of(&x, &r);
         evaluations += 2 * k as u64;
     }
     Some(LmResult {
@@ -135,7 +189,14 @@ where
 
 /// Central-difference Jacobian at `x` with residuals `r0`; one-sided where a bound or an
 /// infeasible point is in the way.
-fn jacobian<F>(f: &F, x: &[f64], r0: &[f64], lower: &[f64], upper: &[f64], rel: f64) -> DMatrix<f64>
+pub(crate) fn jacobian<F>(
+    f: &F,
+    x: &[f64],
+    r0: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    rel: f64,
+) -> DMatrix<f64>
 where
     F: Fn(&[f64], &mut [f64]) -> bool + Sync,
 {

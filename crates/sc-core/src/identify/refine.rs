@@ -15,9 +15,10 @@ use super::fit::Fit;
 use super::polish::{levenberg_marquardt, LmOptions};
 use super::uncertainty::{at_optimum, Uncertainty};
 use super::{values_of, with_values, EquationData, FreeSet, IdentifyError, Param, Values};
+use crate::dynamics::Model;
 use crate::input::Input;
 use crate::params::Params;
-use crate::simulate::{simulate, SimOptions};
+use crate::simulate::{sample_states, SimOptions};
 use crate::trace::Trace;
 
 /// Noise standard deviation of a uniformly sampled signal from its fourth differences.
@@ -45,9 +46,9 @@ pub(crate) fn inverse_noise(x: &[f64]) -> f64 {
 /// channel weights (crate-internal fields).
 #[derive(Clone)]
 pub struct Channel<'a> {
-    trace: &'a Trace,
-    input: Input,
-    opts: SimOptions,
+    pub(crate) trace: &'a Trace,
+    pub(crate) input: Input,
+    pub(crate) opts: SimOptions,
     w_theta: f64,
     w_omega: f64,
     w_x: f64,
@@ -106,36 +107,68 @@ pub(crate) fn channel_from(trace: &Trace, omega0: f64) -> Channel<'_> {
 /// earlier command is not carried across windows).
 pub(crate) fn output_errors(params: &Params, channels: &[Channel], out: &mut [f64]) -> bool {
     let mut k = 0;
-    let lag_torque = params.effects.current_lag.is_some().then(|| {
-        let eps = params.effects.torque_constant_error.map_or(0.0, |e| e.eps);
-        (1.0 + eps) * params.motor.kt
-    });
     for ch in channels {
-        let mut opts = ch.opts;
-        if let Some(per_amp) = lag_torque {
-            opts.torque0 = per_amp * ch.trace.iq[0];
-        }
-        let Ok(sim) = simulate(params, &ch.input, &opts) else {
+        let n = ch.count();
+        if !window_errors(params, ch, ch.start_state(), &mut out[k..k + n]) {
             return false;
-        };
-        let n = ch.trace.len().min(sim.trace.len());
-        let sw = sim.trace.omega.as_ref().expect("simulations carry omega");
-        let sx = sim.trace.x_b.as_ref().expect("simulations carry x_b");
-        let sv = sim.trace.v_b.as_ref().expect("simulations carry v_b");
-        for i in 0..ch.trace.len() {
-            // A simulation one sample short (rounding of t_end/dt) repeats its last sample.
-            let j = i.min(n - 1);
-            out[k] = ch.w_theta * (sim.trace.theta[j] - ch.trace.theta[i]);
+        }
+        k += n;
+    }
+    true
+}
+
+impl Channel<'_> {
+    /// The window's measured first state: (theta rad, omega rad/s).
+    pub(crate) fn start_state(&self) -> [f64; 2] {
+        [self.opts.theta0, self.opts.omega0]
+    }
+}
+
+/// Weighted output errors of one window simulated by `params` from `state` (theta rad,
+/// omega rad/s), written to `out` (of length `ch.count()`); false when the simulation fails.
+/// Under `current_lag` the window starts from the steady delivered torque of its first
+/// command (the lag's transient from an earlier command is not carried across windows).
+pub(crate) fn window_errors(
+    params: &Params,
+    ch: &Channel,
+    state: [f64; 2],
+    out: &mut [f64],
+) -> bool {
+    let mut opts = ch.opts;
+    opts.theta0 = state[0];
+    opts.omega0 = state[1];
+    if params.effects.current_lag.is_some() {
+        let eps = params.effects.torque_constant_error.map_or(0.0, |e| e.eps);
+        opts.torque0 = (1.0 + eps) * params.motor.kt * ch.trace.iq[0];
+    }
+    let Ok(model) = Model::new(params).map(|m| m.with_friction_reading(opts.friction)) else {
+        return false;
+    };
+    let Ok(states) = sample_states(&model, &ch.input, &opts) else {
+        return false;
+    };
+    let n = ch.trace.len().min(states.len());
+    let slider = ch.trace.x_b.is_some() || ch.trace.v_b.is_some();
+    let geo = model.geometry();
+    let mut k = 0;
+    for i in 0..ch.trace.len() {
+        // A simulation one sample short (rounding of t_end/dt) repeats its last sample.
+        let y = states[i.min(n - 1)];
+        out[k] = ch.w_theta * (y[0] - ch.trace.theta[i]);
+        k += 1;
+        if let Some(m) = &ch.trace.omega {
+            out[k] = ch.w_omega * (y[1] - m[i]);
             k += 1;
-            for (meas, sim, w) in [
-                (&ch.trace.omega, sw, ch.w_omega),
-                (&ch.trace.x_b, sx, ch.w_x),
-                (&ch.trace.v_b, sv, ch.w_v),
-            ] {
-                if let Some(m) = meas {
-                    out[k] = w * (sim[j] - m[i]);
-                    k += 1;
-                }
+        }
+        if slider {
+            let kin = geo.at(y[0]);
+            if let Some(m) = &ch.trace.x_b {
+                out[k] = ch.w_x * (kin.x_b - m[i]);
+                k += 1;
+            }
+            if let Some(m) = &ch.trace.v_b {
+                out[k] = ch.w_v * (kin.dx_b * y[1] - m[i]);
+                k += 1;
             }
         }
     }
@@ -284,6 +317,7 @@ pub fn refine(
         ftol: 1e-12,
         xtol: 1e-10,
         fd_step: 1e-6,
+        gtol: 0.0,
     };
     let mut best: Option<super::polish::LmResult> = None;
     for &i in order

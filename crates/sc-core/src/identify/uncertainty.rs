@@ -34,6 +34,16 @@ pub fn at_optimum(jac: &DMatrix<f64>, residuals: &[f64], scale: &[f64]) -> Uncer
     let s = DVector::from_iterator(k, scale.iter().map(|v| if *v > 0.0 { *v } else { 1.0 }));
     let js = DMatrix::from_fn(n, k, |i, j| jac[(i, j)] * s[j]);
     let a = js.transpose() * &js;
+    if !a.iter().all(|v| v.is_finite()) {
+        // nalgebra's eigen and SVD iterations do not end on non-finite input.
+        return Uncertainty {
+            stderr: vec![f64::NAN; k],
+            correlation: vec![vec![f64::NAN; k]; k],
+            condition: f64::INFINITY,
+            sigma: (sse / dof).sqrt(),
+            weakest: vec![f64::NAN; k],
+        };
+    }
     let eig = SymmetricEigen::new(a.clone());
     let (mut lo, mut hi, mut imin) = (f64::INFINITY, 0.0f64, 0);
     for (i, &e) in eig.eigenvalues.iter().enumerate() {
