@@ -104,6 +104,10 @@ pub struct Context<'a> {
     /// over the autocorrelation times of the residuals the baseline leaves on its own replica
     /// (measurement noise through the same processing, without structure).
     pub n_eff: (f64, f64),
+    /// The known parameters as given (`--params`): their nominal masses are one more start
+    /// of every refinement, since a least-squares or a warm start can hold a mass at its
+    /// bound, where a bounded solver stalls.
+    pub nominal: &'a Params,
 }
 
 impl Context<'_> {
@@ -112,16 +116,22 @@ impl Context<'_> {
         self.finish_from(ls, None)
     }
 
-    /// [`Context::finish`], starting also from `warm` (the current refined model) with the
-    /// newest effect's least-squares parameters written in, and refining the start whose
-    /// output error (window states fitted) is lower:
-    /// the least-squares estimates of a term and its look-alikes can be far off together, and
-    /// a warm start can sit in the valley of a misspecified model.
+    /// [`Context::finish`], refined from several starts, keeping the lowest end: the
+    /// least-squares estimates, the same with the nominal masses of `--params`, and with
+    /// `warm` (the current refined model) the current model plus the newest effect at its
+    /// least-squares size and at zero size (the nested start: the refined model then ends no
+    /// worse than the current one). The least-squares estimates of a term and its look-alikes
+    /// can be far off together, and a warm start can sit in the valley of a misspecified model.
     pub fn finish_from(&self, ls: Model, warm: Option<&Params>) -> Option<Fitted> {
         let (params, stderr, est, optimum) = match self.refine {
             true => {
                 let ks = knobs(self.free, &ls.selected);
                 let mut starts = vec![ls.params.clone()];
+                let mut from_nominal = ls.params.clone();
+                from_nominal.mechanism = self.nominal.mechanism;
+                if from_nominal.validate().is_ok() && from_nominal != ls.params {
+                    starts.push(from_nominal);
+                }
                 if let (Some(w), Some(newest)) = (warm, ls.selected.last()) {
                     let mut p = w.clone();
                     copy_effect(&ls.params, &mut p, newest.id);
@@ -134,18 +144,13 @@ impl Context<'_> {
                         starts.push(p);
                     }
                 }
-                // The start the data like better (each window's state fitted) is refined.
-                let start_cost: Vec<f64> = starts
+                // Every start is refined and the lowest end kept: a start's own cost does not
+                // tell which valley it lies in (a warm start from a misfitted model can hold a
+                // mass at its bound, a least-squares start at 20 ms can be far off).
+                let r = starts
                     .par_iter()
-                    .map(|p| {
-                        residuals(p, self.est)
-                            .map_or(f64::INFINITY, |r| r.iter().map(|v| v * v).sum())
-                    })
-                    .collect();
-                let pick = (0..starts.len())
-                    .min_by(|a, b| start_cost[*a].total_cmp(&start_cost[*b]))
-                    .filter(|i| start_cost[*i].is_finite())?;
-                let r = refine(&starts[pick], &ks, self.free, self.est)?;
+                    .filter_map(|p| refine(p, &ks, self.free, self.est))
+                    .min_by(|a, b| a.cost.1.total_cmp(&b.cost.1))?;
                 let n = r.residuals.len();
                 let n_eff = effective_samples(&r.residuals).max(1.0);
                 let optimum = Some((r.residuals, r.jacobian, r.states));

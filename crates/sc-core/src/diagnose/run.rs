@@ -125,6 +125,7 @@ pub fn run(
         held: &held,
         refine: opts.refine,
         n_eff,
+        nominal: template,
     };
     let baseline = problem
         .fit(&[])

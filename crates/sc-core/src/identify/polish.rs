@@ -134,13 +134,33 @@ where
             converging = false;
             mu = mu.min(1e-3);
         }
+        // With `gtol` on (the projected variant): a parameter at a bound that the descent
+        // direction pushes outwards is held there, out of the step, so the others take a
+        // full step instead of one clamped into uselessness.
+        let active: Vec<bool> = (0..k)
+            .map(|i| {
+                opts.gtol > 0.0
+                    && ((x[i] <= lower[i] && jtr[i] > 0.0) || (x[i] >= upper[i] && jtr[i] < 0.0))
+            })
+            .collect();
+        let mut rhs = -&jtr;
+        for i in (0..k).filter(|i| active[*i]) {
+            rhs[i] = 0.0;
+        }
         let mut accepted = false;
         for _ in 0..30 {
             let mut a = jtj.clone();
             for i in 0..k {
                 a[(i, i)] += mu * diag[i];
             }
-            let Some(step) = a.cholesky().map(|c| c.solve(&(-&jtr))) else {
+            for i in (0..k).filter(|i| active[*i]) {
+                for j in 0..k {
+                    a[(i, j)] = 0.0;
+                    a[(j, i)] = 0.0;
+                }
+                a[(i, i)] = 1.0;
+            }
+            let Some(step) = a.cholesky().map(|c| c.solve(&rhs)) else {
                 mu *= 10.0;
                 continue;
             };
