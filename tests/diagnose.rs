@@ -218,6 +218,40 @@ fn two_effects_are_both_named() {
     close(&r, "slider_coulomb_friction", "f_c", 0.3, 0.15);
 }
 
+/// The class the equation-error selection missed: a 20 ms record without a speed sensor,
+/// where the twice-differentiated angle is as noisy as the effect. The output error with
+/// each window's state estimated judges the model on the measured angle, and finds the
+/// damping (the sweep's case `single/crank_viscous_damping/moderate/chirp/20ms`, with a
+/// measured speed, was `no_significant_effect` under the equation-error selection).
+#[test]
+fn twenty_ms_without_omega_is_judged_on_the_measured_angle() {
+    let r = case(
+        r#"{"crank_viscous_damping": {"c_d": 3e-4}}"#,
+        "chirp:amp=0.5,f0=0.2,f1=5,offset=0.2",
+        20e-3,
+        4.0,
+        None,
+    );
+    assert_eq!(r.verdict, Verdict::EffectsFound, "{}", r.summary);
+    close(&r, "crank_viscous_damping", "c_d", 3e-4, 0.1);
+    let f = first(&r, "crank_viscous_damping");
+    let se = f.stderr["c_d"];
+    assert!((f.parameters["c_d"] - 3e-4).abs() < 3.0 * se, "{f:?}");
+}
+
+/// A refit never ends worse than the model it extends: on a null trace every shortlisted
+/// candidate's held-out output-error delta BIC is finite and the verdict says nothing
+/// significant (the nested start holds the new effect at zero).
+#[test]
+fn a_null_square_wave_at_20_ms_names_nothing() {
+    let r = case("{}", "square:amp=0.5,period=1", 20e-3, 4.0, Some(0.01));
+    assert!(r.findings.is_empty(), "{:?}\n{}", named(&r), r.summary);
+    assert_eq!(r.verdict, Verdict::NoSignificantEffect, "{}", r.summary);
+    for c in r.candidates.iter().filter(|c| c.delta_bic_output.is_some()) {
+        assert!(c.delta_bic_output.unwrap().is_finite(), "{c:?}");
+    }
+}
+
 /// Under a constant forward current the Coulomb torque sgn(th_d) and the torque-constant
 /// error Kt iq are the same column: sc must report them together, not pick one.
 #[test]

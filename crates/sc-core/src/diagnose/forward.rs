@@ -29,7 +29,7 @@ use super::report::CandidateScore;
 use super::score::{predicted_gains, AtOptimum};
 use super::select::{gain, Model, Problem, CONFOUND_MARGIN, THRESHOLD};
 use super::separate::likeness;
-use super::stats::{autocorrelation_time, effective_samples};
+use super::stats::effective_samples;
 use crate::effects::catalogue::catalogue;
 use crate::identify::refine::Channel;
 use crate::identify::shooting::State;
@@ -214,16 +214,13 @@ fn copy_effect(from: &Params, to: &mut Params, id: &str) {
     }
 }
 
-/// Held-out output-error delta BIC of `new` against `old` on the effective sample size: the
-/// smaller of `n_eff` (the replica's: measurement noise through the same processing) and the
-/// held-out residual count over the autocorrelation time of `new`'s own held-out residual
-/// (the fuller model's: it is close to the noise when `new` is right, and it counts what the
-/// replica's noise model misses, such as the correlated error of a coarse encoder at low
-/// speed).
+/// Held-out output-error delta BIC of `new` against `old` on `n_eff` effective samples (the
+/// replica's: measurement noise through the same processing; one value for every comparison,
+/// so that the candidates are ranked on the same data). The models' own residuals are not
+/// used for it: a model that lacks a second effect leaves a structured residual, and counting
+/// that structure as correlation would hide the first effect too.
 pub fn output_gain(old: &Fitted, new: &Fitted, n_eff: f64) -> f64 {
     let ratio = new.held_sse() / old.held_sse();
-    let own = new.held.len() as f64 / autocorrelation_time(&new.held);
-    let n_eff = n_eff.min(own).max(1.0);
     if ratio > 0.0 && ratio.is_finite() {
         n_eff * ratio.ln() + (new.dof() - old.dof()) * n_eff.ln()
     } else {
