@@ -194,7 +194,7 @@ def test_identification_releases_the_gil():
     try:
         time.sleep(0.05)
         start = time.perf_counter()
-        sc.identify(SEC52, method="rga-paper", pop=200, gens=60)
+        sc.identify(SEC52, method="rga-paper", pop=200, gens=200)
         end = time.perf_counter()
     finally:
         stop.set()

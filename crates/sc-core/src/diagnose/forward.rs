@@ -36,9 +36,9 @@ use crate::identify::shooting::State;
 use crate::identify::FreeSet;
 use crate::params::Params;
 
-/// Candidates refined per step: the best by the score test of the output error (with
-/// refinement; else by the equation-error screen), plus the equation error's best if it is
-/// not among them.
+/// Candidates refined per step: the best by the score test of the output error, plus the
+/// equation error's best if it is not among them. Without refinement every screened
+/// candidate is judged (each costs one fit of the window states).
 pub const SHORTLIST: usize = 3;
 
 /// The screens' bar for refinement: the predicted (score test) or held-out equation-error
@@ -319,7 +319,7 @@ pub struct Selection {
 /// Whether the refined size of the newest effect (its first catalogue parameter: c_d, f_c,
 /// c_s, tau_c, f_e, mu_e, a, eps, t_c, k_s) lies more than 2 standard errors from zero: a
 /// term refined to nothing has not earned its place, whatever the least-squares stage said.
-/// True without refinement (no standard errors).
+/// Without refinement the least-squares standard error is used.
 fn significant(f: &Fitted, c: &Candidate) -> bool {
     let Some(key) = catalogue()
         .into_iter()
@@ -328,7 +328,14 @@ fn significant(f: &Fitted, c: &Candidate) -> bool {
     else {
         return true;
     };
-    let Some(se) = f.stderr.get(&format!("{}.{key}", c.id)) else {
+    // The refinement's standard error, else (without refinement) the least-squares one.
+    let ls_se =
+        f.ls.selected
+            .iter()
+            .zip(&f.ls.estimates)
+            .find(|(s, _)| s.id == c.id)
+            .and_then(|(_, e)| e.stderr.get(key));
+    let Some(se) = f.stderr.get(&format!("{}.{key}", c.id)).or(ls_se) else {
         return true;
     };
     let v = super::refine::effect_value(&f.params, c.id, key).unwrap_or(0.0);
@@ -400,9 +407,10 @@ pub fn forward(
                 o
             }
             None => {
+                // Without refinement a candidate costs one state fit, not a refit: every
+                // screened one is judged.
                 let mut o = by_eq.clone();
                 dedupe_ids(&mut o, &remaining);
-                o.truncate(SHORTLIST);
                 o
             }
         };
