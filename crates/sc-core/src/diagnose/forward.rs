@@ -36,8 +36,9 @@ use crate::identify::shooting::State;
 use crate::identify::FreeSet;
 use crate::params::Params;
 
-/// Candidates refined per step: the best by the score test of the output error, plus the
-/// equation error's best if it is not among them. Without refinement every screened
+/// Candidates refined per step: the best by the score test of the output error whose
+/// predicted (first-order, in-sample) delta BIC pays, plus the equation error's best if it
+/// pays there and is not among them. Without refinement every screened
 /// candidate is judged (each costs one fit of the window states).
 pub const SHORTLIST: usize = 3;
 
@@ -393,13 +394,13 @@ pub fn forward(
         let mut order: Vec<usize> = match &predicted {
             Some(pred) => {
                 let mut o: Vec<usize> = (0..remaining.len())
-                    .filter(|i| screened[*i].0.is_ok() && pred[*i] < SCREEN)
+                    .filter(|i| screened[*i].0.is_ok() && pred[*i] < THRESHOLD)
                     .collect();
                 o.sort_by(|a, b| pred[*a].total_cmp(&pred[*b]).then(a.cmp(b)));
                 dedupe_ids(&mut o, &remaining);
                 o.truncate(SHORTLIST);
                 // The equation error's favourite too, if the score test passed it over.
-                if let Some(&e) = by_eq.first() {
+                if let Some(&e) = by_eq.first().filter(|e| screened[**e].1 < THRESHOLD) {
                     if !o.iter().any(|i| remaining[*i].id == remaining[e].id) {
                         o.push(e);
                     }
