@@ -1,17 +1,20 @@
-//! Forward selection.
+//! Forward selection by the likelihood of what was measured.
 //!
 //! At each step every remaining candidate is fitted by least squares on the estimation data
-//! (the current model plus the candidate) and scored on the held-out equation error by the
-//! delta BIC of [`super::select`], with the effective sample size of the measurement noise
-//! (from the residual the baseline leaves on its own replica). The [`SHORTLIST`] best that
-//! pay (below [`THRESHOLD`]) are refined by output error on the estimation data
-//! ([`super::refine`]); a candidate is selected only if its refined model also predicts the
-//! whole held-out record better (simulated omega RMS), so that a term that merely mimics the
-//! bias of differentiated signals is not claimed.
+//! (the current model plus the candidate; its starting values) and scored on the held-out
+//! equation error by the delta BIC of [`super::select`] (a screen). Every candidate is then
+//! ranked by the score test of the output-error likelihood at the current model
+//! ([`super::score`]); the [`SHORTLIST`] best whose predicted delta BIC pays, and the
+//! equation error's favourite if it pays there, are refitted by multiple shooting
+//! ([`super::refine`]) from several starts. A candidate is selected when its held-out
+//! output-error delta BIC (window states fitted, the replica's effective sample size) is
+//! below [`THRESHOLD`], it lowers the held-out output error by [`MIN_RELATIVE_GAIN`] and its
+//! size lies 2 standard errors from zero. With two or more effects a backward step drops any
+//! whose return no longer pays.
 //!
 //! Candidates that pay about as well (within [`CONFOUND_MARGIN`]) or look alike on this data
 //! (canonical correlation of their columns at least [`ALIKE`]) and add nothing on top of the
-//! best are confounded with it. The group is led by the member with the clearly lowest
+//! best (by the same output-error criterion) are confounded with it. The group is led by the member with the clearly lowest
 //! in-sample BIC of the refined output error (the estimation data may hold what the held-out
 //! data lacks, e.g. a spin-up), or, when the estimation data cannot rank them either, by
 //! catalogue order: a stated prior, not evidence.
@@ -42,8 +45,10 @@ use crate::params::Params;
 /// candidate is judged (each costs one fit of the window states).
 pub const SHORTLIST: usize = 3;
 
-/// The screens' bar for refinement: the predicted (score test) or held-out equation-error
-/// delta BIC must be below this. It is lenient on purpose: the output error decides.
+/// The equation-error screen's bar: a candidate whose held-out equation-error delta BIC is
+/// at or above this is not judged at all without refinement (with it, the score test's
+/// predicted delta BIC must pay, below [`THRESHOLD`]). It is lenient on purpose: the output
+/// error decides.
 pub const SCREEN: f64 = 10.0;
 
 /// Candidates whose columns have a canonical correlation of at least this on the data
