@@ -469,20 +469,17 @@ pub fn forward(
                 })
             })
             .collect();
-        for (k, d) in decided.iter().enumerate() {
-            if let Some((f, _, _)) = d {
-                if !paying.contains(&k) {
-                    let _ = f;
-                    sel.notes.push(format!(
-                        "step {}: {} was refined (equation-error delta BIC {:.1}) but its \
-                         held-out output-error delta BIC is {:.1} (pays below {THRESHOLD}) or \
-                         its size is not 2 standard errors from zero: not selected",
-                        step + 1,
-                        remaining[order[k]].label(),
-                        eq(k),
-                        oe(k),
-                    ));
-                }
+        for k in (0..decided.len()).filter(|k| decided[*k].is_some()) {
+            if !paying.contains(&k) {
+                sel.notes.push(format!(
+                    "step {}: {} was refined (equation-error delta BIC {:.1}) but its \
+                     held-out output-error delta BIC is {:.1} (pays below {THRESHOLD}) or its \
+                     size is not 2 standard errors from zero: not selected",
+                    step + 1,
+                    remaining[order[k]].label(),
+                    eq(k),
+                    oe(k),
+                ));
             }
         }
         paying.sort_by(|a, b| oe(*a).total_cmp(&oe(*b)).then(a.cmp(b)));

@@ -236,18 +236,29 @@ where
                     .max(1e-3 * (upper[j] - lower[j]).abs().max(1e-12));
             let plus = side(j, (x[j] + h).min(upper[j]));
             let minus = side(j, (x[j] - h).max(lower[j]));
-            type Side<'a> = (f64, &'a [f64]);
-            let (hi, lo): (Side, Side) = match (&plus, &minus) {
-                (Some((xp, rp)), Some((xm, rm))) => ((*xp, rp), (*xm, rm)),
-                (Some((xp, rp)), None) => ((*xp, rp), (x[j], r0)),
-                (None, Some((xm, rm))) => ((x[j], r0), (*xm, rm)),
-                (None, None) => return vec![0.0; n_res],
-            };
-            let d = hi.0 - lo.0;
-            (0..n_res).map(|i| (hi.1[i] - lo.1[i]) / d).collect()
+            difference(plus, minus, (x[j], r0))
         })
         .collect();
     DMatrix::from_fn(n_res, k, |i, j| cols[j][i])
+}
+
+/// The difference quotient of residuals from the two sides' (point, residuals) and the
+/// centre's: central with both sides, one-sided with one (a bound or an infeasible point in
+/// the way), zeros with none.
+pub(crate) fn difference(
+    plus: Option<(f64, Vec<f64>)>,
+    minus: Option<(f64, Vec<f64>)>,
+    centre: (f64, &[f64]),
+) -> Vec<f64> {
+    type Side<'a> = (f64, &'a [f64]);
+    let (hi, lo): (Side, Side) = match (&plus, &minus) {
+        (Some((xp, rp)), Some((xm, rm))) => ((*xp, rp), (*xm, rm)),
+        (Some((xp, rp)), None) => ((*xp, rp), centre),
+        (None, Some((xm, rm))) => (centre, (*xm, rm)),
+        (None, None) => return vec![0.0; centre.1.len()],
+    };
+    let d = hi.0 - lo.0;
+    hi.1.iter().zip(lo.1).map(|(a, b)| (a - b) / d).collect()
 }
 
 #[cfg(test)]

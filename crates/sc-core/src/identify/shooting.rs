@@ -17,7 +17,9 @@
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
-use super::polish::{levenberg_marquardt, levenberg_marquardt_with, LmOptions, LmResult};
+use super::polish::{
+    difference, levenberg_marquardt, levenberg_marquardt_with, LmOptions, LmResult,
+};
 use super::refine::{window_errors, Channel};
 use crate::params::Params;
 
@@ -167,11 +169,11 @@ where
                 // whole record per parameter, accurate to O(h) = 1e-6 relative, which the
                 // solver's steps do not notice.
                 let h = step(j, z);
-                let up = (z[j] + h).min(upper[j]);
-                match side(up) {
-                    Some(p) => central(Some(p), None, (z[j], r)),
-                    None => central(None, side((z[j] - h).max(lower[j])), (z[j], r)),
-                }
+                forward(
+                    side((z[j] + h).min(upper[j])),
+                    || side((z[j] - h).max(lower[j])),
+                    (z[j], r),
+                )
             })
             .collect();
         for (j, c) in cols.iter().enumerate() {
@@ -197,11 +199,11 @@ where
                             .then_some((s[c], out))
                     };
                     let h = step(j, z);
-                    let centre = (z[j], &r[rows.clone()]);
-                    match side((z[j] + h).min(upper[j])) {
-                        Some(p) => central(Some(p), None, centre),
-                        None => central(None, side((z[j] - h).max(lower[j])), centre),
-                    }
+                    forward(
+                        side((z[j] + h).min(upper[j])),
+                        || side((z[j] - h).max(lower[j])),
+                        (z[j], &r[rows.clone()]),
+                    )
                 };
                 [col(0), col(1)]
             })
@@ -232,22 +234,16 @@ where
     })
 }
 
-/// A central (or, at a bound or an infeasible side, one-sided) difference from the two
-/// sides' (point, residuals) and the centre.
-fn central(
-    plus: Option<(f64, Vec<f64>)>,
-    minus: Option<(f64, Vec<f64>)>,
+/// A forward difference (a backward one where the forward side is out of reach).
+fn forward(
+    up: Option<(f64, Vec<f64>)>,
+    down: impl FnOnce() -> Option<(f64, Vec<f64>)>,
     centre: (f64, &[f64]),
 ) -> Vec<f64> {
-    type Side<'a> = (f64, &'a [f64]);
-    let (hi, lo): (Side, Side) = match (&plus, &minus) {
-        (Some((xp, rp)), Some((xm, rm))) => ((*xp, rp), (*xm, rm)),
-        (Some((xp, rp)), None) => ((*xp, rp), centre),
-        (None, Some((xm, rm))) => (centre, (*xm, rm)),
-        (None, None) => return vec![0.0; centre.1.len()],
-    };
-    let d = hi.0 - lo.0;
-    hi.1.iter().zip(lo.1).map(|(a, b)| (a - b) / d).collect()
+    match up {
+        Some(p) => difference(Some(p), None, centre),
+        None => difference(None, down(), centre),
+    }
 }
 
 #[cfg(test)]
