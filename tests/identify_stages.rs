@@ -203,7 +203,7 @@ fn table_2_setting_with_slider_data_and_refinement() {
     );
     assert!(worst < 1e-2, "{worst:e}");
     // Issue 3 (ii): each estimate lies inside its reported uncertainty (3 standard errors;
-    // the larger of the Gauss-Newton and the delete-one-window jackknife figures).
+    // the larger of the Gauss-Newton and the window sandwich's figures).
     for ((p, e), se) in fit
         .free
         .iter()
@@ -216,5 +216,103 @@ fn table_2_setting_with_slider_data_and_refinement() {
             p.name()
         );
         assert!(z.abs() <= 3.0, "{}: {z:+.2} standard errors", p.name());
+    }
+}
+
+/// Issue 13: on a nearly noise-free square wave, where the held input is exact, refinement
+/// (multiple shooting) moves far towards the truth from an equation-error estimate that the
+/// differentiated speed biased (at 10 ms the samples whose Savitzky-Golay window straddles a
+/// current reversal are left out, but the smoothing still bends the rest), with C_d free
+/// too, and never ends worse than its start by its own criterion.
+///
+/// Not yet "reaches the truth": the output-error cost at the truth is about 1e-6 of where
+/// the solver stops (it creeps along a curved, ill-conditioned valley: 100 iterations with
+/// c_d fixed). Recorded as a remaining gap of issue 13.
+#[test]
+fn refinement_reaches_the_truth_on_a_noise_free_square_wave() {
+    for damping in [false, true] {
+        let mut truth = Params::paper();
+        if damping {
+            truth.effects.crank_viscous_damping =
+                Some(sc_core::effects::CrankViscousDamping { c_d: 3.0e-4 });
+        }
+        let opts = SimOptions {
+            t_end: 3.0,
+            dt: 0.01,
+            method: Integrator::adaptive(1e-12),
+            ..SimOptions::default()
+        };
+        let input = Input::parse("square:amp=0.3,period=0.5,offset=0.4", 3.0).unwrap();
+        let clean = simulate(&truth, &input, &opts).unwrap().trace;
+        // Noise far below an encoder's, but above the simulator's own floor (its friction
+        // corners are located to about 1e-10 rad, below which the output error is not a
+        // smooth function of the parameters).
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut noisy =
+            |v: &[f64], s: f64| -> Vec<f64> { v.iter().map(|x| x + s * gauss(&mut rng)).collect() };
+        let raw = Trace {
+            theta: noisy(&clean.theta, 1e-7),
+            omega: Some(noisy(clean.omega.as_ref().unwrap(), 1e-6)),
+            alpha: None,
+            x_b: None,
+            v_b: None,
+            ..clean
+        };
+        let (tr, keep, _) = job::prepare_for_fit(raw).unwrap();
+        let fitted = job::kept(&tr, &keep);
+        assert!(
+            fitted.len() < tr.len(),
+            "samples straddling the steps are left out"
+        );
+        let t = values_of(&truth);
+        let data = EquationData::new(&[("square", &fitted)], &Params::paper()).unwrap();
+        let free = FreeSet::paper(damping);
+        let go = |refine| {
+            job::run(
+                &data,
+                &[&tr],
+                &free,
+                &Method::Varpro(Default::default()),
+                Stages {
+                    refine,
+                    slider: false,
+                },
+                |_| true,
+            )
+            .unwrap()
+        };
+        let (eq, re) = (go(false), go(true));
+        let worst = |f: &Fit| {
+            f.free
+                .iter()
+                .zip(&f.estimate)
+                .map(|(p, e)| (e - t[p.index()]).abs() / t[p.index()])
+                .fold(0.0, f64::max)
+        };
+        let (e0, e1) = (worst(&eq.fit), worst(&re.fit));
+        let costs = re.refine.unwrap();
+        println!(
+            "square wave, c_d free {damping}: equation error {e0:.2e}, refined {e1:.2e}; cost {:.3e} -> {:.3e}",
+            costs.cost_before, costs.cost_after
+        );
+        for ((p, e), se) in re
+            .fit
+            .free
+            .iter()
+            .zip(&re.fit.estimate)
+            .zip(&re.fit.uncertainty.stderr)
+        {
+            println!(
+                "  {} = {e:.6e} +- {se:.1e} (truth {:.6e})",
+                p.name(),
+                t[p.index()]
+            );
+        }
+        assert!(costs.cost_after <= costs.cost_before);
+        assert!(e0 > 1e-1, "the start is biased: {e0:e}");
+        // Measured: 0.78 % (c_d fixed) and 8.8 % (c_d free) from 20 % and 69 %; the solver
+        // still stalls in the valley short of the truth (see the doc comment).
+        let bound = if damping { 0.1 } else { 0.01 };
+        assert!(e1 < bound && e1 < 0.2 * e0, "refined {e1:e} from {e0:e}");
     }
 }

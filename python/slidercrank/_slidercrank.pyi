@@ -136,7 +136,7 @@ def paper_params() -> ParamsDict:
 def identify(
     traces: TracesLike,
     params: ParamsLike = None,
-    method: Literal["rga", "rga-paper", "rga_paper", "rls", "varpro"] = "rga",
+    method: Literal["rga", "rga-paper", "rga_paper", "rls", "varpro"] = "varpro",
     free: Union[None, str, Sequence[str]] = None,
     with_damping: bool = False,
     bounds: Optional[Mapping[str, Tuple[float, float]]] = None,
@@ -163,7 +163,7 @@ def identify(
     everything else (motor Kt, Jm, Bm; load f_b, f_e; g) known from ``params``.
 
     >>> import slidercrank as sc
-    >>> fit = sc.identify("data/paper_sec52.csv", seed=3)          # doctest: +SKIP
+    >>> fit = sc.identify("data/paper_sec52.csv")                  # doctest: +SKIP
     >>> fit = sc.identify(sc.simulate(), method="rls")             # a simulate() result works
     >>> round(fit["estimate"]["m3"], 6)
     0.6
@@ -186,13 +186,15 @@ def identify(
             values): the motor, load, g, and the values of the parameters that are not free
             (for ``"rls"``, the geometry r and l). An ``identify`` result's ``parameters`` or a
             result file works too.
-        method: ``"rga"`` (default): a GA over r and l only, the masses (and c_d) solved exactly
-            by least squares in every evaluation, then a Levenberg-Marquardt polish (population
-            40, 30 generations). ``"rga-paper"``: the paper's Sec. 3.1 real-coded GA over all
-            free parameters (population 200, 100 generations, p_c = 1, p_m = 0.08), no polish.
-            ``"rls"``: recursive least squares (Eqs. 45-47) for the masses (and c_d), r and l
-            known. ``"varpro"``: a deterministic grid over (r, l) with the masses solved
-            exactly, then a polish of the best grid points.
+        method: ``"varpro"`` (default): deterministic separable least squares (variable
+            projection): a 10 x 10 grid over (r, l) with the masses (and c_d) solved exactly
+            ranks starting points, and from its best local minima a Levenberg-Marquardt on
+            the reduced problem in (r, l) converges. ``"rga"``: a GA over r and l only, the
+            masses solved exactly in every evaluation, then a Levenberg-Marquardt polish
+            (population 40, 30 generations). ``"rga-paper"``: the paper's Sec. 3.1 real-coded
+            GA over all free parameters (population 200, 100 generations, p_c = 1,
+            p_m = 0.08), no polish. ``"rls"``: recursive least squares (Eqs. 45-47) for the
+            masses (and c_d), r and l known.
         free: The free parameters, of ``m1``, ``m2``, ``m3``, ``r``, ``l``, ``c_d``: a list or a
             comma-separated str. Default ``m1,m2,m3,r,l`` (Table 1), ``m1,m2,m3`` for ``"rls"``.
         with_damping: Free the crank damping c_d (Eq. 49, Table 2) as well.
@@ -206,7 +208,7 @@ def identify(
         crossover: GA crossover probability p_c; default 1.
         mutation: GA mutation probability p_m per gene; default 0.08.
         d: The constant D of the fitness D / sum E_i^2; default 1.
-        grid: Grid points per free geometry parameter, ``"varpro"`` only; default 41.
+        grid: Grid points per free geometry parameter, ``"varpro"`` only; default 10.
         p0: Initial RLS covariance P(0) = p0 I, ``"rls"`` only; default 1e8.
         forgetting: RLS forgetting factor in (0, 1], ``"rls"`` only; default 1.
         counts_per_rev: The traces' theta is in raw encoder counts, this many per revolution
@@ -216,7 +218,7 @@ def identify(
         slider: Use slider measurements (``x_b``, ``v_b``) when a trace has them, to pin the
             geometry (``sc identify`` does by default; ``slider=False`` is ``--no-slider``).
 
-    Options that do not apply to the method (``grid`` for ``"rga"``, ...) are ignored with a
+    Options that do not apply to the method (``seed`` for ``"varpro"``, ...) are ignored with a
     ``UserWarning``, as the CLI warns.
 
     Returns:

@@ -71,7 +71,7 @@ def relative_errors(estimate, truth=TRUTH):
 
 def test_cli_and_wheel_give_the_same_rga_result(sc_identify_bin, tmp_path):
     cli = cli_identify(sc_identify_bin, tmp_path, ["--rga", SEC52, "--seed", "3"])
-    wheel = sc.identify(SEC52, seed=3)
+    wheel = sc.identify(SEC52, method="rga", seed=3)
     assert_same_report(cli, wheel)
     assert wheel["method"] == "rga" and wheel["seed"] == 3
     assert max(relative_errors(wheel["estimate"]).values()) < 1e-9
@@ -90,8 +90,8 @@ def test_cli_and_wheel_give_the_same_rga_result(sc_identify_bin, tmp_path):
             dict(method="varpro", grid=11, bounds={"r": (0.01, 0.05), "l": (0.1, 0.5)}),
         ),
         (
-            ["--free", "m1,m2,m3", "--no-slider", "--mutation", "0.2", "--d", "2"],
-            dict(free=["m1", "m2", "m3"], slider=False, mutation=0.2, d=2.0),
+            ["--rga", "--free", "m1,m2,m3", "--no-slider", "--mutation", "0.2", "--d", "2"],
+            dict(method="rga", free=["m1", "m2", "m3"], slider=False, mutation=0.2, d=2.0),
         ),
     ],
     ids=["rga-paper", "rls-damping", "varpro-bounds", "free-no-slider"],
@@ -216,8 +216,8 @@ def test_identification_releases_the_gil():
         (dict(bounds={"r": (0.05, 0.01)}), "invalid bounds of `r`: the lower bound 0.05"),
         (dict(bounds={"rod": (0, 1)}), "invalid bounds: unknown parameter `rod`"),
         (dict(bounds={"r": (0, float("inf"))}), "invalid bounds of `r`: `inf` is not finite"),
-        (dict(pop=3), "invalid option `pop`: must be an even number >= 2, got 3"),
-        (dict(gens=0), "invalid option `gens`"),
+        (dict(method="rga", pop=3), "invalid option `pop`: must be an even number >= 2, got 3"),
+        (dict(method="rga", gens=0), "invalid option `gens`"),
         (dict(seed=-1), "invalid option `seed`"),
         (dict(method="rls", forgetting=1.5), "invalid option `forgetting`: must be in (0, 1]"),
         (dict(method="varpro", grid=1), "invalid option `grid`"),

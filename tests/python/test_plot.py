@@ -25,7 +25,7 @@ def test_compare_and_identification_figures(tmp_path):
     fig = plot.compare(run, [("adaptive", sc.simulate(method="adaptive", rtol=1e-8))])
     assert len(fig.axes) == 2 and len(fig.axes[0].lines) == 2
     _saved(fig, tmp_path, "compare")
-    rga = sc.identify(run, seed=1)
+    rga = sc.identify(run, method="rga", seed=1)
     _saved(plot.ga_history(rga), tmp_path, "history")
     rls = sc.identify(run, method="rls")
     fig = plot.rga_vs_rls(rga, rls)

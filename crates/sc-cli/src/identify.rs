@@ -32,14 +32,16 @@ else (the motor Kt, Jm, Bm, the load f_b, f_e, g, and the parameters not free) i
 comes from --params.
 
 Methods (--method NAME, or --rga / --rls):
+  varpro     the default: deterministic separable least squares (variable projection). A
+             10 x 10 grid over (r, l) with the masses (and C_d) solved exactly at each point
+             ranks starting points; from its best local minima a Levenberg-Marquardt on the
+             reduced problem in (r, l) alone, the masses re-solved at every step, converges
   rga        GA over r and l only, with the masses (and C_d) solved exactly by least squares in
-             every evaluation, then a local Levenberg-Marquardt polish; the reliable default
+             every evaluation, then a local Levenberg-Marquardt polish
   rga-paper  the paper's Sec. 3.1 real-coded GA over all free parameters (population 200,
              100 generations, p_c = 1, p_m = 0.08), no polish
   rls        recursive least squares (Eqs. 45-47) for the masses (and C_d), with r and l known
-             (taken from --params)
-  varpro     deterministic separable least squares: a grid over (r, l) with the masses solved
-             exactly, then a polish of the best grid points";
+             (taken from --params)";
 
 const AFTER_HELP: &str = "\
 Trace files (CSV, header row first, SI units, one sample per row, t strictly increasing):
@@ -75,6 +77,7 @@ A summary (estimates with standard errors and units, RMS errors, warnings, notes
 standard error, with a progress bar for the GA when standard error is a terminal.
 
 Examples:
+  sc identify data/paper_sec52.csv                                  (varpro, the default)
   sc identify --rga data/paper_sec52.csv
   sc identify --rls data/paper_sec52.csv --with-damping
   sc identify --method varpro trace.csv --free m1,m2,m3,r,l,c_d --out fit.json
@@ -89,7 +92,7 @@ pub struct Args {
     #[arg(value_name = "TRACE.csv", required = true)]
     traces: Vec<PathBuf>,
 
-    /// Same as --method rga (the default)
+    /// Same as --method rga
     #[arg(long)]
     rga: bool,
 
@@ -97,7 +100,7 @@ pub struct Args {
     #[arg(long)]
     rls: bool,
 
-    /// Identification method [default: rga]
+    /// Identification method [default: varpro]
     #[arg(long, value_enum, value_name = "METHOD")]
     method: Option<MethodArg>,
 
@@ -161,7 +164,7 @@ pub struct Args {
     #[arg(long, value_name = "D", allow_negative_numbers = true)]
     d: Option<f64>,
 
-    /// Grid points per free geometry parameter, varpro only [default: 41]
+    /// Grid points per free geometry parameter, varpro only [default: 10]
     #[arg(long, value_name = "N")]
     grid: Option<usize>,
 
@@ -266,22 +269,24 @@ fn run_axis(args: &Args) -> Result<()> {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum MethodArg {
-    /// GA over r, l, masses solved exactly, then a polish (the default).
+    /// GA over r, l, masses solved exactly, then a polish.
     Rga,
     /// The paper's Sec. 3.1 RGA over all free parameters.
     RgaPaper,
     /// Recursive least squares (Eqs. 45-47) for the masses and C_d, r and l known.
     Rls,
-    /// Deterministic separable least squares: grid over (r, l), then a polish.
+    /// Deterministic separable least squares: grid over (r, l), then variable projection
+    /// (the default).
     Varpro,
 }
 
 impl Args {
     fn method_arg(&self) -> MethodArg {
         match (self.rga, self.rls, self.method) {
+            (true, _, _) => MethodArg::Rga,
             (_, true, _) => MethodArg::Rls,
             (_, _, Some(m)) => m,
-            _ => MethodArg::Rga,
+            _ => MethodArg::Varpro,
         }
     }
 
@@ -390,7 +395,10 @@ fn parse_bound(item: &str) -> std::result::Result<(Param, f64, f64), String> {
 /// A trace as read and completed, with its notes.
 struct Loaded {
     name: String,
+    /// The whole trace with its derivatives (output error, re-simulation).
     trace: Trace,
+    /// The samples the equation error fits (none straddling a current step).
+    fitted: Trace,
     notes: Vec<String>,
 }
 
@@ -398,10 +406,16 @@ struct Loaded {
 fn load(path: &std::path::Path, opts: &ReadOptions) -> Result<Loaded> {
     let name = path.display().to_string();
     let (trace, mut notes) = Trace::read_csv_file(path, opts)?;
-    let (trace, more) = job::prepare(trace)
+    let (trace, keep, more) = job::prepare_for_fit(trace)
         .map_err(|e| context(format!("{name}: cannot estimate omega and alpha"), e))?;
     notes.extend(more);
-    Ok(Loaded { name, trace, notes })
+    let fitted = job::kept(&trace, &keep);
+    Ok(Loaded {
+        name,
+        trace,
+        fitted,
+        notes,
+    })
 }
 
 /// Run `sc identify`.
@@ -439,7 +453,10 @@ pub fn run(args: &Args) -> Result<()> {
         .iter()
         .map(|p| load(p, &read))
         .collect::<Result<Vec<_>>>()?;
-    let named: Vec<(&str, &Trace)> = loaded.iter().map(|l| (l.name.as_str(), &l.trace)).collect();
+    let named: Vec<(&str, &Trace)> = loaded
+        .iter()
+        .map(|l| (l.name.as_str(), &l.fitted))
+        .collect();
     let data = EquationData::new(&named, &params)?;
 
     let (ga, seed) = match &method {

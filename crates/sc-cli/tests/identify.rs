@@ -167,12 +167,12 @@ fn rga_recovers_the_paper_parameters_and_the_result_simulates() {
 
 #[test]
 fn the_same_seed_gives_the_same_result() {
-    let (a, _) = identify(&[PAPER_TRACE, "--seed", "7"]);
+    let (a, _) = identify(&["--rga", PAPER_TRACE, "--seed", "7"]);
     let (b, _) = identify(&["--method", "rga", PAPER_TRACE, "--seed", "7"]);
     assert_eq!(a["estimate"], b["estimate"]);
     assert_eq!(a["history"], b["history"]);
     assert_eq!(a["seed"], 7);
-    let (c, _) = identify(&[PAPER_TRACE, "--seed", "8"]);
+    let (c, _) = identify(&["--rga", PAPER_TRACE, "--seed", "8"]);
     assert_ne!(a["history"], c["history"], "another seed, another run");
     assert!(worst_rel_error(&c, &ALL5) < 1e-9);
 }
@@ -298,7 +298,10 @@ fn bad_input_fails_clearly_and_writes_nothing() {
             vec!["--rls", "--free", "m1,m2,m3,r", PAPER_TRACE],
             vec!["RLS", "fix r and l"],
         ),
-        (vec!["--pop", "3", PAPER_TRACE], vec!["--pop", "even"]),
+        (
+            vec!["--rga", "--pop", "3", PAPER_TRACE],
+            vec!["--pop", "even"],
+        ),
         (
             vec!["--rls", "--forgetting", "1.5", PAPER_TRACE],
             vec!["--forgetting", "(0, 1]"],
@@ -349,12 +352,28 @@ fn options_of_other_methods_are_reported_as_ignored() {
         err.contains("warning: --grid does not apply to --method rls; ignored"),
         "{err}"
     );
-    let (_, err) = identify(&[PAPER_TRACE, "--p0", "1e6", "--gens", "5", "--pop", "10"]);
+    let (_, err) = identify(&[
+        "--rga",
+        PAPER_TRACE,
+        "--p0",
+        "1e6",
+        "--gens",
+        "5",
+        "--pop",
+        "10",
+    ]);
     assert!(
         err.contains("warning: --p0 does not apply to --method rga; ignored"),
         "{err}"
     );
     assert!(!err.contains("--gens"), "{err}");
+    // The default (varpro) is deterministic: a seed does not apply.
+    let (result, err) = identify(&[PAPER_TRACE, "--seed", "3"]);
+    assert_eq!(result["method"], "varpro");
+    assert!(
+        err.contains("warning: --seed does not apply to --method varpro; ignored"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -458,7 +477,7 @@ fn refine_and_slider_stages_are_reported() {
     let dir = tempfile::tempdir().unwrap();
     let trace = theta_only_trace(dir.path(), "theta_only.csv");
     let (result, err) = identify(&["--refine", path_str(&trace)]);
-    assert_eq!(result["method"], "rga+refine");
+    assert_eq!(result["method"], "varpro+refine");
     let r = &result["refine"];
     assert!(r["cost_after"].as_f64().unwrap() <= r["cost_before"].as_f64().unwrap());
     assert!(err.contains("output-error refinement"), "{err}");

@@ -39,7 +39,10 @@ pub(crate) enum Source {
 /// A trace as read and completed, with its notes (the CLI's `Loaded`).
 struct Loaded {
     name: String,
+    /// The whole trace with its derivatives (output error, re-simulation).
     trace: Trace,
+    /// The samples the equation error fits (none straddling a current step).
+    fitted: Trace,
     notes: Vec<String>,
 }
 
@@ -179,7 +182,7 @@ fn trace_from_mapping(
 }
 
 /// Read (files) and complete the derivatives of every trace, as the CLI's `load` (both use
-/// sc-core's [`job::prepare`]). Runs without the GIL.
+/// sc-core's [`job::prepare_for_fit`]). Runs without the GIL.
 /// Read every source as given (no derivative estimation): (name, trace, reader notes).
 pub(crate) fn read_sources(
     sources: Vec<Source>,
@@ -201,11 +204,17 @@ fn load(sources: Vec<Source>, read: &ReadOptions) -> PyResult<Vec<Loaded>> {
     read_sources(sources, read)?
         .into_iter()
         .map(|(name, trace, mut notes)| {
-            let (trace, more) = job::prepare(trace).map_err(|e| {
+            let (trace, keep, more) = job::prepare_for_fit(trace).map_err(|e| {
                 PyValueError::new_err(format!("{name}: cannot estimate omega and alpha: {e}"))
             })?;
             notes.extend(more);
-            Ok(Loaded { name, trace, notes })
+            let fitted = job::kept(&trace, &keep);
+            Ok(Loaded {
+                name,
+                trace,
+                fitted,
+                notes,
+            })
         })
         .collect()
 }
@@ -376,7 +385,7 @@ fn free_set(
 #[pyo3(signature = (
     traces,
     params = None,
-    method = "rga".to_string(),
+    method = "varpro".to_string(),
     free = None,
     with_damping = false,
     bounds = None,
@@ -393,7 +402,7 @@ fn free_set(
     refine = false,
     slider = true,
 ),
-text_signature = "(traces, params=None, method='rga', free=None, with_damping=False, \
+text_signature = "(traces, params=None, method='varpro', free=None, with_damping=False, \
     bounds=None, seed=0, pop=None, gens=None, crossover=None, mutation=None, d=None, grid=None, \
     p0=None, forgetting=None, counts_per_rev=None, refine=False, slider=True)"
 )]
@@ -466,8 +475,10 @@ pub fn identify<'py>(
     // the GA re-takes it between generations only to let Ctrl-C (KeyboardInterrupt) stop it.
     let report: Report = py.detach(move || -> PyResult<Report> {
         let loaded = load(sources, &read)?;
-        let named: Vec<(&str, &Trace)> =
-            loaded.iter().map(|l| (l.name.as_str(), &l.trace)).collect();
+        let named: Vec<(&str, &Trace)> = loaded
+            .iter()
+            .map(|l| (l.name.as_str(), &l.fitted))
+            .collect();
         let data = EquationData::new(&named, &params).map_err(identify_error)?;
         let mut interrupted: Option<PyErr> = None;
         let observe = |_: &sc_core::identify::rga::Generation| match Python::attach(|py| {

@@ -94,6 +94,39 @@ impl EquationData {
         Ok(d)
     }
 
+    /// Every `stride`-th sample (from the first) of this data, for cheap screening such as
+    /// the coarse grid of [`super::varpro`]; `stride` 1 (or 0) is a copy.
+    pub fn thinned(&self, stride: usize) -> EquationData {
+        let stride = stride.max(1);
+        let pick = |v: &[f64]| v.iter().step_by(stride).copied().collect::<Vec<f64>>();
+        let mut d = EquationData {
+            template: self.template.clone(),
+            theta: pick(&self.theta),
+            sin: pick(&self.sin),
+            cos: pick(&self.cos),
+            omega: pick(&self.omega),
+            alpha: pick(&self.alpha),
+            iq: pick(&self.iq),
+            y0: pick(&self.y0),
+            plain: self.plain,
+            expansion: Columns::default(),
+        };
+        if d.plain {
+            let load = &self.template.load;
+            for i in 0..d.theta.len() {
+                let x = Sample {
+                    sin: d.sin[i],
+                    cos: d.cos[i],
+                    omega: d.omega[i],
+                    alpha: d.alpha[i],
+                    y0: d.y0[i],
+                };
+                d.expansion.push(&x, load.f_b, load.f_e);
+            }
+        }
+        d
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.theta.len()
@@ -116,11 +149,32 @@ impl EquationData {
     }
 
     /// The equation error E_i (Eq. 36, N m) of every sample for the six values, written to `out`;
-    /// false (and `out` untouched) where the values are not a valid mechanism.
+    /// false (and `out` untouched) where the values are not a valid mechanism. For a plain
+    /// template it takes the expansion's fast path, as [`EquationData::sse`] does (a test
+    /// keeps it equal to [`EquationData::residuals_reference`]).
     pub fn residuals(&self, v: &Values, out: &mut [f64]) -> bool {
         let Some(model) = self.model(v) else {
             return false;
         };
+        if self.plain && model.friction_reading() == SliderFrictionReading::Coulomb {
+            let c = Coefficients::new([v[0], v[1], v[2]], v[3], v[4], v[5], model.params().g);
+            self.expansion.residuals_into(&c, &mut out[..self.len()]);
+            return true;
+        }
+        self.residuals_with(&model, out);
+        true
+    }
+
+    /// [`EquationData::residuals`] through the general residual of [`Model::residual`].
+    pub fn residuals_reference(&self, v: &Values, out: &mut [f64]) -> bool {
+        let Some(model) = self.model(v) else {
+            return false;
+        };
+        self.residuals_with(&model, out);
+        true
+    }
+
+    fn residuals_with(&self, model: &Model, out: &mut [f64]) {
         let geo = *model.geometry();
         for (i, o) in out.iter_mut().enumerate().take(self.len()) {
             let kin = geo.at_sin_cos(self.sin[i], self.cos[i]);
@@ -133,7 +187,6 @@ impl EquationData {
                 model.commanded_torque(self.iq[i]),
             );
         }
-        true
     }
 
     /// Sum of squared equation errors (the denominator of Eq. 37a), N^2 m^2; +inf where the
@@ -382,9 +435,8 @@ mod tests {
             v[3] = rng.random_range(0.005..0.1);
             v[4] = v[3] * rng.random_range(1.05..10.0);
             v[5] = rng.random_range(0.0..1e-3);
-            assert!(d.residuals(&v, &mut general));
-            let c = Coefficients::new([v[0], v[1], v[2]], v[3], v[4], v[5], template.g);
-            d.expansion.residuals_into(&c, &mut fast);
+            assert!(d.residuals_reference(&v, &mut general));
+            assert!(d.residuals(&v, &mut fast));
             let scale = d.y0.iter().map(|y| y.abs()).fold(0.0, f64::max)
                 + general.iter().map(|e| e.abs()).fold(0.0, f64::max);
             for i in 0..n {
@@ -419,6 +471,27 @@ mod tests {
         // The torques are ~0.2 N m, so a rounding-level residual is ~1e-17 N m per sample.
         assert!(fast < 1e-28 && slow < 1e-28, "{fast} vs {slow}");
         assert!(d.sse(&[v[0] * 1.001, v[1], v[2], v[3], v[4], v[5]]) > 1e6 * fast.max(1e-40));
+    }
+
+    /// Thinning keeps every stride-th sample: its sum of squares is the sum over those
+    /// samples of the full data's residuals.
+    #[test]
+    fn thinned_data_holds_every_stride_th_sample() {
+        let (d, template) = reversing_data();
+        let mut v = values_of(&template);
+        v[0] *= 1.3;
+        v[4] *= 0.9;
+        let mut full = vec![0.0; d.len()];
+        assert!(d.residuals(&v, &mut full));
+        let t = d.thinned(3);
+        assert_eq!(t.len(), d.len().div_ceil(3));
+        let want: f64 = full.iter().step_by(3).map(|e| e * e).sum();
+        assert!(
+            (t.sse(&v) - want).abs() <= 1e-12 * want,
+            "{} vs {want}",
+            t.sse(&v)
+        );
+        assert!((t.sse_reference(&v) - want).abs() <= 1e-12 * want);
     }
 
     /// The fast sum of squares equals the general one for random parameters on a reversing

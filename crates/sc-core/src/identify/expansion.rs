@@ -372,10 +372,28 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     acc.iter().sum::<f64>() + tail
 }
 
-#[cfg(test)]
 impl Columns {
-    /// Every sample's equation error into `e` (as [`Columns::sse`] computes them).
+    /// Every sample's equation error E_i (Eq. 36, N m) into `e` (as [`Columns::sse`] computes
+    /// them; the same bits with or without AVX2).
     pub(crate) fn residuals_into(&self, c: &Coefficients, e: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { self.residuals_into_avx2(c, e) };
+            }
+        }
+        self.residuals_into_body(c, e)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn residuals_into_avx2(&self, c: &Coefficients, e: &mut [f64]) {
+        self.residuals_into_body(c, e)
+    }
+
+    #[inline(always)]
+    fn residuals_into_body(&self, c: &Coefficients, e: &mut [f64]) {
         for start in (0..self.len()).step_by(BLOCK) {
             let end = (start + BLOCK).min(self.len());
             self.residuals(c, start, &mut e[start..end]);

@@ -1,12 +1,14 @@
 //! Running a method end to end and the shared result, [`Fit`].
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use super::polish::{levenberg_marquardt, LmOptions};
 use super::rga::{evolve, Generation, RgaOptions};
 use super::rls::{rls, RlsOptions};
+use super::robust::{blocks, clustered_stderr, equation_blocks};
 use super::uncertainty::{at_optimum, Uncertainty};
-use super::varpro::{grid_search, projected, VarproOptions};
+use super::varpro::{grid_minima, projected, reduced, VarproOptions, GRID_SAMPLES};
 use super::{values_of, with_values, EquationData, FreeSet, IdentifyError, Param, Values};
 use crate::params::Params;
 
@@ -142,14 +144,37 @@ pub fn identify(
         }
         Method::Varpro(opts) => {
             opts.validate()?;
-            let (starts, n) = grid_search(data, &base, free, opts);
-            evaluations += n;
+            // The grid's best local minima are the starts, ranked on at most GRID_SAMPLES
+            // samples.
+            let stride = data.len().div_ceil(GRID_SAMPLES);
+            let thinned;
+            let coarse = if stride > 1 {
+                thinned = data.thinned(stride);
+                &thinned
+            } else {
+                data
+            };
+            let (starts, n) = grid_minima(coarse, &base, free, opts);
+            // (A pass over the thinned samples counts as its share of a full one.)
+            evaluations += (n * coarse.len() as u64).div_ceil(data.len() as u64);
+            // Each start: the reduced (variable-projection) problem; where the projection
+            // leaves the feasible masses, the bounded polish of every free parameter.
+            let ends: Vec<(Values, f64, u64)> = starts
+                .par_iter()
+                .map(|(v, _)| match reduced(data, v, free) {
+                    Some(r) if feasible(free, &r.values) => (r.values, r.sse, r.evaluations),
+                    other => {
+                        let spent = other.map_or(0, |r| r.evaluations);
+                        let (pv, cost, evals) = polish_values(data, free, &clamped(free, v));
+                        (pv, cost, evals + spent)
+                    }
+                })
+                .collect();
             let mut best: Option<(Values, f64)> = None;
-            for (v, _) in starts {
-                let (pv, cost, evals) = polish_values(data, free, &v);
+            for (v, cost, evals) in ends {
                 evaluations += evals;
                 if best.as_ref().is_none_or(|b| cost < b.1) {
-                    best = Some((pv, cost));
+                    best = Some((v, cost));
                 }
             }
             let v = best.map(|b| b.0).ok_or_else(|| {
@@ -226,6 +251,43 @@ fn projected_or_err(
     })
 }
 
+/// A warning for each free parameter of `values` at or beyond its search bound.
+pub(crate) fn bound_warnings(free: &FreeSet, values: &Values) -> Vec<String> {
+    free.free
+        .iter()
+        .filter_map(|p| {
+            let (lo, hi) = free.bounds[p.index()];
+            let v = values[p.index()];
+            (v <= lo || v >= hi).then(|| {
+                format!(
+                    "{} = {v} is at or beyond its search bound [{lo}, {hi}]",
+                    p.name()
+                )
+            })
+        })
+        .collect()
+}
+
+/// Whether the free linear parameters of `v` are within the polish's bounds (masses and
+/// C_d not negative).
+fn feasible(free: &FreeSet, v: &Values) -> bool {
+    let (lower, upper) = free.polish_bounds();
+    free.free
+        .iter()
+        .zip(lower.iter().zip(&upper))
+        .all(|(p, (lo, hi))| (*lo..=*hi).contains(&v[p.index()]))
+}
+
+/// `v` with its free parameters clamped into the polish's bounds.
+fn clamped(free: &FreeSet, v: &Values) -> Values {
+    let (lower, upper) = free.polish_bounds();
+    let mut out = *v;
+    for (p, (lo, hi)) in free.free.iter().zip(lower.iter().zip(&upper)) {
+        out[p.index()] = v[p.index()].clamp(*lo, *hi);
+    }
+    out
+}
+
 /// Levenberg-Marquardt on the equation error over every free parameter, from `v`.
 fn polish_values(data: &EquationData, free: &FreeSet, v: &Values) -> (Values, f64, u64) {
     let params = &free.free;
@@ -284,22 +346,22 @@ fn finish(
         }
         jac
     };
-    let uncertainty = at_optimum(&jac, &residuals, &scales(free, &x));
+    let mut uncertainty = at_optimum(&jac, &residuals, &scales(free, &x));
+    // Equation errors of smoothed derivatives are correlated over the derivative window,
+    // and a misfit adds structure: the larger of the Gauss-Newton and the block sandwich's
+    // standard error (correlations stay Gauss-Newton's).
+    let sandwich = clustered_stderr(&jac, &residuals, &blocks(n, equation_blocks(n)));
+    for (s, c) in uncertainty.stderr.iter_mut().zip(sandwich) {
+        if c.is_finite() {
+            *s = s.max(c);
+        }
+    }
     let names: Vec<&str> = params.iter().map(|p| p.name()).collect();
     let mut warnings = Vec::new();
     if let Some(w) = uncertainty.warning(&names, CONDITION_WARNING) {
         warnings.push(w);
     }
-    for p in params {
-        let (lo, hi) = free.bounds[p.index()];
-        let v = values[p.index()];
-        if v <= lo || v >= hi {
-            warnings.push(format!(
-                "{} = {v} is at or beyond its search bound [{lo}, {hi}]",
-                p.name()
-            ));
-        }
-    }
+    warnings.extend(bound_warnings(free, &values));
     Ok(Fit {
         method,
         params: with_values(

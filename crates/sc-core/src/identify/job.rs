@@ -25,6 +25,96 @@ pub fn prepare(trace: Trace) -> Result<(Trace, Vec<String>), DerivativeError> {
     Ok((completed, notes))
 }
 
+/// Sample indices `s` where a held current steps between samples `s - 1` and `s`: jumps
+/// larger than 5 times the median jump and than 1e-9 of the largest current (for a
+/// piecewise-constant profile every non-zero jump; for a sampled continuous one, none).
+pub fn current_steps(iq: &[f64]) -> Vec<usize> {
+    let jumps: Vec<f64> = iq.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    if jumps.is_empty() {
+        return Vec::new();
+    }
+    let mut sorted = jumps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let peak = iq.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let floor = (5.0 * median).max(1e-9 * peak);
+    jumps
+        .iter()
+        .enumerate()
+        .filter(|(_, j)| **j > floor)
+        .map(|(i, _)| i + 1)
+        .collect()
+}
+
+/// [`prepare`] for the equation-error fit: also which samples of the completed trace to fit.
+/// A smoothing differentiator whose window straddles a step of the held current fits one
+/// polynomial across the kink that the step puts in the speed, so its acceleration is wrong
+/// there; those samples are left out of the equation error (they stay in the trace, for the
+/// output error and the re-simulation, which treat the step exactly). All are kept when
+/// nothing was differentiated, or when fewer than half would remain (with a note).
+pub fn prepare_for_fit(trace: Trace) -> Result<(Trace, Vec<bool>, Vec<String>), DerivativeError> {
+    if trace.omega.is_some() && trace.alpha.is_some() {
+        let n = trace.len();
+        return Ok((trace, vec![true; n], Vec::new()));
+    }
+    let steps = current_steps(&trace.iq);
+    let (completed, report) = complete_derivatives(&trace, WindowChoice::Auto)?;
+    let mut notes = vec![derivative_note(&report)];
+    notes.extend(report.notes.iter().map(|n| format!("derivatives: {n}")));
+    let m = report.half_window;
+    let mut keep = vec![true; completed.len()];
+    if m > 0 {
+        for s in &steps {
+            // Original sample i (completed index i - m) straddles s when i - m < s <= i + m.
+            let lo = s.saturating_sub(m);
+            let hi = s + m - 1;
+            for i in lo..=hi {
+                if let Some(k) = i.checked_sub(m).and_then(|j| keep.get_mut(j)) {
+                    *k = false;
+                }
+            }
+        }
+    }
+    let dropped = keep.iter().filter(|k| !**k).count();
+    if dropped > 0 {
+        if 2 * dropped > keep.len() {
+            keep.iter_mut().for_each(|k| *k = true);
+            notes.push(format!(
+                "the differentiator's window straddles a step of the current at {dropped} of                  {} samples; all are fitted (too few would remain), so expect biased                  accelerations near the {} steps",
+                completed.len(),
+                steps.len()
+            ));
+        } else {
+            notes.push(format!(
+                "equation error: {dropped} of {} samples left out, whose differentiator window                  straddles one of the current's {} steps",
+                completed.len(),
+                steps.len()
+            ));
+        }
+    }
+    Ok((completed, keep, notes))
+}
+
+/// The samples of `trace` where `keep` is true (all channels).
+pub fn kept(trace: &Trace, keep: &[bool]) -> Trace {
+    let pick = |v: &[f64]| -> Vec<f64> {
+        v.iter()
+            .zip(keep)
+            .filter(|(_, k)| **k)
+            .map(|(x, _)| *x)
+            .collect()
+    };
+    Trace {
+        t: pick(&trace.t),
+        theta: pick(&trace.theta),
+        omega: trace.omega.as_deref().map(pick),
+        alpha: trace.alpha.as_deref().map(pick),
+        iq: pick(&trace.iq),
+        x_b: trace.x_b.as_deref().map(pick),
+        v_b: trace.v_b.as_deref().map(pick),
+    }
+}
+
 /// The note saying how the derivatives were estimated.
 pub fn derivative_note(r: &DerivativeReport) -> String {
     let unit = if r.source.contains("measured omega") {

@@ -17,6 +17,7 @@ pub mod report;
 pub mod rga;
 pub mod rls;
 pub mod rng;
+pub mod robust;
 pub mod settings;
 pub mod shooting;
 pub mod slider;

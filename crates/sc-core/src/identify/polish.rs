@@ -19,7 +19,8 @@ pub struct LmOptions {
     pub fd_step: f64,
     /// When positive, the `ftol`/`xtol` tests stop the solver only if the undamped
     /// Gauss-Newton step at the new point also predicts a relative cost decrease below
-    /// this: a small step taken under heavy damping is not convergence. 0 turns it off.
+    /// this, or is itself below `xtol` relative: a small step taken under heavy damping is
+    /// not convergence. 0 turns it off.
     pub gtol: f64,
 }
 
@@ -108,62 +109,78 @@ where
     let mut converging = false;
     while iterations < opts.max_iter {
         iterations += 1;
-        let jtj = jac.transpose() * &jac;
-        let jtr = jac.transpose() * DVector::from_column_slice(&r);
-        let diag: Vec<f64> = (0..k).map(|i| jtj[(i, i)].max(1e-300)).collect();
+        let jtr = jac.tr_mul(&DVector::from_column_slice(&r));
+        // A parameter held at a bound by the descent direction is out of the step (with
+        // `gtol` on, the projected variant; otherwise the step is clamped into the box).
+        let held = |i: usize| {
+            opts.gtol > 0.0
+                && ((x[i] <= lower[i] && jtr[i] > 0.0) || (x[i] >= upper[i] && jtr[i] < 0.0))
+        };
+        // The step from the SVD of the column-scaled Jacobian (Marquardt's scaling: the
+        // damping mu D^2 with D^2 = diag(J^T J) is mu I in scaled coordinates), not from the
+        // normal equations, whose condition number is the square of the Jacobian's: in the
+        // curved, ill-conditioned valleys of output error the normal equations lose the
+        // step's direction to round-off long before the SVD does.
+        let root: Vec<f64> = (0..k).map(|i| jac.column(i).norm().max(1e-150)).collect();
+        let scaled = DMatrix::from_fn(
+            n_res,
+            k,
+            |i, j| {
+                if held(j) {
+                    0.0
+                } else {
+                    jac[(i, j)] / root[j]
+                }
+            },
+        );
+        if !scaled.iter().all(|v| v.is_finite()) || !r.iter().all(|v| v.is_finite()) {
+            // (nalgebra's SVD iterations do not end on non-finite input.)
+            break;
+        }
+        let svd = scaled.svd(true, true);
+        let (Some(u), Some(vt)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
+            break;
+        };
+        let sigma = &svd.singular_values;
+        let smax = sigma.iter().fold(0.0f64, |a, v| a.max(*v));
+        let cut = 1e-12 * smax;
+        // u_i^T r for each singular direction.
+        let ur = u.tr_mul(&DVector::from_column_slice(&r));
         if converging {
-            // The decrease an undamped Gauss-Newton step predicts: g^T (J^T J)^+ g.
-            let root: Vec<f64> = diag.iter().map(|d| d.sqrt()).collect();
-            let scaled = DMatrix::from_fn(k, k, |i, j| jtj[(i, j)] / root[i] / root[j]);
-            // A parameter held at a bound by the descent direction is out of the step.
-            let held =
-                |i: usize| (x[i] <= lower[i] && jtr[i] > 0.0) || (x[i] >= upper[i] && jtr[i] < 0.0);
-            let g = DVector::from_fn(k, |i, _| if held(i) { 0.0 } else { jtr[i] / root[i] });
-            // (A non-finite entry would stall the SVD: then there is nothing to predict.)
-            let finite = scaled.iter().chain(g.iter()).all(|v| v.is_finite());
-            let pred = if finite {
-                scaled
-                    .pseudo_inverse(1e-12)
-                    .map_or(0.0, |inv| g.dot(&(inv * &g)))
-            } else {
-                0.0
-            };
-            if pred <= opts.gtol * cost.max(f64::MIN_POSITIVE) {
+            // The decrease an undamped Gauss-Newton step predicts, sum (u_i^T r)^2, and that
+            // step's size; near a zero-residual optimum the step predicts removing the whole
+            // (tiny) cost, yet a step below `xtol` relative is convergence.
+            let pred: f64 = (0..sigma.len())
+                .filter(|i| sigma[*i] > cut)
+                .map(|i| ur[i] * ur[i])
+                .sum();
+            let step = (0..k)
+                .map(|j| {
+                    let z: f64 = (0..sigma.len())
+                        .filter(|i| sigma[*i] > cut)
+                        .map(|i| vt[(i, j)] * ur[i] / sigma[i])
+                        .sum();
+                    (z / root[j]).abs() / x[j].abs().max(1e-12)
+                })
+                .fold(0.0, f64::max);
+            if pred <= opts.gtol * cost.max(f64::MIN_POSITIVE) || step <= opts.xtol {
                 break;
             }
             converging = false;
             mu = mu.min(1e-3);
         }
-        // With `gtol` on (the projected variant): a parameter at a bound that the descent
-        // direction pushes outwards is held there, out of the step, so the others take a
-        // full step instead of one clamped into uselessness.
-        let active: Vec<bool> = (0..k)
-            .map(|i| {
-                opts.gtol > 0.0
-                    && ((x[i] <= lower[i] && jtr[i] > 0.0) || (x[i] >= upper[i] && jtr[i] < 0.0))
-            })
-            .collect();
-        let mut rhs = -&jtr;
-        for i in (0..k).filter(|i| active[*i]) {
-            rhs[i] = 0.0;
-        }
         let mut accepted = false;
         for _ in 0..30 {
-            let mut a = jtj.clone();
-            for i in 0..k {
-                a[(i, i)] += mu * diag[i];
-            }
-            for i in (0..k).filter(|i| active[*i]) {
-                for j in 0..k {
-                    a[(i, j)] = 0.0;
-                    a[(j, i)] = 0.0;
-                }
-                a[(i, i)] = 1.0;
-            }
-            let Some(step) = a.cholesky().map(|c| c.solve(&rhs)) else {
-                mu *= 10.0;
-                continue;
-            };
+            // Damped step in scaled coordinates: -V diag(s / (s^2 + mu)) U^T r.
+            let step: Vec<f64> = (0..k)
+                .map(|j| {
+                    let z: f64 = (0..sigma.len())
+                        .filter(|i| sigma[*i] > cut)
+                        .map(|i| vt[(i, j)] * sigma[i] / (sigma[i] * sigma[i] + mu) * ur[i])
+                        .sum();
+                    -z / root[j]
+                })
+                .collect();
             let x_new: Vec<f64> = (0..k)
                 .map(|i| (x[i] + step[i]).clamp(lower[i], upper[i]))
                 .collect();

@@ -1,6 +1,7 @@
 //! Output-error refinement: Levenberg-Marquardt on simulated-versus-measured theta and omega
-//! (the RK4 model at each trace's sample period, from its first measured state, driven by its
-//! own iq), starting from an equation-error estimate. The equation error differentiates
+//! (the RK4 model at each trace's sample period, driven by its own iq) over windows of the
+//! record whose initial states are estimated with the parameters (multiple shooting,
+//! [`super::shooting`]), starting from an equation-error estimate. The equation error differentiates
 //! measured signals, so noise biases it; the output error compares what is measured with what
 //! the model predicts, and does not.
 //!
@@ -11,8 +12,12 @@
 
 use rayon::prelude::*;
 
+use nalgebra::DMatrix;
+
 use super::fit::Fit;
-use super::polish::{levenberg_marquardt, LmOptions};
+use super::polish::LmOptions;
+use super::robust::clustered_stderr;
+use super::shooting::{fit_joint, Shot};
 use super::uncertainty::{at_optimum, Uncertainty};
 use super::{values_of, with_values, EquationData, FreeSet, IdentifyError, Param, Values};
 use crate::dynamics::Model;
@@ -247,17 +252,32 @@ where
     )
 }
 
-/// How many of the lowest-cost starts are polished.
+/// How many starts are polished: the equation-error estimate and the lowest-cost others.
 pub const POLISHED_STARTS: usize = 3;
 
-/// Refine `fit` on `traces` by output error over the free parameters of `free`.
+/// The solver settings of the refinement: converged when a step, and the undamped
+/// Gauss-Newton step after it, would lower the cost by less than 1e-9 of itself, or the
+/// step is below 1e-9 relative; the iteration cap is a safeguard, not the test.
+pub const REFINE_LM: LmOptions = LmOptions {
+    max_iter: 100,
+    ftol: 1e-9,
+    xtol: 1e-9,
+    fd_step: 1e-6,
+    gtol: 1e-9,
+};
+
+/// Refine `fit` on `traces` by output error over the free parameters of `free`, with every
+/// window's initial state estimated (multiple shooting, [`super::shooting::fit_joint`]).
 /// `data` (the equation-error samples) updates the equation-error figures of the result.
 ///
 /// The output error has local minima where the equation error is biased (coarse sampling,
 /// differentiated noise: the crank's "equivalent parameters"), so the refinement is
-/// multi-start: the output-error cost is evaluated at the equation-error estimate and at
-/// every value set in `extra_starts` (e.g. the best cells of a separable least-squares grid),
-/// and the [`POLISHED_STARTS`] cheapest are polished; the lowest final cost wins.
+/// multi-start: the equation-error estimate is always polished, with the
+/// [`POLISHED_STARTS`]` - 1` cheapest of `extra_starts` (e.g. the best cells of a separable
+/// least-squares grid; ranked by their output error from the measured window states); the
+/// lowest final cost wins. Since the solver only accepts steps that lower the cost, the
+/// result is never worse than the equation-error estimate by this criterion
+/// (`cost_after <= cost_before`, both with the window states fitted).
 pub fn refine(
     fit: &Fit,
     data: &EquationData,
@@ -289,73 +309,86 @@ pub fn refine(
         for (p, xi) in params.iter().zip(x) {
             v[p.index()] = *xi;
         }
-        with_values(&fit.params, &v, keep_damping)
+        let p = with_values(&fit.params, &v, keep_damping);
+        Model::new(&p).is_ok().then_some(p)
     };
-    let f = |x: &[f64], out: &mut [f64]| output_errors(&make(x), &channels, out);
     let x0: Vec<f64> = params.iter().map(|p| base[p.index()]).collect();
     let (lower, upper) = free.polish_bounds();
-    let cost = |x: &[f64]| {
+    let measured_cost = |x: &[f64]| {
         let mut r = vec![0.0; n_res];
-        if f(x, &mut r) {
-            r.iter().map(|v| v * v).sum::<f64>()
-        } else {
-            f64::INFINITY
+        match make(x) {
+            Some(p) if output_errors(&p, &channels, &mut r) => r.iter().map(|v| v * v).sum::<f64>(),
+            _ => f64::INFINITY,
         }
     };
-    let cost_before = cost(&x0);
-    let mut starts: Vec<Vec<f64>> = vec![x0];
-    starts.extend(
-        extra_starts
-            .iter()
-            .map(|v| params.iter().map(|p| v[p.index()]).collect::<Vec<f64>>()),
-    );
-    let costs: Vec<f64> = starts.par_iter().map(|x| cost(x)).collect();
-    let mut order: Vec<usize> = (0..starts.len()).collect();
-    order.sort_by(|a, b| costs[*a].total_cmp(&costs[*b]).then(a.cmp(b)));
-    let opts = LmOptions {
-        max_iter: 50,
-        ftol: 1e-12,
-        xtol: 1e-10,
-        fd_step: 1e-6,
-        gtol: 0.0,
-    };
-    let mut best: Option<super::polish::LmResult> = None;
-    for &i in order
+    let others: Vec<Vec<f64>> = extra_starts
         .iter()
-        .filter(|i| costs[**i].is_finite())
-        .take(POLISHED_STARTS)
-    {
-        if let Some(res) = levenberg_marquardt(f, &starts[i], &lower, &upper, n_res, &opts) {
-            if best.as_ref().is_none_or(|b| res.cost < b.cost) {
-                best = Some(res);
-            }
-        }
-    }
-    let res = best.ok_or_else(|| {
+        .map(|v| params.iter().map(|p| v[p.index()]).collect::<Vec<f64>>())
+        .collect();
+    let costs: Vec<f64> = others.par_iter().map(|x| measured_cost(x)).collect();
+    let mut order: Vec<usize> = (0..others.len()).collect();
+    order.sort_by(|a, b| costs[*a].total_cmp(&costs[*b]).then(a.cmp(b)));
+    let mut starts: Vec<&[f64]> = vec![&x0];
+    starts.extend(
+        order
+            .iter()
+            .filter(|i| costs[**i].is_finite())
+            .take(POLISHED_STARTS - 1)
+            .map(|i| others[*i].as_slice()),
+    );
+    let shots: Vec<Option<Shot>> = starts
+        .iter()
+        .map(|x| fit_joint(make, x, (&lower, &upper), &channels, &REFINE_LM))
+        .collect();
+    let cost_before = shots[0].as_ref().map(|s| s.cost.0).ok_or_else(|| {
         IdentifyError::Unsupported(
             "the equation-error estimate cannot be simulated on these traces".into(),
         )
     })?;
-    let mut unc: Uncertainty = at_optimum(
-        &res.jacobian,
-        &res.residuals,
-        &super::fit::scales(free, &res.x),
+    let shot = shots
+        .into_iter()
+        .flatten()
+        .min_by(|a, b| a.cost.1.total_cmp(&b.cost.1))
+        .expect("the first start succeeded");
+    let k = params.len();
+    // Covariance over the parameters and the window states together: the parameters' block
+    // is their marginal covariance, so the states' uncertainty is counted.
+    let mut scale = super::fit::scales(free, &shot.x);
+    scale.extend(
+        shot.states
+            .iter()
+            .flat_map(|s| [s[0].abs().max(1.0), s[1].abs().max(1.0)]),
     );
-    // The Gauss-Newton covariance treats each window's measured initial state as exact; the
-    // delete-one-window jackknife also counts what varies from window to window. Report the
-    // larger (correlations stay Gauss-Newton's).
-    let jk = jackknife_windows(&channels, |kept: &[Channel], out: &mut Vec<f64>| {
-        let n: usize = kept.iter().map(Channel::count).sum();
-        let g = |x: &[f64], r: &mut [f64]| output_errors(&make(x), kept, r);
-        let r = levenberg_marquardt(g, &res.x, &lower, &upper, n, &opts)?;
-        out.extend_from_slice(&r.x);
-        Some(())
-    });
-    if let Some(se) = jk {
-        for (s, j) in unc.stderr.iter_mut().zip(se) {
-            *s = s.max(j);
-        }
-    }
+    let full = at_optimum(&shot.jacobian, &shot.residuals, &scale);
+    // The sandwich over windows counts residuals correlated within a window and misfit
+    // (the larger standard error of the two is reported).
+    let mut at = 0;
+    let windows: Vec<std::ops::Range<usize>> = channels
+        .iter()
+        .map(|c| {
+            let r = at..at + c.count();
+            at += c.count();
+            r
+        })
+        .collect();
+    let sandwich = clustered_stderr(&shot.jacobian, &shot.residuals, &windows);
+    let unc = Uncertainty {
+        stderr: (0..k)
+            .map(|j| {
+                let c = sandwich[j];
+                if c.is_finite() {
+                    full.stderr[j].max(c)
+                } else {
+                    full.stderr[j]
+                }
+            })
+            .collect(),
+        correlation: full.correlation[..k]
+            .iter()
+            .map(|row| row[..k].to_vec())
+            .collect(),
+        ..parameter_block(&shot.jacobian, &shot.residuals, &scale[..k], k)
+    };
     let mut refined = fit.clone();
     refined.method = match fit.method {
         "rga" => "rga+refine",
@@ -363,17 +396,19 @@ pub fn refine(
         "rls" => "rls+refine",
         _ => "varpro+refine",
     };
-    refined.params = make(&res.x);
+    refined.params = make(&shot.x).expect("the optimum is a valid model");
     let sse = data.sse(&values_of(&refined.params));
     refined.fitness = fit.fitness * fit.sse / sse;
     refined.sse = sse;
     refined.rms = (sse / data.len() as f64).sqrt();
-    refined.estimate = res.x.clone();
+    refined.estimate = shot.x.clone();
     refined.uncertainty = unc;
-    refined.evaluations += res.evaluations;
+    refined.evaluations += shot.iterations as u64 * (k as u64 + 3);
+    // The warnings describe the final estimate: the equation-error stage's conditioning
+    // and bound warnings are replaced by the output error's.
     refined
         .warnings
-        .retain(|w| !w.starts_with("ill-conditioned"));
+        .retain(|w| !w.starts_with("ill-conditioned") && !w.contains("search bound"));
     let names: Vec<&str> = params.iter().map(|p| p.name()).collect();
     if let Some(w) = refined
         .uncertainty
@@ -381,9 +416,26 @@ pub fn refine(
     {
         refined.warnings.push(format!("output error: {w}"));
     }
+    refined.warnings.extend(super::fit::bound_warnings(
+        free,
+        &values_of(&refined.params),
+    ));
     Ok(Refined {
         fit: refined,
         cost_before,
-        cost_after: res.cost,
+        cost_after: shot.cost.1,
     })
+}
+
+/// The conditioning figures of the parameters alone (their columns with the states
+/// projected out: the condition number and weak direction of what the data fix about them).
+fn parameter_block(jac: &DMatrix<f64>, residuals: &[f64], scale: &[f64], k: usize) -> Uncertainty {
+    let states = jac.columns(k, jac.ncols() - k).into_owned();
+    let mut own = jac.columns(0, k).into_owned();
+    if states.ncols() > 0 {
+        if let Ok(pinv) = states.clone().pseudo_inverse(1e-12) {
+            own -= &states * (pinv * &own);
+        }
+    }
+    at_optimum(&own, residuals, scale)
 }

@@ -11,13 +11,14 @@ use super::{FreeSet, IdentifyError};
 /// A method by its stable name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MethodName {
-    /// `rga`: the default RGA (r, l genes, linear parameters by least squares, polish).
+    /// `rga`: the RGA over r, l genes (linear parameters by least squares), then a polish.
     Rga,
     /// `rga-paper`: the paper's Sec. 3.1 RGA.
     RgaPaper,
     /// `rls`: recursive least squares, Eqs. 45-47.
     Rls,
-    /// `varpro`: separable least squares on a grid, then a polish.
+    /// `varpro` (the default): separable least squares, a coarse grid then variable
+    /// projection.
     Varpro,
 }
 
@@ -66,7 +67,7 @@ pub struct MethodSettings {
     pub mutation: Option<f64>,
     /// The D of Eq. 37a (default 1).
     pub d: Option<f64>,
-    /// varpro grid points per geometry parameter (default 41).
+    /// varpro grid points per geometry parameter (default 10).
     pub grid: Option<usize>,
     /// RLS initial covariance scale (default 1e8).
     pub p0: Option<f64>,

@@ -1,0 +1,165 @@
+#!/usr/bin/env python3
+"""The strongest simple identification peer a competent NumPy user would write (issue 13),
+timed side by side with `sc identify` on the same traces.
+
+The peer, in three steps (the masses enter Eq. 35 linearly, r and l do not):
+  1. a 10 x 10 grid over (r, l) in the search domain (cell centres, l > r);
+  2. the masses by `np.linalg.lstsq` at every grid point (columns X_j = dE/dm_j);
+  3. `scipy.optimize.least_squares` over (m1, m2, m3, r, l) from the best grid point.
+
+Its time is measured in-process from reading the CSV to the estimate (NumPy and SciPy already
+imported), the way a user inside Python would see it; sc's is the whole process (spawn, CSV,
+derivatives, fit, re-simulation, JSON), measured by wall clock around `subprocess.run`, and the
+`elapsed_s` it reports around the fit. Every timing is the fastest of `--repeat` runs.
+
+    python bench/peers/varpro_peer.py [--sc target/release/sc] [--repeat 20] [TRACE.csv ...]
+
+Without traces it makes the two of the issue: the paper's const-current run (data/paper_sec52.csv)
+and a 2001-sample chirp of the paper's mechanism (written to a temporary directory by
+`sc simulate`). Prints one Markdown table and the ratios.
+"""
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.signal import savgol_filter
+
+REPO = Path(__file__).resolve().parents[2]
+PAPER = {"m1": 0.232, "m2": 0.332, "m3": 0.6, "r": 0.03, "l": 0.217}
+MOTOR = {"kt": 0.5652, "jm": 6.7e-5, "bm": 1.43e-2}
+LOAD = {"f_b": 0.1, "f_e": 0.0}
+G = 9.81
+BOUNDS = {"r": (0.0, 0.1), "l": (0.0, 1.0), "m": (0.0, 1.0)}
+
+
+def read(path):
+    """t, theta, omega, alpha, iq from a trace CSV; omega/alpha by Savitzky-Golay if absent."""
+    data = np.genfromtxt(path, delimiter=",", names=True, comments="#")
+    names = data.dtype.names
+    t, theta, iq = data["t"], data["theta"], data["iq"]
+    dt = float(np.median(np.diff(t)))
+    if "omega" in names and "alpha" in names:
+        return theta, data["omega"], data["alpha"], iq
+    omega = savgol_filter(theta, 9, 3, deriv=1, delta=dt)
+    alpha = savgol_filter(theta, 9, 3, deriv=2, delta=dt)
+    return theta, omega, alpha, iq
+
+
+class Peer:
+    """Eq. 35's equation error, vectorised over samples, and linear in the masses."""
+
+    def __init__(self, theta, omega, alpha, iq):
+        self.s, self.c = np.sin(theta), np.cos(theta)
+        self.w, self.a = omega, alpha
+        self.sgn = np.sign(omega)
+        self.y = MOTOR["kt"] * iq - MOTOR["bm"] * omega - MOTOR["jm"] * alpha
+
+    def columns(self, r, l):
+        """X (n, 3) of the masses and the known part y (n,) with E = X m - y."""
+        s, c, w2, a = self.s, self.c, self.w**2, self.a
+        rs, rc, ll = r * s, r * c, l * l
+        root = np.sqrt(ll - rs * rs)
+        k = rc / root
+        kp = -(ll - r * r) * rs / root**3
+        xb1 = -rs * (1 + k)
+        xb2 = -rc * (1 + k) - rs * kp
+        x21, x22 = -rs * (1 + 0.5 * k), -rc * (1 + 0.5 * k) - 0.5 * rs * kp
+        y21, y22 = 0.5 * rc, -0.5 * rs
+        col1 = 0.5 * r * r * a
+        col2 = (x21**2 + y21**2 + ll * k * k / 12) * a + (x21 * x22 + y21 * y22 + ll * k * kp / 12) * w2
+        col2 = col2 + 0.5 * G * rc
+        col3 = xb1**2 * a + xb1 * xb2 * w2
+        y = self.y + LOAD["f_e"] * xb1 - LOAD["f_b"] * np.abs(xb1) * self.sgn
+        return np.column_stack([col1, col2, col3]), y
+
+    def residuals(self, x):
+        m, r, l = x[:3], x[3], x[4]
+        X, y = self.columns(r, l)
+        return X @ m - y
+
+
+def fit(path):
+    peer = Peer(*read(path))
+    best = None
+    (r_lo, r_hi), (l_lo, l_hi) = BOUNDS["r"], BOUNDS["l"]
+    for r in r_lo + (np.arange(10) + 0.5) / 10 * (r_hi - r_lo):
+        for l in l_lo + (np.arange(10) + 0.5) / 10 * (l_hi - l_lo):
+            if l <= r:
+                continue
+            X, y = peer.columns(r, l)
+            m, *_ = np.linalg.lstsq(X, y, rcond=None)
+            sse = float(np.sum((X @ m - y) ** 2))
+            if best is None or sse < best[0]:
+                best = (sse, np.array([*m, r, l]))
+    x0 = np.clip(best[1], [0, 0, 0, 1e-6, 1e-6], [1, 1, 1, 0.1, 1])
+    res = least_squares(peer.residuals, x0, bounds=([0, 0, 0, 1e-6, 1e-6], [1, 1, 1, 0.1, 1]), x_scale="jac")
+    return dict(zip(["m1", "m2", "m3", "r", "l"], res.x)), res.nfev
+
+
+def worst(estimate):
+    return max(abs(estimate[k] - v) / v for k, v in PAPER.items())
+
+
+def best_of(repeat, run):
+    out, times = None, []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = run()
+        times.append(time.perf_counter() - t0)
+    return min(times), out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("traces", nargs="*")
+    ap.add_argument("--sc", default=str(REPO / "target" / "release" / "sc"))
+    ap.add_argument("--repeat", type=int, default=20)
+    args = ap.parse_args()
+    tmp = tempfile.mkdtemp()
+    traces = [Path(t) for t in args.traces]
+    if not traces:
+        chirp = Path(tmp) / "paper_chirp.csv"
+        subprocess.run(
+            [args.sc, "simulate", "--input", "chirp:amp=0.6,f0=0.2,f1=3", "--t-end", "2", "--out", str(chirp)],
+            check=True, capture_output=True,
+        )
+        traces = [REPO / "data" / "paper_sec52.csv", chirp]
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}, NumPy {np.__version__}; {time.strftime('%Y-%m-%d %H:%M:%S')}")
+    print()
+    print("| trace | tool | time, ms | worst rel. error | evaluations |")
+    print("|---|---|---|---|---|")
+    ratios = []
+    for tr in traces:
+        t_peer, (est, nfev) = best_of(args.repeat, lambda: fit(tr))
+        print(f"| {tr.name} | NumPy grid + lstsq + least_squares (in-process) | {t_peer*1e3:.2f} | {worst(est):.1e} | 100 grid + {nfev} |")
+        out = Path(tmp) / "sc.json"
+        cmd = [args.sc, "identify", str(tr), "--no-slider", "--no-progress", "--out", str(out)]
+        inside = []
+
+        def run_sc():
+            subprocess.run(cmd, check=True, capture_output=True)
+            inside.append(json.loads(out.read_text())["elapsed_s"])
+
+        t_sc, _ = best_of(args.repeat, run_sc)
+        rep = json.loads(out.read_text())
+        inside = min(inside)
+        print(f"| {tr.name} | `sc identify --no-slider` (whole process) | {t_sc*1e3:.2f} | {worst(rep['estimate']):.1e} | {rep['evaluations']} |")
+        print(f"| {tr.name} | sc, `elapsed_s` (the fit) | {inside*1e3:.2f} | | |")
+        ratios.append((tr.name, t_peer / t_sc, t_peer / inside))
+    print()
+    for name, whole, inside in ratios:
+        print(f"{name}: peer / sc whole process = {whole:.1f}x, peer / sc fit = {inside:.1f}x")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

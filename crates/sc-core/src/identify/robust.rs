@@ -1,0 +1,138 @@
+//! Cluster-robust ("sandwich") standard errors at a least-squares optimum, for residuals that
+//! are correlated within blocks of samples and may not fit the model exactly.
+//!
+//! The Gauss-Newton covariance `sigma^2 (J^T J)^-1` of [`super::uncertainty`] assumes white
+//! residuals of one variance that the model explains up to noise. Equation errors built from
+//! smoothed derivatives are correlated over the smoothing window, and output errors over a
+//! whole window; a misfit adds structure too. The sandwich
+//!
+//! `cov = G / (G - 1) B^-1 (sum_c g_c g_c^T) B^-1`,  `B = J^T J`,  `g_c = J_c^T r_c`
+//!
+//! over `G` clusters `c` of contiguous rows (White 1980; Liang & Zeger 1986, with the usual
+//! small-sample factor) needs only that the clusters are independent of each other.
+
+use std::ops::Range;
+
+use nalgebra::{DMatrix, DVector};
+
+/// Standard errors of the sandwich over `clusters` (row ranges of `jac` and `residuals`);
+/// NaN where the input is not finite or fewer than two clusters are given.
+pub fn clustered_stderr(
+    jac: &DMatrix<f64>,
+    residuals: &[f64],
+    clusters: &[Range<usize>],
+) -> Vec<f64> {
+    let k = jac.ncols();
+    let g = clusters.len();
+    let finite = jac.iter().chain(residuals).all(|v| v.is_finite());
+    if g < 2 || !finite || k == 0 {
+        return vec![f64::NAN; k];
+    }
+    // Columns scaled to unit norm, so that the pseudo-inverse's cut is relative.
+    let norms: Vec<f64> = (0..k)
+        .map(|j| {
+            let n = jac.column(j).norm();
+            if n > 0.0 {
+                n
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let js = DMatrix::from_fn(jac.nrows(), k, |i, j| jac[(i, j)] / norms[j]);
+    let bread = js.tr_mul(&js);
+    let Ok(inv) = bread.pseudo_inverse(1e-12) else {
+        return vec![f64::NAN; k];
+    };
+    let mut meat = DMatrix::<f64>::zeros(k, k);
+    for c in clusters {
+        let rows = js.rows(c.start, c.len());
+        let score = rows.tr_mul(&DVector::from_column_slice(&residuals[c.clone()]));
+        meat += &score * score.transpose();
+    }
+    let cov = &inv * meat * &inv * (g as f64 / (g - 1) as f64);
+    (0..k)
+        .map(|j| cov[(j, j)].max(0.0).sqrt() / norms[j])
+        .collect()
+}
+
+/// `n` rows cut into `g` contiguous clusters of (nearly) equal size.
+pub fn blocks(n: usize, g: usize) -> Vec<Range<usize>> {
+    let g = g.clamp(1, n.max(1));
+    (0..g).map(|c| c * n / g..(c + 1) * n / g).collect()
+}
+
+/// How many blocks the equation error of `n` samples is cut into for [`clustered_stderr`]:
+/// blocks of at least 20 samples (longer than any derivative window sc chooses at 1 ms), at
+/// least 5 and at most 20 of them.
+pub fn equation_blocks(n: usize) -> usize {
+    (n / 20).clamp(5, 20)
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+
+    /// A straight-line fit y = a + b x under noise that is constant within blocks of 50
+    /// samples (strongly correlated): the Gauss-Newton standard error of the mean is far too
+    /// small, the sandwich's matches the spread of the estimate over many repetitions.
+    #[test]
+    fn the_sandwich_sees_block_correlated_noise() {
+        let n = 1000;
+        let x: Vec<f64> = (0..n).map(|i| i as f64 / n as f64).collect();
+        let jac = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { x[i] });
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (mut est, mut se_gn, mut se_cl) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..300 {
+            let mut y = vec![0.0; n];
+            for b in 0..n / 50 {
+                let shift: f64 = rng.random_range(-1.0..1.0);
+                for v in &mut y[b * 50..(b + 1) * 50] {
+                    *v = shift + 0.1 * rng.random_range(-1.0..1.0);
+                }
+            }
+            // Least squares of y on (1, x).
+            let a = jac.tr_mul(&jac);
+            let p = a
+                .cholesky()
+                .unwrap()
+                .solve(&jac.tr_mul(&DVector::from_column_slice(&y)));
+            let r: Vec<f64> = (0..n).map(|i| y[i] - p[0] - p[1] * x[i]).collect();
+            let sse: f64 = r.iter().map(|v| v * v).sum();
+            let inv = jac.tr_mul(&jac).try_inverse().unwrap();
+            se_gn.push((sse / (n - 2) as f64 * inv[(0, 0)]).sqrt());
+            se_cl.push(clustered_stderr(&jac, &r, &blocks(n, 20))[0]);
+            est.push(p[0]);
+        }
+        let m = est.len() as f64;
+        let mean = est.iter().sum::<f64>() / m;
+        let spread = (est.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (m - 1.0)).sqrt();
+        let rms = |v: &[f64]| (v.iter().map(|s| s * s).sum::<f64>() / v.len() as f64).sqrt();
+        let (gn, cl) = (rms(&se_gn), rms(&se_cl));
+        assert!(gn < 0.3 * spread, "Gauss-Newton {gn} vs spread {spread}");
+        assert!(
+            (cl / spread - 1.0).abs() < 0.25,
+            "sandwich {cl} vs spread {spread}"
+        );
+    }
+
+    /// Under white noise the sandwich agrees with the Gauss-Newton standard error.
+    #[test]
+    fn under_white_noise_it_matches_gauss_newton() {
+        let n = 2000;
+        let jac = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { (i as f64).sin() });
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let r: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let sse: f64 = r.iter().map(|v| v * v).sum();
+        let inv = jac.tr_mul(&jac).try_inverse().unwrap();
+        let cl = clustered_stderr(&jac, &r, &blocks(n, 20));
+        for j in 0..2 {
+            let gn = (sse / (n - 2) as f64 * inv[(j, j)]).sqrt();
+            assert!((cl[j] / gn - 1.0).abs() < 0.5, "{j}: {} vs {gn}", cl[j]);
+        }
+        assert!(clustered_stderr(&jac, &r, &blocks(n, 1))[0].is_nan());
+    }
+}
