@@ -21,7 +21,7 @@ echo "== sc simulate: the paper's Sec. 5.2 run (RK4, dt = 1 ms)"
     --out target/demo/paper_sec52.csv
 echo "== samples at t = 0.5, 1.0, 1.5, 2.0 s (t, theta, omega, alpha, iq, x_b, v_b)"
 awk -F, 'NR==1 || $1=="0.5" || $1=="1" || $1=="1.5" || $1=="2"' target/demo/paper_sec52.csv
-echo "Reference (PHYSICS.md Sec. 6): theta = 6.93983366, 14.08477511, 21.65439969, 29.38250370 rad"
+echo "Reference (docs/physics.md#reference-run): theta = 6.93983366, 14.08477511, 21.65439969, 29.38250370 rad"
 echo "== sc identify: recover m1, m2, m3, r, l from that trace (default RGA, seed 0)"
 "$SC" identify --rga data/paper_sec52.csv --out target/demo/fit.json
 echo "Truth (Sec. 5.1): m1 = 0.232 kg, m2 = 0.332 kg, m3 = 0.600 kg, r = 0.030 m, l = 0.217 m"

@@ -1,5 +1,5 @@
 //! An independent two-coordinate formulation (phi, theta) with a Lagrange multiplier (the
-//! paper's Eq. 27 in the corrected sign convention of PHYSICS.md Sec. 2), written here from
+//! paper's Eq. 27 in the corrected sign convention of docs/physics.md#misprints, item 1), written here from
 //! the Lagrangian without any of sc-core's dynamics, against the reduced Eq. 35.
 
 use nalgebra::{Matrix3, SVector, Vector3};

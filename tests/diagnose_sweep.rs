@@ -46,7 +46,7 @@ use sc_core::{Input, Params, SimOptions, Trace};
 use sc_workspace_tests::{run_child, ChildOutcome, Generated, SweepEnv};
 use serde_json::json;
 
-/// The input profiles (EFFECTS.md), rotated over the scenarios.
+/// The input profiles (docs/formats.md#input-specs), rotated over the scenarios.
 const INPUTS: [&str; 6] = [
     "const:0.4",
     "steps:t=0;0.5;1;1.5,v=0.2;0.5;0.3;0.6",

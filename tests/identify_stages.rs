@@ -146,7 +146,7 @@ fn slider_measurements_pin_the_geometry() {
 /// hidden and free. With the slider measured (x_b 1e-5 m, v_b 1e-4 m/s noise) and output-error
 /// refinement, every parameter lands within 1 % and within 3 of its reported standard errors.
 /// (Crank data alone do not suffice here: see
-/// `cargo run --release -p sc-core --example table2_noisy` and README.)
+/// `cargo run --release -p sc-core --example table2_noisy` and docs/guide-cli.md#identification-accuracy-measured.)
 #[test]
 fn table_2_setting_with_slider_data_and_refinement() {
     let mut truth = Params::paper();

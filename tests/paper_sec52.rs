@@ -1,5 +1,5 @@
 //! The paper's Sec. 5.2 run (iq = 0.4 A for 2 s from rest, paper parameters, F_B = 0.1 N Coulomb
-//! friction) against the reference table of PHYSICS.md Sec. 6 (independent derivation,
+//! friction) against the reference table of docs/physics.md#reference-run (independent derivation,
 //! rtol 1e-10, event-exact friction), with the paper's RK4 at 1 ms and with the adaptive pair.
 
 use sc_core::dynamics::SliderFrictionReading;

@@ -6,7 +6,7 @@ The problem is the paper's Table 1 case: the Sec. 5.2 trace (data/paper_sec52.cs
 F_B = 0.1 N Coulomb opposing the slider, F_E = 0, g = 9.81), and m1, m2, m3, r, l free in the
 paper's domains (masses 0-1 kg, r 0-0.1 m, l 0-1 m). Every method minimises the same
 equation-error sum of squares SSE = sum_i E_i^2 (Eq. 36-37), which this script transcribes in
-NumPy from README "The model" and checks against sc before timing anything:
+NumPy from docs/physics.md#equation-of-motion and checks against sc before timing anything:
 
   (a) SciPy's differential_evolution on the NumPy SSE (default settings, polish=True), and with
       tol tightened until every parameter is within 1e-3 (relative), if the default is not;

@@ -7,8 +7,8 @@ writes DIR/<stem>.json per trace, in the schema the outside scorer reads (score_
     {"verdict": "effects_found" | "no_significant_effect" | "unexplained_residual",
      "findings": [{"effect", "parameters": {json key: value}, "confounded_with": [ids]}],
      "elapsed_s", ...}
-with sc's effect identifiers and JSON keys (README "Effects"). It is what a competent user of
-sparse regression would write for this problem, knowing the model (README "The model"), the
+with sc's effect identifiers and JSON keys (docs/formats.md#effect-catalogue). It is what a competent user of
+sparse regression would write for this problem, knowing the model (docs/physics.md#regressor), the
 known parameters (--params: mechanism, motor Kt/Jm/Bm, load f_b/f_e, g) and the trace format
 (iq is the drive's held command: "the value from t on"). It uses no truth of any test case.
 
@@ -21,7 +21,7 @@ Method
    noise gain, is at most 2 % of the RMS of alpha, capped at 81. 1 ms data get 25-81 samples
    by their noise; 20 ms data 5-19 (there the noise estimate is inflated by the signal
    itself, which costs bandwidth, not bias: F is on both sides).
-2. The equation of motion, Eq. 35 in linear-in-parameters form (README "The model",
+2. The equation of motion, Eq. 35 in linear-in-parameters form (docs/physics.md#regressor,
    crates/sc-core/src/regressor.rs), residual R = X p - y = 0 with
        y = Kt iq - Jm alpha - Bm omega - f_b |xB'| sgn(omega) + f_e(load) xB'
    and the columns (parameter: column; the catalogue's signs)

@@ -17,7 +17,7 @@ __all__ = ["Params", "Result", "Trace", "read_trace"]
 
 
 class Params(Mapping):
-    """Validated slider-crank parameters with the JSON keys of EFFECTS.md (``mechanism``,
+    """Validated slider-crank parameters with the JSON keys of docs/formats.md#params-json (``mechanism``,
     ``motor``, ``load``, ``g``, optional ``effects``). Construction validates with the CLI's
     messages (ValueError naming the field); the object is immutable: ``to_dict()`` gives an
     editable copy.

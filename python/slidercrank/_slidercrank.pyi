@@ -100,7 +100,7 @@ def simulate(
             ``"alpha"``, ``"slider"`` (x_b and v_b).
         seed: Seed of the measurement noise (the same seed gives the same noise as the CLI).
         effects: Catalogue effects to add to (or replace in) ``params``, ``{identifier: {key:
-            value}}`` as in EFFECTS.md (see :func:`effects`).
+            value}}`` as in docs/formats.md#effect-catalogue (see :func:`effects`).
         noise: Shorthand for the measurement noise: a number (theta, rad) or a pair (theta
             rad, omega rad/s); not together with ``noise_theta``/``noise_omega``.
         hold: Sample the input at ``dt`` and hold it (a digital drive's zero-order hold), as
@@ -252,7 +252,7 @@ def diagnose(
     """Diagnose the model against measured traces: fit the baseline (the paper's Eq. 35 with
     the known motor and geometry), show what it gets wrong on held-out data, name the cause
     from the catalogue of effects, extend the model and measure the gain. The same computation
-    as ``sc diagnose`` with the same defaults, and the same report (README, "sc diagnose"):
+    as ``sc diagnose`` with the same defaults, and the same report (docs/formats.md#diagnosis-report-json):
     the dict is the JSON object that ``sc diagnose`` writes (only ``elapsed_s`` differs).
 
     >>> import slidercrank as sc
@@ -299,7 +299,7 @@ def diagnose_axis(
 ) -> Dict[str, Any]:
     """Diagnose a direct-drive axis (``u = m q_dd + effects``) on measured records: the
     computation of ``sc diagnose --mechanism axis`` with the same defaults and the same report
-    (README, "Real data: EMPS"): IDIM-LS preprocessing, the ladder of models by held-out delta
+    (docs/guide-cli.md#real-data-emps): IDIM-LS preprocessing, the ladder of models by held-out delta
     BIC of the force error with each rung's simulated velocity error, the reference model's
     structure against its values, and the localization test of what remains.
 

@@ -148,7 +148,7 @@ class _IdentifyOptionalKeys(TypedDict, total=False):
 
 class IdentifyResult(_IdentifyOptionalKeys):
     """The result of :func:`slidercrank.identify`: the object that ``sc identify`` writes as JSON,
-    with the same keys and values (README, "sc identify")."""
+    with the same keys and values (docs/formats.md#identify-result-json)."""
 
     method: str
     """``rga``, ``rga-paper``, ``rls`` or ``varpro`` (``+refine`` when refined)."""
@@ -185,7 +185,7 @@ class IdentifyResult(_IdentifyOptionalKeys):
 
 class DiagnoseReport(TypedDict):
     """The result of :func:`slidercrank.diagnose`: the report that ``sc diagnose`` writes as
-    JSON, with the same keys and values (README, "sc diagnose"). Nested objects are plain dicts
+    JSON, with the same keys and values (docs/formats.md#diagnosis-report-json). Nested objects are plain dicts
     and lists with the documented keys; every non-finite number is None."""
 
     baseline: Dict[str, Any]

@@ -9,7 +9,7 @@ import slidercrank as sc
 
 REPO = Path(__file__).resolve().parents[2]
 
-# The paper's Sec. 5.2 reference run: theta and omega at t = 2 s (PHYSICS.md).
+# The paper's Sec. 5.2 reference run: theta and omega at t = 2 s (docs/physics.md#reference-run).
 THETA_END = 29.38250370
 OMEGA_END = 14.37601377
 

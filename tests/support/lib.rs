@@ -99,7 +99,7 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
 /// How a generated trace is measured.
 #[derive(Debug, Clone, Copy)]
 pub struct Generated<'a> {
-    /// Effects hidden in the truth, JSON (the `effects` object of EFFECTS.md).
+    /// Effects hidden in the truth, JSON (the `effects` object of docs/formats.md#params-json).
     pub effects: &'a str,
     /// Input profile spec (`--input`), sampled at `dt` and held like a digital drive.
     pub input: &'a str,

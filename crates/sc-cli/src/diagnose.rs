@@ -54,7 +54,7 @@ Examples:
   sc diagnose --mechanism axis data/emps/emps_estimation.csv \\
       --validate data/emps/emps_validation_pulses.csv --reference data/emps/emps_reference.json
 
-With --mechanism axis (a direct-drive axis, u = m q_dd + effects; README \"Real data: EMPS\"):
+With --mechanism axis (a direct-drive axis, u = m q_dd + effects; docs/guide-cli.md#real-data-emps):
 IDIM-LS preprocessing (4th-order Butterworth forward-backward, central differences,
 decimation, trimmed edges), then the ladder of models by held-out delta BIC of the force
 prediction error, each rung's simulated velocity error from the measured force, the benchmark's
@@ -99,7 +99,7 @@ pub struct Args {
     ///
     /// The geometry r, l comes from --params by default: it can be measured, and on crank
     /// data alone it trades off against the masses and the effects (the equivalent
-    /// parameters of PHYSICS.md Sec. 7), which blurs the diagnosis. Free it with
+    /// parameters of docs/physics.md#identifiability), which blurs the diagnosis. Free it with
     /// --free m1,m2,m3,r,l.
     #[arg(
         long,

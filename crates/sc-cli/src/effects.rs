@@ -1,4 +1,4 @@
-//! `sc effects`: list the catalogue of physical effects (EFFECTS.md) that parameter files,
+//! `sc effects`: list the catalogue of physical effects (docs/formats.md#effect-catalogue) that parameter files,
 //! simulation and diagnosis use.
 
 use std::io::Write;
@@ -13,7 +13,7 @@ parameter file's \"effects\" object by its identifier, with its parameters (JSON
 search bounds) and whether the equation is linear in them (then it has a regressor column).";
 
 const AFTER_HELP: &str = "\
-`sc effects --mechanism axis` lists the direct-drive axis's catalogue (README \"Real data: EMPS\").
+`sc effects --mechanism axis` lists the direct-drive axis's catalogue (docs/guide-cli.md#real-data-emps).
 
 Example parameter file fragment:
   \"effects\": {\"crank_viscous_damping\": {\"c_d\": 3.145e-4},

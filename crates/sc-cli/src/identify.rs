@@ -199,7 +199,7 @@ pub struct Args {
     no_slider: bool,
 
     /// Mechanism kind: slider_crank, or axis (a direct-drive axis record: t, q, u|force|torque;
-    /// identified by IDIM-LS, README "Real data: EMPS") [default: the kind of --params]
+    /// identified by IDIM-LS, docs/guide-cli.md#real-data-emps) [default: the kind of --params]
     #[arg(long, value_name = "KIND", verbatim_doc_comment)]
     mechanism: Option<String>,
 

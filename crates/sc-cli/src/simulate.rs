@@ -45,7 +45,7 @@ Examples:
   sc simulate --t-end 4 --dt 0.02 --noise-theta 4.4e-4 --noise-omega 0.01 --no-alpha --out noisy.csv
   sc simulate --params data/emps/emps_reference.json --input \"square:amp=60,period=2\" --t-end 4
 
-With an axis parameter file (\"kind\": \"axis\", README \"Real data: EMPS\") the input is the drive
+With an axis parameter file (\"kind\": \"axis\", docs/guide-cli.md#real-data-emps) the input is the drive
 force u in N, --theta0/--omega0 are q0 (m) and qd0 (m/s), and the CSV has columns t, q, u, qd,
 qdd (the axis record format).";
 

@@ -1,4 +1,4 @@
-//! The axis on the real EMPS records (README "Real data: EMPS"): the whole diagnosis (IDIM-LS
+//! The axis on the real EMPS records (docs/guide-cli.md#real-data-emps): the whole diagnosis (IDIM-LS
 //! preprocessing of both records, the ladder over the axis catalogue, the open-loop velocity
 //! simulation of every rung, the reference fit and the localization test), and the IDIM-LS
 //! identification of the benchmark's model alone.

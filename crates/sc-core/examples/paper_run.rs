@@ -1,6 +1,6 @@
 //! Embedding sc-core: simulate the paper's Sec. 5.2 run (iq = 0.4 A for 2 s) with the paper's
 //! RK4 at 1 ms and with the adaptive integrator, and compare with the reference table of
-//! PHYSICS.md Sec. 6.
+//! docs/physics.md#reference-run.
 //!
 //! Run with `cargo run -p sc-core --example paper_run`.
 
@@ -9,7 +9,7 @@ use sc_core::{simulate, Input, Method, Params, SimOptions};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let params = Params::paper();
     let input = Input::parse("const:0.4", 2.0)?;
-    // (t, theta, omega) from PHYSICS.md Sec. 6 (rtol 1e-10, event-exact friction).
+    // (t, theta, omega) from docs/physics.md#reference-run (rtol 1e-10, event-exact friction).
     let reference = [
         (0.5, 6.93983366, 10.67736580),
         (1.0, 14.08477511, 12.03962895),

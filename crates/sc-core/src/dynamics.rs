@@ -5,7 +5,7 @@
 //! ```
 //!
 //! with `M = Jm + m1 r^2/2 + m2 (x_2'^2 + y_2'^2 + (l^2/12) k^2) + m3 xB'^2` (the printed M-hat
-//! of Eq. 35; PHYSICS.md Sec. 2), plus the catalogue effects of [`crate::effects`].
+//! of Eq. 35; docs/physics.md#equation-of-motion), plus the catalogue effects of [`crate::effects`].
 //!
 //! Coulomb terms (the slider friction `F_B = -f_b sgn(v_B)`, and the catalogue's
 //! `slider_coulomb_friction` and `motor_coulomb_friction`) are kept apart from the smooth torque:
@@ -20,7 +20,7 @@ use crate::kinematics::{Geometry, Kinematics};
 use crate::mechanism::{Mechanism, Terms};
 use crate::params::Params;
 
-/// How the paper's table value `F_B = 0.100 N` is read (PHYSICS.md Sec. 4, item 10).
+/// How the paper's table value `F_B = 0.100 N` is read (docs/physics.md#misprints, item 10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SliderFrictionReading {
     /// `F_B = -f_b sgn(v_B)`: Coulomb friction opposing the slider's motion (paper A.11a). Default.
@@ -397,7 +397,7 @@ mod tests {
         p
     }
 
-    /// The printed M-hat and N-hat of Eq. 35 (PHYSICS.md Sec. 2 says they are right).
+    /// The printed M-hat and N-hat of Eq. 35 (docs/physics.md#equation-of-motion: they are right).
     fn paper_eq35(p: &Params, th: f64) -> (f64, f64) {
         let m = &p.mechanism;
         let (m1, m2, m3, r, l) = (m.m1, m.m2, m.m3, m.r, m.l);

@@ -112,7 +112,7 @@ impl Geometry {
     }
 
     /// Rod angular velocity phi_dot = r theta_dot cos(theta) / (l cos(phi)) (rad/s), Eq. 8
-    /// (with the dot the PDF conversion lost, PHYSICS.md Sec. 4, item 11).
+    /// (with the dot the PDF conversion lost, docs/physics.md#misprints, item 11).
     pub fn phi_dot(&self, theta: f64, omega: f64) -> f64 {
         self.at(theta).k * omega
     }

@@ -9,7 +9,7 @@
 //! ```
 //!
 //! Modules:
-//! - [`params`]: typed parameters with units, the JSON keys of EFFECTS.md, validation;
+//! - [`params`]: typed parameters with units, the JSON keys of docs/formats.md#params-json, validation;
 //! - [`kinematics`]: the slider-crank geometry, Eqs. 4-9;
 //! - [`mechanism`]: the trait shared by every mechanism kind (inertia, its slope, gravity, lever);
 //! - [`axis`]: the direct-drive axis kind (EMPS benchmark), its effects and identification;
@@ -34,7 +34,7 @@
 //! let input = Input::parse("const:0.4", 2.0).unwrap();
 //! let sim = simulate(&params, &input, &SimOptions::default()).unwrap();
 //! let theta_end = *sim.trace.theta.last().unwrap();
-//! assert!((theta_end - 29.3825037).abs() < 1e-5); // PHYSICS.md Sec. 6
+//! assert!((theta_end - 29.3825037).abs() < 1e-5); // docs/physics.md#reference-run
 //! ```
 #![warn(missing_docs)]
 

@@ -1,4 +1,4 @@
-//! Measurement effects for generated traces (EFFECTS.md, last paragraph): encoder
+//! Measurement effects for generated traces (docs/formats.md#measurement-effects): encoder
 //! quantisation, additive Gaussian noise on theta and omega (seeded), and channels that are
 //! not measured. Applied to a simulated trace, they make test traces look like real ones.
 

@@ -1,4 +1,4 @@
-//! Typed, validated parameters with units (the JSON of `EFFECTS.md`).
+//! Typed, validated parameters with units (the JSON of docs/formats.md#params-json).
 //!
 //! The JSON keys are stable public names:
 //!
@@ -51,7 +51,7 @@ pub struct Motor {
 #[serde(deny_unknown_fields)]
 pub struct Load {
     /// Magnitude of the slider's Coulomb friction, N: F_B = -f_b sgn(v_B) (paper A.11a;
-    /// the table's 0.100 N read as mu m3 g, see PHYSICS.md Sec. 4, item 10).
+    /// the table's 0.100 N read as mu m3 g, see docs/physics.md#misprints, item 10).
     pub f_b: f64,
     /// Constant external slider force F_E along +X, N.
     pub f_e: f64,

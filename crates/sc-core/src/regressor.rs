@@ -6,7 +6,7 @@
 //!
 //! with p = (m1, m2, m3) and any further linear coefficients ([`Column`]): the crank damping
 //! C_d of Eq. 49 and the linear parameters of the effects catalogue. For the masses
-//! (PHYSICS.md Sec. 3):
+//! (docs/physics.md#regressor):
 //!
 //! ```text
 //! y  = Kt iq - Bm th_d - Jm th_dd + (F_E + F_B) xB'
@@ -304,7 +304,7 @@ mod tests {
         }
     }
 
-    /// The mass columns and y against the explicit formulas of PHYSICS.md Sec. 3 (independent
+    /// The mass columns and y against the explicit formulas of docs/physics.md#regressor (independent
     /// transcription, including the corrected C.4 denominator).
     #[test]
     fn matches_corrected_appendix_c() {

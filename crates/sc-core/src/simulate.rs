@@ -187,7 +187,7 @@ pub struct SimOptions {
     pub omega0: f64,
     /// How `load.f_b` is read (Coulomb friction by default).
     pub friction: SliderFrictionReading,
-    /// Delivered motor torque at t = 0 under `current_lag`, N m (EFFECTS.md: 0; a run that
+    /// Delivered motor torque at t = 0 under `current_lag`, N m (docs/formats.md#effect-catalogue: 0; a run that
     /// starts mid-record, e.g. on held-out data, starts from the lagged torque there).
     pub torque0: f64,
 }

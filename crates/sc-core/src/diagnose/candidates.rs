@@ -15,7 +15,7 @@ use crate::effects::{
 };
 use crate::regressor::Column;
 
-/// Largest ripple order searched (EFFECTS.md: k = 1..12).
+/// Largest ripple order searched (docs/formats.md#effect-catalogue: k = 1..12).
 pub const MAX_RIPPLE_K: u32 = 12;
 
 /// One candidate model term.
@@ -108,7 +108,7 @@ pub fn all_columns(base: &[Column]) -> Vec<Column> {
 /// An effect's parameters as fitted: JSON key to value and to standard error.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct EffectEstimate {
-    /// JSON key to value (the units of EFFECTS.md).
+    /// JSON key to value (the units of docs/formats.md#effect-catalogue).
     pub values: BTreeMap<String, f64>,
     /// JSON key to standard error (k, an integer choice, has none).
     pub stderr: BTreeMap<String, f64>,

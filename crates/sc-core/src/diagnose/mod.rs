@@ -79,7 +79,7 @@ pub struct DiagnoseOptions {
 impl DiagnoseOptions {
     /// The defaults: 30 % held out, every effect, the masses m1, m2, m3 free (the geometry r,
     /// l known: it can be measured, and crank data alone trades it against the masses and the
-    /// effects, PHYSICS.md Sec. 7), the default RGA with `seed`, at most 3 effects, refinement
+    /// effects, docs/physics.md#identifiability), the default RGA with `seed`, at most 3 effects, refinement
     /// on.
     pub fn new(seed: u64) -> DiagnoseOptions {
         DiagnoseOptions {

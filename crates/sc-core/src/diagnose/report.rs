@@ -1,4 +1,4 @@
-//! The diagnosis report: its JSON (stable field names, documented in README) and the
+//! The diagnosis report: its JSON (stable field names, docs/formats.md#diagnosis-report-json) and the
 //! paragraph for a person.
 
 use std::collections::BTreeMap;
@@ -91,7 +91,7 @@ pub struct Gain {
 pub struct Finding {
     /// Catalogue identifier.
     pub effect: String,
-    /// Its parameters, JSON keys of EFFECTS.md, in the extended model.
+    /// Its parameters, JSON keys of docs/formats.md#effect-catalogue, in the extended model.
     pub parameters: BTreeMap<String, f64>,
     /// Their standard errors.
     pub stderr: BTreeMap<String, f64>,

@@ -63,7 +63,7 @@ fn cols(c: &[Column]) -> Vec<String> {
     c.iter().map(Column::name).collect()
 }
 
-/// The ten effects of EFFECTS.md, in its order.
+/// The ten effects of docs/formats.md#slider-crank-effects, in its order.
 pub fn catalogue() -> Vec<EffectInfo> {
     use Enters::*;
     vec![

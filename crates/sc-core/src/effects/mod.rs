@@ -1,4 +1,4 @@
-//! The catalogue of extra physical effects (EFFECTS.md). Each is an extra term of the reduced
+//! The catalogue of extra effects (docs/formats.md#effect-catalogue). Each is an extra term of the reduced
 //! equation
 //!
 //! ```text

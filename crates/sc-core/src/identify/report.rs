@@ -1,4 +1,4 @@
-//! The result of `sc identify` as JSON (stable fields, documented in README): the method, the
+//! The result of `sc identify` as JSON (stable fields, docs/formats.md#identify-result-json): the method, the
 //! full parameter object (so `sc simulate --params result.json` re-simulates it), standard
 //! errors and correlations keyed by parameter name, fitness, RMS errors (equation error, and
 //! theta and omega from re-simulating each trace), history, seed, timing, inputs, warnings.
@@ -43,7 +43,7 @@ pub struct Rms {
 pub struct Report {
     /// `rga`, `rga-paper`, `rls` or `varpro`, with `+refine` when refined.
     pub method: String,
-    /// The full parameter object (EFFECTS.md keys).
+    /// The full parameter object (the keys of docs/formats.md#params-json).
     pub parameters: Params,
     /// The free parameters' estimates by name.
     pub estimate: BTreeMap<String, f64>,

@@ -1,7 +1,7 @@
 //! Using a slider measurement (x_b, v_b: the paper's rig had a linear scale). The slider's
 //! position x_B = r cos(theta) + sqrt(l^2 - r^2 sin^2 theta) (Eq. 3) and velocity
 //! v_B = x_B' theta_dot (Eq. 6) depend on the geometry alone, so they pin r and l that the crank
-//! data can only trade against the masses (PHYSICS.md Sec. 7).
+//! data can only trade against the masses (docs/physics.md#identifiability).
 //!
 //! The joint fit stacks the equation errors and the slider errors, each block weighted by the
 //! inverse of its noise level, and polishes all free parameters with Levenberg-Marquardt. The

@@ -1,5 +1,5 @@
 //! Input profiles iq(t): the motor q-axis current command in amperes, given on the command line
-//! as `--input SPEC` strings (EFFECTS.md, Input profiles), and their discontinuities.
+//! as `--input SPEC` strings (docs/formats.md#input-specs), and their discontinuities.
 //!
 //! | spec | iq(t), A |
 //! |---|---|
@@ -23,7 +23,7 @@ use std::fmt;
 
 use crate::trace::table::{self, Schema, Spec, TableError};
 
-/// Names of all profiles, in the order of EFFECTS.md.
+/// Names of all profiles, in the order of docs/formats.md#input-specs.
 const PROFILE_NAMES: &[&str] = &[
     "const",
     "step",
@@ -229,7 +229,7 @@ pub enum InputError {
     },
 }
 
-/// An input profile iq(t), A (EFFECTS.md, Input profiles).
+/// An input profile iq(t), A (docs/formats.md#input-specs).
 ///
 /// Build it with [`Input::parse`] (which validates) or [`Input::constant`]. The fields are public
 /// for inspection; an `Input` built by hand with out-of-range fields (e.g. a non-positive square
@@ -321,7 +321,7 @@ impl Input {
         Input::Const { iq }
     }
 
-    /// Parse an `--input` spec (EFFECTS.md, Input profiles); `t_end` (s) is the default chirp
+    /// Parse an `--input` spec (docs/formats.md#input-specs); `t_end` (s) is the default chirp
     /// duration `T`. A `csv:FILE` spec reads the file.
     ///
     /// ```
@@ -371,7 +371,7 @@ impl Input {
     }
 
     /// The profile as a digital drive applies it: sampled at `times` (s) and held until the
-    /// next sample (zero-order hold), which is how a trace's iq column is read (EFFECTS.md:
+    /// next sample (zero-order hold), which is how a trace's iq column is read (docs/formats.md#trace-csv:
     /// right-continuous). A trace generated from a continuous profile and diagnosed against
     /// its sampled iq would otherwise carry a half-sample input delay that no model has.
     ///
@@ -472,7 +472,7 @@ impl Input {
 }
 
 /// Writes the canonical spec, e.g. `sine:offset=0.3,amp=0.2,freq=1,phase=0` (all keys, in the
-/// order of EFFECTS.md); `csv:FILE` for a table read from a file. For every profile but csv,
+/// order of docs/formats.md#input-specs); `csv:FILE` for a table read from a file. For every profile but csv,
 /// [`Input::parse`] of the output gives back an equal `Input`.
 impl fmt::Display for Input {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -1,5 +1,5 @@
 //! The encoder trace: sampled crank angle, speed, acceleration, current and slider motion, and
-//! its CSV format (EFFECTS.md, "Encoder trace CSV").
+//! its CSV format (docs/formats.md#trace-csv).
 //!
 //! Columns, SI units, header row first: `t` (s), `theta` (rad, unwrapped), `omega` (rad/s),
 //! `alpha` (rad/s^2), `iq` (A, right-continuous), `x_b` (m), `v_b` (m/s). `t`, `theta` and `iq`

@@ -1,6 +1,6 @@
 //! Reading trace CSV files ([`Trace::read_csv_file`], [`Trace::read_csv_str`]).
 //!
-//! The rules (EFFECTS.md: accept what can be accepted without guessing, say what was done,
+//! The rules (docs/formats.md#trace-csv: accept what can be accepted without guessing, say what was done,
 //! reject the rest with a clear message):
 //!
 //! - **Header.** The first line that is not blank and does not start with `#` is the header. It

@@ -1,5 +1,5 @@
-//! The axis diagnosis report (JSON with stable field names, documented in README "Real data:
-//! EMPS") and its paragraph for a person.
+//! The axis diagnosis report (JSON with stable field names, documented in
+//! docs/formats.md#axis-diagnosis-report-json) and its paragraph for a person.
 
 use std::collections::BTreeMap;
 
