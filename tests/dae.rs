@@ -1,64 +1,14 @@
 //! An independent two-coordinate formulation (phi, theta) with a Lagrange multiplier (the
 //! paper's Eq. 27 in the corrected sign convention of PHYSICS.md Sec. 2), written here from
-//! the Lagrangian without any of sc-core's dynamics, against the reduced Eq. 35.
+//! the Lagrangian without any of sc-core's dynamics, against the reduced Eq. 35. The
+//! formulation lives in the test-support crate ([`sc_workspace_tests::Dae`]) because the
+//! identification sweep (tests/identify_sweep.rs) generates its traces with it
+//! ([`sc_workspace_tests::dae_trace`]).
 
-use nalgebra::{Matrix3, SVector, Vector3};
-use sc_core::integrate::{integrate, Method, System};
+use sc_core::effects::CrankViscousDamping;
+use sc_core::integrate::{integrate, Method};
 use sc_core::{simulate, Input, Params, SimOptions};
-use sc_workspace_tests::grid;
-
-/// State (phi, theta, phi_dot, theta_dot).
-struct Dae<'a> {
-    p: &'a Params,
-    input: &'a Input,
-}
-
-impl Dae<'_> {
-    /// Accelerations and the multiplier from
-    /// [[M, Phi_Q^T], [Phi_Q, 0]] [Q_dd; lambda] = [Q_gen - N; gamma].
-    fn solve(&self, t: f64, y: &SVector<f64, 4>) -> Vector3<f64> {
-        let m = &self.p.mechanism;
-        let (m1, m2, m3, r, l) = (m.m1, m.m2, m.m3, m.r, m.l);
-        let (jm, bm, kt, g) = (self.p.motor.jm, self.p.motor.bm, self.p.motor.kt, self.p.g);
-        let (phi, th, phid, thd) = (y[0], y[1], y[2], y[3]);
-        let (sp, cp) = phi.sin_cos();
-        let (st, ct) = th.sin_cos();
-        let a = m2 * l * l / 3.0 + m3 * l * l * sp * sp;
-        let b = m1 * r * r / 2.0 + (m2 + m3) * r * r * st * st;
-        let e = (m2 / 2.0 + m3) * r * l * st * sp;
-        let kw = m3 * l * l * phid * phid * sp * cp
-            + (m2 / 2.0 + m3) * r * l * thd * thd * ct * sp
-            + 0.5 * m2 * g * l * cp;
-        let pw = (m2 / 2.0 + m3) * r * l * phid * phid * st * cp
-            + (m2 + m3) * r * r * thd * thd * st * ct;
-        // Slider velocity from the two coordinates: x_B = r cos th + l cos phi.
-        let vb = -r * st * thd - l * sp * phid;
-        let f = self.p.load.f_e - self.p.load.f_b * vb.signum();
-        let q_gen = [-f * l * sp, kt * self.input.iq(t) - bm * thd - f * r * st];
-        let gamma = r * st * thd * thd - l * sp * phid * phid;
-        let mat = Matrix3::new(a, e, -l * cp, e, b + jm, r * ct, -l * cp, r * ct, 0.0);
-        let rhs = Vector3::new(q_gen[0] - kw, q_gen[1] - pw, gamma);
-        mat.lu()
-            .solve(&rhs)
-            .expect("the constrained system is regular for l > r")
-    }
-}
-
-impl System<4> for Dae<'_> {
-    type Mode = ();
-    fn initial_mode(&self, _: f64, _: &SVector<f64, 4>) {}
-    fn derivative(&self, t: f64, y: &SVector<f64, 4>, _: ()) -> SVector<f64, 4> {
-        let acc = self.solve(t, y);
-        SVector::from([y[2], y[3], acc[0], acc[1]])
-    }
-    /// Slider dead centres (sin theta = 0): corners of the friction torque.
-    fn kink(&self, y: &SVector<f64, 4>) -> f64 {
-        y[1].sin()
-    }
-    fn next_breakpoint(&self, t: f64) -> Option<f64> {
-        self.input.next_breakpoint(t)
-    }
-}
+use sc_workspace_tests::{dae_trace, grid, max_abs_diff, Dae};
 
 /// Runs both formulations; returns (max |theta diff|, max |omega diff|, max constraint drift,
 /// friction events of the reduced run).
@@ -67,11 +17,11 @@ fn compare(p: &Params, spec: &str, omega0: f64) -> (f64, f64, f64, u64) {
     let times = grid(2.0, 1e-3);
     // Consistent initial rod state: phi = asin(r sin th / l), phi_dot = k th_dot (th = 0 here).
     let (r, l) = (p.mechanism.r, p.mechanism.l);
-    let y0 = SVector::from([0.0, 0.0, r / l * omega0, omega0]);
+    let sys = Dae::new(p, &input);
     let dae = integrate(
-        &Dae { p, input: &input },
+        &sys,
         &times,
-        y0,
+        sys.consistent_state(0.0, omega0),
         Method::adaptive(1e-12),
     )
     .unwrap();
@@ -113,4 +63,59 @@ fn agrees_under_a_reversing_input_with_a_slider_load() {
     assert!(dth <= 1e-8, "theta differs by {dth:e} rad");
     assert!(dw <= 1e-6);
     assert!(drift <= 1e-10);
+}
+
+#[test]
+fn agrees_with_crank_viscous_damping() {
+    let mut p = Params::paper();
+    p.effects.crank_viscous_damping = Some(CrankViscousDamping { c_d: 4e-4 });
+    let (dth, dw, drift, _) = compare(&p, "square:amp=0.5,period=1", 0.0);
+    println!("square, C_d = 4e-4 N m s/rad: max|dtheta| = {dth:.1e} rad, max|domega| = {dw:.1e} rad/s, drift {drift:.1e} m");
+    assert!(dth <= 1e-8, "theta differs by {dth:e} rad");
+    assert!(dw <= 1e-6);
+    assert!(drift <= 1e-10);
+    // The damping is visible: without it the crank ends elsewhere.
+    let undamped = dae_trace(
+        &Params::paper(),
+        &Input::parse("square:amp=0.5,period=1", 2.0).unwrap(),
+        2.0,
+        1e-3,
+        1e-10,
+    );
+    let damped = dae_trace(
+        &p,
+        &Input::parse("square:amp=0.5,period=1", 2.0).unwrap(),
+        2.0,
+        1e-3,
+        1e-10,
+    );
+    assert!(max_abs_diff(&undamped.theta, &damped.theta) > 1e-2);
+}
+
+#[test]
+fn dae_trace_samples_the_held_input_and_matches_the_reduced_trace() {
+    let mut p = Params::paper();
+    p.mechanism.m3 = 0.5;
+    p.effects.crank_viscous_damping = Some(CrankViscousDamping { c_d: 2e-4 });
+    let opts = SimOptions {
+        t_end: 2.5,
+        dt: 20e-3,
+        method: Method::adaptive(1e-11),
+        ..SimOptions::default()
+    };
+    let input = Input::parse("chirp:amp=0.6,f0=0.2,f1=4", 2.5)
+        .unwrap()
+        .held(&opts.sample_times().unwrap());
+    let tr = dae_trace(&p, &input, 2.5, 20e-3, 1e-11);
+    assert_eq!(tr.len(), 126);
+    assert!(tr.alpha.is_none() && tr.x_b.is_none() && tr.v_b.is_none());
+    for (t, iq) in tr.t.iter().zip(&tr.iq) {
+        assert_eq!(*iq, input.iq(*t));
+    }
+    let red = simulate(&p, &input, &opts).unwrap().trace;
+    let dth = max_abs_diff(&tr.theta, &red.theta);
+    let dw = max_abs_diff(tr.omega.as_ref().unwrap(), red.omega.as_ref().unwrap());
+    println!("held reversing chirp at 20 ms, C_d = 2e-4: max|dtheta| = {dth:.1e} rad, max|domega| = {dw:.1e} rad/s");
+    assert!(dth <= 1e-7, "theta differs by {dth:e} rad");
+    assert!(dw <= 1e-5);
 }

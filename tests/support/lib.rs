@@ -257,3 +257,133 @@ impl SweepEnv {
             .collect()
     }
 }
+
+/// An independent two-coordinate formulation of the slider-crank, state (phi, theta, phi_dot,
+/// theta_dot) with a Lagrange multiplier for the loop constraint r sin theta = l sin phi (the
+/// paper's Eq. 27 in the corrected sign convention of PHYSICS.md Sec. 2), written from the
+/// Lagrangian without any of sc-core's dynamics (only its integrator is used). It carries the
+/// known slider load (Coulomb friction f_b, force f_e) and the one effect it models, crank
+/// viscous damping C_d (`crank_viscous_damping`: a torque -C_d theta_dot on theta's generalised
+/// force, Eq. 49). Any other effect in the parameters panics ([`Dae::new`]).
+///
+/// The slider's Coulomb friction is -f_b sgn(v_B), with no static friction (a crank that would
+/// stick in sc's reduced model chatters here; the sweep checks agreement with the reduced model
+/// case by case).
+pub struct Dae<'a> {
+    /// The parameters (mechanism, motor, load, g, and C_d from the effects).
+    pub p: &'a sc_core::Params,
+    /// The input current profile, A.
+    pub input: &'a Input,
+    /// Crank viscous damping C_d, N m s/rad (0 without the effect).
+    pub c_d: f64,
+}
+
+impl<'a> Dae<'a> {
+    /// The formulation for `p` driven by `input`. Panics on effects other than
+    /// `crank_viscous_damping`.
+    pub fn new(p: &'a sc_core::Params, input: &'a Input) -> Self {
+        let ids = p.effects.identifiers();
+        assert!(
+            ids.iter().all(|id| *id == "crank_viscous_damping"),
+            "the DAE models crank_viscous_damping only, got {ids:?}"
+        );
+        let c_d = p.effects.crank_viscous_damping.map_or(0.0, |e| e.c_d);
+        Dae { p, input, c_d }
+    }
+
+    /// Slider velocity from the two coordinates (x_B = r cos theta + l cos phi), m/s.
+    pub fn slider_velocity(&self, y: &SVector<f64, 4>) -> f64 {
+        let m = &self.p.mechanism;
+        -m.r * y[1].sin() * y[3] - m.l * y[0].sin() * y[2]
+    }
+
+    /// Accelerations (phi_dd, theta_dd) and the multiplier from
+    /// [[M, Phi_Q^T], [Phi_Q, 0]] [Q_dd; lambda] = [Q_gen - N; gamma].
+    pub fn solve(&self, t: f64, y: &SVector<f64, 4>) -> nalgebra::Vector3<f64> {
+        let m = &self.p.mechanism;
+        let (m1, m2, m3, r, l) = (m.m1, m.m2, m.m3, m.r, m.l);
+        let (jm, bm, kt, g) = (self.p.motor.jm, self.p.motor.bm, self.p.motor.kt, self.p.g);
+        let (phi, th, phid, thd) = (y[0], y[1], y[2], y[3]);
+        let (sp, cp) = phi.sin_cos();
+        let (st, ct) = th.sin_cos();
+        let a = m2 * l * l / 3.0 + m3 * l * l * sp * sp;
+        let b = m1 * r * r / 2.0 + (m2 + m3) * r * r * st * st;
+        let e = (m2 / 2.0 + m3) * r * l * st * sp;
+        let kw = m3 * l * l * phid * phid * sp * cp
+            + (m2 / 2.0 + m3) * r * l * thd * thd * ct * sp
+            + 0.5 * m2 * g * l * cp;
+        let pw = (m2 / 2.0 + m3) * r * l * phid * phid * st * cp
+            + (m2 + m3) * r * r * thd * thd * st * ct;
+        let vb = self.slider_velocity(y);
+        let f = self.p.load.f_e - self.p.load.f_b * vb.signum();
+        let q_gen = [
+            -f * l * sp,
+            kt * self.input.iq(t) - (bm + self.c_d) * thd - f * r * st,
+        ];
+        let gamma = r * st * thd * thd - l * sp * phid * phid;
+        let mat = nalgebra::Matrix3::new(a, e, -l * cp, e, b + jm, r * ct, -l * cp, r * ct, 0.0);
+        let rhs = nalgebra::Vector3::new(q_gen[0] - kw, q_gen[1] - pw, gamma);
+        mat.lu()
+            .solve(&rhs)
+            .expect("the constrained system is regular for l > r")
+    }
+
+    /// The consistent state at crank angle `theta0` and speed `omega0`: phi = asin(r sin theta
+    /// / l), phi_dot = r cos theta theta_dot / (l cos phi).
+    pub fn consistent_state(&self, theta0: f64, omega0: f64) -> SVector<f64, 4> {
+        let (r, l) = (self.p.mechanism.r, self.p.mechanism.l);
+        let phi = (r * theta0.sin() / l).asin();
+        let phid = r * theta0.cos() * omega0 / (l * phi.cos());
+        SVector::from([phi, theta0, phid, omega0])
+    }
+}
+
+impl System<4> for Dae<'_> {
+    type Mode = ();
+    fn initial_mode(&self, _: f64, _: &SVector<f64, 4>) {}
+    fn derivative(&self, t: f64, y: &SVector<f64, 4>, _: ()) -> SVector<f64, 4> {
+        let acc = self.solve(t, y);
+        SVector::from([y[2], y[3], acc[0], acc[1]])
+    }
+    /// The slider velocity: its sign changes (dead centres and reversals of the crank) are the
+    /// jumps of the Coulomb friction, step boundaries of the integrator.
+    fn kink(&self, y: &SVector<f64, 4>) -> f64 {
+        self.slider_velocity(y)
+    }
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.input.next_breakpoint(t)
+    }
+}
+
+/// A trace of the [`Dae`] formulation from rest at theta = 0: integrated by sc-core's adaptive
+/// Dormand-Prince integrator at relative tolerance `rtol` (atol = rtol 1e-2), sampled at
+/// t = k dt up to `t_end`, with columns t, theta, omega and iq = `input.iq(t_k)`, the input's
+/// value at each sample (exact for a held input, e.g. [`Input::held`] on the same grid; for a
+/// continuous profile the trace's iq column is its samples, not what acted between them). No
+/// alpha and no slider columns.
+pub fn dae_trace(
+    params: &sc_core::Params,
+    input: &Input,
+    t_end: f64,
+    dt: f64,
+    rtol: f64,
+) -> sc_core::Trace {
+    let times = grid(t_end, dt);
+    let dae = Dae::new(params, input);
+    let sol = integrate(
+        &dae,
+        &times,
+        dae.consistent_state(0.0, 0.0),
+        Method::adaptive(rtol),
+    )
+    .expect("the DAE integrates");
+    sc_core::Trace {
+        theta: sol.states.iter().map(|y| y[1]).collect(),
+        omega: Some(sol.states.iter().map(|y| y[3]).collect()),
+        alpha: None,
+        iq: times.iter().map(|&t| input.iq(t)).collect(),
+        x_b: None,
+        v_b: None,
+        t: times,
+    }
+}
