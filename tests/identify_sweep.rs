@@ -68,7 +68,10 @@
 //! Without it the files go to a temporary directory that is removed.
 //!
 //! One line per case, `SWEEP_CASE {json}`, goes to standard output as the sweep runs, then the
-//! Markdown tables.
+//! Markdown tables: by group for each run, per case, per parameter, and a list of odd output
+//! (a null/NaN or zero stderr, a non-finite condition number, a bound warning that names a
+//! value other than the final estimate, "nan" in the summary on standard error, a missing
+//! refine summary) and of failures.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -460,6 +463,9 @@ fn score(result: &Value, free: &[(&str, f64)], wall_s: f64) -> Scored {
         if se.is_none() {
             s.odd
                 .push(format!("stderr of {name} is {}", result["stderr"][name]));
+        } else if se == Some(0.0) {
+            // Counted as informative (a claim of certainty) and not covered unless exact.
+            s.odd.push(format!("stderr of {name} is 0"));
         }
         let err = (est - truth).abs();
         let rel_err = err / truth.abs();
@@ -491,7 +497,30 @@ fn score(result: &Value, free: &[(&str, f64)], wall_s: f64) -> Scored {
             .map(|w| w.as_str().map_or_else(|| w.to_string(), str::to_string))
             .collect();
     }
+    if !result["condition_number"]
+        .as_f64()
+        .is_some_and(f64::is_finite)
+    {
+        s.odd.push("condition_number not finite".into());
+    }
+    for w in &s.warnings {
+        if let Some((name, value)) = bound_warning(w) {
+            let est = result["estimate"][name].as_f64();
+            if est.is_none_or(|e| (e - value).abs() > 1e-9 * e.abs().max(1e-12)) {
+                s.odd.push(format!(
+                    "a bound warning names a value other than the estimate ({name})"
+                ));
+            }
+        }
+    }
     s
+}
+
+/// The parameter and value of a warning `NAME = VALUE is at or beyond its search bound ...`.
+fn bound_warning(w: &str) -> Option<(&str, f64)> {
+    let (name, rest) = w.split_once(" = ")?;
+    let (value, _) = rest.split_once(" is at or beyond its search bound")?;
+    Some((name.trim(), value.trim().parse().ok()?))
 }
 
 /// The environment of the sweep.
@@ -773,6 +802,8 @@ fn pct(x: f64) -> String {
         "∞".into()
     } else if x >= 10.0 {
         format!("{:.0}×", x)
+    } else if x < 0.01 {
+        format!("{:.2} %", 100.0 * x)
     } else {
         format!("{:.1} %", 100.0 * x)
     }
@@ -921,6 +952,34 @@ fn print_tables(outcomes: &[Outcome], runs: &[Run]) -> Value {
             rows.insert(label.clone(), row.to_json());
         }
         summary.insert(run.as_str().into(), Value::Object(rows));
+    }
+    // Per case.
+    println!("\n### Per case\n");
+    print!("| case | samples |");
+    for &run in runs {
+        print!(" {}: worst error | time |", run.as_str());
+    }
+    println!(" refine cost before → after |");
+    println!("|{}", "---|".repeat(3 + 2 * runs.len()));
+    for o in outcomes {
+        print!("| {} | {} |", o.case.id, o.samples);
+        for &run in runs {
+            match o.run(run) {
+                Some(s) if s.error.is_none() => {
+                    print!(" {} | {} |", pct(s.worst), secs(s.wall_s))
+                }
+                Some(s) => print!(" failed | {} |", secs(s.wall_s)),
+                None => print!(" – | – |"),
+            }
+        }
+        match o.run(Run::Refine) {
+            Some(Scored {
+                cost_before: Some(b),
+                cost_after: Some(a),
+                ..
+            }) => println!(" {b:.3e} → {a:.3e} |"),
+            _ => println!(" – |"),
+        }
     }
     // Per parameter.
     println!("\n### Per parameter\n");
@@ -1102,7 +1161,8 @@ fn hand_made(refine: Option<(f64, f64)>) -> Value {
         "estimate": {"m1": 0.25, "m2": 0.34, "m3": 0.5, "r": 0.031, "l": 0.217, "c_d": 4e-4},
         "stderr": {"m1": 0.01, "m2": 0.002, "m3": null, "r": 0.02, "l": 1e-4, "c_d": 4e-5},
         "elapsed_s": 0.01,
-        "warnings": ["m3 poorly determined"],
+        "condition_number": 1e4,
+        "warnings": ["m3 poorly determined", "m1 = 1.5 is at or beyond its search bound [0, 1]"],
     });
     if let Some((b, a)) = refine {
         v["refine"] = json!({"cost_before": b, "cost_after": a});
@@ -1138,9 +1198,27 @@ fn scoring_on_a_hand_made_result() {
     assert!(by("c_d").informative && !by("c_d").within2 && by("c_d").within3);
     // Worst: c_d's 33 % (m3 is 17 % off).
     assert!((s.worst - 1.0 / 3.0).abs() < 1e-12, "{}", s.worst);
-    assert_eq!(s.warnings, vec!["m3 poorly determined".to_string()]);
+    assert_eq!(s.warnings.len(), 2);
+    // The bound warning names m1 = 1.5, not the estimate 0.25.
+    assert!(s
+        .odd
+        .iter()
+        .any(|o| o.contains("other than the estimate (m1)")));
+    assert_eq!(s.odd.len(), 2, "{:?}", s.odd);
     assert_eq!(s.cost_worse(), None);
     assert_eq!(s.elapsed_s, Some(0.01));
+    // A zero stderr and an infinite condition number (written as null) are flagged; the zero
+    // stderr counts as informative, covering only an exact estimate.
+    let mut v = hand_made(None);
+    v["stderr"]["l"] = json!(0.0);
+    v["stderr"]["m2"] = json!(0.0);
+    v["condition_number"] = Value::Null;
+    let z = score(&v, &HAND_TRUTH, 0.5);
+    let by = |n: &str| z.params.iter().find(|p| p.name == n).unwrap().clone();
+    assert!(by("l").informative && by("l").within2);
+    assert!(by("m2").informative && !by("m2").within3);
+    assert!(z.odd.iter().any(|o| o == "stderr of l is 0"));
+    assert!(z.odd.iter().any(|o| o == "condition_number not finite"));
 }
 
 #[test]
