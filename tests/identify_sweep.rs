@@ -25,7 +25,8 @@
 //! Each trace is identified by `sc identify TRACE --params KNOWN.json --out R.json
 //! --no-progress` with the default method, and again with `--refine`, each in its own process
 //! killed after a timeout. KNOWN is the true motor and load with the paper's nominal masses and
-//! geometry (those are the free parameters; their values there are templates only).
+//! geometry (those are the free parameters; their values there are templates only; a damped
+//! case's KNOWN carries C_d = 3e-4 as the template of the free C_d).
 //!
 //! Scoring, per run ([`score`]): the relative error |est - truth| / truth of every free
 //! parameter and the worst of them; an estimate is *informative* when its reported stderr is
@@ -43,10 +44,11 @@
 //! cargo test --release --test identify_sweep -- --ignored --nocapture identify_sweep
 //! ```
 //!
-//! The small version (4 traces at 1 ms with mild noise: const with omega measured and not,
-//! the continuous forward chirp and multisine with omega measured; default method; runs with the normal tests in about a second) asserts
-//! that each is identified within 2 % worst error and that the DAE agrees with sc's reduced
-//! model; two unit tests check the scoring and the aggregation on hand-made results:
+//! The small version ([`ci_cases`]: 4 traces at 1 ms with mild noise, const with omega
+//! measured and not, the continuous forward chirp and multisine with omega measured; default
+//! method; runs with the normal tests in about a second) asserts that each is identified within
+//! 2 % worst error and that the DAE agrees with sc's reduced model; two unit tests check the
+//! scoring and the aggregation on hand-made results:
 //!
 //! ```text
 //! cargo test --release --test identify_sweep
