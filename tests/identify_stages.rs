@@ -4,7 +4,7 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use sc_core::identify::job::{self, Stages};
+use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
 use sc_core::identify::{values_of, EquationData, Fit, FreeSet, Method};
 use sc_core::integrate::Method as Integrator;
 use sc_core::{simulate, Input, Params, SimOptions, Trace};
@@ -258,14 +258,14 @@ fn refinement_reaches_the_truth_on_a_noise_free_square_wave() {
             v_b: None,
             ..clean
         };
-        let (tr, keep, _) = job::prepare_for_fit(raw).unwrap();
-        let fitted = job::kept(&tr, &keep);
+        let prepared = job::prepare_for_fit(raw).unwrap();
+        let (tr, fitted) = (prepared.trace, &prepared.fitted[0]);
         assert!(
             fitted.len() < tr.len(),
             "samples straddling the steps are left out"
         );
         let t = values_of(&truth);
-        let data = EquationData::new(&[("square", &fitted)], &Params::paper()).unwrap();
+        let data = EquationData::new(&[("square", fitted)], &Params::paper()).unwrap();
         let free = FreeSet::paper(damping);
         let go = |refine| {
             job::run(
@@ -314,5 +314,80 @@ fn refinement_reaches_the_truth_on_a_noise_free_square_wave() {
         // still stalls in the valley short of the truth (see the doc comment).
         let bound = if damping { 0.1 } else { 0.01 };
         assert!(e1 < bound && e1 < 0.2 * e0, "refined {e1:e} from {e0:e}");
+    }
+}
+
+/// Issue 13: the reading of the current between samples. A chirp at 1 ms with theta alone
+/// (omega, alpha differentiated), once held at the samples (a drive logging its set-point)
+/// and once continuous: `auto` picks the right reading for each by the equation error, and
+/// the wrong reading would bias the masses by tens of per cent even without noise.
+#[test]
+fn the_intersample_reading_is_chosen_by_the_data() {
+    let truth = Params::paper();
+    let spec = "chirp:amp=0.6,f0=0.2,f1=3";
+    let continuous = Input::parse(spec, 2.0).unwrap();
+    let grid: Vec<f64> = (0..=2000).map(|i| i as f64 * 1e-3).collect();
+    let held = Input::Csv {
+        file: "(held)".into(),
+        iq: grid.iter().map(|t| continuous.iq(*t)).collect(),
+        t: grid.clone(),
+    };
+    let opts = SimOptions {
+        method: Integrator::adaptive(1e-12),
+        ..SimOptions::default()
+    };
+    for (input, want) in [(&held, Intersample::Zoh), (&continuous, Intersample::Foh)] {
+        let clean = simulate(&truth, input, &opts).unwrap().trace;
+        let raw = Trace {
+            omega: None,
+            alpha: None,
+            x_b: None,
+            v_b: None,
+            ..clean
+        };
+        let prepared = job::prepare_for_fit(raw).unwrap();
+        let datas: Vec<(Intersample, EquationData)> = [Intersample::Zoh, Intersample::Foh]
+            .into_iter()
+            .map(|r| {
+                let fitted = &prepared.fitted[r as usize];
+                (r, EquationData::new(&[("chirp", fitted)], &truth).unwrap())
+            })
+            .collect();
+        let free = FreeSet::paper(false);
+        let run = |choice: IntersampleChoice| {
+            let pick: Vec<(Intersample, EquationData)> = datas
+                .iter()
+                .filter(|(r, _)| choice.readings().contains(r))
+                .cloned()
+                .collect();
+            job::run_readings(
+                choice,
+                &pick,
+                &[&prepared.trace],
+                &free,
+                &Method::Varpro(Default::default()),
+                Stages::default(),
+                |_| true,
+            )
+            .unwrap()
+        };
+        let auto = run(IntersampleChoice::Auto);
+        let report = auto.intersample.as_ref().unwrap();
+        println!(
+            "{want:?} data: auto used {:?}, equation SSE {:?}, worst error {:.2e}",
+            report.used,
+            report.equation_sse,
+            worst(&auto.fit)
+        );
+        assert_eq!(report.used, want);
+        assert!(worst(&auto.fit) < 0.02, "{}", worst(&auto.fit));
+        let wrong = match want {
+            Intersample::Zoh => IntersampleChoice::Foh,
+            Intersample::Foh => IntersampleChoice::Zoh,
+        };
+        assert!(
+            worst(&run(wrong).fit) > 0.2,
+            "the wrong reading biases the fit"
+        );
     }
 }

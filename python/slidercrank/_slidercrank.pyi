@@ -152,6 +152,7 @@ def identify(
     counts_per_rev: Optional[float] = None,
     refine: bool = False,
     slider: bool = True,
+    intersample: Literal["zoh", "foh", "auto"] = "auto",
 ) -> IdentifyResult:
     """Identify the unknown parameters of the slider-crank from measured traces: fit the
     paper's Eq. 35 to the samples by minimising the sum of squared equation errors (Eq. 36),
@@ -217,6 +218,11 @@ def identify(
             simulated versus measured theta and omega from the equation-error estimate.
         slider: Use slider measurements (``x_b``, ``v_b``) when a trace has them, to pin the
             geometry (``sc identify`` does by default; ``slider=False`` is ``--no-slider``).
+        intersample: How the logged iq behaves between samples (``--intersample``):
+            ``"zoh"`` held from each sample to the next (a drive logging its own set-point),
+            ``"foh"`` linear (a sampled continuous current), ``"auto"`` (default) both fitted,
+            the one with the smaller equation error kept. It sets the current that matches a
+            differentiated acceleration; the result's ``intersample`` says which was used.
 
     Options that do not apply to the method (``seed`` for ``"varpro"``, ...) are ignored with a
     ``UserWarning``, as the CLI warns.

@@ -144,6 +144,10 @@ class _IdentifyOptionalKeys(TypedDict, total=False):
     slider: Dict[str, Any]
     """What the slider measurements x_b, v_b added: ``samples``, ``condition_without``,
     ``condition_with``, ``stderr_without`` (present when they were used)."""
+    intersample: Dict[str, Any]
+    """The reading of the current between samples: ``choice`` (``zoh``, ``foh`` or
+    ``auto``, as asked), ``used`` (``zoh`` or ``foh``) and ``equation_sse`` (each fitted
+    reading's equation-error sum of squares, N^2 m^2)."""
 
 
 class IdentifyResult(_IdentifyOptionalKeys):

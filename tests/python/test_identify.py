@@ -323,3 +323,17 @@ def test_the_ga_is_the_same_for_any_thread_count(tmp_path):
     one = json.loads(proc.stdout)
     here = sc.identify(SEC52, method="rga-paper", pop=40, gens=5, seed=2)
     assert one["history"] == here["history"] and one["estimate"] == here["estimate"]
+
+
+def test_intersample_reading_is_chosen_and_reported():
+    """A held chirp with theta alone: auto keeps the held reading (the CLI's --intersample)."""
+    run = sc.simulate(input="chirp:amp=0.6,f0=0.2,f1=3", hold=True, drop=["omega", "alpha"])
+    auto = sc.identify(run, slider=False)
+    assert auto["intersample"]["choice"] == "auto" and auto["intersample"]["used"] == "zoh"
+    sse = auto["intersample"]["equation_sse"]
+    assert sse["zoh"] < 0.1 * sse["foh"], sse
+    assert max(relative_errors(auto["estimate"]).values()) < 0.02
+    foh = sc.identify(run, slider=False, intersample="foh")
+    assert foh["intersample"] == {"choice": "foh", "used": "foh", "equation_sse": {"foh": sse["foh"]}}
+    with pytest.raises(ValueError, match="intersample"):
+        sc.identify(run, intersample="bl")

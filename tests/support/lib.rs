@@ -260,7 +260,7 @@ impl SweepEnv {
 
 /// An independent two-coordinate formulation of the slider-crank, state (phi, theta, phi_dot,
 /// theta_dot) with a Lagrange multiplier for the loop constraint r sin theta = l sin phi (the
-/// paper's Eq. 27 in the corrected sign convention of PHYSICS.md Sec. 2), written from the
+/// paper's Eq. 27 in the corrected sign convention of docs/physics.md#misprints, item 1), written from the
 /// Lagrangian without any of sc-core's dynamics (only its integrator is used). It carries the
 /// known slider load (Coulomb friction f_b, force f_e) and the one effect it models, crank
 /// viscous damping C_d (`crank_viscous_damping`: a torque -C_d theta_dot on theta's generalised

@@ -8,7 +8,7 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use sc_core::axis::diagnose::AxisRecord;
 use sc_core::axis::identify::{identify_axis, BENCHMARK_EFFECTS};
-use sc_core::identify::job::{self, Stages};
+use sc_core::identify::job::{self, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::rga::Generation;
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
@@ -59,7 +59,7 @@ Result JSON (--out FILE, or standard output), top-level keys:
   parameters        the full parameter object with the estimates written in; the result file
                     works as `sc simulate --params FILE`
   estimate          the free parameters by name: m1, m2, m3 (kg), r, l (m), c_d (N m s/rad)
-  stderr            their standard errors (Gauss-Newton covariance of the equation error)
+  stderr            their standard errors (the larger of Gauss-Newton and a block sandwich)
   correlation       their correlations, by name pair
   condition_number  of the relatively scaled problem; large means some combination of the free
                     parameters is poorly determined (a warning names it)
@@ -191,8 +191,10 @@ pub struct Args {
     no_progress: bool,
 
     /// Refine by output error: Levenberg-Marquardt on simulated versus measured theta and
-    /// omega (RK4 at the trace's sample period), starting from the equation-error estimate.
-    /// Robust where differentiated noise biases the equation error; slower.
+    /// omega (RK4 in steps of at most 1 ms) over 0.5 s windows whose initial states are
+    /// estimated too (multiple shooting), starting from the equation-error estimate; never
+    /// worse than it by this cost. Robust where differentiated noise biases the equation
+    /// error; slower.
     #[arg(long)]
     refine: bool,
 
@@ -200,6 +202,14 @@ pub struct Args {
     /// they pin the geometry r, l that crank data alone trades against the masses.
     #[arg(long)]
     no_slider: bool,
+
+    /// How the logged iq behaves between samples: zoh (held from each sample to the next, a
+    /// drive that logs its own set-point), foh (linear, a sampled continuous current), or
+    /// auto (fit both, keep the one with the smaller equation error; the result's
+    /// `intersample` says which). It sets the current that matches a differentiated
+    /// acceleration
+    #[arg(long, value_name = "zoh|foh|auto", default_value = "auto")]
+    intersample: String,
 
     /// Mechanism kind: slider_crank, or axis (a direct-drive axis record: t, q, u|force|torque;
     /// identified by IDIM-LS, docs/guide-cli.md#real-data-emps) [default: the kind of --params]
@@ -397,8 +407,9 @@ struct Loaded {
     name: String,
     /// The whole trace with its derivatives (output error, re-simulation).
     trace: Trace,
-    /// The samples the equation error fits (none straddling a current step).
-    fitted: Trace,
+    /// The samples the equation error fits (none straddling a current step), per reading of
+    /// the current (zoh, foh).
+    fitted: [Trace; 2],
     notes: Vec<String>,
 }
 
@@ -406,14 +417,13 @@ struct Loaded {
 fn load(path: &std::path::Path, opts: &ReadOptions) -> Result<Loaded> {
     let name = path.display().to_string();
     let (trace, mut notes) = Trace::read_csv_file(path, opts)?;
-    let (trace, keep, more) = job::prepare_for_fit(trace)
+    let p = job::prepare_for_fit(trace)
         .map_err(|e| context(format!("{name}: cannot estimate omega and alpha"), e))?;
-    notes.extend(more);
-    let fitted = job::kept(&trace, &keep);
+    notes.extend(p.notes);
     Ok(Loaded {
         name,
-        trace,
-        fitted,
+        trace: p.trace,
+        fitted: p.fitted,
         notes,
     })
 }
@@ -453,11 +463,19 @@ pub fn run(args: &Args) -> Result<()> {
         .iter()
         .map(|p| load(p, &read))
         .collect::<Result<Vec<_>>>()?;
-    let named: Vec<(&str, &Trace)> = loaded
-        .iter()
-        .map(|l| (l.name.as_str(), &l.fitted))
-        .collect();
-    let data = EquationData::new(&named, &params)?;
+    let choice = IntersampleChoice::parse(&args.intersample).map_err(option_error)?;
+    let datas = choice
+        .readings()
+        .into_iter()
+        .map(|reading| {
+            let k = reading as usize;
+            let named: Vec<(&str, &Trace)> = loaded
+                .iter()
+                .map(|l| (l.name.as_str(), &l.fitted[k]))
+                .collect();
+            EquationData::new(&named, &params).map(|d| (reading, d))
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()?;
 
     let (ga, seed) = match &method {
         Method::Rga(o) | Method::RgaPaper(o) => (Some(o.generations), Some(o.seed)),
@@ -479,7 +497,7 @@ pub fn run(args: &Args) -> Result<()> {
         slider: !args.no_slider,
     };
     let start = Instant::now();
-    let outcome = job::run(&data, &traces, &free, &method, stages, observe);
+    let outcome = job::run_readings(choice, &datas, &traces, &free, &method, stages, observe);
     let elapsed_s = start.elapsed().as_secs_f64();
     if let Some(bar) = &bar {
         bar.finish_and_clear();

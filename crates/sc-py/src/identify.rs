@@ -12,7 +12,7 @@ use numpy::PyReadonlyArray1;
 use pyo3::exceptions::{PyTypeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyMapping, PyString, PyTuple};
-use sc_core::identify::job::{self, Stages};
+use sc_core::identify::job::{self, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
 use sc_core::identify::{EquationData, FreeSet, Method, Param};
@@ -41,8 +41,9 @@ struct Loaded {
     name: String,
     /// The whole trace with its derivatives (output error, re-simulation).
     trace: Trace,
-    /// The samples the equation error fits (none straddling a current step).
-    fitted: Trace,
+    /// The samples the equation error fits (none straddling a current step), per reading of
+    /// the current (zoh, foh).
+    fitted: [Trace; 2],
     notes: Vec<String>,
 }
 
@@ -204,15 +205,14 @@ fn load(sources: Vec<Source>, read: &ReadOptions) -> PyResult<Vec<Loaded>> {
     read_sources(sources, read)?
         .into_iter()
         .map(|(name, trace, mut notes)| {
-            let (trace, keep, more) = job::prepare_for_fit(trace).map_err(|e| {
+            let p = job::prepare_for_fit(trace).map_err(|e| {
                 PyValueError::new_err(format!("{name}: cannot estimate omega and alpha: {e}"))
             })?;
-            notes.extend(more);
-            let fitted = job::kept(&trace, &keep);
+            notes.extend(p.notes);
             Ok(Loaded {
                 name,
-                trace,
-                fitted,
+                trace: p.trace,
+                fitted: p.fitted,
                 notes,
             })
         })
@@ -401,10 +401,11 @@ fn free_set(
     counts_per_rev = None,
     refine = false,
     slider = true,
+    intersample = "auto".to_string(),
 ),
 text_signature = "(traces, params=None, method='varpro', free=None, with_damping=False, \
     bounds=None, seed=0, pop=None, gens=None, crossover=None, mutation=None, d=None, grid=None, \
-    p0=None, forgetting=None, counts_per_rev=None, refine=False, slider=True)"
+    p0=None, forgetting=None, counts_per_rev=None, refine=False, slider=True, intersample='auto')"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
@@ -427,8 +428,10 @@ pub fn identify<'py>(
     counts_per_rev: Option<f64>,
     refine: bool,
     slider: bool,
+    intersample: String,
 ) -> PyResult<Bound<'py, PyAny>> {
     let mut warnings = Vec::new();
+    let choice = IntersampleChoice::parse(&intersample).map_err(identify_error)?;
     let name = MethodName::parse(&method).map_err(identify_error)?;
     let knobs = MethodSettings {
         seed: uint_option(seed, "seed")?,
@@ -475,11 +478,19 @@ pub fn identify<'py>(
     // the GA re-takes it between generations only to let Ctrl-C (KeyboardInterrupt) stop it.
     let report: Report = py.detach(move || -> PyResult<Report> {
         let loaded = load(sources, &read)?;
-        let named: Vec<(&str, &Trace)> = loaded
-            .iter()
-            .map(|l| (l.name.as_str(), &l.fitted))
-            .collect();
-        let data = EquationData::new(&named, &params).map_err(identify_error)?;
+        let datas = choice
+            .readings()
+            .into_iter()
+            .map(|reading| {
+                let k = reading as usize;
+                let named: Vec<(&str, &Trace)> = loaded
+                    .iter()
+                    .map(|l| (l.name.as_str(), &l.fitted[k]))
+                    .collect();
+                EquationData::new(&named, &params).map(|d| (reading, d))
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(identify_error)?;
         let mut interrupted: Option<PyErr> = None;
         let observe = |_: &sc_core::identify::rga::Generation| match Python::attach(|py| {
             py.check_signals()
@@ -493,7 +504,7 @@ pub fn identify<'py>(
         let traces: Vec<&Trace> = loaded.iter().map(|l| &l.trace).collect();
         let stages = Stages { refine, slider };
         let start = Instant::now();
-        let outcome = job::run(&data, &traces, &free, &method, stages, observe);
+        let outcome = job::run_readings(choice, &datas, &traces, &free, &method, stages, observe);
         let elapsed_s = start.elapsed().as_secs_f64();
         if let Some(e) = interrupted {
             return Err(e);

@@ -46,16 +46,107 @@ pub fn current_steps(iq: &[f64]) -> Vec<usize> {
         .collect()
 }
 
-/// [`prepare`] for the equation-error fit: also which samples of the completed trace to fit.
-/// A smoothing differentiator whose window straddles a step of the held current fits one
-/// polynomial across the kink that the step puts in the speed, so its acceleration is wrong
-/// there; those samples are left out of the equation error (they stay in the trace, for the
-/// output error and the re-simulation, which treat the step exactly). All are kept when
-/// nothing was differentiated, or when fewer than half would remain (with a note).
-pub fn prepare_for_fit(trace: Trace) -> Result<(Trace, Vec<bool>, Vec<String>), DerivativeError> {
+/// How the logged current behaves between samples (as MATLAB's `iddata` `InterSample`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Intersample {
+    /// Held from each sample to the next (a drive that logs its own set-point).
+    Zoh,
+    /// Linear between samples (a sampled continuous current).
+    Foh,
+}
+
+impl Intersample {
+    /// Stable name (`zoh`, `foh`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Intersample::Zoh => "zoh",
+            Intersample::Foh => "foh",
+        }
+    }
+}
+
+/// The user's choice: one reading, or `auto` (fit both, keep the likelier).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IntersampleChoice {
+    /// Held.
+    Zoh,
+    /// Linear.
+    Foh,
+    /// Both fitted; the one with the smaller equation-error sum of squares (the larger
+    /// Gaussian likelihood on the same samples) is kept.
+    #[default]
+    Auto,
+}
+
+impl IntersampleChoice {
+    /// Parse `zoh`, `foh` or `auto`.
+    pub fn parse(name: &str) -> Result<IntersampleChoice, IdentifyError> {
+        match name.trim() {
+            "zoh" => Ok(IntersampleChoice::Zoh),
+            "foh" => Ok(IntersampleChoice::Foh),
+            "auto" => Ok(IntersampleChoice::Auto),
+            other => Err(IdentifyError::Option {
+                option: "intersample",
+                reason: format!("unknown reading `{other}` (known: zoh, foh, auto)"),
+            }),
+        }
+    }
+
+    /// The readings to fit.
+    pub fn readings(self) -> Vec<Intersample> {
+        match self {
+            IntersampleChoice::Zoh => vec![Intersample::Zoh],
+            IntersampleChoice::Foh => vec![Intersample::Foh],
+            IntersampleChoice::Auto => vec![Intersample::Zoh, Intersample::Foh],
+        }
+    }
+
+    /// Stable name.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntersampleChoice::Zoh => "zoh",
+            IntersampleChoice::Foh => "foh",
+            IntersampleChoice::Auto => "auto",
+        }
+    }
+}
+
+/// A trace prepared for identification.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// The whole trace with its derivatives (output error, re-simulation).
+    pub trace: Trace,
+    /// The samples the equation error fits, with the current as each reading sees it at the
+    /// differentiator's centre (held: the mean of the values held before and after the
+    /// sample; linear: the sample itself), in [`Intersample`] order (zoh, foh).
+    pub fitted: [Trace; 2],
+    /// What was done.
+    pub notes: Vec<String>,
+}
+
+/// [`prepare`] for the equation-error fit.
+///
+/// - **Samples.** A smoothing differentiator whose window straddles a step of the held
+///   current fits one polynomial across the kink that the step puts in the speed, so its
+///   acceleration is wrong there; those samples are left out of the equation error (they stay
+///   in the trace, for the output error and the re-simulation, which treat the step
+///   exactly). All are kept when nothing was differentiated, or when fewer than half would
+///   remain (with a note).
+/// - **The current.** A centred differentiator's acceleration at sample i averages the motion
+///   on both sides of t_i. A held current is iq[i-1] before t_i and iq[i] after, so the
+///   torque that matches it is K_t (iq[i-1] + iq[i]) / 2 (to first order: a held signal is
+///   the continuous one delayed by half a sample); a linear one is iq[i]. Where the
+///   acceleration is measured, both readings take iq[i].
+pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
+    let raw_iq = trace.iq.clone();
     if trace.omega.is_some() && trace.alpha.is_some() {
-        let n = trace.len();
-        return Ok((trace, vec![true; n], Vec::new()));
+        let fitted = [trace.clone(), trace.clone()];
+        return Ok(Prepared {
+            trace,
+            fitted,
+            notes: Vec::new(),
+        });
     }
     let steps = current_steps(&trace.iq);
     let (completed, report) = complete_derivatives(&trace, WindowChoice::Auto)?;
@@ -80,19 +171,35 @@ pub fn prepare_for_fit(trace: Trace) -> Result<(Trace, Vec<bool>, Vec<String>), 
         if 2 * dropped > keep.len() {
             keep.iter_mut().for_each(|k| *k = true);
             notes.push(format!(
-                "the differentiator's window straddles a step of the current at {dropped} of                  {} samples; all are fitted (too few would remain), so expect biased                  accelerations near the {} steps",
+                "the differentiator's window straddles a step of the current at {dropped} of \
+                 {} samples; all are fitted (too few would remain), so expect biased \
+                 accelerations near the {} steps",
                 completed.len(),
                 steps.len()
             ));
         } else {
             notes.push(format!(
-                "equation error: {dropped} of {} samples left out, whose differentiator window                  straddles one of the current's {} steps",
+                "equation error: {dropped} of {} samples left out, whose differentiator window \
+                 straddles one of the current's {} steps",
                 completed.len(),
                 steps.len()
             ));
         }
     }
-    Ok((completed, keep, notes))
+    let foh = kept(&completed, &keep);
+    let mut held = completed.clone();
+    for (j, v) in held.iq.iter_mut().enumerate() {
+        let i = j + report.trimmed;
+        if i > 0 {
+            *v = 0.5 * (raw_iq[i - 1] + raw_iq[i]);
+        }
+    }
+    let zoh = kept(&held, &keep);
+    Ok(Prepared {
+        trace: completed,
+        fitted: [zoh, foh],
+        notes,
+    })
 }
 
 /// The samples of `trace` where `keep` is true (all channels).
@@ -164,6 +271,62 @@ pub struct Outcome {
     pub refine: Option<RefineSummary>,
     /// The slider data's gain, if used.
     pub slider: Option<SliderGain>,
+    /// The reading of the current between samples that was used, and how it was chosen.
+    pub intersample: Option<IntersampleReport>,
+}
+
+/// Which reading of the current was used ([`run_readings`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct IntersampleReport {
+    /// `zoh`, `foh` or `auto`, as asked.
+    pub choice: &'static str,
+    /// The reading used.
+    pub used: Intersample,
+    /// The equation-error sum of squares of each fitted reading at its optimum, N^2 m^2.
+    pub equation_sse: std::collections::BTreeMap<&'static str, f64>,
+}
+
+/// [`run`] for each reading of the current in `datas` (equation data built from
+/// [`Prepared::fitted`]), keeping the one whose equation-error fit has the smaller sum of
+/// squares: on the same samples, with the same parameters, the larger Gaussian likelihood.
+/// Ties go to the first (zoh).
+#[allow(clippy::too_many_arguments)]
+pub fn run_readings(
+    choice: IntersampleChoice,
+    datas: &[(Intersample, EquationData)],
+    traces: &[&Trace],
+    free: &FreeSet,
+    method: &Method,
+    stages: Stages,
+    mut observe: impl FnMut(&Generation) -> bool,
+) -> Result<Outcome, IdentifyError> {
+    if let [(reading, data)] = datas {
+        let mut out = run(data, traces, free, method, stages, observe)?;
+        out.intersample = Some(IntersampleReport {
+            choice: choice.name(),
+            used: *reading,
+            equation_sse: [(reading.name(), out.fit.sse)].into_iter().collect(),
+        });
+        return Ok(out);
+    }
+    let mut sse = std::collections::BTreeMap::new();
+    let mut best: Option<(Intersample, f64, usize)> = None;
+    for (k, (reading, data)) in datas.iter().enumerate() {
+        let fit = identify(data, free, method, &mut observe)?;
+        sse.insert(reading.name(), fit.sse);
+        if best.is_none_or(|b| fit.sse < b.1) {
+            best = Some((*reading, fit.sse, k));
+        }
+    }
+    let (used, _, k) =
+        best.ok_or_else(|| IdentifyError::Unsupported("no reading of the current to fit".into()))?;
+    let mut out = run(&datas[k].1, traces, free, method, stages, observe)?;
+    out.intersample = Some(IntersampleReport {
+        choice: choice.name(),
+        used,
+        equation_sse: sse,
+    });
+    Ok(out)
 }
 
 /// Fit `data` (built from `traces`) with `method`, then run the requested stages.
@@ -211,5 +374,66 @@ pub fn run(
         fit,
         refine: refined,
         slider,
+        intersample: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Steps are the jumps of a piecewise-constant current, and none of a sampled smooth one.
+    #[test]
+    fn current_steps_find_the_jumps_of_a_held_profile() {
+        let square: Vec<f64> = (0..100)
+            .map(|i| if (i / 25) % 2 == 0 { 0.7 } else { 0.1 })
+            .collect();
+        assert_eq!(current_steps(&square), vec![25, 50, 75]);
+        let chirp: Vec<f64> = (0..1000)
+            .map(|i| (0.01 * i as f64 * (1.0 + 0.002 * i as f64)).sin())
+            .collect();
+        assert!(current_steps(&chirp).is_empty());
+        assert!(current_steps(&[0.4; 50]).is_empty());
+    }
+
+    /// The held reading's current at a sample is the mean of the values held before and
+    /// after it; the linear reading's is the sample; samples straddling a step are dropped
+    /// from both, not from the trace.
+    #[test]
+    fn the_readings_of_a_stepped_current() {
+        let n = 200;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+        let iq: Vec<f64> = (0..n).map(|i| if i < 100 { 0.3 } else { 0.5 }).collect();
+        let theta = t.iter().map(|t| 2.0 * t * t).collect();
+        let tr = Trace {
+            t,
+            theta,
+            iq,
+            ..Trace::default()
+        };
+        let p = prepare_for_fit(tr).unwrap();
+        let [zoh, foh] = &p.fitted;
+        assert_eq!(zoh.len(), foh.len());
+        assert!(zoh.len() < p.trace.len());
+        // Far from the step both readings see the held value.
+        assert_eq!((zoh.iq[0], foh.iq[0]), (0.3, 0.3));
+        // Nothing left in either straddles the step at t = 1 s.
+        let m = (p.trace.len() - zoh.len()) / 2;
+        assert!(m > 0);
+        assert!(zoh
+            .t
+            .iter()
+            .all(|t| (t - 1.0).abs() > 0.01 * m as f64 - 1e-9));
+        // A ramp: the held reading lags the sample by half a step.
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+        let tr = Trace {
+            theta: t.iter().map(|t| 2.0 * t * t).collect(),
+            iq: (0..n).map(|i| 0.001 * i as f64).collect(),
+            t,
+            ..Trace::default()
+        };
+        let q = prepare_for_fit(tr).unwrap();
+        let shift = q.fitted[1].iq[0] - q.fitted[0].iq[0];
+        assert!((shift - 0.0005).abs() < 1e-12, "{shift}");
+    }
 }

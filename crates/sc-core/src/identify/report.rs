@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::fit::{Fit, History};
-use super::job::{Outcome, RefineSummary};
+use super::job::{IntersampleReport, Outcome, RefineSummary};
 use super::slider::SliderGain;
 use crate::input::Input;
 use crate::integrate::Method as Integrator;
@@ -47,7 +47,8 @@ pub struct Report {
     pub parameters: Params,
     /// The free parameters' estimates by name.
     pub estimate: BTreeMap<String, f64>,
-    /// Standard errors by name (equation-error Gauss-Newton covariance).
+    /// Standard errors by name (the larger of Gauss-Newton and the block sandwich of
+    /// [`super::robust`]).
     pub stderr: BTreeMap<String, f64>,
     /// Correlations by name pair.
     pub correlation: BTreeMap<String, BTreeMap<String, f64>>,
@@ -77,6 +78,9 @@ pub struct Report {
     /// What the slider measurements x_b, v_b added (present when they were used).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub slider: Option<SliderGain>,
+    /// The reading of the current between samples: `{choice, used, equation_sse}`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub intersample: Option<IntersampleReport>,
 }
 
 /// Re-simulate `params` on each trace's own input (its iq, piecewise constant at the
@@ -178,6 +182,7 @@ impl Report {
             warnings: fit.warnings.clone(),
             refine: None,
             slider: None,
+            intersample: None,
         }
     }
 
@@ -192,6 +197,7 @@ impl Report {
         let mut r = Report::new(&outcome.fit, traces, inputs, seed, elapsed_s);
         r.refine = outcome.refine;
         r.slider = outcome.slider.clone();
+        r.intersample = outcome.intersample.clone();
         r
     }
 
