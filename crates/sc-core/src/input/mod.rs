@@ -53,6 +53,26 @@ pub enum ValueProblem {
     /// The CSV cell is not valid UTF-8.
     #[error("not valid UTF-8")]
     NotUtf8,
+    /// The number is subnormal (below 2.2e-308 in magnitude, not zero): a corrupt or misread
+    /// cell, since no measurement resolves such a value.
+    #[error("`{0}` is a subnormal number (a corrupt or misread cell; write 0 for zero)")]
+    Subnormal(String),
+    /// The magnitude is beyond what the column can plausibly hold (a glitch, a corrupt cell
+    /// or a wrong unit).
+    #[error(
+        "`{text}` is implausibly large for `{column}` (|{column}| must be at most {limit:e} \
+         {unit}): a logger glitch, a corrupt cell or a wrong unit"
+    )]
+    Implausible {
+        /// The cell's text.
+        text: String,
+        /// The column's header name.
+        column: String,
+        /// The largest plausible magnitude.
+        limit: f64,
+        /// The column's unit.
+        unit: &'static str,
+    },
 }
 
 /// What is wrong with an input spec string (the part after `input spec `...`: `).
@@ -923,7 +943,11 @@ fn build_multisine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError>
 /// The columns of a `csv:` table: `t` (s, strictly increasing) and `iq` (A); other columns
 /// and fields beyond the header are ignored.
 const SCHEMA: Schema = Schema {
-    columns: &[Spec::required(&["t"]), Spec::required(&["iq"])],
+    columns: &[
+        Spec::required(&["t"]).at_most(crate::trace::limits::T, "s"),
+        // (the drive force u of an axis, N, also comes in this column)
+        Spec::required(&["iq"]).at_most(crate::trace::limits::PROFILE, "A (or N)"),
+    ],
     reject_extra_fields: false,
     parse_others: false,
 };

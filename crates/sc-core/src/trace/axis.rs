@@ -31,6 +31,7 @@ use std::io::Write;
 use std::ops::Range;
 use std::path::Path;
 
+use super::limits;
 use super::read::{check_options, check_rows, read_file, trace_error, Wording};
 use super::table::{self, Other, Schema, Spec};
 use super::{check_columns, write_columns, ReadOptions, TraceError};
@@ -56,10 +57,10 @@ const DRIVE: &[&str] = &["u", "force", "torque"];
 
 const SCHEMA: Schema = Schema {
     columns: &[
-        Spec::required(&["t"]),
-        Spec::required(&["q"]),
-        Spec::required(DRIVE),
-        Spec::optional(&["q_ref"]),
+        Spec::required(&["t"]).at_most(limits::T, "s"),
+        Spec::required(&["q"]).at_most(limits::ANGLE, "m, rad or counts"),
+        Spec::required(DRIVE).at_most(limits::DRIVE, "N or N m"),
+        Spec::optional(&["q_ref"]).at_most(limits::ANGLE, "m, rad or counts"),
     ],
     reject_extra_fields: true,
     parse_others: true,
@@ -295,7 +296,8 @@ fn parse(
         Some("torque") => notes.push("column `torque` read as the drive u (N m)".into()),
         _ => {}
     }
-    let t = table.take(0).map(|c| c.values).unwrap_or_default();
+    let mut t = table.take(0).map(|c| c.values).unwrap_or_default();
+    super::read::scale_time(&mut t, opts, &mut notes);
     let mut q = table.take(1).map(|c| c.values).unwrap_or_default();
     let u = drive.map(|c| c.values).unwrap_or_default();
     let q_ref = table

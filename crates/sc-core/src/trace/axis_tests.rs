@@ -287,6 +287,7 @@ fn counts_convert_q_only() {
     let o = ReadOptions {
         counts_per_rev: Some(4096.0),
         min_samples: 1,
+        ..ReadOptions::default()
     };
     let (tr, notes) =
         AxisTrace::read_csv_str("t,q,q_ref,u\n0,0,0,0\n0.1,1024,1.5,0\n", "enc.csv", &o).unwrap();
@@ -306,6 +307,7 @@ fn counts_convert_q_only() {
     let bad = ReadOptions {
         counts_per_rev: Some(0.0),
         min_samples: 1,
+        ..ReadOptions::default()
     };
     assert!(err_with("t,q,u\n0,0,0\n", "enc.csv", &bad)
         .starts_with("enc.csv: option `counts_per_rev` = 0: must be"));
@@ -407,5 +409,25 @@ fn validate_names_the_column() {
     assert_eq!(
         sample().validate("emps", 5).unwrap_err().to_string(),
         "emps: 4 samples found, at least 5 are needed"
+    );
+}
+
+#[test]
+fn an_absurd_force_or_position_is_refused() {
+    let e = err("t,q,force\n0,0,1\n0.001,0,1e200\n");
+    assert!(
+        e.starts_with("axis.csv line 3, column 3 (`force`): `1e200` is implausibly large"),
+        "{e}"
+    );
+    let e = err("t,q,u\n0,0,1\n0.001,1e308,1\n");
+    assert!(e.contains("line 3, column 2 (`q`)"), "{e}");
+    // an other column with an absurd cell is not kept (so it cannot be a known force)
+    let (tr, notes) = read("t,q,u,f_ext\n0,0,1,0\n0.001,0,1,1e300\n");
+    assert!(tr.others.is_empty());
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("f_ext") && n.contains("implausibly")),
+        "{notes:?}"
     );
 }

@@ -17,6 +17,7 @@
 //! column-schema CSV core (`table`), so they accept the same files and word their errors alike.
 
 pub mod axis;
+pub mod limits;
 pub mod read;
 pub(crate) mod table;
 
@@ -217,6 +218,41 @@ pub(crate) fn check_columns(
             min: min_samples,
         });
     }
+    check_magnitudes(name, columns)?;
+    limits::check_time(t).map_err(|problem| TraceError::Time {
+        name: name.into(),
+        problem,
+    })
+}
+
+/// Every value of a named column within its plausible magnitude ([`limits`]) and not
+/// subnormal; columns not named there (the axis reader's others) get [`limits::OTHER`].
+fn check_magnitudes(name: &str, columns: &[(&str, &[f64])]) -> Result<(), TraceError> {
+    for (column, values) in columns {
+        let (max_abs, unit) = match *column {
+            "t" => (limits::T, "s"),
+            "theta" | "q" | "q_ref" => (limits::ANGLE, "rad, m or counts"),
+            "omega" => (limits::OMEGA, "rad/s"),
+            "alpha" => (limits::ALPHA, "rad/s^2"),
+            "iq" => (limits::IQ, "A"),
+            "x_b" => (limits::LENGTH, "m"),
+            "v_b" => (limits::SPEED, "m/s"),
+            "u" => (limits::DRIVE, "N or N m"),
+            _ => (limits::OTHER, ""),
+        };
+        for (index, &v) in values.iter().enumerate() {
+            if let Err(problem) =
+                table::plausible(Some(v), &format!("{v:e}"), column, max_abs, unit)
+            {
+                return Err(TraceError::ImplausibleSample {
+                    name: name.into(),
+                    column: column.to_string(),
+                    index,
+                    problem,
+                });
+            }
+        }
+    }
     Ok(())
 }
 
@@ -402,6 +438,28 @@ pub enum TraceError {
         index: usize,
         /// The value.
         value: f64,
+    },
+    /// [`Trace::validate`]: a value is subnormal or beyond its column's plausible magnitude
+    /// ([`limits`]).
+    #[error("{name}: column `{column}`, sample {index}: {problem}")]
+    ImplausibleSample {
+        /// The trace name.
+        name: String,
+        /// The column.
+        column: String,
+        /// 0-based sample index.
+        index: usize,
+        /// What is wrong.
+        problem: ValueProblem,
+    },
+    /// The time column is implausible for a mechanical record: its step or span is far
+    /// outside the range of one ([`limits::check_time`]), e.g. microseconds read as seconds.
+    #[error("{name}: column `t`: {problem}")]
+    Time {
+        /// The trace or file name.
+        name: String,
+        /// What is wrong, with a unit suggestion.
+        problem: String,
     },
     /// [`AxisTrace::validate`]: a name in [`AxisTrace::others`] that the reader would not keep.
     #[error("{name}: other column `{column}`: {reason}")]

@@ -40,6 +40,7 @@
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
 
+use super::limits;
 use super::table::{self, plural, Other, Schema, Spec, TableError};
 use super::{Trace, TraceError};
 
@@ -53,6 +54,9 @@ pub struct ReadOptions {
     pub counts_per_rev: Option<f64>,
     /// Fewest data rows accepted (default 10).
     pub min_samples: usize,
+    /// Seconds per unit of the file's `t` column (default 1: t in s; 1e-3 for milliseconds,
+    /// 1e-6 for microseconds). The times are multiplied by it as they are read.
+    pub time_scale: f64,
 }
 
 impl Default for ReadOptions {
@@ -60,6 +64,7 @@ impl Default for ReadOptions {
         ReadOptions {
             counts_per_rev: None,
             min_samples: 10,
+            time_scale: 1.0,
         }
     }
 }
@@ -110,13 +115,13 @@ impl Trace {
 /// The trace columns, in file order of [`Trace::columns`].
 const SCHEMA: Schema = Schema {
     columns: &[
-        Spec::required(&["t"]),
-        Spec::required(&["theta"]),
-        Spec::optional(&["omega"]),
-        Spec::optional(&["alpha"]),
-        Spec::required(&["iq"]),
-        Spec::optional(&["x_b"]),
-        Spec::optional(&["v_b"]),
+        Spec::required(&["t"]).at_most(limits::T, "s"),
+        Spec::required(&["theta"]).at_most(limits::ANGLE, "rad or counts"),
+        Spec::optional(&["omega"]).at_most(limits::OMEGA, "rad/s"),
+        Spec::optional(&["alpha"]).at_most(limits::ALPHA, "rad/s^2"),
+        Spec::required(&["iq"]).at_most(limits::IQ, "A"),
+        Spec::optional(&["x_b"]).at_most(limits::LENGTH, "m"),
+        Spec::optional(&["v_b"]).at_most(limits::SPEED, "m/s"),
     ],
     reject_extra_fields: true,
     parse_others: false,
@@ -230,8 +235,17 @@ pub(super) fn read_file(path: &Path) -> Result<(String, Vec<u8>), TraceError> {
     }
 }
 
-/// Check [`ReadOptions::counts_per_rev`].
+/// Check [`ReadOptions::counts_per_rev`] and [`ReadOptions::time_scale`].
 pub(super) fn check_options(file: &str, opts: &ReadOptions) -> Result<(), TraceError> {
+    let s = opts.time_scale;
+    if !(s.is_finite() && s > 0.0) {
+        return Err(TraceError::Option {
+            file: file.into(),
+            option: "time_scale",
+            value: s,
+            reason: "must be a positive, finite number of seconds per unit of t",
+        });
+    }
     match opts.counts_per_rev {
         Some(n) if !(n.is_finite() && n > 0.0) => Err(TraceError::Option {
             file: file.into(),
@@ -241,6 +255,21 @@ pub(super) fn check_options(file: &str, opts: &ReadOptions) -> Result<(), TraceE
         }),
         _ => Ok(()),
     }
+}
+
+/// Apply [`ReadOptions::time_scale`] to the times (a note says so), and add a note on a
+/// long sample period ([`super::limits::time_note`]).
+pub(super) fn scale_time(t: &mut [f64], opts: &ReadOptions, notes: &mut Vec<String>) {
+    if opts.time_scale != 1.0 {
+        for x in t.iter_mut() {
+            *x *= opts.time_scale;
+        }
+        notes.push(format!(
+            "t converted to seconds: t = t_file * {:e} s",
+            opts.time_scale
+        ));
+    }
+    notes.extend(limits::time_note(t));
 }
 
 /// At least [`ReadOptions::min_samples`] data rows.
@@ -276,13 +305,14 @@ fn parse(file: &str, data: &[u8], opts: &ReadOptions) -> Result<(Trace, Vec<Stri
             .take(k)
             .and_then(|col| col.measured(rows, not_measured, &mut notes))
     };
-    let t = take(0, "").unwrap_or_default();
+    let mut t = take(0, "").unwrap_or_default();
     let mut theta = take(1, "").unwrap_or_default();
     let omega = take(2, derived);
     let alpha = take(3, derived);
     let iq = take(4, "").unwrap_or_default();
     let x_b = take(5, "not measured");
     let v_b = take(6, "not measured");
+    scale_time(&mut t, opts, &mut notes);
 
     if let Some(n) = opts.counts_per_rev {
         for th in theta.iter_mut() {

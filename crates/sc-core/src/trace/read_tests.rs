@@ -362,6 +362,7 @@ fn counts_are_converted() {
     let o = ReadOptions {
         counts_per_rev: Some(4096.0),
         min_samples: 1,
+        ..ReadOptions::default()
     };
     let (tr, notes) = Trace::read_csv_str(text, "enc.csv", &o).unwrap();
     for (th, c) in tr.theta.iter().zip([0.0, 1.0, 3.0, 1024.0]) {
@@ -379,6 +380,7 @@ fn counts_are_converted() {
         let o = ReadOptions {
             counts_per_rev: Some(bad),
             min_samples: 1,
+            ..ReadOptions::default()
         };
         let msg = err_with(text, &o);
         assert!(
@@ -435,6 +437,7 @@ fn wrapped_counts_are_unwrapped() {
     let o = ReadOptions {
         counts_per_rev: Some(4096.0),
         min_samples: 10,
+        ..ReadOptions::default()
     };
     let (tr, notes) = Trace::read_csv_str(&text, "enc.csv", &o).unwrap();
     for (th, c) in tr.theta.iter().zip(&counts) {
@@ -469,4 +472,93 @@ fn continuous_or_foreign_angles_are_left_as_is() {
     let (tr, notes) = read("t,theta,iq\n0,0,0\n1,2,0\n2,4,0\n3,6,0\n4,1.7,0\n");
     assert!((tr.theta[4] - (1.7 + TAU)).abs() < 1e-15);
     assert!(notes[0].contains("caution: after unwrapping theta still moves up to 2.000 rad"));
+}
+
+#[test]
+fn absurd_and_subnormal_cells_are_refused_with_line_and_column() {
+    let e = err("t,theta,iq\n0,0,0.4\n0.001,0,1e200\n");
+    assert_eq!(
+        e,
+        "run.csv line 3, column 3 (`iq`): `1e200` is implausibly large for `iq` (|iq| must \
+         be at most 1e6 A): a logger glitch, a corrupt cell or a wrong unit"
+    );
+    let e = err("t,theta,iq\n0,0,0.4\n0.001,1e308,0.4\n");
+    assert!(
+        e.contains("line 3, column 2 (`theta`)") && e.contains("`1e308`"),
+        "{e}"
+    );
+    let e = err("t,theta,iq\n0,0,0.4\n0.001,0,1e-320\n");
+    assert!(
+        e.contains("line 3, column 3 (`iq`): `1e-320` is a subnormal"),
+        "{e}"
+    );
+    let e = err("t,theta,omega,iq\n0,0,5e9,0.4\n");
+    assert!(
+        e.contains("`omega`") && e.contains("at most 1e7 rad/s"),
+        "{e}"
+    );
+}
+
+#[test]
+fn implausible_time_columns_are_refused_and_milliseconds_noted() {
+    let rows = |dt: f64, n: usize| {
+        let mut s = String::from("t,theta,iq\n");
+        for i in 0..n {
+            s.push_str(&format!("{},{},0.4\n", i as f64 * dt, i as f64 * 1e-3));
+        }
+        s
+    };
+    // microseconds of a 500 Hz logger read as seconds
+    let e = err(&rows(2000.0, 200));
+    assert!(
+        e.starts_with("run.csv: column `t`:") && e.contains("microseconds"),
+        "{e}"
+    );
+    // steps of 2e-18 s
+    let e = err(&rows(2e-18, 200));
+    assert!(e.contains("median time step is 2.000e-18 s"), "{e}");
+    // milliseconds: accepted with a caution naming the unit, or converted by time_scale
+    let (_, notes) = read(&rows(2.0, 200));
+    assert!(
+        notes.iter().any(|n| n.contains("milliseconds")),
+        "{notes:?}"
+    );
+    let o = ReadOptions {
+        time_scale: 1e-3,
+        ..opts(1)
+    };
+    let (tr, notes) = Trace::read_csv_str(&rows(2.0, 200), "run.csv", &o).unwrap();
+    assert!((tr.t[1] - 2e-3).abs() < 1e-15);
+    assert_eq!(notes, vec!["t converted to seconds: t = t_file * 1e-3 s"]);
+    let o = ReadOptions {
+        time_scale: 0.0,
+        ..opts(1)
+    };
+    assert!(err_with(&rows(2.0, 20), &o).contains("time_scale"));
+    // one glitched timestamp
+    let mut text = rows(1e-3, 20);
+    text.push_str("0.0190000000000001,0,0.4\n");
+    let e = err(&text);
+    assert!(
+        e.contains("sample 20") && e.contains("glitched timestamp"),
+        "{e}"
+    );
+}
+
+#[test]
+fn validate_refuses_absurd_samples_by_column_and_index() {
+    let mut tr = paper_run();
+    tr.iq[7] = 1e200;
+    let e = tr.validate("py", 2).unwrap_err().to_string();
+    assert!(
+        e.starts_with("py: column `iq`, sample 7: `1e200` is implausibly large"),
+        "{e}"
+    );
+    let mut tr = paper_run();
+    tr.theta[3] = 1e-310;
+    let e = tr.validate("py", 2).unwrap_err().to_string();
+    assert!(
+        e.contains("column `theta`, sample 3") && e.contains("subnormal"),
+        "{e}"
+    );
 }

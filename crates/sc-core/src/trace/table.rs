@@ -27,6 +27,11 @@ pub(crate) struct Spec {
     pub names: &'static [&'static str],
     /// Whether the header must have the column and every row a finite number in it.
     pub required: bool,
+    /// The largest plausible magnitude of a cell, in the column's unit: a cell beyond it is a
+    /// glitch, a corrupt cell or a wrong unit, and an error ([`ValueProblem::Implausible`]).
+    pub max_abs: f64,
+    /// The column's unit, for messages (e.g. `A`).
+    pub unit: &'static str,
 }
 
 impl Spec {
@@ -35,6 +40,8 @@ impl Spec {
         Spec {
             names: name,
             required: true,
+            max_abs: f64::MAX,
+            unit: "",
         }
     }
 
@@ -43,6 +50,17 @@ impl Spec {
         Spec {
             names: name,
             required: false,
+            max_abs: f64::MAX,
+            unit: "",
+        }
+    }
+
+    /// The column with its largest plausible magnitude `max_abs`, in `unit`.
+    pub const fn at_most(self, max_abs: f64, unit: &'static str) -> Spec {
+        Spec {
+            max_abs,
+            unit,
+            ..self
         }
     }
 
@@ -307,10 +325,10 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
             let cell = record.get(other.index);
             other.nonempty |= cell.is_some_and(|f| !f.is_empty());
             if let (true, Ok(values)) = (schema.parse_others, &mut other.values) {
-                match cell
-                    .ok_or(ValueProblem::Missing)
-                    .and_then(|c| cell_value(c, true))
-                {
+                match cell.ok_or(ValueProblem::Missing).and_then(|c| {
+                    let v = cell_value(c, true)?;
+                    plausible(v, c, &other.name, super::limits::OTHER, "")
+                }) {
                     Ok(v) => values.push(v.unwrap_or(f64::NAN)),
                     Err(problem) => other.values = Err((line, problem)),
                 }
@@ -494,6 +512,11 @@ fn read_row(
         let cell = record.get(col.index).ok_or(ValueProblem::Missing);
         let value = cell
             .and_then(|text| cell_value(text, spec.required))
+            .and_then(|v| {
+                let text = record.get(col.index).unwrap_or("");
+                let name = header.get(col.index).map_or(spec.name(), String::as_str);
+                plausible(v, text, name, spec.max_abs, spec.unit)
+            })
             .map_err(|problem| TableError::Cell {
                 line,
                 column: col.index + 1,
@@ -544,6 +567,29 @@ pub(crate) fn cell_value(text: &str, required: bool) -> Result<Option<f64>, Valu
         Ok(x) if x.is_nan() && !required => Ok(None),
         Ok(_) => Err(ValueProblem::NotFinite(text.into())),
         Err(_) => Err(ValueProblem::NotANumber(text.into())),
+    }
+}
+
+/// A finite cell value of `spec`'s column checked for plausibility: a subnormal number (a
+/// corrupt or misread cell: no sensor resolves 1e-308) or a magnitude beyond
+/// [`Spec::max_abs`] is an error.
+/// `name` is the column's header name; `max_abs` and `unit` its limit (see [`Spec`]).
+pub(crate) fn plausible(
+    value: Option<f64>,
+    text: &str,
+    name: &str,
+    max_abs: f64,
+    unit: &'static str,
+) -> Result<Option<f64>, ValueProblem> {
+    match value {
+        Some(v) if v.is_subnormal() => Err(ValueProblem::Subnormal(text.into())),
+        Some(v) if v.abs() > max_abs => Err(ValueProblem::Implausible {
+            text: text.into(),
+            column: name.into(),
+            limit: max_abs,
+            unit,
+        }),
+        _ => Ok(value),
     }
 }
 
