@@ -98,3 +98,30 @@ pub enum SimError {
         h: f64,
     },
 }
+
+/// A linear-algebra step could not be done: its input held a non-finite value (an overflow:
+/// a value of the record or the parameters too large), or an iterative decomposition did not
+/// converge within its iteration cap. nalgebra's SVD and eigen iterations never end on a
+/// non-finite input, so every call checks first ([`crate::identify::lsq`]).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum NumericError {
+    /// A non-finite entry in the input of `what`.
+    #[error(
+        "{what}: a non-finite value (nan or inf) in its input; a value of the record or of \
+         the parameters is so large that the arithmetic overflows"
+    )]
+    NonFinite {
+        /// The computation, in words (e.g. `the least-squares solve`).
+        what: &'static str,
+    },
+    /// The decomposition did not converge.
+    #[error("{what}: the {method} did not converge within {iterations} iterations")]
+    NoConvergence {
+        /// The computation, in words.
+        what: &'static str,
+        /// The decomposition (`SVD`, `symmetric eigendecomposition`).
+        method: &'static str,
+        /// The cap.
+        iterations: usize,
+    },
+}

@@ -12,8 +12,25 @@ use serde::Serialize;
 
 use super::regressor::AxisColumn;
 use crate::diagnose::stats::autocorrelation_time;
+use crate::error::NumericError;
 use crate::identify::data::Normal;
-use crate::identify::lsq::solve;
+use crate::identify::lsq::try_solve;
+
+/// Why [`fit`] cannot fit.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    /// Fewer samples than columns (or no columns).
+    #[error("fewer samples ({samples}) than parameters ({params})")]
+    TooFew {
+        /// Samples given.
+        samples: usize,
+        /// Columns to fit.
+        params: usize,
+    },
+    /// The normal equations overflow (a sample or a derivative too large).
+    #[error(transparent)]
+    Numeric(#[from] NumericError),
+}
 
 /// The regressor of one record: q, q_d, q_dd and the force to explain.
 #[derive(Debug, Clone, Copy)]
@@ -91,10 +108,11 @@ impl AxisFit {
 }
 
 /// The least-squares coefficients and the residual sum of squares only (no standard errors):
-/// what a search over a nonlinear parameter needs.
+/// what a search over a nonlinear parameter needs. None when there are too few samples or
+/// the normal equations overflow.
 pub fn coefficients(data: &[Samples], cols: &[AxisColumn]) -> Option<(Vec<f64>, f64)> {
-    let (normal, _) = normal_equations(data, cols)?;
-    let (coef, _) = solve(&normal);
+    let (normal, _) = normal_equations(data, cols).ok()?;
+    let (coef, _) = try_solve(&normal).ok()?;
     let coef: Vec<f64> = coef.iter().copied().collect();
     let sse = data
         .iter()
@@ -103,13 +121,16 @@ pub fn coefficients(data: &[Samples], cols: &[AxisColumn]) -> Option<(Vec<f64>, 
     Some((coef, sse))
 }
 
-/// `X^T X`, `X^T u`, `u^T u` over every record, and the sample count; None when there are
-/// fewer samples than columns.
-fn normal_equations(data: &[Samples], cols: &[AxisColumn]) -> Option<(Normal, usize)> {
+/// `X^T X`, `X^T u`, `u^T u` over every record, and the sample count; an error when there
+/// are fewer samples than columns.
+fn normal_equations(data: &[Samples], cols: &[AxisColumn]) -> Result<(Normal, usize), FitError> {
     let p = cols.len();
     let n: usize = data.iter().map(Samples::len).sum();
     if n <= p || p == 0 {
-        return None;
+        return Err(FitError::TooFew {
+            samples: n,
+            params: p,
+        });
     }
     let mut gram = DMatrix::zeros(p, p);
     let mut xty = DVector::zeros(p);
@@ -134,15 +155,15 @@ fn normal_equations(data: &[Samples], cols: &[AxisColumn]) -> Option<(Normal, us
             gram[(j, i)] = gram[(i, j)];
         }
     }
-    Some((Normal { gram, xty, yty }, n))
+    Ok((Normal { gram, xty, yty }, n))
 }
 
-/// Fit the columns `cols` to the records `data` jointly, with standard errors. None when there
-/// are fewer samples than columns.
-pub fn fit(data: &[Samples], cols: &[AxisColumn]) -> Option<AxisFit> {
+/// Fit the columns `cols` to the records `data` jointly, with standard errors. An error when
+/// there are fewer samples than columns, or when the normal equations overflow.
+pub fn fit(data: &[Samples], cols: &[AxisColumn]) -> Result<AxisFit, FitError> {
     let p = cols.len();
     let (normal, n) = normal_equations(data, cols)?;
-    let (coef, _) = solve(&normal);
+    let (coef, _) = try_solve(&normal)?;
     let coef: Vec<f64> = coef.iter().copied().collect();
     // Exact residuals (the normal-equation SSE loses digits when the fit is good).
     let mut sse = 0.0;
@@ -161,7 +182,7 @@ pub fn fit(data: &[Samples], cols: &[AxisColumn]) -> Option<AxisFit> {
         .unwrap_or_else(|| DMatrix::from_element(p, p, f64::NAN));
     let stderr_white: Vec<f64> = (0..p).map(|i| (s2 * inv[(i, i)]).sqrt()).collect();
     let stderr = stderr_white.iter().map(|s| s * tau.sqrt()).collect();
-    Some(AxisFit {
+    Ok(AxisFit {
         names: cols.iter().map(AxisColumn::name).collect(),
         cols: cols.to_vec(),
         coef,

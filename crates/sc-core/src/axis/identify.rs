@@ -109,8 +109,7 @@ pub fn identify_axis(
         1.0
     };
     let cols = columns(&ids, period);
-    let f = fit(&samples, &cols)
-        .ok_or_else(|| AxisDiagnoseError::TooFew("fewer samples than parameters".into()))?;
+    let f = fit(&samples, &cols).map_err(|e| AxisDiagnoseError::TooFew(e.to_string()))?;
     let named = |v: &[f64]| f.names.iter().copied().zip(v.iter().copied()).collect();
     Ok(AxisIdentification {
         method: "idim-ls",

@@ -120,10 +120,9 @@ where
                 |i: usize| (x[i] <= lower[i] && jtr[i] > 0.0) || (x[i] >= upper[i] && jtr[i] < 0.0);
             let g = DVector::from_fn(k, |i, _| if held(i) { 0.0 } else { jtr[i] / root[i] });
             // (A non-finite entry would stall the SVD: then there is nothing to predict.)
-            let finite = scaled.iter().chain(g.iter()).all(|v| v.is_finite());
+            let finite = g.iter().all(|v| v.is_finite());
             let pred = if finite {
-                scaled
-                    .pseudo_inverse(1e-12)
+                super::lsq::pseudo_inverse(scaled, 1e-12, "the polish's predicted decrease")
                     .map_or(0.0, |inv| g.dot(&(inv * &g)))
             } else {
                 0.0

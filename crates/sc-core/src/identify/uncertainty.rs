@@ -3,7 +3,9 @@
 //! number of the relatively scaled problem, and a plain warning naming the parameter
 //! combination the data cannot pin down.
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{DMatrix, DVector};
+
+use super::lsq;
 use serde::Serialize;
 
 /// Standard errors, correlations and conditioning of an estimate.
@@ -34,17 +36,18 @@ pub fn at_optimum(jac: &DMatrix<f64>, residuals: &[f64], scale: &[f64]) -> Uncer
     let s = DVector::from_iterator(k, scale.iter().map(|v| if *v > 0.0 { *v } else { 1.0 }));
     let js = DMatrix::from_fn(n, k, |i, j| jac[(i, j)] * s[j]);
     let a = js.transpose() * &js;
-    if !a.iter().all(|v| v.is_finite()) {
-        // nalgebra's eigen and SVD iterations do not end on non-finite input.
-        return Uncertainty {
-            stderr: vec![f64::NAN; k],
-            correlation: vec![vec![f64::NAN; k]; k],
-            condition: f64::INFINITY,
-            sigma: (sse / dof).sqrt(),
-            weakest: vec![f64::NAN; k],
-        };
-    }
-    let eig = SymmetricEigen::new(a.clone());
+    let unknown = || Uncertainty {
+        stderr: vec![f64::NAN; k],
+        correlation: vec![vec![f64::NAN; k]; k],
+        condition: f64::INFINITY,
+        sigma: (sse / dof).sqrt(),
+        weakest: vec![f64::NAN; k],
+    };
+    // nalgebra's eigen and SVD iterations do not end on non-finite input: checked and capped.
+    let what = "the standard errors";
+    let Ok(eig) = lsq::symmetric_eigen(a.clone(), what) else {
+        return unknown();
+    };
     let (mut lo, mut hi, mut imin) = (f64::INFINITY, 0.0f64, 0);
     for (i, &e) in eig.eigenvalues.iter().enumerate() {
         if e < lo {
@@ -56,10 +59,9 @@ pub fn at_optimum(jac: &DMatrix<f64>, residuals: &[f64], scale: &[f64]) -> Uncer
     let condition = if lo > 0.0 { hi / lo } else { f64::INFINITY };
     let weakest: Vec<f64> = eig.eigenvectors.column(imin).iter().copied().collect();
     // Covariance of the scaled parameters via a pseudo-inverse, then unscale.
-    let inv = a
-        .clone()
-        .pseudo_inverse(1e-14 * hi.max(f64::MIN_POSITIVE))
-        .unwrap_or_else(|_| DMatrix::from_element(k, k, f64::NAN));
+    let Ok(inv) = lsq::pseudo_inverse(a, 1e-14 * hi.max(f64::MIN_POSITIVE), what) else {
+        return unknown();
+    };
     let cov = DMatrix::from_fn(k, k, |i, j| sigma2 * inv[(i, j)] * s[i] * s[j]);
     let stderr: Vec<f64> = (0..k).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
     let correlation = (0..k)
@@ -146,6 +148,17 @@ mod tests {
         assert!((u.stderr[0] - se_a).abs() < 1e-12 * se_a);
         let corr = -tm / (sxx / 50.0 + tm * tm).sqrt();
         assert!((u.correlation[0][1] - corr).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_non_finite_jacobian_gives_unknown_errors_at_once() {
+        let jac = DMatrix::from_fn(20, 2, |i, j| if i == 3 && j == 1 { 1e200 } else { 1.0 });
+        let u = at_optimum(&jac, &[0.1; 20], &[1e200, 1.0]);
+        assert!(u.stderr.iter().all(|s| s.is_nan()), "{:?}", u.stderr);
+        assert_eq!(u.condition, f64::INFINITY);
+        let jac = DMatrix::from_fn(20, 2, |i, _| if i == 3 { f64::NAN } else { 1.0 });
+        let u = at_optimum(&jac, &[0.1; 20], &[1.0, 1.0]);
+        assert!(u.weakest.iter().all(|s| s.is_nan()));
     }
 
     #[test]

@@ -59,20 +59,25 @@ pub enum ValueProblem {
     Subnormal(String),
     /// The magnitude is beyond what the column can plausibly hold (a glitch, a corrupt cell
     /// or a wrong unit).
-    #[error(
-        "`{text}` is implausibly large for `{column}` (|{column}| must be at most {limit:e} \
-         {unit}): a logger glitch, a corrupt cell or a wrong unit"
-    )]
-    Implausible {
-        /// The cell's text.
-        text: String,
-        /// The column's header name.
-        column: String,
-        /// The largest plausible magnitude.
-        limit: f64,
-        /// The column's unit.
-        unit: &'static str,
-    },
+    #[error("{0}")]
+    Implausible(Box<Implausible>),
+}
+
+/// A value beyond its column's plausible magnitude ([`ValueProblem::Implausible`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "`{text}` is implausibly large for `{column}` (|{column}| must be at most {limit:e} \
+     {unit}): a logger glitch, a corrupt cell or a wrong unit"
+)]
+pub struct Implausible {
+    /// The cell's text.
+    pub text: String,
+    /// The column's header name.
+    pub column: String,
+    /// The largest plausible magnitude.
+    pub limit: f64,
+    /// The column's unit.
+    pub unit: &'static str,
 }
 
 /// What is wrong with an input spec string (the part after `input spec `...`: `).

@@ -21,6 +21,19 @@ pub enum PreprocessError {
         /// The sample rate, Hz.
         sample_rate_hz: f64,
     },
+    /// The cutoff is below [`MIN_CUTOFF_RATIO`](super::filter::MIN_CUTOFF_RATIO) of the
+    /// Nyquist frequency: no usable digital filter exists (typically a wrong time unit).
+    #[error(
+        "option `cutoff_hz` = {cutoff_hz} Hz is below 1e-6 of the Nyquist frequency \
+         {nyquist_hz:e} Hz: no usable filter can be designed; check the sample period (is t \
+         in seconds?) or raise the cutoff"
+    )]
+    CutoffRatio {
+        /// The requested cutoff, Hz.
+        cutoff_hz: f64,
+        /// Half the sample rate, Hz.
+        nyquist_hz: f64,
+    },
     /// The sample rate given to [`filtfilt_lowpass`](super::filtfilt_lowpass) is not finite and positive.
     #[error("`fs_hz` = {0} Hz: the sample rate must be finite and positive")]
     SampleRate(f64),

@@ -8,6 +8,9 @@ use sci_rs::signal::filter::sosfiltfilt_dyn;
 
 use super::{check_finite, PreprocessError, MAX_ORDER};
 
+/// The smallest cutoff, as a fraction of the Nyquist frequency, that the design accepts.
+pub(crate) const MIN_CUTOFF_RATIO: f64 = 1e-6;
+
 /// A designed digital Butterworth low-pass in second-order sections.
 #[derive(Debug, Clone)]
 pub(crate) struct LowPass {
@@ -35,6 +38,14 @@ impl LowPass {
                 cutoff_hz,
                 nyquist_hz,
                 sample_rate_hz: fs_hz,
+            });
+        }
+        // A cutoff at a tiny fraction of the Nyquist frequency puts every pole at z = 1 in
+        // floating point (sci-rs's zpk2sos then fails an assertion): a wrong time unit.
+        if cutoff_hz < MIN_CUTOFF_RATIO * nyquist_hz {
+            return Err(PreprocessError::CutoffRatio {
+                cutoff_hz,
+                nyquist_hz,
             });
         }
         let design = butter_dyn(

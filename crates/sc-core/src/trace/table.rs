@@ -583,12 +583,14 @@ pub(crate) fn plausible(
 ) -> Result<Option<f64>, ValueProblem> {
     match value {
         Some(v) if v.is_subnormal() => Err(ValueProblem::Subnormal(text.into())),
-        Some(v) if v.abs() > max_abs => Err(ValueProblem::Implausible {
-            text: text.into(),
-            column: name.into(),
-            limit: max_abs,
-            unit,
-        }),
+        Some(v) if v.abs() > max_abs => Err(ValueProblem::Implausible(Box::new(
+            crate::input::Implausible {
+                text: text.into(),
+                column: name.into(),
+                limit: max_abs,
+                unit,
+            },
+        ))),
         _ => Ok(value),
     }
 }

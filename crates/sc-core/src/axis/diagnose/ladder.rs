@@ -66,7 +66,7 @@ pub fn rung(
     held: &[Samples],
 ) -> Option<Rung> {
     let cols = columns(effects, ripple_period);
-    let f = fit(est, &cols)?;
+    let f = fit(est, &cols).ok()?;
     let mut resid = Vec::new();
     for h in held {
         resid.extend(h.residual(&cols, &f.coef));

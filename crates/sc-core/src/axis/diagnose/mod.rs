@@ -290,7 +290,9 @@ pub fn diagnose_axis(
     // The reference model's structure on the estimation data.
     let benchmark = opts.reference.as_ref().and_then(|r| {
         let (cols, values) = columns_of(r);
-        fit(&est_s, &cols).map(|f| Benchmark::new(&f, &values, &held_s))
+        fit(&est_s, &cols)
+            .ok()
+            .map(|f| Benchmark::new(&f, &values, &held_s))
     });
 
     // Residual analysis on the held-out records: baseline and final.

@@ -203,3 +203,18 @@ fn filtfilt_lowpass_errors() {
         &["`x`", "sample 42", "inf"],
     );
 }
+
+#[test]
+fn a_cutoff_far_below_nyquist_is_an_error_not_a_panic() {
+    // a 1e-18 s sample period (the default cutoff 100 Hz is 2e-16 of the Nyquist frequency):
+    // sci-rs's zpk2sos asserts on such a design
+    let t: Vec<f64> = (0..400).map(|k| k as f64 * 1e-18).collect();
+    let q: Vec<f64> = (0..400).map(|k| (k as f64 * 0.01).sin()).collect();
+    let u = vec![1.0; 400];
+    let msg = idim_err(&t, &q, &u, &[], &IdimOptions::default());
+    assert_has(&msg, &["cutoff_hz", "1e-6 of the Nyquist", "seconds"]);
+    for fs in [1e12, 1e17, 1e300] {
+        let e = filtfilt_lowpass(&q, 4, 100.0, fs).unwrap_err().to_string();
+        assert_has(&e, &["1e-6 of the Nyquist"]);
+    }
+}
