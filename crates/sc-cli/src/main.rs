@@ -30,6 +30,11 @@ which sc integrates to encoder traces (t, theta, iq, ...) and fits to measured o
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Work budget: integrator steps allowed per output sample of every simulation and
+    /// re-simulation (plus 1e5 per run), edges of the input and friction events included
+    /// [default: 1000]. A run beyond it stops with an error naming the cause.
+    #[arg(long, global = true, value_name = "N")]
+    max_steps_per_sample: Option<u64>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -42,6 +47,9 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(n) = cli.max_steps_per_sample {
+        sc_core::integrate::budget::set_steps_per_sample(n);
+    }
     let result = match &cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Identify(args) => identify::run(args),

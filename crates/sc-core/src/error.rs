@@ -89,6 +89,21 @@ pub enum SimError {
     /// The parameters are invalid.
     #[error(transparent)]
     Params(#[from] ParamError),
+    /// The run used up its step budget ([`crate::integrate::budget`]).
+    #[error(
+        "the simulation exceeded its budget of {budget} integrator steps at t = {t} s (of \
+         {t_end} s): {cause}"
+    )]
+    Budget {
+        /// The step cap.
+        budget: u64,
+        /// Time reached, s.
+        t: f64,
+        /// End of the run, s.
+        t_end: f64,
+        /// The likely cause, in words.
+        cause: String,
+    },
     /// The adaptive integrator could not meet the tolerance.
     #[error("step size underflow at t = {t} s (h = {h} s): the tolerance cannot be met")]
     StepUnderflow {

@@ -27,6 +27,7 @@
 //! assert!((out.states[10][0] - (-1.0f64).exp()).abs() < 1e-9);
 //! ```
 
+pub mod budget;
 mod dopri;
 mod rk4;
 
@@ -264,6 +265,12 @@ fn drive<S: System<N>, St: Stepper<N>, const N: usize>(
     };
     // Events at one instant in a row (a guard against chattering).
     let mut same_instant = 0u32;
+    let substeps = match control {
+        Control::Fixed(n) => n,
+        Control::Adaptive => 1,
+    };
+    let max_steps = budget::max_steps(times.len(), substeps);
+    let t_end = times[times.len() - 1];
     for w in times.windows(2) {
         let (t_prev, t_target) = (w[0], w[1]);
         let h_fixed = match control {
@@ -271,6 +278,9 @@ fn drive<S: System<N>, St: Stepper<N>, const N: usize>(
             Control::Adaptive => 0.0,
         };
         while t < t_target {
+            if stats.steps >= max_steps {
+                return Err(budget::exceeded(&stats, max_steps, t, t0, t_end));
+            }
             let bp = sys.next_breakpoint(t).filter(|&b| b <= t_target);
             let t_stop = bp.unwrap_or(t_target);
             let t_cap = if bp.is_some() {

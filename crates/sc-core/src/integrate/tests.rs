@@ -179,3 +179,25 @@ fn bad_options_are_rejected() {
     let e = integrate(&Oscillator, &t, y0, Method::adaptive(0.0)).unwrap_err();
     assert!(e.to_string().contains("rtol"));
 }
+
+#[test]
+fn dense_input_edges_exhaust_the_budget_quickly_and_are_named() {
+    use crate::{simulate, Input, Params, SimOptions};
+    let input = Input::parse("square:amp=0.4,period=1e-9", 0.2).unwrap();
+    let opts = SimOptions {
+        t_end: 0.2,
+        ..SimOptions::default()
+    };
+    let started = std::time::Instant::now();
+    let err = simulate(&Params::paper(), &input, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(started.elapsed().as_secs_f64() < 5.0);
+    assert!(
+        err.contains("budget of 301000 integrator steps") && err.contains("discontinuities"),
+        "{err}"
+    );
+    // the same profile at a sane period runs
+    let input = Input::parse("square:amp=0.4,period=0.05", 0.2).unwrap();
+    assert!(simulate(&Params::paper(), &input, &opts).is_ok());
+}
