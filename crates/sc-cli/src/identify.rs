@@ -379,6 +379,11 @@ fn parse_bound(item: &str) -> std::result::Result<(Param, f64, f64), String> {
         }
     };
     let (lo, hi) = (number(lo)?, number(hi)?);
+    if lo < 0.0 {
+        return Err(format!(
+            "the lower bound {lo} is negative, but `{name}` is >= 0"
+        ));
+    }
     if lo >= hi {
         return Err(format!(
             "the lower bound {lo} must be less than the upper {hi}"

@@ -10,6 +10,15 @@ pub enum ParamError {
     /// serde_json's message carries the line and column.
     #[error("parameters JSON: {0}")]
     Json(#[source] serde_json::Error),
+    /// The JSON parsed but does not match the schema at `path` (a wrong type, a missing or
+    /// unknown key, a list where an object is needed).
+    #[error("parameters JSON: `{path}`: {problem}")]
+    Schema {
+        /// Dotted JSON path, e.g. `effects.torque_ripple.psi` (`.` for the top level).
+        path: String,
+        /// What is wrong there.
+        problem: String,
+    },
     /// A value is out of its physical range.
     #[error("invalid parameter `{field}` = {value}: {reason}")]
     Invalid {

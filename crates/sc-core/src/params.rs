@@ -12,6 +12,7 @@
 //! `"kind": "slider_crank"`. Unknown keys are rejected, so a misspelt key never
 //! silently falls back to a default.
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -174,16 +175,16 @@ impl Params {
         }
     }
 
-    /// Parse and validate parameters from JSON text.
+    /// Parse and validate parameters from JSON text (a leading UTF-8 byte-order mark is
+    /// skipped).
     pub fn from_json_str(text: &str) -> Result<Self, ParamError> {
-        let v: serde_json::Value = serde_json::from_str(text).map_err(ParamError::Json)?;
-        Self::from_json_value(v)
+        Self::from_json_value(parse_json(text)?)
     }
 
     /// Parse and validate parameters from an already parsed JSON value (e.g. a Python dict).
     pub fn from_json_value(value: serde_json::Value) -> Result<Self, ParamError> {
         Self::expect_slider_crank(&value)?;
-        let p: Params = serde_json::from_value(value).map_err(ParamError::Json)?;
+        let p: Params = from_value(value)?;
         p.validate()?;
         Ok(p)
     }
@@ -202,13 +203,11 @@ impl Params {
             source: Box::new(e),
         };
         // A result file wraps the parameter object in "parameters".
-        if let Ok(serde_json::Value::Object(map)) = serde_json::from_str::<serde_json::Value>(&text)
-        {
+        if let Ok(serde_json::Value::Object(map)) = parse_json(&text) {
             if let Some(inner) = map.get("parameters") {
                 if !map.contains_key("mechanism") {
                     Self::expect_slider_crank(inner).map_err(wrap)?;
-                    let p: Params = serde_json::from_value(inner.clone())
-                        .map_err(|e| wrap(ParamError::Json(e)))?;
+                    let p: Params = from_value(inner.clone()).map_err(wrap)?;
                     p.validate().map_err(wrap)?;
                     return Ok(p);
                 }
@@ -257,6 +256,7 @@ impl Params {
         ];
         for (field, v) in finite {
             check_finite(field, v)?;
+            check_magnitude(field, v)?;
         }
         for (field, v) in [
             ("mechanism.m1", m.m1),
@@ -288,6 +288,89 @@ impl Params {
             ));
         }
         self.effects.validate()
+    }
+}
+
+/// Largest plausible magnitude of a parameter in SI units (kg, m, N m/A, kg m^2, N, m/s^2):
+/// beyond it the arithmetic of the identification overflows, and the value is a unit error.
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
+/// A parameter's magnitude at most [`MAX_MAGNITUDE`], and not subnormal.
+pub(crate) fn check_magnitude(field: &str, v: f64) -> Result<(), ParamError> {
+    if v.abs() > MAX_MAGNITUDE {
+        return Err(ParamError::invalid(
+            field,
+            v,
+            "is implausibly large (over 1e9 in SI units): a unit error?",
+        ));
+    }
+    if v.is_subnormal() {
+        return Err(ParamError::invalid(
+            field,
+            v,
+            "is a subnormal number (a corrupt value; write 0 for zero)",
+        ));
+    }
+    Ok(())
+}
+
+/// Parse parameter JSON text, a leading UTF-8 byte-order mark skipped.
+pub(crate) fn parse_json(text: &str) -> Result<serde_json::Value, ParamError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    serde_json::from_str(text).map_err(ParamError::Json)
+}
+
+/// Deserialize a parameter object; errors name the JSON path ([`ParamError::Schema`]).
+/// Lists are refused anywhere: serde would read a list into an object by position, so
+/// `"mechanism": [0.2, 0.3, ...]` would silently depend on the key order.
+pub(crate) fn from_value<T: DeserializeOwned>(value: serde_json::Value) -> Result<T, ParamError> {
+    no_lists(&value, "")?;
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let message = e.into_inner().to_string();
+        // "missing field `psi`" at `effects.torque_ripple` reads best as the field's own path
+        match message
+            .strip_prefix("missing field `")
+            .and_then(|m| m.strip_suffix('`'))
+        {
+            Some(field) => ParamError::Schema {
+                path: if path == "." {
+                    field.to_string()
+                } else {
+                    format!("{path}.{field}")
+                },
+                problem: "missing (a required key)".into(),
+            },
+            None => ParamError::Schema {
+                path,
+                problem: message,
+            },
+        }
+    })
+}
+
+/// Refuse a JSON list anywhere in `value` (at dotted `path`).
+fn no_lists(value: &serde_json::Value, path: &str) -> Result<(), ParamError> {
+    let here = if path.is_empty() { "." } else { path };
+    match value {
+        serde_json::Value::Array(_) => Err(ParamError::Schema {
+            path: here.to_string(),
+            problem: "a list where an object of named values is needed (values are never \
+                      read by position: write e.g. {\"m1\": 0.2, \"m2\": 0.3})"
+                .into(),
+        }),
+        serde_json::Value::Object(map) => {
+            for (key, v) in map {
+                let sub = if path.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{path}.{key}")
+                };
+                no_lists(v, &sub)?;
+            }
+            Ok(())
+        }
+        _ => Ok(()),
     }
 }
 
@@ -350,9 +433,41 @@ mod tests {
         let e = err_of(|v| {
             v["motor"].as_object_mut().unwrap().remove("kt");
         });
-        assert!(e.contains("missing field `kt`"), "{e}");
+        assert!(e.contains("`motor.kt`: missing"), "{e}");
         let e = Params::from_json_str("not json").unwrap_err().to_string();
         assert!(e.contains("line 1"), "{e}");
+    }
+
+    #[test]
+    fn schema_errors_name_the_json_path() {
+        let e = err_of(|v| v["motor"]["kt"] = serde_json::json!({"a": 1}));
+        assert!(
+            e.contains("`motor.kt`: invalid type: map, expected f64"),
+            "{e}"
+        );
+        let e = err_of(|v| {
+            v["effects"] = serde_json::json!({"torque_ripple": {"amp": 0.01, "n": 6}});
+        });
+        assert!(e.contains("`effects.torque_ripple"), "{e}");
+        let e = err_of(|v| v["mechanism"] = serde_json::json!([0.2, 0.3, 0.6, 0.03, 0.2]));
+        assert!(e.contains("`mechanism`: a list where an object"), "{e}");
+        let e = err_of(|v| {
+            v["motor"].as_object_mut().unwrap().remove("kt");
+        });
+        assert_eq!(e, "parameters JSON: `motor.kt`: missing (a required key)");
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_skipped_and_absurd_values_refused() {
+        let text = format!("\u{feff}{PAPER_PARAMS_JSON}");
+        assert_eq!(Params::from_json_str(&text).unwrap(), Params::paper());
+        let e = err_of(|v| v["motor"]["kt"] = 1e300.into());
+        assert!(
+            e.contains("motor.kt") && e.contains("implausibly large"),
+            "{e}"
+        );
+        let e = err_of(|v| v["mechanism"]["m1"] = 1e-310.into());
+        assert!(e.contains("mechanism.m1") && e.contains("subnormal"), "{e}");
     }
 
     #[test]

@@ -215,8 +215,7 @@ impl AxisParams {
 
     /// Parse and validate from JSON text.
     pub fn from_json_str(text: &str) -> Result<Self, ParamError> {
-        let v: serde_json::Value = serde_json::from_str(text).map_err(ParamError::Json)?;
-        Self::from_json_value(v)
+        Self::from_json_value(crate::params::parse_json(text)?)
     }
 
     /// Parse and validate from a JSON value; a result file's `"parameters"` member is accepted.
@@ -238,7 +237,7 @@ impl AxisParams {
                 })
             }
         }
-        let p: AxisParams = serde_json::from_value(value).map_err(ParamError::Json)?;
+        let p: AxisParams = crate::params::from_value(value)?;
         p.validate()?;
         Ok(p)
     }
@@ -269,6 +268,7 @@ impl AxisParams {
             });
         }
         check_finite("mechanism.m", self.mechanism.m)?;
+        crate::params::check_magnitude("mechanism.m", self.mechanism.m)?;
         if self.mechanism.m <= 0.0 {
             return Err(ParamError::invalid(
                 "mechanism.m",

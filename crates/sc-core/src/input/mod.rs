@@ -848,6 +848,28 @@ impl<'a> KeyValues<'a> {
         self.error(SpecProblem::OutOfRange { key, value, reason })
     }
 
+    /// A frequency in Hz must not be negative (a negative frequency is a phase flip, and a
+    /// sign error more often than not); with `positive`, not zero either (a 0 Hz component of
+    /// a multisine is a constant: that is `offset`).
+    fn frequency(&self, key: &'static str, f: f64, positive: bool) -> Result<(), InputError> {
+        if f < 0.0 {
+            return Err(self.out_of_range(
+                key,
+                f,
+                "must not be negative (frequencies are in Hz, >= 0; for a phase flip use a \
+                 negative amp)",
+            ));
+        }
+        if positive && f == 0.0 {
+            return Err(self.out_of_range(
+                key,
+                f,
+                "must be > 0 Hz (a 0 Hz component is a constant: use offset=)",
+            ));
+        }
+        Ok(())
+    }
+
     fn check_increasing(&self, key: &'static str, times: &[f64]) -> Result<(), InputError> {
         match times.windows(2).find(|w| w[1] <= w[0]) {
             Some(w) => Err(self.error(SpecProblem::NotIncreasing {
@@ -882,10 +904,12 @@ fn build_steps(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
 }
 
 fn build_sine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    let freq = kv.required("freq")?;
+    kv.frequency("freq", freq, false)?;
     Ok(Input::Sine {
         offset: kv.or("offset", 0.0)?,
         amp: kv.required("amp")?,
-        freq: kv.required("freq")?,
+        freq,
         phase: kv.or("phase", 0.0)?,
     })
 }
@@ -913,6 +937,8 @@ fn build_chirp(kv: &KeyValues<'_>, t_end: f64) -> Result<Input, InputError> {
     let amp = kv.required("amp")?;
     let f0 = kv.required("f0")?;
     let f1 = kv.required("f1")?;
+    kv.frequency("f0", f0, false)?;
+    kv.frequency("f1", f1, false)?;
     let offset = kv.or("offset", 0.0)?;
     let duration =
         match kv.optional("T")? {
@@ -935,9 +961,13 @@ fn build_chirp(kv: &KeyValues<'_>, t_end: f64) -> Result<Input, InputError> {
 }
 
 fn build_multisine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    let freqs = kv.list("freqs")?;
+    for &f in &freqs {
+        kv.frequency("freqs", f, true)?;
+    }
     Ok(Input::Multisine {
         amp: kv.required("amp")?,
-        freqs: kv.list("freqs")?,
+        freqs,
         offset: kv.or("offset", 0.0)?,
     })
 }

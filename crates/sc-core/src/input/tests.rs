@@ -555,3 +555,32 @@ fn table_lookup_matches_binary_search() {
     }
     assert_eq!(count_le(&[], 1.0), 0);
 }
+
+#[test]
+fn negative_and_zero_frequencies_are_errors() {
+    let msg = err("chirp:amp=0.4,f0=-1,f1=8");
+    assert!(msg.contains("key `f0` = -1: must not be negative"), "{msg}");
+    let msg = err("chirp:amp=0.4,f0=1,f1=-8");
+    assert!(msg.contains("key `f1` = -8"), "{msg}");
+    let msg = err("sine:amp=0.2,freq=-2");
+    assert!(
+        msg.contains("key `freq` = -2: must not be negative"),
+        "{msg}"
+    );
+    let msg = err("multisine:amp=0.5,freqs=-1;0");
+    assert!(msg.contains("key `freqs` = -1"), "{msg}");
+    let msg = err("multisine:amp=0.5,freqs=1;0");
+    assert!(msg.contains("key `freqs` = 0: must be > 0 Hz"), "{msg}");
+    // a 0 Hz start of a chirp and a constant sine are fine
+    parse("chirp:amp=0.4,f0=0,f1=8");
+    parse("sine:amp=0.2,freq=0");
+}
+
+#[test]
+fn absurd_csv_profile_values_are_refused_by_line() {
+    let msg = csv_err("t,iq\n0,0.4\n0.5,1e300\n");
+    assert!(
+        msg.contains("line 3, column 2 (`iq`)") && msg.contains("implausibly"),
+        "{msg}"
+    );
+}
