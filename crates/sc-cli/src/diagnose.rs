@@ -203,14 +203,7 @@ impl Args {
 
 /// The mechanism kind: --mechanism, else the kind of --params, else slider_crank.
 fn kind(args: &Args) -> Result<Kind> {
-    if let Some(m) = &args.mechanism {
-        return Kind::parse(m)
-            .ok_or_else(|| format!("--mechanism {m}: expected slider_crank or axis").into());
-    }
-    match &args.params {
-        Some(path) => kind_of_params(path),
-        None => Ok(Kind::SliderCrank),
-    }
+    crate::inputs::mechanism_kind(args.mechanism.as_deref(), args.params.as_deref())
 }
 
 /// The kind a parameter file declares (`"kind"`, slider_crank when absent).

@@ -411,12 +411,7 @@ fn load(path: &std::path::Path, opts: &ReadOptions) -> Result<Loaded> {
 
 /// Run `sc identify`.
 pub fn run(args: &Args) -> Result<()> {
-    let kind = match (&args.mechanism, &args.params) {
-        (Some(m), _) => Kind::parse(m)
-            .ok_or_else(|| format!("--mechanism {m}: expected slider_crank or axis"))?,
-        (None, Some(path)) => crate::diagnose::kind_of_params(path)?,
-        (None, None) => Kind::SliderCrank,
-    };
+    let kind = crate::inputs::mechanism_kind(args.mechanism.as_deref(), args.params.as_deref())?;
     if kind == Kind::Axis {
         return run_axis(args);
     }

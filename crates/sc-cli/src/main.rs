@@ -10,6 +10,7 @@ mod diagnose_axis;
 mod effects;
 mod error;
 mod identify;
+mod inputs;
 mod output;
 mod plots;
 mod simulate;
@@ -50,12 +51,13 @@ fn main() -> ExitCode {
     if let Some(n) = cli.max_steps_per_sample {
         sc_core::integrate::budget::set_steps_per_sample(n);
     }
-    let result = match &cli.command {
+    let argv: Vec<std::ffi::OsString> = std::env::args_os().skip(1).collect();
+    let result = inputs::register(&argv).and_then(|()| match &cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Identify(args) => identify::run(args),
         Command::Diagnose(args) => diagnose::run(args),
         Command::Effects(args) => effects::run(args),
-    };
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {

@@ -31,6 +31,7 @@ impl Sink {
         let Some(path) = path else {
             return Ok(Sink::Stdout);
         };
+        crate::inputs::check_output(path, "--out")?;
         let what = format!("cannot write {}", path.display());
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,

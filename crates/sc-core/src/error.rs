@@ -20,7 +20,7 @@ pub enum ParamError {
         problem: String,
     },
     /// A value is out of its physical range.
-    #[error("invalid parameter `{field}` = {value}: {reason}")]
+    #[error("invalid parameter `{field}` = {}: {reason}", number(*.value))]
     Invalid {
         /// Dotted JSON path of the field, e.g. `mechanism.l`.
         field: String,
@@ -60,6 +60,17 @@ pub enum ParamError {
     },
 }
 
+/// A number for a message: plain when moderate, in exponent form when huge or tiny (so 1e300
+/// is not printed as 301 digits).
+pub fn number(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-4..1e9).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 impl ParamError {
     pub(crate) fn invalid(field: &str, value: f64, reason: &str) -> Self {
         ParamError::Invalid {
@@ -74,7 +85,7 @@ impl ParamError {
 #[derive(Debug, Error)]
 pub enum SimError {
     /// An option is out of range (named).
-    #[error("invalid simulation option `{option}` = {value}: {reason}")]
+    #[error("invalid simulation option `{option}` = {}: {reason}", number(*.value))]
     Option {
         /// The option, as the CLI spells it (`t_end`, `dt`, `rtol`, ...).
         option: &'static str,

@@ -59,8 +59,8 @@ pub fn unit_hint(step: f64) -> String {
     if step > WARN_STEP {
         if let Some((f, unit)) = units.iter().find(|(f, _)| scale(*f)) {
             return format!(
-                "; if t is in {unit}, convert it to seconds (multiply t by {f:e}, e.g. \
-                 with ReadOptions::time_scale / --time-scale {f:e})"
+                "; if t is in {unit}, convert it to seconds: multiply t by {f:e} \
+                 (ReadOptions::time_scale = {f:e} in the library)"
             );
         }
     } else if step < MIN_STEP {

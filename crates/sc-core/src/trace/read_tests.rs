@@ -562,3 +562,17 @@ fn validate_refuses_absurd_samples_by_column_and_index() {
         "{e}"
     );
 }
+
+#[test]
+fn a_stray_quote_gives_a_short_message_naming_the_line() {
+    let mut text = String::from("t,theta,iq\n0,0,0.4\n0.001,\"0,0.4\n");
+    for i in 2..30_000 {
+        text.push_str(&format!("{},{},0.4\n", i as f64 * 1e-3, i as f64 * 1e-4));
+    }
+    let e = err(&text);
+    assert!(e.len() <= 300, "{} chars: {e}", e.len());
+    assert!(
+        e.contains("line 3, column 2 (`theta`)") && e.contains("unbalanced"),
+        "{e}"
+    );
+}

@@ -313,7 +313,7 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
                         line,
                         column: i + 1,
                         columns: header.len(),
-                        text: text.into(),
+                        text: clip(text),
                     })
                 }
                 _ => padded_rows += 1,
@@ -460,7 +460,7 @@ fn match_header(
     Err(TableError::Missing {
         line,
         missing: missing.iter().map(|spec| spec.name()).collect(),
-        header: header.to_vec(),
+        header: header.iter().take(20).map(|h| clip(h)).collect(),
         hint: missing_hint(data, schema, &missing, header, line),
     })
 }
@@ -565,9 +565,29 @@ pub(crate) fn cell_value(text: &str, required: bool) -> Result<Option<f64>, Valu
     match text.parse::<f64>() {
         Ok(x) if x.is_finite() => Ok(Some(x)),
         Ok(x) if x.is_nan() && !required => Ok(None),
-        Ok(_) => Err(ValueProblem::NotFinite(text.into())),
-        Err(_) => Err(ValueProblem::NotANumber(text.into())),
+        Ok(_) => Err(ValueProblem::NotFinite(clip(text))),
+        Err(_) => Err(ValueProblem::NotANumber(clip(text))),
     }
+}
+
+/// Longest cell text quoted in full in a message, characters.
+const CLIP_CHARS: usize = 80;
+
+/// A cell's text for a message: in full if short, else its start and its length (a stray
+/// `"` makes the rest of a file one field, which must not become a megabyte message).
+pub(crate) fn clip(text: &str) -> String {
+    let n = text.chars().count();
+    if n <= CLIP_CHARS {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(40).collect();
+    let head = head.replace(['\n', '\r'], " ");
+    let hint = if text.contains('\n') {
+        "; it spans several lines: an unbalanced `\"` quote?"
+    } else {
+        ""
+    };
+    format!("{head}... ({n} characters{hint})")
 }
 
 /// A finite cell value of `spec`'s column checked for plausibility: a subnormal number (a
@@ -582,10 +602,10 @@ pub(crate) fn plausible(
     unit: &'static str,
 ) -> Result<Option<f64>, ValueProblem> {
     match value {
-        Some(v) if v.is_subnormal() => Err(ValueProblem::Subnormal(text.into())),
+        Some(v) if v.is_subnormal() => Err(ValueProblem::Subnormal(clip(text))),
         Some(v) if v.abs() > max_abs => Err(ValueProblem::Implausible(Box::new(
             crate::input::Implausible {
-                text: text.into(),
+                text: clip(text),
                 column: name.into(),
                 limit: max_abs,
                 unit,
@@ -643,7 +663,7 @@ fn csv_error(
     header: Option<&[String]>,
 ) -> TableError {
     let csv::ErrorKind::Utf8 { pos, err: utf8 } = err.kind() else {
-        return TableError::File(format!("malformed CSV: {err}"));
+        return TableError::File(clip(&format!("malformed CSV: {err}")));
     };
     let line = pos.as_ref().map_or(lines.line, |p| lines.line_at(p.byte()));
     let field = utf8.field();
