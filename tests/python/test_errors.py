@@ -98,7 +98,7 @@ def test_unknown_keyword_is_a_type_error():
 
 
 def test_exploding_run_raises_simulation_error(paper):
-    paper["motor"]["kt"] = 1e300
+    # (a kt of 1e300 is refused as implausible since issue 16; the input alone explodes it)
     with pytest.raises(sc.SimulationError, match="non-finite"):
         sc.simulate(paper, input="const:1e300")
     assert issubclass(sc.SimulationError, RuntimeError)

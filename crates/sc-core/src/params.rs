@@ -339,7 +339,7 @@ pub(crate) fn from_value<T: DeserializeOwned>(value: serde_json::Value) -> Resul
                 } else {
                     format!("{path}.{field}")
                 },
-                problem: "missing (a required key)".into(),
+                problem: format!("missing field `{field}` (a required key)"),
             },
             None => ParamError::Schema {
                 path,
@@ -454,7 +454,10 @@ mod tests {
         let e = err_of(|v| {
             v["motor"].as_object_mut().unwrap().remove("kt");
         });
-        assert_eq!(e, "parameters JSON: `motor.kt`: missing (a required key)");
+        assert_eq!(
+            e,
+            "parameters JSON: `motor.kt`: missing field `kt` (a required key)"
+        );
     }
 
     #[test]

@@ -120,7 +120,10 @@ fn reference_from_py(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<AxisPara
         return Ok(None);
     };
     let p = if let Ok(s) = obj.cast::<PyString>() {
-        AxisParams::from_json_str(&s.to_cow()?)
+        match crate::convert::json_or_path(&s.to_cow()?) {
+            crate::convert::JsonOrPath::Json(json) => AxisParams::from_json_str(json),
+            crate::convert::JsonOrPath::Path(path) => AxisParams::from_json_file(&path),
+        }
     } else if obj.cast::<PyMapping>().is_ok() {
         AxisParams::from_json_value(mapping_json(obj, "reference")?)
     } else if obj.hasattr("__fspath__")? {

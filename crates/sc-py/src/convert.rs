@@ -24,14 +24,14 @@ pub fn params_from_py(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Params> {
     };
     if let Ok(s) = obj.cast::<PyString>() {
         let text = s.to_cow()?;
-        return Params::from_json_str(&text).map_err(param_error);
+        return match json_or_path(&text) {
+            JsonOrPath::Json(json) => Params::from_json_str(json).map_err(param_error),
+            JsonOrPath::Path(path) => Params::from_json_file(&path).map_err(param_error),
+        };
     }
     if let Ok(map) = obj.cast::<PyMapping>() {
         let value = mapping_to_json(map, "", 0)?;
-        let p: Params =
-            serde_json::from_value(value).map_err(|e| param_error(ParamError::Json(e)))?;
-        p.validate().map_err(param_error)?;
-        return Ok(p);
+        return Params::from_json_value(value).map_err(param_error);
     }
     if obj.hasattr("__fspath__")? {
         let path: PathBuf = obj.extract()?;
@@ -41,6 +41,26 @@ pub fn params_from_py(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Params> {
         "params must be None, a dict, a JSON string or a path, not {}",
         type_name(obj)
     )))
+}
+
+/// What a `str` params argument is.
+pub enum JsonOrPath<'a> {
+    /// JSON text (it starts with `{` or `[`, after whitespace and a byte-order mark).
+    Json(&'a str),
+    /// A path to a JSON file.
+    Path(PathBuf),
+}
+
+/// A `str` params argument is JSON text when it starts with `{` or `[` (after whitespace and a
+/// UTF-8 byte-order mark), else the path of a JSON file: a missing file is then a
+/// FileNotFoundError naming it, not a JSON syntax error.
+pub fn json_or_path(text: &str) -> JsonOrPath<'_> {
+    let start = text.trim_start_matches(|c: char| c.is_whitespace() || c == '\u{feff}');
+    if start.starts_with(['{', '[']) || start.is_empty() {
+        JsonOrPath::Json(text)
+    } else {
+        JsonOrPath::Path(PathBuf::from(text))
+    }
 }
 
 /// A mapping argument (`what` names it in the TypeError) as a JSON value.

@@ -38,5 +38,15 @@ fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(catalog::effects, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::check_params, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::read_trace, m)?)?;
+    m.add_function(wrap_pyfunction!(panic_for_test, m)?)?;
     Ok(())
+}
+
+/// Panic inside Rust with `message`: a test hook showing that a Rust panic in any call
+/// surfaces as a Python exception (`pyo3_runtime.PanicException`) and leaves the interpreter
+/// usable. Not part of the API.
+#[pyfunction]
+#[pyo3(name = "_panic_for_test")]
+fn panic_for_test(message: &str) -> PyResult<()> {
+    panic!("{message}");
 }

@@ -1,0 +1,84 @@
+"""Hardening (issue 16) through the wheel: absurd records and parameters are refused with a
+message naming the column and sample (or the JSON path) instead of hanging; a missing params
+path is a FileNotFoundError, not a JSON error; a Rust panic becomes a Python exception."""
+
+import json
+import math
+import time
+
+import numpy as np
+import pytest
+
+import slidercrank as sc
+from slidercrank import _slidercrank
+
+
+def run_dict():
+    run = sc.simulate(t_end=0.5, dt=0.002, input="square:amp=0.4,period=0.25")
+    return {k: np.array(run[k]) for k in ("t", "theta", "omega", "alpha", "iq")}
+
+
+@pytest.mark.parametrize(
+    "column, index, value, pattern",
+    [
+        ("iq", 40, 1e200, r"column `iq`, sample 40: `1e200` is implausibly large"),
+        ("theta", 7, 1e308, r"column `theta`, sample 7"),
+        ("iq", 9, 1e-320, r"sample 9: `1e-320` is a subnormal"),
+    ],
+)
+@pytest.mark.parametrize("call", ["identify", "diagnose"])
+def test_absurd_samples_are_refused_quickly(call, column, index, value, pattern):
+    trace = run_dict()
+    trace[column][index] = value
+    started = time.monotonic()
+    with pytest.raises(ValueError, match=pattern):
+        getattr(sc, call)([trace])
+    assert time.monotonic() - started < 5
+
+
+def test_microseconds_read_as_seconds_are_refused_with_the_unit():
+    trace = run_dict()
+    trace["t"] = trace["t"] * 1e6
+    with pytest.raises(ValueError, match=r"column `t`.*microseconds"):
+        sc.identify([trace], method="rls")
+
+
+def test_huge_params_are_refused_naming_the_field(paper):
+    paper["motor"]["kt"] = 1e300
+    with pytest.raises(ValueError, match=r"`motor\.kt` = 1e300.*implausibly large"):
+        sc.identify([run_dict()], params=paper, method="rls")
+
+
+def test_params_as_lists_and_type_errors_name_the_json_path(paper):
+    paper["mechanism"] = [0.232, 0.332, 0.6, 0.03, 0.217]
+    with pytest.raises(ValueError, match=r"`mechanism`: a list"):
+        sc.simulate(paper)
+    text = json.dumps(sc.paper_params()).replace('"kt": 0.5652', '"kt": {"v": 1}')
+    with pytest.raises(ValueError, match=r"`motor\.kt`: invalid type: map"):
+        sc.simulate(text)
+
+
+def test_a_missing_params_path_given_as_str_is_file_not_found(tmp_path):
+    missing = str(tmp_path / "no_such_params.json")
+    with pytest.raises(FileNotFoundError, match="no_such_params.json"):
+        sc.simulate(missing)
+    good = tmp_path / "p.json"
+    good.write_text("\ufeff" + json.dumps(sc.paper_params()))  # with a byte-order mark
+    assert sc.simulate(str(good), t_end=0.01)["theta"].shape == (11,)
+
+
+def test_negative_frequencies_and_dense_edges():
+    with pytest.raises(ValueError, match=r"key `f0` = -1"):
+        sc.simulate(input="chirp:amp=0.4,f0=-1,f1=8")
+    started = time.monotonic()
+    with pytest.raises(sc.SimulationError, match=r"budget.*discontinuities"):
+        sc.simulate(input="square:amp=0.4,period=1e-9", t_end=0.2)
+    assert time.monotonic() - started < 5
+
+
+def test_a_rust_panic_is_a_python_exception_and_the_interpreter_survives():
+    with pytest.raises(BaseException, match="forced for the test") as info:
+        _slidercrank._panic_for_test("forced for the test")
+    assert type(info.value).__name__ == "PanicException"
+    # the next call works
+    assert math.isfinite(sc.simulate(t_end=0.01)["theta"][-1])
