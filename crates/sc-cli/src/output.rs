@@ -5,8 +5,44 @@
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use tempfile::NamedTempFile;
+
+/// The temporary files of the open sinks, removed by [`remove_temporaries`] when the process
+/// is interrupted (SIGINT, SIGTERM, SIGHUP), where no destructor runs.
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn track(path: &Path) {
+    if let Ok(mut list) = TEMPORARIES.lock() {
+        list.push(path.to_path_buf());
+    }
+}
+
+fn untrack(path: &Path) {
+    if let Ok(mut list) = TEMPORARIES.lock() {
+        list.retain(|p| p != path);
+    }
+}
+
+/// Remove every temporary file of an open sink (the signal handler's work).
+pub fn remove_temporaries() {
+    if let Ok(list) = TEMPORARIES.lock() {
+        for p in list.iter() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP: remove the temporary files, then exit with 130 (the
+/// shell's code for an interrupted command). Installed once by `main`.
+pub fn clean_up_on_signals() {
+    let _ = ctrlc::set_handler(|| {
+        remove_temporaries();
+        eprintln!("sc: interrupted; no output written");
+        std::process::exit(130);
+    });
+}
 
 use crate::error::{context, BoxError, Result};
 
@@ -61,6 +97,7 @@ impl Sink {
             );
             context(msg, e)
         })?;
+        track(temp.path());
         Ok(Sink::File {
             path: path.to_path_buf(),
             temp,
@@ -89,12 +126,17 @@ impl Sink {
                 w.flush().map_err(|e| context(&what, e))
             }
             Sink::File { path, mut temp } => {
-                write_file(temp.as_file_mut(), write).map_err(|e| context(&what, e))?;
-                temp.persist(&path).map_err(|e| {
-                    let msg = format!("{what}: cannot rename the temporary file onto it");
-                    context(msg, e.error)
-                })?;
-                Ok(())
+                let temp_path = temp.path().to_path_buf();
+                let result = write_file(temp.as_file_mut(), write)
+                    .map_err(|e| context(&what, e))
+                    .and_then(|()| {
+                        temp.persist(&path).map(drop).map_err(|e| {
+                            let msg = format!("{what}: cannot rename the temporary file onto it");
+                            context(msg, e.error)
+                        })
+                    });
+                untrack(&temp_path);
+                result
             }
         }
     }

@@ -845,3 +845,45 @@ fn tolerable_inputs_are_accepted() {
         .collect();
     assert!(!names.iter().any(|n| n.ends_with(".tmp")), "{names:?}");
 }
+
+/// An interrupted run (SIGTERM, as `timeout` sends; SIGINT alike) leaves no temporary file.
+#[cfg(unix)]
+#[test]
+fn an_interrupted_run_leaves_no_temporary_file() {
+    let c = Corpus::new();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sc"))
+        .args(["diagnose", "good.csv", "--out", "report.json"])
+        .current_dir(c.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run sc");
+    let temporary = || {
+        std::fs::read_dir(c.path())
+            .unwrap()
+            .any(|e| e.unwrap().file_name().to_string_lossy().ends_with(".tmp"))
+    };
+    let started = Instant::now();
+    while !temporary() {
+        assert!(started.elapsed() < LIMIT, "no temporary file appeared");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "sc ended before the signal"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!temporary(), "a temporary file was left");
+    assert!(!c.path().join("report.json").exists());
+}
