@@ -81,6 +81,10 @@ impl Sink {
             let msg = format!("{what}: the directory {} does not exist", dir.display());
             return Err(msg.into());
         }
+        // The rename would replace a read-only file: refuse, as a plain write would.
+        if std::fs::metadata(path).is_ok_and(|m| m.permissions().readonly()) {
+            return Err(format!("{what}: it is read-only (sc does not replace it)").into());
+        }
         let prefix = format!(".{name}.");
         let mut builder = tempfile::Builder::new();
         builder.prefix(&prefix).suffix(".tmp");
@@ -186,6 +190,20 @@ mod tests {
 
         write_atomically(&target, |w| w.write_all(b"new")).unwrap();
         assert_eq!(std::fs::read_to_string(&target).unwrap(), "new");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_read_only_target_is_refused_and_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("locked.csv");
+        std::fs::write(&target, "keep me").unwrap();
+        let mut perm = std::fs::metadata(&target).unwrap().permissions();
+        perm.set_readonly(true);
+        std::fs::set_permissions(&target, perm).unwrap();
+        let err = Sink::open(Some(&target)).err().unwrap().to_string();
+        assert!(err.contains("read-only"), "{err}");
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep me");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 

@@ -646,6 +646,10 @@ fn option_cases(c: &Corpus) -> Vec<Case> {
 fn output_cases(c: &Corpus) -> Vec<Case> {
     c.write("profile.csv", "t,iq\n0,0.4\n0.5,-0.4\n");
     std::fs::hard_link(c.path().join("good.csv"), c.path().join("link.csv")).unwrap();
+    let locked = c.write("locked.csv", "keep me");
+    let mut perm = std::fs::metadata(&locked).unwrap().permissions();
+    perm.set_readonly(true);
+    std::fs::set_permissions(&locked, perm).unwrap();
     vec![
         case(
             "identify_out_is_the_trace",
@@ -704,6 +708,11 @@ fn output_cases(c: &Corpus) -> Vec<Case> {
             "out_in_a_missing_directory",
             &["simulate", "--out", "no/such/dir/x.csv"],
             &["does not exist"],
+        ),
+        case(
+            "out_is_read_only",
+            &["simulate", "--out", "locked.csv"],
+            &["locked.csv", "read-only"],
         ),
         case(
             "out_is_a_directory",
