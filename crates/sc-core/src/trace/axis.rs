@@ -320,6 +320,9 @@ fn parse(
         others,
     };
     trace.validate(file, opts.min_samples)?;
+    for (name, values) in [("q", &trace.q), ("u", &trace.u)] {
+        notes.extend(limits::glitch_note(name, values));
+    }
     Ok((trace, notes))
 }
 

@@ -119,6 +119,45 @@ pub fn time_note(t: &[f64]) -> Option<String> {
     })
 }
 
+/// How far beyond the robust range of the other samples a sample must lie to be named a
+/// glitch, in robust ranges.
+pub const GLITCH_RANGES: f64 = 10.0;
+
+/// A note on samples of column `name` far outside the rest (a logger glitch), naming the
+/// first one's data row (1-based) and value, or `None`. The robust range is that of the
+/// samples without the most extreme 0.1 % (at least one) at each end; a sample more than
+/// [`GLITCH_RANGES`] ranges beyond it is a glitch. The samples are kept as they are.
+pub fn glitch_note(name: &str, values: &[f64]) -> Option<String> {
+    let n = values.len();
+    if n < 20 {
+        return None;
+    }
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let k = (n / 1000).max(1);
+    let (lo, hi) = (sorted[k], sorted[n - 1 - k]);
+    let range = hi - lo;
+    if !(range > 0.0) {
+        return None;
+    }
+    let (min, max) = (lo - GLITCH_RANGES * range, hi + GLITCH_RANGES * range);
+    let far: Vec<usize> = (0..n)
+        .filter(|&i| values[i] < min || values[i] > max)
+        .collect();
+    let first = *far.first()?;
+    Some(format!(
+        "{name}: {} far outside the rest (first at data row {}: {}, while the others lie \
+         within {lo}..{hi}): a logger glitch? kept as is; check the record",
+        if far.len() == 1 {
+            "1 sample lies".to_string()
+        } else {
+            format!("{} samples lie", far.len())
+        },
+        first + 1,
+        values[first]
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -141,6 +180,22 @@ mod tests {
         );
         let err = check_time(&ramp(2_000_000, 1.0)).unwrap_err();
         assert!(err.contains("spans"), "{err}");
+    }
+
+    #[test]
+    fn a_glitch_is_named_and_a_square_wave_is_not() {
+        let mut theta: Vec<f64> = (0..500).map(|i| i as f64 * 0.06).collect();
+        assert_eq!(glitch_note("theta", &theta), None);
+        theta[123] = 1e5;
+        let note = glitch_note("theta", &theta).unwrap();
+        assert!(note.contains("data row 124: 100000"), "{note}");
+        let square: Vec<f64> = (0..500)
+            .map(|i| if i % 50 < 25 { 0.4 } else { -0.4 })
+            .collect();
+        assert_eq!(glitch_note("iq", &square), None);
+        let mut rest = vec![0.0; 500];
+        rest[7] = 1e-3; // an encoder count at rest: no range, no note
+        assert_eq!(glitch_note("theta", &rest), None);
     }
 
     #[test]

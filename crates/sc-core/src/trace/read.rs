@@ -337,6 +337,12 @@ fn parse(file: &str, data: &[u8], opts: &ReadOptions) -> Result<(Trace, Vec<Stri
         v_b,
     };
     trace.validate(file, opts.min_samples)?;
+    // (not alpha: an acceleration jumps at every friction event and input step)
+    for (name, values) in trace.columns() {
+        if matches!(name, "theta" | "omega" | "iq" | "x_b" | "v_b") {
+            notes.extend(limits::glitch_note(name, values));
+        }
+    }
     Ok((trace, notes))
 }
 
