@@ -287,7 +287,30 @@ impl Params {
                 "motor.jm + m1 r^2/2 must be positive (the crank needs inertia)",
             ));
         }
-        self.effects.validate()
+        self.effects.validate()?;
+        check_magnitudes_of("effects", &self.effects)
+    }
+}
+
+/// Every number inside `value` (serialized; `path` names it) within [`check_magnitude`]:
+/// the effects' parameters, whatever the effect.
+pub(crate) fn check_magnitudes_of<T: Serialize>(path: &str, value: &T) -> Result<(), ParamError> {
+    fn walk(path: &str, v: &serde_json::Value) -> Result<(), ParamError> {
+        match v {
+            serde_json::Value::Number(n) => n.as_f64().map_or(Ok(()), |x| check_magnitude(path, x)),
+            serde_json::Value::Object(map) => map
+                .iter()
+                .try_for_each(|(k, v)| walk(&format!("{path}.{k}"), v)),
+            serde_json::Value::Array(items) => items
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, v)| walk(&format!("{path}[{i}]"), v)),
+            _ => Ok(()),
+        }
+    }
+    match serde_json::to_value(value) {
+        Ok(v) => walk(path, &v),
+        Err(_) => Ok(()),
     }
 }
 
@@ -471,6 +494,13 @@ mod tests {
         );
         let e = err_of(|v| v["mechanism"]["m1"] = 1e-310.into());
         assert!(e.contains("mechanism.m1") && e.contains("subnormal"), "{e}");
+        let e = err_of(|v| {
+            v["effects"] = serde_json::json!({"crank_viscous_damping": {"c_d": 1e200}});
+        });
+        assert!(
+            e.contains("`effects.crank_viscous_damping.c_d` = 1e200"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -276,6 +276,7 @@ impl AxisParams {
                 "must be positive (the axis needs inertia)",
             ));
         }
-        self.effects.validate()
+        self.effects.validate()?;
+        crate::params::check_magnitudes_of("effects", &self.effects)
     }
 }

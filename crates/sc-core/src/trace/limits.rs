@@ -137,7 +137,7 @@ pub fn glitch_note(name: &str, values: &[f64]) -> Option<String> {
     let k = (n / 1000).max(1);
     let (lo, hi) = (sorted[k], sorted[n - 1 - k]);
     let range = hi - lo;
-    if !(range > 0.0) {
+    if range <= 0.0 {
         return None;
     }
     let (min, max) = (lo - GLITCH_RANGES * range, hi + GLITCH_RANGES * range);
