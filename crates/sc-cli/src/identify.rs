@@ -394,6 +394,11 @@ fn parse_bound(item: &str) -> std::result::Result<(Param, f64, f64), String> {
         }
     };
     let (lo, hi) = (number(lo)?, number(hi)?);
+    if lo < 0.0 {
+        return Err(format!(
+            "the lower bound {lo} is negative, but `{name}` is >= 0"
+        ));
+    }
     if lo >= hi {
         return Err(format!(
             "the lower bound {lo} must be less than the upper {hi}"
@@ -430,12 +435,7 @@ fn load(path: &std::path::Path, opts: &ReadOptions) -> Result<Loaded> {
 
 /// Run `sc identify`.
 pub fn run(args: &Args) -> Result<()> {
-    let kind = match (&args.mechanism, &args.params) {
-        (Some(m), _) => Kind::parse(m)
-            .ok_or_else(|| format!("--mechanism {m}: expected slider_crank or axis"))?,
-        (None, Some(path)) => crate::diagnose::kind_of_params(path)?,
-        (None, None) => Kind::SliderCrank,
-    };
+    let kind = crate::inputs::mechanism_kind(args.mechanism.as_deref(), args.params.as_deref())?;
     if kind == Kind::Axis {
         return run_axis(args);
     }

@@ -10,6 +10,7 @@ mod diagnose_axis;
 mod effects;
 mod error;
 mod identify;
+mod inputs;
 mod output;
 mod plots;
 mod simulate;
@@ -30,6 +31,11 @@ which sc integrates to encoder traces (t, theta, iq, ...) and fits to measured o
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Work budget: integrator steps allowed per output sample of every simulation and
+    /// re-simulation (plus 1e5 per run), edges of the input and friction events included
+    /// [default: 1000]. A run beyond it stops with an error naming the cause.
+    #[arg(long, global = true, value_name = "N")]
+    max_steps_per_sample: Option<u64>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -42,12 +48,17 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match &cli.command {
+    output::clean_up_on_signals();
+    if let Some(n) = cli.max_steps_per_sample {
+        sc_core::integrate::budget::set_steps_per_sample(n);
+    }
+    let argv: Vec<std::ffi::OsString> = std::env::args_os().skip(1).collect();
+    let result = inputs::register(&argv).and_then(|()| match &cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Identify(args) => identify::run(args),
         Command::Diagnose(args) => diagnose::run(args),
         Command::Effects(args) => effects::run(args),
-    };
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {

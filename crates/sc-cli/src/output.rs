@@ -5,8 +5,44 @@
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use tempfile::NamedTempFile;
+
+/// The temporary files of the open sinks, removed by [`remove_temporaries`] when the process
+/// is interrupted (SIGINT, SIGTERM, SIGHUP), where no destructor runs.
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn track(path: &Path) {
+    if let Ok(mut list) = TEMPORARIES.lock() {
+        list.push(path.to_path_buf());
+    }
+}
+
+fn untrack(path: &Path) {
+    if let Ok(mut list) = TEMPORARIES.lock() {
+        list.retain(|p| p != path);
+    }
+}
+
+/// Remove every temporary file of an open sink (the signal handler's work).
+pub fn remove_temporaries() {
+    if let Ok(list) = TEMPORARIES.lock() {
+        for p in list.iter() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP: remove the temporary files, then exit with 130 (the
+/// shell's code for an interrupted command). Installed once by `main`.
+pub fn clean_up_on_signals() {
+    let _ = ctrlc::set_handler(|| {
+        remove_temporaries();
+        eprintln!("sc: interrupted; no output written");
+        std::process::exit(130);
+    });
+}
 
 use crate::error::{context, BoxError, Result};
 
@@ -31,6 +67,7 @@ impl Sink {
         let Some(path) = path else {
             return Ok(Sink::Stdout);
         };
+        crate::inputs::check_output(path, "--out")?;
         let what = format!("cannot write {}", path.display());
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,
@@ -43,6 +80,10 @@ impl Sink {
         if !dir.is_dir() {
             let msg = format!("{what}: the directory {} does not exist", dir.display());
             return Err(msg.into());
+        }
+        // The rename would replace a read-only file: refuse, as a plain write would.
+        if std::fs::metadata(path).is_ok_and(|m| m.permissions().readonly()) {
+            return Err(format!("{what}: it is read-only (sc does not replace it)").into());
         }
         let prefix = format!(".{name}.");
         let mut builder = tempfile::Builder::new();
@@ -60,6 +101,7 @@ impl Sink {
             );
             context(msg, e)
         })?;
+        track(temp.path());
         Ok(Sink::File {
             path: path.to_path_buf(),
             temp,
@@ -88,12 +130,17 @@ impl Sink {
                 w.flush().map_err(|e| context(&what, e))
             }
             Sink::File { path, mut temp } => {
-                write_file(temp.as_file_mut(), write).map_err(|e| context(&what, e))?;
-                temp.persist(&path).map_err(|e| {
-                    let msg = format!("{what}: cannot rename the temporary file onto it");
-                    context(msg, e.error)
-                })?;
-                Ok(())
+                let temp_path = temp.path().to_path_buf();
+                let result = write_file(temp.as_file_mut(), write)
+                    .map_err(|e| context(&what, e))
+                    .and_then(|()| {
+                        temp.persist(&path).map(drop).map_err(|e| {
+                            let msg = format!("{what}: cannot rename the temporary file onto it");
+                            context(msg, e.error)
+                        })
+                    });
+                untrack(&temp_path);
+                result
             }
         }
     }
@@ -143,6 +190,20 @@ mod tests {
 
         write_atomically(&target, |w| w.write_all(b"new")).unwrap();
         assert_eq!(std::fs::read_to_string(&target).unwrap(), "new");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_read_only_target_is_refused_and_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("locked.csv");
+        std::fs::write(&target, "keep me").unwrap();
+        let mut perm = std::fs::metadata(&target).unwrap().permissions();
+        perm.set_readonly(true);
+        std::fs::set_permissions(&target, perm).unwrap();
+        let err = Sink::open(Some(&target)).err().unwrap().to_string();
+        assert!(err.contains("read-only"), "{err}");
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep me");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 

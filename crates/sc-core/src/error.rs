@@ -10,8 +10,17 @@ pub enum ParamError {
     /// serde_json's message carries the line and column.
     #[error("parameters JSON: {0}")]
     Json(#[source] serde_json::Error),
+    /// The JSON parsed but does not match the schema at `path` (a wrong type, a missing or
+    /// unknown key, a list where an object is needed).
+    #[error("parameters JSON: `{path}`: {problem}")]
+    Schema {
+        /// Dotted JSON path, e.g. `effects.torque_ripple.psi` (`.` for the top level).
+        path: String,
+        /// What is wrong there.
+        problem: String,
+    },
     /// A value is out of its physical range.
-    #[error("invalid parameter `{field}` = {value}: {reason}")]
+    #[error("invalid parameter `{field}` = {}: {reason}", number(*.value))]
     Invalid {
         /// Dotted JSON path of the field, e.g. `mechanism.l`.
         field: String,
@@ -51,6 +60,17 @@ pub enum ParamError {
     },
 }
 
+/// A number for a message: plain when moderate, in exponent form when huge or tiny (so 1e300
+/// is not printed as 301 digits).
+pub fn number(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-4..1e9).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 impl ParamError {
     pub(crate) fn invalid(field: &str, value: f64, reason: &str) -> Self {
         ParamError::Invalid {
@@ -65,7 +85,7 @@ impl ParamError {
 #[derive(Debug, Error)]
 pub enum SimError {
     /// An option is out of range (named).
-    #[error("invalid simulation option `{option}` = {value}: {reason}")]
+    #[error("invalid simulation option `{option}` = {}: {reason}", number(*.value))]
     Option {
         /// The option, as the CLI spells it (`t_end`, `dt`, `rtol`, ...).
         option: &'static str,
@@ -89,6 +109,21 @@ pub enum SimError {
     /// The parameters are invalid.
     #[error(transparent)]
     Params(#[from] ParamError),
+    /// The run used up its step budget ([`crate::integrate::budget`]).
+    #[error(
+        "the simulation exceeded its budget of {budget} integrator steps at t = {t} s (of \
+         {t_end} s): {cause}"
+    )]
+    Budget {
+        /// The step cap.
+        budget: u64,
+        /// Time reached, s.
+        t: f64,
+        /// End of the run, s.
+        t_end: f64,
+        /// The likely cause, in words.
+        cause: String,
+    },
     /// The adaptive integrator could not meet the tolerance.
     #[error("step size underflow at t = {t} s (h = {h} s): the tolerance cannot be met")]
     StepUnderflow {
@@ -96,5 +131,32 @@ pub enum SimError {
         t: f64,
         /// Last step size tried, s.
         h: f64,
+    },
+}
+
+/// A linear-algebra step could not be done: its input held a non-finite value (an overflow:
+/// a value of the record or the parameters too large), or an iterative decomposition did not
+/// converge within its iteration cap. nalgebra's SVD and eigen iterations never end on a
+/// non-finite input, so every call checks first ([`crate::identify::lsq`]).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum NumericError {
+    /// A non-finite entry in the input of `what`.
+    #[error(
+        "{what}: a non-finite value (nan or inf) in its input; a value of the record or of \
+         the parameters is so large that the arithmetic overflows"
+    )]
+    NonFinite {
+        /// The computation, in words (e.g. `the least-squares solve`).
+        what: &'static str,
+    },
+    /// The decomposition did not converge.
+    #[error("{what}: the {method} did not converge within {iterations} iterations")]
+    NoConvergence {
+        /// The computation, in words.
+        what: &'static str,
+        /// The decomposition (`SVD`, `symmetric eigendecomposition`).
+        method: &'static str,
+        /// The cap.
+        iterations: usize,
     },
 }

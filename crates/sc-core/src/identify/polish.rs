@@ -133,11 +133,13 @@ where
                 }
             },
         );
-        if !scaled.iter().all(|v| v.is_finite()) || !r.iter().all(|v| v.is_finite()) {
-            // (nalgebra's SVD iterations do not end on non-finite input.)
+        if !r.iter().all(|v| v.is_finite()) {
             break;
         }
-        let svd = scaled.svd(true, true);
+        // (Checked: finite input and an iteration cap, or no step.)
+        let Ok(svd) = super::lsq::svd(scaled, true, true, "the polish's step") else {
+            break;
+        };
         let (Some(u), Some(vt)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
             break;
         };

@@ -433,7 +433,7 @@ fn parameter_block(jac: &DMatrix<f64>, residuals: &[f64], scale: &[f64], k: usiz
     let states = jac.columns(k, jac.ncols() - k).into_owned();
     let mut own = jac.columns(0, k).into_owned();
     if states.ncols() > 0 {
-        if let Ok(pinv) = states.clone().pseudo_inverse(1e-12) {
+        if let Ok(pinv) = super::lsq::pseudo_inverse(states.clone(), 1e-12, "the window states") {
             own -= &states * (pinv * &own);
         }
     }

@@ -41,7 +41,7 @@ pub fn clustered_stderr(
         .collect();
     let js = DMatrix::from_fn(jac.nrows(), k, |i, j| jac[(i, j)] / norms[j]);
     let bread = js.tr_mul(&js);
-    let Ok(inv) = bread.pseudo_inverse(1e-12) else {
+    let Ok(inv) = super::lsq::pseudo_inverse(bread, 1e-12, "the sandwich's bread") else {
         return vec![f64::NAN; k];
     };
     let mut meat = DMatrix::<f64>::zeros(k, k);

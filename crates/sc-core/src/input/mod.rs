@@ -53,6 +53,31 @@ pub enum ValueProblem {
     /// The CSV cell is not valid UTF-8.
     #[error("not valid UTF-8")]
     NotUtf8,
+    /// The number is subnormal (below 2.2e-308 in magnitude, not zero): a corrupt or misread
+    /// cell, since no measurement resolves such a value.
+    #[error("`{0}` is a subnormal number (a corrupt or misread cell; write 0 for zero)")]
+    Subnormal(String),
+    /// The magnitude is beyond what the column can plausibly hold (a glitch, a corrupt cell
+    /// or a wrong unit).
+    #[error("{0}")]
+    Implausible(Box<Implausible>),
+}
+
+/// A value beyond its column's plausible magnitude ([`ValueProblem::Implausible`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "`{text}` is implausibly large for `{column}` (|{column}| must be at most {limit:e} \
+     {unit}): a logger glitch, a corrupt cell or a wrong unit"
+)]
+pub struct Implausible {
+    /// The cell's text.
+    pub text: String,
+    /// The column's header name.
+    pub column: String,
+    /// The largest plausible magnitude.
+    pub limit: f64,
+    /// The column's unit.
+    pub unit: &'static str,
 }
 
 /// What is wrong with an input spec string (the part after `input spec `...`: `).
@@ -823,6 +848,28 @@ impl<'a> KeyValues<'a> {
         self.error(SpecProblem::OutOfRange { key, value, reason })
     }
 
+    /// A frequency in Hz must not be negative (a negative frequency is a phase flip, and a
+    /// sign error more often than not); with `positive`, not zero either (a 0 Hz component of
+    /// a multisine is a constant: that is `offset`).
+    fn frequency(&self, key: &'static str, f: f64, positive: bool) -> Result<(), InputError> {
+        if f < 0.0 {
+            return Err(self.out_of_range(
+                key,
+                f,
+                "must not be negative (frequencies are in Hz, >= 0; for a phase flip use a \
+                 negative amp)",
+            ));
+        }
+        if positive && f == 0.0 {
+            return Err(self.out_of_range(
+                key,
+                f,
+                "must be > 0 Hz (a 0 Hz component is a constant: use offset=)",
+            ));
+        }
+        Ok(())
+    }
+
     fn check_increasing(&self, key: &'static str, times: &[f64]) -> Result<(), InputError> {
         match times.windows(2).find(|w| w[1] <= w[0]) {
             Some(w) => Err(self.error(SpecProblem::NotIncreasing {
@@ -857,10 +904,12 @@ fn build_steps(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
 }
 
 fn build_sine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    let freq = kv.required("freq")?;
+    kv.frequency("freq", freq, false)?;
     Ok(Input::Sine {
         offset: kv.or("offset", 0.0)?,
         amp: kv.required("amp")?,
-        freq: kv.required("freq")?,
+        freq,
         phase: kv.or("phase", 0.0)?,
     })
 }
@@ -888,6 +937,8 @@ fn build_chirp(kv: &KeyValues<'_>, t_end: f64) -> Result<Input, InputError> {
     let amp = kv.required("amp")?;
     let f0 = kv.required("f0")?;
     let f1 = kv.required("f1")?;
+    kv.frequency("f0", f0, false)?;
+    kv.frequency("f1", f1, false)?;
     let offset = kv.or("offset", 0.0)?;
     let duration =
         match kv.optional("T")? {
@@ -910,9 +961,13 @@ fn build_chirp(kv: &KeyValues<'_>, t_end: f64) -> Result<Input, InputError> {
 }
 
 fn build_multisine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    let freqs = kv.list("freqs")?;
+    for &f in &freqs {
+        kv.frequency("freqs", f, true)?;
+    }
     Ok(Input::Multisine {
         amp: kv.required("amp")?,
-        freqs: kv.list("freqs")?,
+        freqs,
         offset: kv.or("offset", 0.0)?,
     })
 }
@@ -923,7 +978,11 @@ fn build_multisine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError>
 /// The columns of a `csv:` table: `t` (s, strictly increasing) and `iq` (A); other columns
 /// and fields beyond the header are ignored.
 const SCHEMA: Schema = Schema {
-    columns: &[Spec::required(&["t"]), Spec::required(&["iq"])],
+    columns: &[
+        Spec::required(&["t"]).at_most(crate::trace::limits::T, "s"),
+        // (the drive force u of an axis, N, also comes in this column)
+        Spec::required(&["iq"]).at_most(crate::trace::limits::PROFILE, "A (or N)"),
+    ],
     reject_extra_fields: false,
     parse_others: false,
 };
