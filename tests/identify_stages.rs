@@ -391,3 +391,70 @@ fn the_intersample_reading_is_chosen_by_the_data() {
         );
     }
 }
+
+/// Issue 13: the output error simulates the current as the chosen reading says (held, or
+/// linear between samples), so refinement on a continuous chirp is not biased by a held
+/// reading, nor on a held one by a linear reading. θ and ω with mild noise at 1 ms.
+#[test]
+fn refinement_simulates_the_chosen_reading() {
+    let truth = Params::paper();
+    let continuous = Input::parse("chirp:amp=0.6,f0=0.2,f1=3", 2.0).unwrap();
+    let grid: Vec<f64> = (0..=2000).map(|i| i as f64 * 1e-3).collect();
+    let held = continuous.held(&grid);
+    let opts = SimOptions {
+        method: Integrator::adaptive(1e-12),
+        ..SimOptions::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    for (input, want) in [(&held, Intersample::Zoh), (&continuous, Intersample::Foh)] {
+        let clean = simulate(&truth, input, &opts).unwrap().trace;
+        let mut noisy =
+            |v: &[f64], s: f64| -> Vec<f64> { v.iter().map(|x| x + s * gauss(&mut rng)).collect() };
+        let raw = Trace {
+            theta: noisy(&clean.theta, 1e-4),
+            omega: Some(noisy(clean.omega.as_ref().unwrap(), 1e-3)),
+            alpha: None,
+            x_b: None,
+            v_b: None,
+            ..clean
+        };
+        let prepared = job::prepare_for_fit(raw).unwrap();
+        let datas: Vec<(Intersample, EquationData)> = [Intersample::Zoh, Intersample::Foh]
+            .into_iter()
+            .map(|r| {
+                let fitted = &prepared.fitted[r as usize];
+                (r, EquationData::new(&[("chirp", fitted)], &truth).unwrap())
+            })
+            .collect();
+        let run = |choice: IntersampleChoice| {
+            let pick: Vec<(Intersample, EquationData)> = datas
+                .iter()
+                .filter(|(r, _)| choice.readings().contains(r))
+                .cloned()
+                .collect();
+            job::run_readings(
+                choice,
+                &pick,
+                &[&prepared.trace],
+                &FreeSet::paper(false),
+                &Method::Varpro(Default::default()),
+                Stages {
+                    refine: true,
+                    slider: false,
+                },
+                |_| true,
+            )
+            .unwrap()
+        };
+        let out = run(IntersampleChoice::Auto);
+        let wrong = run(match want {
+            Intersample::Zoh => IntersampleChoice::Foh,
+            Intersample::Foh => IntersampleChoice::Zoh,
+        });
+        let used = out.intersample.as_ref().unwrap().used;
+        let (right, bad) = (worst(&out.fit), worst(&wrong.fit));
+        println!("{want:?} data: used {used:?}, refined worst error {right:.2e} (the other reading {bad:.2e})");
+        assert_eq!(used, want);
+        assert!(right < 0.03 && right < 0.5 * bad, "{right:e} vs {bad:e}");
+    }
+}

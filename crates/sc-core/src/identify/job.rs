@@ -301,7 +301,7 @@ pub fn run_readings(
     mut observe: impl FnMut(&Generation) -> bool,
 ) -> Result<Outcome, IdentifyError> {
     if let [(reading, data)] = datas {
-        let mut out = run(data, traces, free, method, stages, observe)?;
+        let mut out = run_with(data, traces, free, method, stages, *reading, observe)?;
         out.intersample = Some(IntersampleReport {
             choice: choice.name(),
             used: *reading,
@@ -320,7 +320,7 @@ pub fn run_readings(
     }
     let (used, _, k) =
         best.ok_or_else(|| IdentifyError::Unsupported("no reading of the current to fit".into()))?;
-    let mut out = run(&datas[k].1, traces, free, method, stages, observe)?;
+    let mut out = run_with(&datas[k].1, traces, free, method, stages, used, observe)?;
     out.intersample = Some(IntersampleReport {
         choice: choice.name(),
         used,
@@ -329,13 +329,35 @@ pub fn run_readings(
     Ok(out)
 }
 
-/// Fit `data` (built from `traces`) with `method`, then run the requested stages.
+/// Fit `data` (built from `traces`) with `method`, then run the requested stages (the
+/// current held between samples in the output error).
 pub fn run(
     data: &EquationData,
     traces: &[&Trace],
     free: &FreeSet,
     method: &Method,
     stages: Stages,
+    observe: impl FnMut(&Generation) -> bool,
+) -> Result<Outcome, IdentifyError> {
+    run_with(
+        data,
+        traces,
+        free,
+        method,
+        stages,
+        Intersample::Zoh,
+        observe,
+    )
+}
+
+/// [`run`] with the current read as `reading` between samples in the output error.
+pub fn run_with(
+    data: &EquationData,
+    traces: &[&Trace],
+    free: &FreeSet,
+    method: &Method,
+    stages: Stages,
+    reading: Intersample,
     observe: impl FnMut(&Generation) -> bool,
 ) -> Result<Outcome, IdentifyError> {
     let mut fit = identify(data, free, method, observe)?;
@@ -363,7 +385,7 @@ pub fn run(
         } else {
             Vec::new()
         };
-        let r = refine(&fit, data, traces, free, &starts)?;
+        let r = refine(&fit, data, traces, free, &starts, reading)?;
         refined = Some(RefineSummary {
             cost_before: r.cost_before,
             cost_after: r.cost_after,

@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use nalgebra::DMatrix;
 
 use super::fit::Fit;
+use super::job::Intersample;
 use super::polish::LmOptions;
 use super::robust::clustered_stderr;
 use super::shooting::{fit_joint, Shot};
@@ -71,13 +72,38 @@ impl Channel<'_> {
     }
 }
 
-fn channel(trace: &Trace) -> Channel<'_> {
-    channel_from(trace, trace.omega.as_ref().map_or(0.0, |w| w[0]))
+fn channel(trace: &Trace, reading: Intersample) -> Channel<'_> {
+    channel_reading(trace, trace.omega.as_ref().map_or(0.0, |w| w[0]), reading)
 }
 
 /// The channel of `trace` simulated from its first theta and `omega0` (rad/s), for traces
-/// whose speed is estimated rather than measured (then `trace.omega` is None).
+/// whose speed is estimated rather than measured (then `trace.omega` is None), with the
+/// current held between samples.
 pub(crate) fn channel_from(trace: &Trace, omega0: f64) -> Channel<'_> {
+    channel_reading(trace, omega0, Intersample::Zoh)
+}
+
+/// The input of `trace`'s own current under `reading`: held between samples, or linear.
+pub(crate) fn trace_input(trace: &Trace, reading: Intersample) -> Input {
+    let t0 = trace.t[0];
+    let t: Vec<f64> = trace.t.iter().map(|t| t - t0).collect();
+    let iq = trace.iq.clone();
+    match reading {
+        Intersample::Zoh => Input::Csv {
+            file: "(trace iq)".into(),
+            t,
+            iq,
+        },
+        Intersample::Foh => Input::Linear {
+            file: "(trace iq)".into(),
+            t,
+            iq,
+        },
+    }
+}
+
+/// [`channel_from`] with the current read as `reading` between samples.
+pub(crate) fn channel_reading(trace: &Trace, omega0: f64, reading: Intersample) -> Channel<'_> {
     let n = trace.len();
     let t0 = trace.t[0];
     let span = trace.t[n - 1] - t0;
@@ -86,11 +112,7 @@ pub(crate) fn channel_from(trace: &Trace, omega0: f64) -> Channel<'_> {
     let (w_omega, w_x, w_v) = (weight(&trace.omega), weight(&trace.x_b), weight(&trace.v_b));
     Channel {
         trace,
-        input: Input::Csv {
-            file: "(trace iq)".into(),
-            t: trace.t.iter().map(|t| t - t0).collect(),
-            iq: trace.iq.clone(),
-        },
+        input: trace_input(trace, reading),
         opts: SimOptions {
             t_end: span,
             dt: span / (n - 1) as f64,
@@ -284,6 +306,7 @@ pub fn refine(
     traces: &[&Trace],
     free: &FreeSet,
     extra_starts: &[Values],
+    reading: Intersample,
 ) -> Result<Refined, IdentifyError> {
     let pieces: Vec<Trace> = traces
         .iter()
@@ -293,7 +316,7 @@ pub fn refine(
     let channels: Vec<Channel> = pieces
         .iter()
         .filter(|t| t.len() >= 6)
-        .map(channel)
+        .map(|t| channel(t, reading))
         .collect();
     if channels.is_empty() {
         return Err(IdentifyError::Unsupported(

@@ -8,9 +8,8 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::fit::{Fit, History};
-use super::job::{IntersampleReport, Outcome, RefineSummary};
+use super::job::{Intersample, IntersampleReport, Outcome, RefineSummary};
 use super::slider::SliderGain;
-use crate::input::Input;
 use crate::integrate::Method as Integrator;
 use crate::params::Params;
 use crate::simulate::{simulate, SimOptions};
@@ -83,10 +82,10 @@ pub struct Report {
     pub intersample: Option<IntersampleReport>,
 }
 
-/// Re-simulate `params` on each trace's own input (its iq, piecewise constant at the
-/// samples) from its first measured state, with RK4 at the trace's sample period, and return
-/// the RMS theta and omega errors over all traces.
-pub fn resimulation_rms(params: &Params, traces: &[&Trace]) -> (f64, f64) {
+/// Re-simulate `params` on each trace's own input (its iq, held or linear between the
+/// samples as `reading` says) from its first measured state, with RK4 in steps of at most
+/// 1 ms, and return the RMS theta and omega errors over all traces.
+pub fn resimulation_rms(params: &Params, traces: &[&Trace], reading: Intersample) -> (f64, f64) {
     let (mut se_th, mut n_th, mut se_w, mut n_w) = (0.0, 0usize, 0.0, 0usize);
     for tr in traces {
         let n = tr.len();
@@ -94,11 +93,7 @@ pub fn resimulation_rms(params: &Params, traces: &[&Trace]) -> (f64, f64) {
             continue;
         }
         let t0 = tr.t[0];
-        let input = Input::Csv {
-            file: "(trace iq)".into(),
-            t: tr.t.iter().map(|t| t - t0).collect(),
-            iq: tr.iq.clone(),
-        };
+        let input = super::refine::trace_input(tr, reading);
         let dt = (tr.t[n - 1] - t0) / (n - 1) as f64;
         let opts = SimOptions {
             t_end: tr.t[n - 1] - t0,
@@ -150,6 +145,18 @@ impl Report {
         seed: Option<u64>,
         elapsed_s: f64,
     ) -> Report {
+        Report::with_reading(fit, traces, inputs, seed, elapsed_s, Intersample::Zoh)
+    }
+
+    /// [`Report::new`], re-simulating with the current read as `reading` between samples.
+    pub fn with_reading(
+        fit: &Fit,
+        traces: &[&Trace],
+        inputs: Vec<InputFile>,
+        seed: Option<u64>,
+        elapsed_s: f64,
+        reading: Intersample,
+    ) -> Report {
         let names: Vec<String> = fit.free.iter().map(|p| p.name().to_string()).collect();
         let by_name = |v: &[f64]| -> BTreeMap<String, f64> {
             names.iter().cloned().zip(v.iter().copied()).collect()
@@ -159,7 +166,7 @@ impl Report {
             .enumerate()
             .map(|(i, a)| (a.clone(), by_name(&fit.uncertainty.correlation[i])))
             .collect();
-        let (theta, omega) = resimulation_rms(&fit.params, traces);
+        let (theta, omega) = resimulation_rms(&fit.params, traces, reading);
         Report {
             method: fit.method.to_string(),
             parameters: fit.params.clone(),
@@ -194,7 +201,11 @@ impl Report {
         seed: Option<u64>,
         elapsed_s: f64,
     ) -> Report {
-        let mut r = Report::new(&outcome.fit, traces, inputs, seed, elapsed_s);
+        let reading = outcome
+            .intersample
+            .as_ref()
+            .map_or(Intersample::Zoh, |i| i.used);
+        let mut r = Report::with_reading(&outcome.fit, traces, inputs, seed, elapsed_s, reading);
         r.refine = outcome.refine;
         r.slider = outcome.slider.clone();
         r.intersample = outcome.intersample.clone();

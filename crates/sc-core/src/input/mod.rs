@@ -338,6 +338,17 @@ pub enum Input {
         /// Currents, A, one per time.
         iq: Vec<f64>,
     },
+    /// A sampled continuous current (identification's `--intersample foh`): linear between
+    /// the samples `(t[i], iq[i])`, `iq[0]` before `t[0]`, the last value holds. Continuous,
+    /// so no breakpoints (its kinks fall on sample times, where RK4 steps begin).
+    Linear {
+        /// Where the samples came from, for messages.
+        file: String,
+        /// Times, s, strictly increasing.
+        t: Vec<f64>,
+        /// Currents, A, one per time.
+        iq: Vec<f64>,
+    },
 }
 
 impl Input {
@@ -427,6 +438,7 @@ impl Input {
             }
             Input::Steps { t: times, v } => table_value(times, v, t),
             Input::Csv { t: times, iq, .. } => table_value(times, iq, t),
+            Input::Linear { t: times, iq, .. } => linear_value(times, iq, t),
             Input::Sine {
                 offset,
                 amp,
@@ -464,7 +476,8 @@ impl Input {
             Input::Const { .. }
             | Input::Sine { .. }
             | Input::Chirp { .. }
-            | Input::Multisine { .. } => None,
+            | Input::Multisine { .. }
+            | Input::Linear { .. } => None,
             Input::Step { t0, .. } => (*t0 > t).then_some(*t0),
             Input::Steps { t: times, .. } | Input::Csv { t: times, .. } => {
                 times.get(count_le(times, t)).copied()
@@ -541,6 +554,7 @@ impl fmt::Display for Input {
                 )
             }
             Input::Csv { file, .. } => write!(f, "csv:{file}"),
+            Input::Linear { file, .. } => write!(f, "linear:{file}"),
         }
     }
 }
@@ -593,6 +607,21 @@ pub(crate) fn count_le(times: &[f64], t: f64) -> usize {
         }
     }
     times.partition_point(|&x| x <= t)
+}
+
+/// Linear interpolation of `values` at `t` between `times` (the end values beyond them).
+fn linear_value(times: &[f64], values: &[f64], t: f64) -> f64 {
+    let i = count_le(times, t);
+    match (i, values.len()) {
+        (_, 0) => 0.0,
+        (0, _) => values[0],
+        (i, n) if i >= n || i >= times.len() => values[n - 1],
+        (i, _) => {
+            let (t0, t1) = (times[i - 1], times[i]);
+            let w = (t - t0) / (t1 - t0);
+            values[i - 1] + w * (values[i] - values[i - 1])
+        }
+    }
 }
 
 fn table_value(times: &[f64], values: &[f64], t: f64) -> f64 {

@@ -584,3 +584,22 @@ fn absurd_csv_profile_values_are_refused_by_line() {
         "{msg}"
     );
 }
+
+/// A linear (first-order-hold) table interpolates between its samples, holds its end values
+/// and has no breakpoints.
+#[test]
+fn linear_table_interpolates_without_breakpoints() {
+    let lin = Input::Linear {
+        file: "(test)".into(),
+        t: vec![0.0, 1.0, 3.0],
+        iq: vec![0.0, 1.0, -1.0],
+    };
+    assert_eq!(lin.iq(-1.0), 0.0);
+    assert_eq!(lin.iq(0.5), 0.5);
+    assert_eq!(lin.iq(2.0), 0.0);
+    assert_eq!(lin.iq(2.5), -0.5);
+    assert_eq!(lin.iq(9.0), -1.0);
+    assert_eq!(lin.next_breakpoint(0.0), None);
+    assert!(lin.breakpoints(0.0, 3.0).is_empty());
+    assert_eq!(lin.to_string(), "linear:(test)");
+}
