@@ -8,7 +8,7 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use sc_core::axis::diagnose::AxisRecord;
 use sc_core::axis::identify::{identify_axis, BENCHMARK_EFFECTS};
-use sc_core::identify::job::{self, IntersampleChoice, Stages};
+use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::rga::Generation;
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
@@ -415,6 +415,8 @@ struct Loaded {
     /// The samples the equation error fits (none straddling a current step), per reading of
     /// the current (zoh, foh).
     fitted: [Trace; 2],
+    /// Whether the zoh and foh readings differ (the acceleration was differentiated).
+    readings_differ: bool,
     notes: Vec<String>,
 }
 
@@ -429,6 +431,7 @@ fn load(path: &std::path::Path, opts: &ReadOptions) -> Result<Loaded> {
         name,
         trace: p.trace,
         fitted: p.fitted,
+        readings_differ: p.readings_differ,
         notes,
     })
 }
@@ -467,6 +470,8 @@ pub fn run(args: &Args) -> Result<()> {
     let datas = choice
         .readings()
         .into_iter()
+        // Where every trace's acceleration is measured the readings coincide: one fit.
+        .filter(|r| *r == Intersample::Zoh || loaded.iter().any(|l| l.readings_differ))
         .map(|reading| {
             let k = reading as usize;
             let named: Vec<(&str, &Trace)> = loaded

@@ -12,7 +12,7 @@ use numpy::PyReadonlyArray1;
 use pyo3::exceptions::{PyTypeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyMapping, PyString, PyTuple};
-use sc_core::identify::job::{self, IntersampleChoice, Stages};
+use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
 use sc_core::identify::{EquationData, FreeSet, Method, Param};
@@ -44,6 +44,8 @@ struct Loaded {
     /// The samples the equation error fits (none straddling a current step), per reading of
     /// the current (zoh, foh).
     fitted: [Trace; 2],
+    /// Whether the zoh and foh readings differ (the acceleration was differentiated).
+    readings_differ: bool,
     notes: Vec<String>,
 }
 
@@ -213,6 +215,7 @@ fn load(sources: Vec<Source>, read: &ReadOptions) -> PyResult<Vec<Loaded>> {
                 name,
                 trace: p.trace,
                 fitted: p.fitted,
+                readings_differ: p.readings_differ,
                 notes,
             })
         })
@@ -481,6 +484,8 @@ pub fn identify<'py>(
         let datas = choice
             .readings()
             .into_iter()
+            // Where every trace's acceleration is measured the readings coincide: one fit.
+            .filter(|r| *r == Intersample::Zoh || loaded.iter().any(|l| l.readings_differ))
             .map(|reading| {
                 let k = reading as usize;
                 let named: Vec<(&str, &Trace)> = loaded

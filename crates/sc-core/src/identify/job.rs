@@ -121,6 +121,9 @@ pub struct Prepared {
     /// differentiator's centre (held: the mean of the values held before and after the
     /// sample; linear: the sample itself), in [`Intersample`] order (zoh, foh).
     pub fitted: [Trace; 2],
+    /// Whether the two readings' equation errors differ (false where the acceleration is
+    /// measured: then both take the sample's current, and one fit serves both).
+    pub readings_differ: bool,
     /// What was done.
     pub notes: Vec<String>,
 }
@@ -145,6 +148,7 @@ pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
         return Ok(Prepared {
             trace,
             fitted,
+            readings_differ: false,
             notes: Vec::new(),
         });
     }
@@ -198,6 +202,7 @@ pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
     Ok(Prepared {
         trace: completed,
         fitted: [zoh, foh],
+        readings_differ: true,
         notes,
     })
 }
@@ -310,17 +315,17 @@ pub fn run_readings(
         return Ok(out);
     }
     let mut sse = std::collections::BTreeMap::new();
-    let mut best: Option<(Intersample, f64, usize)> = None;
+    let mut best: Option<(Intersample, Fit, usize)> = None;
     for (k, (reading, data)) in datas.iter().enumerate() {
         let fit = identify(data, free, method, &mut observe)?;
         sse.insert(reading.name(), fit.sse);
-        if best.is_none_or(|b| fit.sse < b.1) {
-            best = Some((*reading, fit.sse, k));
+        if best.as_ref().is_none_or(|b| fit.sse < b.1.sse) {
+            best = Some((*reading, fit, k));
         }
     }
-    let (used, _, k) =
+    let (used, fit, k) =
         best.ok_or_else(|| IdentifyError::Unsupported("no reading of the current to fit".into()))?;
-    let mut out = run_with(&datas[k].1, traces, free, method, stages, used, observe)?;
+    let mut out = stages_after(fit, &datas[k].1, traces, free, stages, used)?;
     out.intersample = Some(IntersampleReport {
         choice: choice.name(),
         used,
@@ -360,7 +365,19 @@ pub fn run_with(
     reading: Intersample,
     observe: impl FnMut(&Generation) -> bool,
 ) -> Result<Outcome, IdentifyError> {
-    let mut fit = identify(data, free, method, observe)?;
+    let fit = identify(data, free, method, observe)?;
+    stages_after(fit, data, traces, free, stages, reading)
+}
+
+/// The stages after the equation-error fit `fit` of `data`.
+fn stages_after(
+    mut fit: Fit,
+    data: &EquationData,
+    traces: &[&Trace],
+    free: &FreeSet,
+    stages: Stages,
+    reading: Intersample,
+) -> Result<Outcome, IdentifyError> {
     let mut slider = None;
     let geometry_free = !free.nonlinear().is_empty();
     if stages.slider && geometry_free && has_slider(traces) {

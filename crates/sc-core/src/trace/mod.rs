@@ -241,6 +241,10 @@ fn check_magnitudes(name: &str, columns: &[(&str, &[f64])]) -> Result<(), TraceE
             _ => (limits::OTHER, ""),
         };
         for (index, &v) in values.iter().enumerate() {
+            // (The message's text is formatted only for a value that fails.)
+            if !v.is_subnormal() && v.abs() <= max_abs {
+                continue;
+            }
             if let Err(problem) =
                 table::plausible(Some(v), &format!("{v:e}"), column, max_abs, unit)
             {
