@@ -17,7 +17,7 @@ use nalgebra::DMatrix;
 use super::fit::Fit;
 use super::job::Intersample;
 use super::polish::LmOptions;
-use super::robust::clustered_stderr;
+use super::robust::{clustered_stderr, gauss_newton_stderr};
 use super::shooting::{fit_joint, Shot};
 use super::uncertainty::{at_optimum, Uncertainty};
 use super::{values_of, with_values, EquationData, FreeSet, IdentifyError, Param, Values};
@@ -395,15 +395,14 @@ pub fn refine(
         })
         .collect();
     let sandwich = clustered_stderr(&shot.jacobian, &shot.residuals, &windows);
+    let gauss_newton = gauss_newton_stderr(&shot.jacobian, &shot.residuals);
     let unc = Uncertainty {
         stderr: (0..k)
             .map(|j| {
-                let c = sandwich[j];
-                if c.is_finite() {
-                    full.stderr[j].max(c)
-                } else {
-                    full.stderr[j]
-                }
+                [full.stderr[j], gauss_newton[j], sandwich[j]]
+                    .into_iter()
+                    .filter(|v| v.is_finite())
+                    .fold(f64::NAN, f64::max)
             })
             .collect(),
         correlation: full.correlation[..k]

@@ -24,36 +24,84 @@ pub fn clustered_stderr(
 ) -> Vec<f64> {
     let k = jac.ncols();
     let g = clusters.len();
-    let finite = jac.iter().chain(residuals).all(|v| v.is_finite());
-    if g < 2 || !finite || k == 0 {
+    if g < 2 {
         return vec![f64::NAN; k];
     }
-    // Columns scaled to unit norm, so that the pseudo-inverse's cut is relative.
-    let norms: Vec<f64> = (0..k)
-        .map(|j| {
-            let n = jac.column(j).norm();
-            if n > 0.0 {
-                n
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    let js = DMatrix::from_fn(jac.nrows(), k, |i, j| jac[(i, j)] / norms[j]);
-    let bread = js.tr_mul(&js);
-    let Ok(inv) = super::lsq::pseudo_inverse(bread, 1e-12, "the sandwich's bread") else {
+    let Some(inv) = ScaledInverse::new(jac, residuals) else {
         return vec![f64::NAN; k];
     };
     let mut meat = DMatrix::<f64>::zeros(k, k);
     for c in clusters {
-        let rows = js.rows(c.start, c.len());
+        let rows = inv.scaled.rows(c.start, c.len());
         let score = rows.tr_mul(&DVector::from_column_slice(&residuals[c.clone()]));
         meat += &score * score.transpose();
     }
-    let cov = &inv * meat * &inv * (g as f64 / (g - 1) as f64);
+    let cov = &inv.bread_inverse * meat * &inv.bread_inverse * (g as f64 / (g - 1) as f64);
     (0..k)
-        .map(|j| cov[(j, j)].max(0.0).sqrt() / norms[j])
+        .map(|j| cov[(j, j)].max(0.0).sqrt() / inv.norms[j])
         .collect()
+}
+
+/// Gauss-Newton standard errors `sqrt(sigma^2 diag((J^T J)^-1))`, `sigma^2 = SSE / (n - k)`,
+/// with the inverse from the SVD of the column-scaled Jacobian itself: the normal equations'
+/// pseudo-inverse cuts directions at a relative 1e-14 of the largest eigenvalue of J^T J,
+/// which is a condition number of only 1e7 in J (multiple shooting's parameters and window
+/// states reach it), and a cut direction counts as known exactly. NaN on non-finite input.
+pub fn gauss_newton_stderr(jac: &DMatrix<f64>, residuals: &[f64]) -> Vec<f64> {
+    let (n, k) = (jac.nrows(), jac.ncols());
+    let Some(inv) = ScaledInverse::new(jac, residuals) else {
+        return vec![f64::NAN; k];
+    };
+    let sse: f64 = residuals.iter().map(|r| r * r).sum();
+    let sigma2 = sse / n.saturating_sub(k).max(1) as f64;
+    (0..k)
+        .map(|j| (sigma2 * inv.bread_inverse[(j, j)]).max(0.0).sqrt() / inv.norms[j])
+        .collect()
+}
+
+/// `(J_s^T J_s)^-1` of the column-scaled Jacobian `J_s` from its SVD (`V S^-2 V^T`, singular
+/// values below 1e-12 of the largest dropped), with the scaling.
+struct ScaledInverse {
+    scaled: DMatrix<f64>,
+    norms: Vec<f64>,
+    bread_inverse: DMatrix<f64>,
+}
+
+impl ScaledInverse {
+    fn new(jac: &DMatrix<f64>, residuals: &[f64]) -> Option<ScaledInverse> {
+        let k = jac.ncols();
+        let finite = jac.iter().chain(residuals).all(|v| v.is_finite());
+        if !finite || k == 0 {
+            return None;
+        }
+        let norms: Vec<f64> = (0..k)
+            .map(|j| {
+                let n = jac.column(j).norm();
+                if n > 0.0 {
+                    n
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let scaled = DMatrix::from_fn(jac.nrows(), k, |i, j| jac[(i, j)] / norms[j]);
+        let svd = super::lsq::svd(scaled.clone(), false, true, "the standard errors").ok()?;
+        let vt = svd.v_t.as_ref()?;
+        let s = &svd.singular_values;
+        let smax = s.iter().fold(0.0f64, |a, v| a.max(*v));
+        let mut bread_inverse = DMatrix::<f64>::zeros(k, k);
+        for (i, si) in s.iter().enumerate() {
+            if *si > 1e-12 * smax {
+                let v = vt.row(i);
+                bread_inverse += v.transpose() * v / (si * si);
+            }
+        }
+        Some(ScaledInverse {
+            scaled,
+            norms,
+            bread_inverse,
+        })
+    }
 }
 
 /// `n` rows cut into `g` contiguous clusters of (nearly) equal size.
@@ -129,9 +177,11 @@ mod tests {
         let sse: f64 = r.iter().map(|v| v * v).sum();
         let inv = jac.tr_mul(&jac).try_inverse().unwrap();
         let cl = clustered_stderr(&jac, &r, &blocks(n, 20));
+        let svd = gauss_newton_stderr(&jac, &r);
         for j in 0..2 {
             let gn = (sse / (n - 2) as f64 * inv[(j, j)]).sqrt();
             assert!((cl[j] / gn - 1.0).abs() < 0.5, "{j}: {} vs {gn}", cl[j]);
+            assert!((svd[j] / gn - 1.0).abs() < 1e-9, "{j}: {} vs {gn}", svd[j]);
         }
         assert!(clustered_stderr(&jac, &r, &blocks(n, 1))[0].is_nan());
     }
