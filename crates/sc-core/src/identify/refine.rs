@@ -383,8 +383,9 @@ pub fn refine(
             .flat_map(|s| [s[0].abs().max(1.0), s[1].abs().max(1.0)]),
     );
     let full = at_optimum(&shot.jacobian, &shot.residuals, &scale);
-    // The sandwich over windows counts residuals correlated within a window and misfit
-    // (the larger standard error of the two is reported).
+    // The sandwich over windows counts residuals correlated within a window and misfit;
+    // the largest of it and Gauss-Newton's (from the normal equations and from the SVD of
+    // the Jacobian itself) is reported.
     let mut at = 0;
     let windows: Vec<std::ops::Range<usize>> = channels
         .iter()
