@@ -18,6 +18,7 @@ from slidercrank._types import (
 
 __all__ = [
     "SimulationError",
+    "_panic_for_test",
     "__version__",
     "check_params",
     "diagnose",
@@ -31,6 +32,11 @@ __all__ = [
 
 __version__: str
 """The version of the compiled core (the workspace version of the Rust crates)."""
+
+def _panic_for_test(message: str) -> None:
+    """Panic inside Rust with ``message``: a test hook showing that a Rust panic in any call
+    surfaces as a Python exception (``pyo3_runtime.PanicException``) and leaves the
+    interpreter usable. Not part of the API."""
 
 class SimulationError(RuntimeError):
     """A simulation that could not be completed: the state became non-finite, friction events
