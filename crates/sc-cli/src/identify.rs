@@ -8,11 +8,11 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use sc_core::axis::diagnose::AxisRecord;
 use sc_core::axis::identify::{identify_axis, BENCHMARK_EFFECTS};
-use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
+use sc_core::identify::job::{self, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::rga::Generation;
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
-use sc_core::identify::{EquationData, Fit, FreeSet, IdentifyError, Method, Param};
+use sc_core::identify::{Fit, FreeSet, IdentifyError, Method, Param};
 use sc_core::params::Kind;
 use sc_core::trace::{AxisTrace, ReadOptions};
 use sc_core::{Params, Trace};
@@ -410,13 +410,8 @@ fn parse_bound(item: &str) -> std::result::Result<(Param, f64, f64), String> {
 /// A trace as read and completed, with its notes.
 struct Loaded {
     name: String,
-    /// The whole trace with its derivatives (output error, re-simulation).
-    trace: Trace,
-    /// The samples the equation error fits (none straddling a current step), per reading of
-    /// the current (zoh, foh).
-    fitted: [Trace; 2],
-    /// Whether the zoh and foh readings differ (the acceleration was differentiated).
-    readings_differ: bool,
+    /// The trace prepared for the fit (its notes moved into `notes`).
+    prepared: job::Prepared,
     notes: Vec<String>,
 }
 
@@ -424,14 +419,12 @@ struct Loaded {
 fn load(path: &std::path::Path, opts: &ReadOptions) -> Result<Loaded> {
     let name = path.display().to_string();
     let (trace, mut notes) = Trace::read_csv_file(path, opts)?;
-    let p = job::prepare_for_fit(trace)
+    let mut p = job::prepare_for_fit(trace)
         .map_err(|e| context(format!("{name}: cannot estimate omega and alpha"), e))?;
-    notes.extend(p.notes);
+    notes.append(&mut p.notes);
     Ok(Loaded {
         name,
-        trace: p.trace,
-        fitted: p.fitted,
-        readings_differ: p.readings_differ,
+        prepared: p,
         notes,
     })
 }
@@ -467,20 +460,11 @@ pub fn run(args: &Args) -> Result<()> {
         .map(|p| load(p, &read))
         .collect::<Result<Vec<_>>>()?;
     let choice = IntersampleChoice::parse(&args.intersample).map_err(option_error)?;
-    let datas = choice
-        .readings()
-        .into_iter()
-        // Where every trace's acceleration is measured the readings coincide: one fit.
-        .filter(|r| *r == Intersample::Zoh || loaded.iter().any(|l| l.readings_differ))
-        .map(|reading| {
-            let k = reading as usize;
-            let named: Vec<(&str, &Trace)> = loaded
-                .iter()
-                .map(|l| (l.name.as_str(), &l.fitted[k]))
-                .collect();
-            EquationData::new(&named, &params).map(|d| (reading, d))
-        })
-        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let prepared: Vec<(&str, &job::Prepared)> = loaded
+        .iter()
+        .map(|l| (l.name.as_str(), &l.prepared))
+        .collect();
+    let datas = job::equation_datas(choice, &prepared, &params)?;
 
     let (ga, seed) = match &method {
         Method::Rga(o) | Method::RgaPaper(o) => (Some(o.generations), Some(o.seed)),
@@ -496,7 +480,7 @@ pub fn run(args: &Args) -> Result<()> {
         }
         true
     };
-    let traces: Vec<&Trace> = loaded.iter().map(|l| &l.trace).collect();
+    let traces: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.trace).collect();
     let stages = Stages {
         refine: args.refine,
         slider: !args.no_slider,
@@ -514,7 +498,7 @@ pub fn run(args: &Args) -> Result<()> {
         .iter()
         .map(|l| InputFile {
             file: l.name.clone(),
-            samples: l.trace.len(),
+            samples: l.prepared.trace.len(),
             notes: l.notes.clone(),
         })
         .collect();

@@ -12,10 +12,10 @@ use numpy::PyReadonlyArray1;
 use pyo3::exceptions::{PyTypeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyMapping, PyString, PyTuple};
-use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
+use sc_core::identify::job::{self, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
-use sc_core::identify::{EquationData, FreeSet, Method, Param};
+use sc_core::identify::{FreeSet, Method, Param};
 use sc_core::{ReadOptions, Trace};
 
 use crate::convert::{params_from_py, string_items, to_py_json, type_name};
@@ -39,13 +39,8 @@ pub(crate) enum Source {
 /// A trace as read and completed, with its notes (the CLI's `Loaded`).
 struct Loaded {
     name: String,
-    /// The whole trace with its derivatives (output error, re-simulation).
-    trace: Trace,
-    /// The samples the equation error fits (none straddling a current step), per reading of
-    /// the current (zoh, foh).
-    fitted: [Trace; 2],
-    /// Whether the zoh and foh readings differ (the acceleration was differentiated).
-    readings_differ: bool,
+    /// The trace prepared for the fit (its notes moved into `notes`).
+    prepared: job::Prepared,
     notes: Vec<String>,
 }
 
@@ -207,15 +202,13 @@ fn load(sources: Vec<Source>, read: &ReadOptions) -> PyResult<Vec<Loaded>> {
     read_sources(sources, read)?
         .into_iter()
         .map(|(name, trace, mut notes)| {
-            let p = job::prepare_for_fit(trace).map_err(|e| {
+            let mut p = job::prepare_for_fit(trace).map_err(|e| {
                 PyValueError::new_err(format!("{name}: cannot estimate omega and alpha: {e}"))
             })?;
-            notes.extend(p.notes);
+            notes.append(&mut p.notes);
             Ok(Loaded {
                 name,
-                trace: p.trace,
-                fitted: p.fitted,
-                readings_differ: p.readings_differ,
+                prepared: p,
                 notes,
             })
         })
@@ -481,21 +474,11 @@ pub fn identify<'py>(
     // the GA re-takes it between generations only to let Ctrl-C (KeyboardInterrupt) stop it.
     let report: Report = py.detach(move || -> PyResult<Report> {
         let loaded = load(sources, &read)?;
-        let datas = choice
-            .readings()
-            .into_iter()
-            // Where every trace's acceleration is measured the readings coincide: one fit.
-            .filter(|r| *r == Intersample::Zoh || loaded.iter().any(|l| l.readings_differ))
-            .map(|reading| {
-                let k = reading as usize;
-                let named: Vec<(&str, &Trace)> = loaded
-                    .iter()
-                    .map(|l| (l.name.as_str(), &l.fitted[k]))
-                    .collect();
-                EquationData::new(&named, &params).map(|d| (reading, d))
-            })
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(identify_error)?;
+        let prepared: Vec<(&str, &job::Prepared)> = loaded
+            .iter()
+            .map(|l| (l.name.as_str(), &l.prepared))
+            .collect();
+        let datas = job::equation_datas(choice, &prepared, &params).map_err(identify_error)?;
         let mut interrupted: Option<PyErr> = None;
         let observe = |_: &sc_core::identify::rga::Generation| match Python::attach(|py| {
             py.check_signals()
@@ -506,7 +489,7 @@ pub fn identify<'py>(
                 false
             }
         };
-        let traces: Vec<&Trace> = loaded.iter().map(|l| &l.trace).collect();
+        let traces: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.trace).collect();
         let stages = Stages { refine, slider };
         let start = Instant::now();
         let outcome = job::run_readings(choice, &datas, &traces, &free, &method, stages, observe);
@@ -519,7 +502,7 @@ pub fn identify<'py>(
             .iter()
             .map(|l| InputFile {
                 file: l.name.clone(),
-                samples: l.trace.len(),
+                samples: l.prepared.trace.len(),
                 notes: l.notes.clone(),
             })
             .collect();

@@ -80,16 +80,7 @@ impl EquationData {
             .map(|i| m.kt * d.iq[i] - m.bm * d.omega[i] - m.jm * d.alpha[i])
             .collect();
         if d.plain {
-            for i in 0..d.theta.len() {
-                let x = Sample {
-                    sin: d.sin[i],
-                    cos: d.cos[i],
-                    omega: d.omega[i],
-                    alpha: d.alpha[i],
-                    y0: d.y0[i],
-                };
-                d.expansion.push(&x, template.load.f_b, template.load.f_e);
-            }
+            d.fill_expansion();
         }
         Ok(d)
     }
@@ -112,19 +103,24 @@ impl EquationData {
             expansion: Columns::default(),
         };
         if d.plain {
-            let load = &self.template.load;
-            for i in 0..d.theta.len() {
-                let x = Sample {
-                    sin: d.sin[i],
-                    cos: d.cos[i],
-                    omega: d.omega[i],
-                    alpha: d.alpha[i],
-                    y0: d.y0[i],
-                };
-                d.expansion.push(&x, load.f_b, load.f_e);
-            }
+            d.fill_expansion();
         }
         d
+    }
+
+    /// The expansion's data columns from the samples (for a plain template).
+    fn fill_expansion(&mut self) {
+        let load = &self.template.load;
+        for i in 0..self.theta.len() {
+            let x = Sample {
+                sin: self.sin[i],
+                cos: self.cos[i],
+                omega: self.omega[i],
+                alpha: self.alpha[i],
+                y0: self.y0[i],
+            };
+            self.expansion.push(&x, load.f_b, load.f_e);
+        }
     }
 
     /// Number of samples.

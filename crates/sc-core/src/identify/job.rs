@@ -11,6 +11,7 @@ use super::slider::{has_slider, with_slider, SliderGain};
 use super::varpro::{grid_search, VarproOptions};
 use super::{values_of, EquationData, FreeSet, IdentifyError};
 use crate::derivative::{complete_derivatives, DerivativeError, DerivativeReport, WindowChoice};
+use crate::params::Params;
 use crate::trace::Trace;
 
 /// Estimate omega and/or alpha where a trace lacks them (a Savitzky-Golay differentiator with
@@ -110,6 +111,29 @@ impl IntersampleChoice {
             IntersampleChoice::Auto => "auto",
         }
     }
+}
+
+/// The equation data of `prepared` (named traces) for each reading `choice` asks for, in
+/// [`Intersample`] order; one (zoh) where no trace's readings differ (every acceleration
+/// measured: the readings coincide).
+pub fn equation_datas(
+    choice: IntersampleChoice,
+    prepared: &[(&str, &Prepared)],
+    template: &Params,
+) -> Result<Vec<(Intersample, EquationData)>, IdentifyError> {
+    let differ = prepared.iter().any(|(_, p)| p.readings_differ);
+    choice
+        .readings()
+        .into_iter()
+        .filter(|r| *r == Intersample::Zoh || differ)
+        .map(|reading| {
+            let named: Vec<(&str, &Trace)> = prepared
+                .iter()
+                .map(|(name, p)| (*name, &p.fitted[reading as usize]))
+                .collect();
+            EquationData::new(&named, template).map(|d| (reading, d))
+        })
+        .collect()
 }
 
 /// A trace prepared for identification.
