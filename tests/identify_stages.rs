@@ -220,14 +220,15 @@ fn table_2_setting_with_slider_data_and_refinement() {
 }
 
 /// Issue 13: on a nearly noise-free square wave, where the held input is exact, refinement
-/// (multiple shooting) moves far towards the truth from an equation-error estimate that the
+/// (multiple shooting) reaches the truth from an equation-error estimate that the
 /// differentiated speed biased (at 10 ms the samples whose Savitzky-Golay window straddles a
 /// current reversal are left out, but the smoothing still bends the rest), with C_d free
 /// too, and never ends worse than its start by its own criterion.
 ///
-/// Not yet "reaches the truth": the output-error cost at the truth is about 1e-6 of where
-/// the solver stops (it creeps along a curved, ill-conditioned valley: 100 iterations with
-/// c_d fixed). Recorded as a remaining gap of issue 13.
+/// Measured: 2.4e-6 (C_d fixed) and 7.4e-6 (C_d free) worst relative error, from 20 % and
+/// 69 %. (Before the finite-difference step of the masses and C_d, bounded below only, was
+/// made finite, their Jacobian columns were secants to zero: the solver crept along the
+/// valley at 5 % per iteration and stopped at 0.78 % and 8.8 %.)
 #[test]
 fn refinement_reaches_the_truth_on_a_noise_free_square_wave() {
     for damping in [false, true] {
@@ -310,10 +311,7 @@ fn refinement_reaches_the_truth_on_a_noise_free_square_wave() {
         }
         assert!(costs.cost_after <= costs.cost_before);
         assert!(e0 > 1e-1, "the start is biased: {e0:e}");
-        // Measured: 0.78 % (c_d fixed) and 8.8 % (c_d free) from 20 % and 69 %; the solver
-        // still stalls in the valley short of the truth (see the doc comment).
-        let bound = if damping { 0.1 } else { 0.01 };
-        assert!(e1 < bound && e1 < 0.2 * e0, "refined {e1:e} from {e0:e}");
+        assert!(e1 < 1e-4, "refined {e1:e} from {e0:e}");
     }
 }
 

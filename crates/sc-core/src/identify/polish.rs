@@ -249,16 +249,29 @@ where
     let cols: Vec<Vec<f64>> = (0..k)
         .into_par_iter()
         .map(|j| {
-            let h = rel
-                * x[j]
-                    .abs()
-                    .max(1e-3 * (upper[j] - lower[j]).abs().max(1e-12));
+            let h = fd_step(rel, x[j], lower[j], upper[j]);
             let plus = side(j, (x[j] + h).min(upper[j]));
             let minus = side(j, (x[j] - h).max(lower[j]));
             difference(plus, minus, (x[j], r0))
         })
         .collect();
     DMatrix::from_fn(n_res, k, |i, j| cols[j][i])
+}
+
+/// The finite-difference step of a parameter at `x` within `[lower, upper]`: `rel` times its
+/// size, which is |x| or, where that is smaller, 1e-3 of a finite box's width. A box open on
+/// one side (the masses and damping are bounded below only) gives no width: its size is
+/// |x| (floored at 1e-6), never infinity, which would turn the difference into a secant to
+/// the far bound (exact for the equation error, linear in those parameters, but not for the
+/// output error).
+pub(crate) fn fd_step(rel: f64, x: f64, lower: f64, upper: f64) -> f64 {
+    let width = (upper - lower).abs();
+    let size = if width.is_finite() {
+        x.abs().max(1e-3 * width)
+    } else {
+        x.abs().max(1e-6)
+    };
+    rel * size.max(1e-12)
 }
 
 /// The difference quotient of residuals from the two sides' (point, residuals) and the
@@ -306,6 +319,22 @@ mod tests {
             "{:?}",
             res.x
         );
+    }
+
+    /// A parameter bounded below only (as the masses are) gets a true derivative, not the
+    /// secant to its bound: r = x^2 at x = 1 has dr/dx = 2 (the secant to 0 gives 1).
+    #[test]
+    fn one_sided_box_gives_a_derivative_not_a_secant() {
+        let f = |x: &[f64], r: &mut [f64]| {
+            r[0] = x[0] * x[0];
+            true
+        };
+        for (lo, hi) in [(0.0, f64::INFINITY), (f64::NEG_INFINITY, 5.0), (0.0, 5.0)] {
+            let j = jacobian(&f, &[1.0], &[1.0], &[lo], &[hi], 1e-6);
+            assert!((j[(0, 0)] - 2.0).abs() < 1e-6, "{lo}..{hi}: {}", j[(0, 0)]);
+        }
+        assert!(fd_step(1e-6, 0.0, 0.0, f64::INFINITY) > 0.0);
+        assert!(fd_step(1e-6, 0.0, 0.0, f64::INFINITY).is_finite());
     }
 
     #[test]

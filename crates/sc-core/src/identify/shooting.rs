@@ -18,7 +18,7 @@ use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 use super::polish::{
-    difference, levenberg_marquardt, levenberg_marquardt_with, LmOptions, LmResult,
+    difference, fd_step, levenberg_marquardt, levenberg_marquardt_with, LmOptions, LmResult,
 };
 use super::refine::{window_errors, Channel};
 use crate::params::Params;
@@ -147,12 +147,7 @@ where
         Some(p) => errors(&p, channels, &states_of(z), out),
         None => false,
     };
-    let step = |j: usize, z: &[f64]| {
-        opts.fd_step
-            * z[j]
-                .abs()
-                .max(1e-3 * (upper[j] - lower[j]).abs().max(1e-12))
-    };
+    let step = |j: usize, z: &[f64]| fd_step(opts.fd_step, z[j], lower[j], upper[j]);
     let jac = |z: &[f64], r: &[f64]| -> DMatrix<f64> {
         let mut m = DMatrix::zeros(n_res, z.len());
         // Model columns: every window moves.

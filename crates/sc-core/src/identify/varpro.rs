@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use nalgebra::DMatrix;
 
-use super::polish::{difference, levenberg_marquardt_with, LmOptions};
+use super::polish::{difference, fd_step, levenberg_marquardt_with, LmOptions};
 use super::{EquationData, FreeSet, Values};
 
 /// Grid options.
@@ -239,7 +239,7 @@ pub fn reduced(data: &EquationData, v0: &Values, free: &FreeSet) -> Option<Reduc
         let cols: Vec<Vec<f64>> = (0..x.len())
             .into_par_iter()
             .map(|j| {
-                let h = REDUCED_LM.fd_step * x[j].abs().max(1e-3 * (upper[j] - lower[j]));
+                let h = fd_step(REDUCED_LM.fd_step, x[j], lower[j], upper[j]);
                 let side = |target: f64| {
                     let mut xs = x.to_vec();
                     xs[j] = target;

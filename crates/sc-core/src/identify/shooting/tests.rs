@@ -88,6 +88,9 @@ fn states_are_recovered_from_theta_alone() {
     );
 }
 
+/// The block Jacobian equals dense central differences of the same residuals, with the
+/// parameter's box closed and, as the masses' is in refinement, open above (where a step
+/// sized from the box's width would be infinite and the column a secant to the bound).
 #[test]
 fn block_jacobian_is_the_dense_one() {
     let tr = square_trace(true);
@@ -102,30 +105,33 @@ fn block_jacobian_is_the_dense_one() {
         max_iter: 0,
         ..LmOptions::default()
     };
-    let shot = fit_joint(make, &[0.7], (&[0.0], &[5.0]), &chans, &opts).unwrap();
-    // Dense central differences of the same residual function at the same point.
-    let mut z = shot.x.clone();
-    for s in &shot.states {
-        z.extend_from_slice(s);
+    for upper in [5.0, f64::INFINITY] {
+        let shot = fit_joint(make, &[0.7], (&[0.0], &[upper]), &chans, &opts).unwrap();
+        // Dense central differences of the same residual function at the same point (in a
+        // closed box, so that the reference's step is the parameter's own size).
+        let mut z = shot.x.clone();
+        for s in &shot.states {
+            z.extend_from_slice(s);
+        }
+        let n = shot.residuals.len();
+        let f = |z: &[f64], out: &mut [f64]| {
+            let states: Vec<State> = z[1..].chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+            errors(&make(&z[..1]).unwrap(), &chans, &states, out)
+        };
+        let mut lo = vec![0.0];
+        let mut hi = vec![5.0];
+        for ch in &chans {
+            let (a, b) = state_box(ch);
+            lo.extend_from_slice(&a);
+            hi.extend_from_slice(&b);
+        }
+        let dense = jacobian(&f, &z, &shot.residuals, &lo, &hi, 1e-6);
+        let scale = dense.amax();
+        let diff = (&dense - &shot.jacobian).amax();
+        // Forward against central differences over m3: O(h) apart.
+        assert!(diff < 1e-4 * scale, "upper {upper}: {diff} vs {scale}");
+        assert_eq!(shot.jacobian.nrows(), n);
     }
-    let n = shot.residuals.len();
-    let f = |z: &[f64], out: &mut [f64]| {
-        let states: Vec<State> = z[1..].chunks_exact(2).map(|c| [c[0], c[1]]).collect();
-        errors(&make(&z[..1]).unwrap(), &chans, &states, out)
-    };
-    let mut lo = vec![0.0];
-    let mut hi = vec![5.0];
-    for ch in &chans {
-        let (a, b) = state_box(ch);
-        lo.extend_from_slice(&a);
-        hi.extend_from_slice(&b);
-    }
-    let dense = jacobian(&f, &z, &shot.residuals, &lo, &hi, 1e-6);
-    let scale = dense.amax();
-    let diff = (&dense - &shot.jacobian).amax();
-    // Forward against central differences over m3: O(h) apart.
-    assert!(diff < 1e-4 * scale, "{diff} vs {scale}");
-    assert_eq!(shot.jacobian.nrows(), n);
 }
 
 /// Output error with estimated states reaches the truth on a noise-free square wave from
