@@ -361,7 +361,10 @@ fn the_intersample_reading_is_chosen_by_the_data() {
             job::run_readings(
                 choice,
                 &pick,
-                &[&prepared.trace],
+                job::Traces {
+                    completed: &[&prepared.trace],
+                    measured: &[&prepared.measured],
+                },
                 &free,
                 &Method::Varpro(Default::default()),
                 Stages::default(),
@@ -433,7 +436,10 @@ fn refinement_simulates_the_chosen_reading() {
             job::run_readings(
                 choice,
                 &pick,
-                &[&prepared.trace],
+                job::Traces {
+                    completed: &[&prepared.trace],
+                    measured: &[&prepared.measured],
+                },
                 &FreeSet::paper(false),
                 &Method::Varpro(Default::default()),
                 Stages {

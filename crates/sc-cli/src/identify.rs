@@ -481,12 +481,17 @@ pub fn run(args: &Args) -> Result<()> {
         true
     };
     let traces: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.trace).collect();
+    let measured: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.measured).collect();
+    let records = job::Traces {
+        completed: &traces,
+        measured: &measured,
+    };
     let stages = Stages {
         refine: args.refine,
         slider: !args.no_slider,
     };
     let start = Instant::now();
-    let outcome = job::run_readings(choice, &datas, &traces, &free, &method, stages, observe);
+    let outcome = job::run_readings(choice, &datas, records, &free, &method, stages, observe);
     let elapsed_s = start.elapsed().as_secs_f64();
     if let Some(bar) = &bar {
         bar.finish_and_clear();

@@ -490,9 +490,14 @@ pub fn identify<'py>(
             }
         };
         let traces: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.trace).collect();
+        let measured: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.measured).collect();
+        let records = job::Traces {
+            completed: &traces,
+            measured: &measured,
+        };
         let stages = Stages { refine, slider };
         let start = Instant::now();
-        let outcome = job::run_readings(choice, &datas, &traces, &free, &method, stages, observe);
+        let outcome = job::run_readings(choice, &datas, records, &free, &method, stages, observe);
         let elapsed_s = start.elapsed().as_secs_f64();
         if let Some(e) = interrupted {
             return Err(e);

@@ -139,8 +139,14 @@ pub fn equation_datas(
 /// A trace prepared for identification.
 #[derive(Debug, Clone)]
 pub struct Prepared {
-    /// The whole trace with its derivatives (output error, re-simulation).
+    /// The whole trace with its derivatives (the slider stage; the re-simulation's first
+    /// state).
     pub trace: Trace,
+    /// The same samples with the measured channels only (theta; omega, x_b, v_b where they
+    /// were measured; no alpha): what the output error compares with. A speed differentiated
+    /// from theta is smoothed and biased, and its noise is correlated: weighted as a
+    /// measurement, it would pull the refinement away from what was measured.
+    pub measured: Trace,
     /// The samples the equation error fits, with the current as each reading sees it at the
     /// differentiator's centre (held: the mean of the values held before and after the
     /// sample; linear: the sample itself), in [`Intersample`] order (zoh, foh).
@@ -170,6 +176,10 @@ pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
     if trace.omega.is_some() && trace.alpha.is_some() {
         let fitted = [trace.clone(), trace.clone()];
         return Ok(Prepared {
+            measured: Trace {
+                alpha: None,
+                ..trace.clone()
+            },
             trace,
             fitted,
             readings_differ: false,
@@ -223,7 +233,17 @@ pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
         }
     }
     let zoh = kept(&held, &keep);
+    let measured = Trace {
+        omega: trace
+            .omega
+            .is_some()
+            .then(|| completed.omega.clone())
+            .flatten(),
+        alpha: None,
+        ..completed.clone()
+    };
     Ok(Prepared {
+        measured,
         trace: completed,
         fitted: [zoh, foh],
         readings_differ: true,
@@ -271,6 +291,26 @@ pub fn derivative_note(r: &DerivativeReport) -> String {
         r.noise_rms,
         r.trimmed,
     )
+}
+
+/// The records the stages after the equation-error fit work on, in the same order.
+#[derive(Debug, Clone, Copy)]
+pub struct Traces<'a> {
+    /// With their derivatives completed ([`Prepared::trace`]): the slider stage and the
+    /// re-simulation's first state.
+    pub completed: &'a [&'a Trace],
+    /// Their measured channels alone ([`Prepared::measured`]): the output error.
+    pub measured: &'a [&'a Trace],
+}
+
+impl<'a> Traces<'a> {
+    /// The same traces for both: every channel they carry is taken as measured.
+    pub fn same(traces: &'a [&'a Trace]) -> Self {
+        Traces {
+            completed: traces,
+            measured: traces,
+        }
+    }
 }
 
 /// What to do after the equation-error fit.
@@ -323,7 +363,7 @@ pub struct IntersampleReport {
 pub fn run_readings(
     choice: IntersampleChoice,
     datas: &[(Intersample, EquationData)],
-    traces: &[&Trace],
+    traces: Traces,
     free: &FreeSet,
     method: &Method,
     stages: Stages,
@@ -359,7 +399,8 @@ pub fn run_readings(
 }
 
 /// Fit `data` (built from `traces`) with `method`, then run the requested stages (the
-/// current held between samples in the output error).
+/// current held between samples in the output error; every channel of `traces` taken as
+/// measured, [`Traces::same`]).
 pub fn run(
     data: &EquationData,
     traces: &[&Trace],
@@ -370,7 +411,7 @@ pub fn run(
 ) -> Result<Outcome, IdentifyError> {
     run_with(
         data,
-        traces,
+        Traces::same(traces),
         free,
         method,
         stages,
@@ -382,7 +423,7 @@ pub fn run(
 /// [`run`] with the current read as `reading` between samples in the output error.
 pub fn run_with(
     data: &EquationData,
-    traces: &[&Trace],
+    traces: Traces,
     free: &FreeSet,
     method: &Method,
     stages: Stages,
@@ -397,15 +438,15 @@ pub fn run_with(
 fn stages_after(
     mut fit: Fit,
     data: &EquationData,
-    traces: &[&Trace],
+    traces: Traces,
     free: &FreeSet,
     stages: Stages,
     reading: Intersample,
 ) -> Result<Outcome, IdentifyError> {
     let mut slider = None;
     let geometry_free = !free.nonlinear().is_empty();
-    if stages.slider && geometry_free && has_slider(traces) {
-        let (joint, gain) = with_slider(&fit, data, traces, free)?;
+    if stages.slider && geometry_free && has_slider(traces.completed) {
+        let (joint, gain) = with_slider(&fit, data, traces.completed, free)?;
         fit = joint;
         slider = Some(gain);
     }

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use nalgebra::DMatrix;
 
 use super::fit::Fit;
-use super::job::Intersample;
+use super::job::{Intersample, Traces};
 use super::polish::LmOptions;
 use super::robust::{clustered_stderr, gauss_newton_stderr};
 use super::shooting::{fit_joint, Shot};
@@ -70,10 +70,6 @@ impl Channel<'_> {
                 + usize::from(t.x_b.is_some())
                 + usize::from(t.v_b.is_some()))
     }
-}
-
-fn channel(trace: &Trace, reading: Intersample) -> Channel<'_> {
-    channel_reading(trace, trace.omega.as_ref().map_or(0.0, |w| w[0]), reading)
 }
 
 /// The channel of `trace` simulated from its first theta and `omega0` (rad/s), for traces
@@ -303,20 +299,29 @@ pub const REFINE_LM: LmOptions = LmOptions {
 pub fn refine(
     fit: &Fit,
     data: &EquationData,
-    traces: &[&Trace],
+    traces: Traces,
     free: &FreeSet,
     extra_starts: &[Values],
     reading: Intersample,
 ) -> Result<Refined, IdentifyError> {
-    let pieces: Vec<Trace> = traces
+    // Windows of the measured channels; each window's state starts from the completed
+    // trace's (theta, omega) at its first sample and is then estimated.
+    let pieces: Vec<(Trace, f64)> = traces
+        .measured
         .iter()
-        .filter(|t| t.len() >= 6)
-        .flat_map(|t| segments(t, SEGMENT_S))
+        .zip(traces.completed)
+        .filter(|(m, c)| m.len() >= 6 && m.len() == c.len())
+        .flat_map(|(m, c)| {
+            segments(m, SEGMENT_S)
+                .into_iter()
+                .zip(segments(c, SEGMENT_S))
+                .map(|(ms, cs)| (ms, cs.omega.as_ref().map_or(0.0, |w| w[0])))
+        })
         .collect();
     let channels: Vec<Channel> = pieces
         .iter()
-        .filter(|t| t.len() >= 6)
-        .map(|t| channel(t, reading))
+        .filter(|(t, _)| t.len() >= 6)
+        .map(|(t, w0)| channel_reading(t, *w0, reading))
         .collect();
     if channels.is_empty() {
         return Err(IdentifyError::Unsupported(
