@@ -17,7 +17,7 @@ use nalgebra::DMatrix;
 use super::fit::Fit;
 use super::job::{Intersample, Traces};
 use super::polish::LmOptions;
-use super::robust::{clustered_stderr, gauss_newton_stderr};
+use super::robust::{ar1_inflation, clustered_stderr, gauss_newton_stderr};
 use super::shooting::{fit_joint, Shot};
 use super::uncertainty::{at_optimum, Uncertainty};
 use super::{values_of, with_values, EquationData, FreeSet, IdentifyError, Param, Values};
@@ -402,13 +402,25 @@ pub fn refine(
         .collect();
     let sandwich = clustered_stderr(&shot.jacobian, &shot.residuals, &windows);
     let gauss_newton = gauss_newton_stderr(&shot.jacobian, &shot.residuals);
+    // Residuals correlated from sample to sample (a misfit, or noise that is not white) make
+    // the white-noise figures too small: they are inflated by the AR(1) factor.
+    let strided: Vec<(std::ops::Range<usize>, usize)> = windows
+        .iter()
+        .zip(&channels)
+        .map(|(r, c)| (r.clone(), c.count() / c.trace.len().max(1)))
+        .collect();
+    let (inflation, rho) = ar1_inflation(&shot.residuals, &strided);
     let unc = Uncertainty {
         stderr: (0..k)
             .map(|j| {
-                [full.stderr[j], gauss_newton[j], sandwich[j]]
-                    .into_iter()
-                    .filter(|v| v.is_finite())
-                    .fold(f64::NAN, f64::max)
+                [
+                    full.stderr[j] * inflation,
+                    gauss_newton[j] * inflation,
+                    sandwich[j],
+                ]
+                .into_iter()
+                .filter(|v| v.is_finite())
+                .fold(f64::NAN, f64::max)
             })
             .collect(),
         correlation: full.correlation[..k]
@@ -443,6 +455,14 @@ pub fn refine(
         .warning(&names, super::fit::CONDITION_WARNING)
     {
         refined.warnings.push(format!("output error: {w}"));
+    }
+    if rho > 0.5 {
+        refined.warnings.push(format!(
+            "output error: the residuals are correlated from sample to sample (lag-one \
+             correlation {rho:.2}), so the model does not follow these data to their noise \
+             (a reading of the current between samples, or an effect, that the model lacks); \
+             standard errors inflated {inflation:.1}x for it"
+        ));
     }
     refined.warnings.extend(super::fit::bound_warnings(
         free,

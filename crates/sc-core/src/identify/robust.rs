@@ -104,6 +104,41 @@ impl ScaledInverse {
     }
 }
 
+/// The variance inflation of least-squares estimates whose residuals follow an AR(1) process
+/// of lag-one correlation rho: `sqrt((1 + rho) / (1 - rho))` on the standard errors, the
+/// factor for regressors that are smooth in time (as a simulation's sensitivities are), so
+/// that `n` correlated residuals count as `n (1 - rho) / (1 + rho)` independent ones.
+///
+/// `windows` gives each window's rows and its stride (residuals per sample, interleaved by
+/// channel: theta, then omega, x_b, v_b where measured). rho is pooled over the windows per
+/// channel, `sum r_i r_(i+1) / sum r_i^2`, and the largest over the channels is used,
+/// clamped to [0, 0.99]: white residuals (a model that fits to the noise) give 1, a
+/// systematic misfit (a reading of the current the data do not follow, a missing effect)
+/// gives a large factor, where the white-noise figures would claim far too much.
+/// Returns (factor, rho).
+pub fn ar1_inflation(residuals: &[f64], windows: &[(Range<usize>, usize)]) -> (f64, f64) {
+    let stride_max = windows.iter().map(|w| w.1).max().unwrap_or(0);
+    let mut num = vec![0.0; stride_max];
+    let mut den = vec![0.0; stride_max];
+    for (rows, stride) in windows {
+        let r = &residuals[rows.clone()];
+        for c in 0..*stride {
+            let seq: Vec<f64> = r.iter().skip(c).step_by(*stride).copied().collect();
+            num[c] += seq.windows(2).map(|w| w[0] * w[1]).sum::<f64>();
+            den[c] += seq.iter().map(|v| v * v).sum::<f64>();
+        }
+    }
+    let rho = num
+        .iter()
+        .zip(&den)
+        .filter(|(_, d)| **d > 0.0)
+        .map(|(n, d)| n / d)
+        .filter(|r| r.is_finite())
+        .fold(0.0f64, f64::max)
+        .clamp(0.0, 0.99);
+    (((1.0 + rho) / (1.0 - rho)).sqrt(), rho)
+}
+
 /// `n` rows cut into `g` contiguous clusters of (nearly) equal size.
 pub fn blocks(n: usize, g: usize) -> Vec<Range<usize>> {
     let g = g.clamp(1, n.max(1));
@@ -165,6 +200,47 @@ mod tests {
             (cl / spread - 1.0).abs() < 0.25,
             "sandwich {cl} vs spread {spread}"
         );
+    }
+
+    /// The AR(1) factor: about 1 on white residuals; on an AR(1) series of rho = 0.9 it is
+    /// near sqrt(19), and it matches the spread of a mean estimated from such series.
+    #[test]
+    fn ar1_inflation_matches_correlated_noise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let n = 4000;
+        let white: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let (f, rho) = ar1_inflation(&white, &[(0..n, 1)]);
+        assert!(rho < 0.05 && f < 1.06, "white: {f} {rho}");
+        // Two interleaved channels: a white one and an AR(1) one; the larger counts.
+        let mut ar = vec![0.0; 2 * n];
+        let mut e = 0.0;
+        for i in 0..n {
+            e = 0.9 * e + rng.random_range(-1.0..1.0);
+            ar[2 * i] = white[i];
+            ar[2 * i + 1] = e;
+        }
+        let (f, rho) = ar1_inflation(&ar, &[(0..n, 2), (n..2 * n, 2)]);
+        assert!((rho - 0.9).abs() < 0.03, "{rho}");
+        assert!((f / 19f64.sqrt() - 1.0).abs() < 0.15, "{f}");
+        // The spread of the mean of AR(1) series against the white-noise formula times f.
+        let (mut means, mut naive) = (Vec::new(), Vec::new());
+        for _ in 0..300 {
+            let mut e = 0.0;
+            let x: Vec<f64> = (0..1000)
+                .map(|_| {
+                    e = 0.9 * e + rng.random_range(-1.0..1.0);
+                    e
+                })
+                .collect();
+            let m = x.iter().sum::<f64>() / 1000.0;
+            let r: Vec<f64> = x.iter().map(|v| v - m).collect();
+            let s2 = r.iter().map(|v| v * v).sum::<f64>() / 999.0;
+            naive.push((s2 / 1000.0).sqrt() * ar1_inflation(&r, &[(0..1000, 1)]).0);
+            means.push(m);
+        }
+        let spread = (means.iter().map(|m| m * m).sum::<f64>() / 300.0).sqrt();
+        let se = (naive.iter().map(|s| s * s).sum::<f64>() / 300.0).sqrt();
+        assert!((se / spread - 1.0).abs() < 0.25, "{se} vs {spread}");
     }
 
     /// Under white noise the sandwich agrees with the Gauss-Newton standard error.
