@@ -47,6 +47,21 @@ pub fn current_steps(iq: &[f64]) -> Vec<usize> {
         .collect()
 }
 
+/// Original sample indices `s` where the crank reverses between samples `s - 1` and `s`
+/// (the completed trace's speed changes sign; `trimmed` samples were cut from its start).
+/// Coulomb friction switches there, so the acceleration jumps: a smoothing differentiator
+/// across it is biased, as across a step of the current.
+pub fn crank_reversals(completed: &Trace, trimmed: usize) -> Vec<usize> {
+    let Some(w) = completed.omega.as_deref() else {
+        return Vec::new();
+    };
+    w.windows(2)
+        .enumerate()
+        .filter(|(_, p)| p[0] * p[1] < 0.0)
+        .map(|(j, _)| j + 1 + trimmed)
+        .collect()
+}
+
 /// How the logged current behaves between samples (as MATLAB's `iddata` `InterSample`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -164,8 +179,9 @@ pub struct Prepared {
 ///   current fits one polynomial across the kink that the step puts in the speed, so its
 ///   acceleration is wrong there; those samples are left out of the equation error (they stay
 ///   in the trace, for the output error and the re-simulation, which treat the step
-///   exactly). All are kept when nothing was differentiated, or when fewer than half would
-///   remain (with a note).
+///   exactly). So are those whose window straddles a reversal of the crank (a sign change of
+///   the speed), where Coulomb friction switches and the acceleration jumps. All are kept
+///   when nothing was differentiated, or when fewer than half would remain (with a note).
 /// - **The current.** A centred differentiator's acceleration at sample i averages the motion
 ///   on both sides of t_i. A held current is iq[i-1] before t_i and iq[i] after, so the
 ///   torque that matches it is K_t (iq[i-1] + iq[i]) / 2 (to first order: a held signal is
@@ -186,8 +202,12 @@ pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
             notes: Vec::new(),
         });
     }
-    let steps = current_steps(&trace.iq);
     let (completed, report) = complete_derivatives(&trace, WindowChoice::Auto)?;
+    let current = current_steps(&trace.iq);
+    let reversals = crank_reversals(&completed, report.trimmed);
+    let mut steps: Vec<usize> = current.iter().chain(&reversals).copied().collect();
+    steps.sort_unstable();
+    steps.dedup();
     let mut notes = vec![derivative_note(&report)];
     notes.extend(report.notes.iter().map(|n| format!("derivatives: {n}")));
     let m = report.half_window;
@@ -209,18 +229,19 @@ pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
         if 2 * dropped > keep.len() {
             keep.iter_mut().for_each(|k| *k = true);
             notes.push(format!(
-                "the differentiator's window straddles a step of the current at {dropped} of \
-                 {} samples; all are fitted (too few would remain), so expect biased \
-                 accelerations near the {} steps",
+                "the differentiator's window straddles a step of the current or a reversal of \
+                 the crank at {dropped} of {} samples; all are fitted (too few would remain), \
+                 so expect biased accelerations near the {} steps and reversals",
                 completed.len(),
                 steps.len()
             ));
         } else {
             notes.push(format!(
                 "equation error: {dropped} of {} samples left out, whose differentiator window \
-                 straddles one of the current's {} steps",
+                 straddles one of the current's {} steps or one of the crank's {} reversals",
                 completed.len(),
-                steps.len()
+                current.len(),
+                reversals.len()
             ));
         }
     }
@@ -498,6 +519,39 @@ mod tests {
             .collect();
         assert!(current_steps(&chirp).is_empty());
         assert!(current_steps(&[0.4; 50]).is_empty());
+    }
+
+    /// A reversal of the crank (Coulomb friction switches, the acceleration jumps) is
+    /// treated like a step of the current: samples whose window straddles it are left out
+    /// of the equation error. The speed differentiated from theta completes the trace but is
+    /// not among the measured channels that the output error compares with.
+    #[test]
+    fn reversals_are_left_out_and_estimated_speed_is_not_measured() {
+        let n = 400;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+        let tr = Trace {
+            theta: t.iter().map(|t| (2.0 * t).cos()).collect(),
+            iq: vec![0.4; n],
+            t,
+            ..Trace::default()
+        };
+        let p = prepare_for_fit(tr).unwrap();
+        let [zoh, _] = &p.fitted;
+        let m = p.trace.t.first().map(|t0| (t0 / 0.01).round() as usize).unwrap();
+        assert!(m > 0 && zoh.len() < p.trace.len());
+        // omega = -2 sin(2 t) changes sign at t = pi/2 and pi.
+        for rev in [std::f64::consts::FRAC_PI_2, std::f64::consts::PI] {
+            assert!(zoh.t.iter().all(|t| (t - rev).abs() > 0.01 * (m as f64 - 1.0)));
+        }
+        assert_eq!(
+            crank_reversals(&p.trace, m).len(),
+            2,
+            "{:?}",
+            crank_reversals(&p.trace, m)
+        );
+        assert!(p.trace.omega.is_some() && p.measured.omega.is_none());
+        assert!(p.measured.alpha.is_none());
+        assert_eq!(p.measured.theta, p.trace.theta);
     }
 
     /// The held reading's current at a sample is the mean of the values held before and
