@@ -134,7 +134,9 @@ fn polar(c: f64, s: f64, cov: [[f64; 2]; 2]) -> (f64, f64, f64, f64) {
 
 /// Write candidate `cand` with coefficients `coef` (its columns, in order; `cov` their
 /// covariance) and, for the lag, `t_c` with its standard error into `effects`. Returns the
-/// estimate, or why it is unphysical (e.g. a negative friction coefficient).
+/// estimate (a coefficient that must not be negative, such as a friction, held at zero
+/// where the unconstrained one is below it), or why it is unphysical (a torque constant
+/// reversed).
 pub fn apply(
     cand: &Candidate,
     coef: &[f64],
@@ -150,32 +152,29 @@ pub fn apply(
             est.stderr.insert(key.into(), s);
         }
     };
-    let nonneg = |key: &str, v: f64| {
-        if v < 0.0 {
-            Err(format!("{key} = {v:.3e} would be negative"))
-        } else {
-            Ok(())
-        }
-    };
+    // A sign constraint is a bound of the fit, not a rejection: an unconstrained estimate
+    // below zero lands on the bound (the size zero), and the candidate stays a scored
+    // alternative that the output-error refit (bounded at zero) may move off it.
+    let nonneg = |v: f64| v.max(0.0);
     match cand.id {
         "crank_viscous_damping" => {
             put("c_d", coef[0], Some(se(0)));
             effects.crank_viscous_damping = Some(CrankViscousDamping { c_d: coef[0] });
         }
         "slider_coulomb_friction" => {
-            nonneg("f_c", coef[0])?;
-            put("f_c", coef[0], Some(se(0)));
-            effects.slider_coulomb_friction = Some(SliderCoulombFriction { f_c: coef[0] });
+            let f_c = nonneg(coef[0]);
+            put("f_c", f_c, Some(se(0)));
+            effects.slider_coulomb_friction = Some(SliderCoulombFriction { f_c });
         }
         "slider_viscous_friction" => {
-            nonneg("c_s", coef[0])?;
-            put("c_s", coef[0], Some(se(0)));
-            effects.slider_viscous_friction = Some(SliderViscousFriction { c_s: coef[0] });
+            let c_s = nonneg(coef[0]);
+            put("c_s", c_s, Some(se(0)));
+            effects.slider_viscous_friction = Some(SliderViscousFriction { c_s });
         }
         "motor_coulomb_friction" => {
-            nonneg("tau_c", coef[0])?;
-            put("tau_c", coef[0], Some(se(0)));
-            effects.motor_coulomb_friction = Some(MotorCoulombFriction { tau_c: coef[0] });
+            let tau_c = nonneg(coef[0]);
+            put("tau_c", tau_c, Some(se(0)));
+            effects.motor_coulomb_friction = Some(MotorCoulombFriction { tau_c });
         }
         "external_slider_force" => {
             put("f_e", coef[0], Some(se(0)));
@@ -209,8 +208,7 @@ pub fn apply(
             effects.current_lag = Some(CurrentLag { t_c });
         }
         "slider_spring" => {
-            let (k_s, pre) = (coef[0], coef.get(1).copied().unwrap_or(0.0));
-            nonneg("k_s", k_s)?;
+            let (k_s, pre) = (nonneg(coef[0]), coef.get(1).copied().unwrap_or(0.0));
             let x0 = if k_s > 0.0 { pre / k_s } else { 0.0 };
             put("k_s", k_s, Some(se(0)));
             if coef.len() > 1 && k_s > 0.0 {
@@ -262,14 +260,26 @@ mod tests {
         }
     }
 
+    /// A friction whose unconstrained estimate is negative lands on its bound (zero): the
+    /// candidate stays in the running (the output-error refit, bounded at zero, may move it
+    /// off), while a reversed torque constant is unphysical.
     #[test]
-    fn negative_friction_is_unphysical() {
+    fn negative_friction_lands_on_its_bound() {
         let cov = DMatrix::from_diagonal_element(1, 1, 1e-8);
-        let cand = &all()[1];
+        let cand = all()
+            .into_iter()
+            .find(|c| c.id == "slider_coulomb_friction")
+            .unwrap();
         let mut fx = Effects::default();
-        let e = apply(cand, &[-0.1], &cov, None, &mut fx).unwrap_err();
-        assert!(e.contains("f_c"), "{e}");
-        assert!(fx.slider_coulomb_friction.is_none());
+        let e = apply(&cand, &[-0.1], &cov, None, &mut fx).unwrap();
+        assert_eq!(e.values["f_c"], 0.0);
+        assert_eq!(fx.slider_coulomb_friction.map(|f| f.f_c), Some(0.0));
+        let kt = all()
+            .into_iter()
+            .find(|c| c.id == "torque_constant_error")
+            .unwrap();
+        let err = apply(&kt, &[-1.5], &cov, None, &mut fx).unwrap_err();
+        assert!(err.contains("eps"), "{err}");
     }
 
     /// The delta-method standard errors of the polar pair match a Monte-Carlo estimate.

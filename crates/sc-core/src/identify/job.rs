@@ -537,11 +537,19 @@ mod tests {
         };
         let p = prepare_for_fit(tr).unwrap();
         let [zoh, _] = &p.fitted;
-        let m = p.trace.t.first().map(|t0| (t0 / 0.01).round() as usize).unwrap();
+        let m = p
+            .trace
+            .t
+            .first()
+            .map(|t0| (t0 / 0.01).round() as usize)
+            .unwrap();
         assert!(m > 0 && zoh.len() < p.trace.len());
         // omega = -2 sin(2 t) changes sign at t = pi/2 and pi.
         for rev in [std::f64::consts::FRAC_PI_2, std::f64::consts::PI] {
-            assert!(zoh.t.iter().all(|t| (t - rev).abs() > 0.01 * (m as f64 - 1.0)));
+            assert!(zoh
+                .t
+                .iter()
+                .all(|t| (t - rev).abs() > 0.01 * (m as f64 - 1.0)));
         }
         assert_eq!(
             crank_reversals(&p.trace, m).len(),
