@@ -1117,12 +1117,16 @@ fn identify_sweep() {
     }
 }
 
-/// The CI-sized sweep ([`ci_cases`]), default method: each trace is identified within 2 %
-/// worst error (the other conditions are measured by the sweep, not asserted).
+/// The CI-sized sweep ([`ci_cases`]), the default method and `--refine`: each trace is
+/// identified within 2 % worst error by the default and 1 % by refinement (measured at the
+/// time of writing: 0.00-0.24 %), refinement ends no worse than its start by its own
+/// criterion, and on at least 3 of the 4 traces every informative refined estimate lies
+/// within 3 of its reported standard errors (coverage; the other conditions are measured by
+/// the sweep, not asserted).
 #[test]
 fn small_sweep_identifies_1ms_mild_noise_traces() {
     let env = Env {
-        runs: vec![Run::Default],
+        runs: vec![Run::Default, Run::Refine],
         jobs: 1,
         ..Env::read()
     };
@@ -1152,7 +1156,32 @@ fn small_sweep_identifies_1ms_mild_noise_traces() {
             100.0 * s.worst,
             s.params
         );
+        let r = o.run(Run::Refine).unwrap();
+        assert!(r.error.is_none(), "{}: {:?}", o.case.id, r.error);
+        assert!(
+            r.worst <= 0.01,
+            "{}: refined worst relative error {:.2} % (params {:?})",
+            o.case.id,
+            100.0 * r.worst,
+            r.params
+        );
+        assert_eq!(r.cost_worse(), Some(false), "{}", o.case.id);
     }
+    // Coverage: every informative refined estimate of a trace within 3 standard errors, on
+    // at least 3 of the 4 traces. Measured when this was written: const (omega measured and
+    // not) and the chirp are covered; on the continuous multisine the refined estimate
+    // (0.24 % off, at a cost per residual of 0.95, i.e. at the noise) lies about 5 standard
+    // errors out along the ill-conditioned direction (condition number 2.6e5), where the
+    // valley is curved and the linearised standard errors are too small.
+    let covered: Vec<&str> = outcomes
+        .iter()
+        .filter(|o| {
+            o.run(Run::Refine)
+                .is_some_and(|r| r.params.iter().all(|p| !p.informative || p.within3))
+        })
+        .map(|o| o.case.id.as_str())
+        .collect();
+    assert!(covered.len() >= 3, "covered within 3 se: {covered:?}");
 }
 
 /// A hand-made result in sc's JSON layout.
