@@ -145,8 +145,9 @@ fn slider_measurements_pin_the_geometry() {
 /// (0.01 rad/s), alpha differentiated from omega (12 % error at this rate), C_d = 3.145e-4
 /// hidden and free. With the slider measured (x_b 1e-5 m, v_b 1e-4 m/s noise) and output-error
 /// refinement, every parameter lands within 1 % and within 3 of its reported standard errors.
-/// (Crank data alone do not suffice here: see
-/// `cargo run --release -p sc-core --example table2_noisy` and docs/guide-cli.md#identification-accuracy-measured.)
+/// (Crank data alone, refined, land within 6 % and half a standard error; the equation error
+/// alone is biased beyond its uncertainty: `cargo run --release -p sc-core --example
+/// table2_noisy` and docs/guide-cli.md#identification-accuracy-measured.)
 #[test]
 fn table_2_setting_with_slider_data_and_refinement() {
     let mut truth = Params::paper();
