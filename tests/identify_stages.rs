@@ -362,6 +362,7 @@ fn the_intersample_reading_is_chosen_by_the_data() {
             job::run_readings(
                 choice,
                 &pick,
+                None,
                 job::Traces {
                     completed: &[&prepared.trace],
                     measured: &[&prepared.measured],
@@ -437,6 +438,7 @@ fn refinement_simulates_the_chosen_reading() {
             job::run_readings(
                 choice,
                 &pick,
+                None,
                 job::Traces {
                     completed: &[&prepared.trace],
                     measured: &[&prepared.measured],
@@ -462,4 +464,92 @@ fn refinement_simulates_the_chosen_reading() {
         assert_eq!(used, want);
         assert!(right < 0.03 && right < 0.5 * bad, "{right:e} vs {bad:e}");
     }
+}
+
+/// Issue 13, error bars of the equation error: on a trace whose derivatives are estimated
+/// from a noisy angle (1 ms, theta alone, noise 1e-3 rad), the equation error is biased by
+/// the differentiated noise. Refitting with a differentiator window half as long again moves
+/// the estimates, and the default folds that shift into its standard errors (in quadrature):
+/// the truth then lies within them, where the figures of one fit claim too much.
+#[test]
+fn derivative_sensitivity_widens_the_equation_errors_error_bars() {
+    let truth = Params::paper();
+    let opts = SimOptions {
+        t_end: 2.0,
+        dt: 1e-3,
+        method: Integrator::adaptive(1e-12),
+        ..SimOptions::default()
+    };
+    let clean = simulate(&truth, &Input::parse("const:0.4", 2.0).unwrap(), &opts)
+        .unwrap()
+        .trace;
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let raw = Trace {
+        theta: clean
+            .theta
+            .iter()
+            .map(|x| x + 1e-3 * gauss(&mut rng))
+            .collect(),
+        omega: None,
+        alpha: None,
+        x_b: None,
+        v_b: None,
+        ..clean
+    };
+    let prepared = job::prepare_for_fit(raw).unwrap();
+    let named = [("noisy", &prepared)];
+    let choice = IntersampleChoice::Auto;
+    let datas = job::equation_datas(choice, &named, &Params::paper()).unwrap();
+    let (alt, windows) = job::alternate_datas(choice, &named, &Params::paper()).unwrap();
+    assert!(windows.1 > windows.0);
+    let run = |alternates: Option<(&[job::ReadingData], job::HalfWindows)>| {
+        job::run_readings(
+            choice,
+            &datas,
+            alternates,
+            job::Traces {
+                completed: &[&prepared.trace],
+                measured: &[&prepared.measured],
+            },
+            &FreeSet::paper(false),
+            &Method::Varpro(Default::default()),
+            Stages::default(),
+            |_| true,
+        )
+        .unwrap()
+    };
+    let (plain, wide) = (run(None), run(Some((&alt, windows))));
+    assert!(plain.derivative_sensitivity.is_none());
+    let sens = wide.derivative_sensitivity.as_ref().unwrap();
+    assert_eq!(plain.fit.estimate, wide.fit.estimate);
+    let t = values_of(&truth);
+    let z = |f: &Fit| -> f64 {
+        f.free
+            .iter()
+            .zip(&f.estimate)
+            .zip(&f.uncertainty.stderr)
+            .map(|((p, e), se)| ((e - t[p.index()]) / se).abs())
+            .fold(0.0, f64::max)
+    };
+    for (j, p) in wide.fit.free.iter().enumerate() {
+        let (se0, se1) = (
+            plain.fit.uncertainty.stderr[j],
+            wide.fit.uncertainty.stderr[j],
+        );
+        let d = sens.shift[p.name()];
+        assert!((se1 - se0.hypot(d)).abs() <= 1e-12 * se1, "{}", p.name());
+    }
+    println!(
+        "worst error {:.2e}: {:.1} standard errors without the sensitivity, {:.1} with",
+        worst(&wide.fit),
+        z(&plain.fit),
+        z(&wide.fit)
+    );
+    assert!(z(&plain.fit) > 3.0, "the single fit claims too much here");
+    assert!(z(&wide.fit) <= 3.0);
+    assert!(wide
+        .fit
+        .warnings
+        .iter()
+        .any(|w| w.contains("derivative sensitivity")));
 }

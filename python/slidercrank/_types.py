@@ -148,6 +148,11 @@ class _IdentifyOptionalKeys(TypedDict, total=False):
     """The reading of the current between samples: ``choice`` (``zoh``, ``foh`` or
     ``auto``, as asked), ``used`` (``zoh`` or ``foh``) and ``equation_sse`` (each fitted
     reading's equation-error sum of squares, N^2 m^2)."""
+    derivative_sensitivity: Dict[str, Any]
+    """The equation-error fit's derivative sensitivity (without refinement or slider data,
+    when the trace was differentiated): ``half_windows`` (the Savitzky-Golay half-window
+    used and one half as long again, samples) and ``shift`` (by name, how far each estimate
+    moves with the longer window). ``stderr`` already includes each shift in quadrature."""
 
 
 class IdentifyResult(_IdentifyOptionalKeys):
@@ -161,7 +166,9 @@ class IdentifyResult(_IdentifyOptionalKeys):
     estimate: Dict[str, float]
     """The free parameters' estimates by name (m1, m2, m3 in kg; r, l in m; c_d in N m s/rad)."""
     stderr: Dict[str, float]
-    """Their standard errors (Gauss-Newton covariance of the equation error)."""
+    """Their standard errors: the larger of the Gauss-Newton and the block-sandwich figures
+    (with the derivative sensitivity added in quadrature), or refinement's output-error
+    figures (docs/formats.md#identify-result-json)."""
     correlation: Dict[str, Dict[str, float]]
     """Their correlations, by name pair."""
     condition_number: Optional[float]

@@ -465,6 +465,7 @@ pub fn run(args: &Args) -> Result<()> {
         .map(|l| (l.name.as_str(), &l.prepared))
         .collect();
     let datas = job::equation_datas(choice, &prepared, &params)?;
+    let alternates = job::alternate_datas(choice, &prepared, &params);
 
     let (ga, seed) = match &method {
         Method::Rga(o) | Method::RgaPaper(o) => (Some(o.generations), Some(o.seed)),
@@ -491,7 +492,16 @@ pub fn run(args: &Args) -> Result<()> {
         slider: !args.no_slider,
     };
     let start = Instant::now();
-    let outcome = job::run_readings(choice, &datas, records, &free, &method, stages, observe);
+    let outcome = job::run_readings(
+        choice,
+        &datas,
+        alternates.as_ref().map(|(d, w)| (d.as_slice(), *w)),
+        records,
+        &free,
+        &method,
+        stages,
+        observe,
+    );
     let elapsed_s = start.elapsed().as_secs_f64();
     if let Some(bar) = &bar {
         bar.finish_and_clear();

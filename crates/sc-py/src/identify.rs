@@ -479,6 +479,7 @@ pub fn identify<'py>(
             .map(|l| (l.name.as_str(), &l.prepared))
             .collect();
         let datas = job::equation_datas(choice, &prepared, &params).map_err(identify_error)?;
+        let alternates = job::alternate_datas(choice, &prepared, &params);
         let mut interrupted: Option<PyErr> = None;
         let observe = |_: &sc_core::identify::rga::Generation| match Python::attach(|py| {
             py.check_signals()
@@ -497,7 +498,16 @@ pub fn identify<'py>(
         };
         let stages = Stages { refine, slider };
         let start = Instant::now();
-        let outcome = job::run_readings(choice, &datas, records, &free, &method, stages, observe);
+        let outcome = job::run_readings(
+            choice,
+            &datas,
+            alternates.as_ref().map(|(d, w)| (d.as_slice(), *w)),
+            records,
+            &free,
+            &method,
+            stages,
+            observe,
+        );
         let elapsed_s = start.elapsed().as_secs_f64();
         if let Some(e) = interrupted {
             return Err(e);

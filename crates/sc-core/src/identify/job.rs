@@ -10,7 +10,9 @@ use super::rga::Generation;
 use super::slider::{has_slider, with_slider, SliderGain};
 use super::varpro::{grid_search, VarproOptions};
 use super::{values_of, EquationData, FreeSet, IdentifyError};
-use crate::derivative::{complete_derivatives, DerivativeError, DerivativeReport, WindowChoice};
+use crate::derivative::{
+    complete_derivatives, DerivativeError, DerivativeReport, SgFilter, WindowChoice,
+};
 use crate::params::Params;
 use crate::trace::Trace;
 
@@ -151,6 +153,55 @@ pub fn equation_datas(
         .collect()
 }
 
+/// One reading of the current and its equation data.
+pub type ReadingData = (Intersample, EquationData);
+
+/// Half-windows (chosen, alternate) of the differentiators, samples.
+pub type HalfWindows = (usize, usize);
+
+/// The alternate equation-error samples of a trace ([`Prepared::alternate`]).
+pub type Alternate = ([Trace; 2], HalfWindows);
+
+/// [`equation_datas`] of the traces' alternate differentiator ([`Prepared::alternate`]),
+/// with the half-windows (chosen, alternate) of the first trace; None unless every trace has
+/// one.
+pub fn alternate_datas(
+    choice: IntersampleChoice,
+    prepared: &[(&str, &Prepared)],
+    template: &Params,
+) -> Option<(Vec<ReadingData>, HalfWindows)> {
+    let alts: Vec<(&str, &Alternate)> = prepared
+        .iter()
+        .map(|(name, p)| p.alternate.as_ref().map(|a| (*name, a)))
+        .collect::<Option<_>>()?;
+    let windows = alts.first()?.1 .1;
+    let differ = prepared.iter().any(|(_, p)| p.readings_differ);
+    let datas = choice
+        .readings()
+        .into_iter()
+        .filter(|r| *r == Intersample::Zoh || differ)
+        .map(|reading| {
+            let named: Vec<(&str, &Trace)> = alts
+                .iter()
+                .map(|(name, a)| (*name, &a.0[reading as usize]))
+                .collect();
+            EquationData::new(&named, template).map(|d| (reading, d))
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .ok()?;
+    Some((datas, windows))
+}
+
+/// The derivative sensitivity of an equation-error estimate: how far the estimates move when
+/// the differentiator's window is half as long again ([`run_readings`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct DerivativeSensitivity {
+    /// Half-windows of the chosen and of the alternate differentiator, samples.
+    pub half_windows: (usize, usize),
+    /// Alternate minus chosen estimate, per free parameter by name, in its unit.
+    pub shift: std::collections::BTreeMap<String, f64>,
+}
+
 /// A trace prepared for identification.
 #[derive(Debug, Clone)]
 pub struct Prepared {
@@ -169,6 +220,11 @@ pub struct Prepared {
     /// Whether the two readings' equation errors differ (false where the acceleration is
     /// measured: then both take the sample's current, and one fit serves both).
     pub readings_differ: bool,
+    /// [`Prepared::fitted`] again with a differentiator window half as long again (same
+    /// order), and its half-windows (chosen, alternate): the derivative sensitivity of the
+    /// equation error ([`run_readings`]). None where nothing was differentiated or the trace
+    /// is too short for the longer window.
+    pub alternate: Option<Alternate>,
     /// What was done.
     pub notes: Vec<String>,
 }
@@ -188,21 +244,45 @@ pub struct Prepared {
 ///   the continuous one delayed by half a sample); a linear one is iq[i]. Where the
 ///   acceleration is measured, both readings take iq[i].
 pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
+    let mut prepared = prepare_with(&trace, WindowChoice::Auto)?;
+    if let Some((m, order)) = prepared.filter {
+        let m_alt = m + (m / 2).max(1);
+        prepared.prepared.alternate = SgFilter::new(m_alt, order)
+            .ok()
+            .and_then(|f| prepare_with(&trace, WindowChoice::Fixed(f)).ok())
+            .map(|alt| (alt.prepared.fitted, (m, m_alt)));
+    }
+    Ok(prepared.prepared)
+}
+
+/// A [`Prepared`] and the differentiator it used (half-window, order), if any.
+struct WithFilter {
+    prepared: Prepared,
+    filter: Option<(usize, usize)>,
+}
+
+/// [`prepare_for_fit`] with the differentiator `window` (no alternate).
+fn prepare_with(trace: &Trace, window: WindowChoice) -> Result<WithFilter, DerivativeError> {
+    let trace = trace.clone();
     let raw_iq = trace.iq.clone();
     if trace.omega.is_some() && trace.alpha.is_some() {
         let fitted = [trace.clone(), trace.clone()];
-        return Ok(Prepared {
-            measured: Trace {
-                alpha: None,
-                ..trace.clone()
+        return Ok(WithFilter {
+            prepared: Prepared {
+                measured: Trace {
+                    alpha: None,
+                    ..trace.clone()
+                },
+                trace,
+                fitted,
+                readings_differ: false,
+                alternate: None,
+                notes: Vec::new(),
             },
-            trace,
-            fitted,
-            readings_differ: false,
-            notes: Vec::new(),
+            filter: None,
         });
     }
-    let (completed, report) = complete_derivatives(&trace, WindowChoice::Auto)?;
+    let (completed, report) = complete_derivatives(&trace, window)?;
     let current = current_steps(&trace.iq);
     let reversals = crank_reversals(&completed, report.trimmed);
     let mut steps: Vec<usize> = current.iter().chain(&reversals).copied().collect();
@@ -263,12 +343,16 @@ pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
         alpha: None,
         ..completed.clone()
     };
-    Ok(Prepared {
-        measured,
-        trace: completed,
-        fitted: [zoh, foh],
-        readings_differ: true,
-        notes,
+    Ok(WithFilter {
+        filter: (report.half_window > 0).then_some((report.half_window, report.order)),
+        prepared: Prepared {
+            measured,
+            trace: completed,
+            fitted: [zoh, foh],
+            readings_differ: true,
+            alternate: None,
+            notes,
+        },
     })
 }
 
@@ -363,6 +447,9 @@ pub struct Outcome {
     pub slider: Option<SliderGain>,
     /// The reading of the current between samples that was used, and how it was chosen.
     pub intersample: Option<IntersampleReport>,
+    /// The equation-error estimate's derivative sensitivity (the default fit alone, when the
+    /// alternate data were given), folded into its standard errors.
+    pub derivative_sensitivity: Option<DerivativeSensitivity>,
 }
 
 /// Which reading of the current was used ([`run_readings`]).
@@ -379,9 +466,93 @@ pub struct IntersampleReport {
 /// [`run`] for each reading of the current in `datas` (equation data built from
 /// [`Prepared::fitted`]), keeping the one whose equation-error fit has the smaller sum of
 /// squares: on the same samples, with the same parameters, the larger Gaussian likelihood.
-/// Ties go to the first (zoh).
+/// Ties go to the first (zoh). With `alternates` ([`alternate_datas`]) and neither
+/// refinement nor slider data, the equation-error estimate's standard errors also carry its
+/// derivative sensitivity ([`Outcome::derivative_sensitivity`]).
 #[allow(clippy::too_many_arguments)]
 pub fn run_readings(
+    choice: IntersampleChoice,
+    datas: &[(Intersample, EquationData)],
+    alternates: Option<(&[ReadingData], HalfWindows)>,
+    traces: Traces,
+    free: &FreeSet,
+    method: &Method,
+    stages: Stages,
+    observe: impl FnMut(&Generation) -> bool,
+) -> Result<Outcome, IdentifyError> {
+    let mut out = run_readings_only(choice, datas, traces, free, method, stages, observe)?;
+    if out.refine.is_none() && out.slider.is_none() {
+        let used = out.intersample.as_ref().map(|i| i.used);
+        if let Some((alt, windows)) = alternates {
+            if let Some((_, data)) = alt.iter().find(|(r, _)| Some(*r) == used) {
+                widen_by_derivative_sensitivity(&mut out, data, windows, free, method);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Refit the equation error on `alt` (the same traces differentiated with a window half as
+/// long again) and fold the shift of every estimate into its standard error (in quadrature):
+/// the equation error's derivatives are biased by the noise they differentiate (errors in
+/// the variables) and by smoothing, and both change with the window, while the standard
+/// errors of one fit see neither. A warning says where a shift exceeds the standard error.
+fn widen_by_derivative_sensitivity(
+    out: &mut Outcome,
+    alt: &EquationData,
+    windows: HalfWindows,
+    free: &FreeSet,
+    method: &Method,
+) {
+    let Ok(other) = identify(alt, free, method, |_| true) else {
+        return;
+    };
+    let fit = &mut out.fit;
+    let names: Vec<&str> = fit.free.iter().map(|p| p.name()).collect();
+    let shift: Vec<f64> = other
+        .estimate
+        .iter()
+        .zip(&fit.estimate)
+        .map(|(a, b)| a - b)
+        .collect();
+    if shift.len() != fit.uncertainty.stderr.len() || shift.iter().any(|d| !d.is_finite()) {
+        return;
+    }
+    let mut worst: Option<(usize, f64)> = None;
+    for (j, d) in shift.iter().enumerate() {
+        let se = fit.uncertainty.stderr[j];
+        let z = d.abs() / se;
+        if z > 1.0 && worst.is_none_or(|w| z > w.1) {
+            worst = Some((j, z));
+        }
+        fit.uncertainty.stderr[j] = se.hypot(*d);
+    }
+    if let Some((j, z)) = worst {
+        fit.warnings.push(format!(
+            "derivative sensitivity: with a differentiator window of {} instead of {} samples \
+             the estimates move by up to {z:.1} standard errors ({} by {:+.3e}): the equation \
+             error's derivatives are biased here (noise in the differentiated signals, or \
+             smoothing); the standard errors include these shifts, and --refine compares \
+             with the measurements instead",
+            2 * windows.1 + 1,
+            2 * windows.0 + 1,
+            names[j],
+            shift[j]
+        ));
+    }
+    out.derivative_sensitivity = Some(DerivativeSensitivity {
+        half_windows: windows,
+        shift: names
+            .iter()
+            .map(|n| n.to_string())
+            .zip(shift.iter().copied())
+            .collect(),
+    });
+}
+
+/// [`run_readings`] without the derivative sensitivity.
+#[allow(clippy::too_many_arguments)]
+fn run_readings_only(
     choice: IntersampleChoice,
     datas: &[(Intersample, EquationData)],
     traces: Traces,
@@ -500,6 +671,7 @@ fn stages_after(
         refine: refined,
         slider,
         intersample: None,
+        derivative_sensitivity: None,
     })
 }
 

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::fit::{Fit, History};
-use super::job::{Intersample, IntersampleReport, Outcome, RefineSummary};
+use super::job::{DerivativeSensitivity, Intersample, IntersampleReport, Outcome, RefineSummary};
 use super::slider::SliderGain;
 use crate::integrate::Method as Integrator;
 use crate::params::Params;
@@ -80,6 +80,10 @@ pub struct Report {
     /// The reading of the current between samples: `{choice, used, equation_sse}`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub intersample: Option<IntersampleReport>,
+    /// The equation-error estimate's derivative sensitivity `{half_windows, shift}`, already
+    /// folded into `stderr` (present for the default fit of differentiated traces).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub derivative_sensitivity: Option<DerivativeSensitivity>,
 }
 
 /// Re-simulate `params` on each trace's own input (its iq, held or linear between the
@@ -190,6 +194,7 @@ impl Report {
             refine: None,
             slider: None,
             intersample: None,
+            derivative_sensitivity: None,
         }
     }
 
@@ -209,6 +214,7 @@ impl Report {
         r.refine = outcome.refine;
         r.slider = outcome.slider.clone();
         r.intersample = outcome.intersample.clone();
+        r.derivative_sensitivity = outcome.derivative_sensitivity.clone();
         r
     }
 
