@@ -464,8 +464,6 @@ pub fn run(args: &Args) -> Result<()> {
         .iter()
         .map(|l| (l.name.as_str(), &l.prepared))
         .collect();
-    let datas = job::equation_datas(choice, &prepared, &params)?;
-    let alternates = job::alternate_datas(choice, &prepared, &params);
 
     let (ga, seed) = match &method {
         Method::Rga(o) | Method::RgaPaper(o) => (Some(o.generations), Some(o.seed)),
@@ -482,26 +480,12 @@ pub fn run(args: &Args) -> Result<()> {
         true
     };
     let traces: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.trace).collect();
-    let measured: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.measured).collect();
-    let records = job::Traces {
-        completed: &traces,
-        measured: &measured,
-    };
     let stages = Stages {
         refine: args.refine,
         slider: !args.no_slider,
     };
     let start = Instant::now();
-    let outcome = job::run_readings(
-        choice,
-        &datas,
-        alternates.as_ref().map(|(d, w)| (d.as_slice(), *w)),
-        records,
-        &free,
-        &method,
-        stages,
-        observe,
-    );
+    let outcome = job::run_prepared(choice, &prepared, &params, &free, &method, stages, observe);
     let elapsed_s = start.elapsed().as_secs_f64();
     if let Some(bar) = &bar {
         bar.finish_and_clear();

@@ -478,8 +478,6 @@ pub fn identify<'py>(
             .iter()
             .map(|l| (l.name.as_str(), &l.prepared))
             .collect();
-        let datas = job::equation_datas(choice, &prepared, &params).map_err(identify_error)?;
-        let alternates = job::alternate_datas(choice, &prepared, &params);
         let mut interrupted: Option<PyErr> = None;
         let observe = |_: &sc_core::identify::rga::Generation| match Python::attach(|py| {
             py.check_signals()
@@ -491,23 +489,10 @@ pub fn identify<'py>(
             }
         };
         let traces: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.trace).collect();
-        let measured: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.measured).collect();
-        let records = job::Traces {
-            completed: &traces,
-            measured: &measured,
-        };
         let stages = Stages { refine, slider };
         let start = Instant::now();
-        let outcome = job::run_readings(
-            choice,
-            &datas,
-            alternates.as_ref().map(|(d, w)| (d.as_slice(), *w)),
-            records,
-            &free,
-            &method,
-            stages,
-            observe,
-        );
+        let outcome =
+            job::run_prepared(choice, &prepared, &params, &free, &method, stages, observe);
         let elapsed_s = start.elapsed().as_secs_f64();
         if let Some(e) = interrupted {
             return Err(e);

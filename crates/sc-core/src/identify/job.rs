@@ -463,6 +463,37 @@ pub struct IntersampleReport {
     pub equation_sse: std::collections::BTreeMap<&'static str, f64>,
 }
 
+/// The whole job on prepared traces, as the CLI and the wheel run it: the equation data of
+/// each reading asked for and of the alternate differentiator, then [`run_readings`] over
+/// the completed and the measured traces.
+pub fn run_prepared(
+    choice: IntersampleChoice,
+    prepared: &[(&str, &Prepared)],
+    template: &Params,
+    free: &FreeSet,
+    method: &Method,
+    stages: Stages,
+    observe: impl FnMut(&Generation) -> bool,
+) -> Result<Outcome, IdentifyError> {
+    let datas = equation_datas(choice, prepared, template)?;
+    let alternates = alternate_datas(choice, prepared, template);
+    let completed: Vec<&Trace> = prepared.iter().map(|(_, p)| &p.trace).collect();
+    let measured: Vec<&Trace> = prepared.iter().map(|(_, p)| &p.measured).collect();
+    run_readings(
+        choice,
+        &datas,
+        alternates.as_ref().map(|(d, w)| (d.as_slice(), *w)),
+        Traces {
+            completed: &completed,
+            measured: &measured,
+        },
+        free,
+        method,
+        stages,
+        observe,
+    )
+}
+
 /// [`run`] for each reading of the current in `datas` (equation data built from
 /// [`Prepared::fitted`]), keeping the one whose equation-error fit has the smaller sum of
 /// squares: on the same samples, with the same parameters, the larger Gaussian likelihood.
