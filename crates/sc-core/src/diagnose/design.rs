@@ -189,9 +189,8 @@ pub fn solve(x: &DMatrix<f64>, y: &DVector<f64>) -> LinearFit {
     let xs = DMatrix::from_fn(x.nrows(), k, |i, j| x[(i, j)] * scale[j]);
     let g = xs.transpose() * &xs;
     let b = xs.transpose() * y;
-    let ginv = g
-        .clone()
-        .pseudo_inverse(1e-13)
+    // Checked (finite input, an iteration cap); a failure leaves no solution (zeros).
+    let ginv = crate::identify::lsq::pseudo_inverse(g, 1e-13, "a candidate's normal equations")
         .unwrap_or_else(|_| DMatrix::zeros(k, k));
     let cs = &ginv * b;
     let coef: Vec<f64> = (0..k).map(|j| cs[j] * scale[j]).collect();

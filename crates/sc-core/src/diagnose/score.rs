@@ -159,7 +159,8 @@ fn basis(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let s = DMatrix::from_fn(a.nrows(), keep.len(), |i, j| {
         a[(i, keep[j])] / norms[keep[j]]
     });
-    let svd = s.svd(true, false);
+    // Checked: finite input, an iteration cap (None otherwise).
+    let svd = crate::identify::lsq::svd(s, true, false, "the score test's basis").ok()?;
     let u = svd.u?;
     let top = svd.singular_values.max();
     let cols: Vec<usize> = (0..svd.singular_values.len())

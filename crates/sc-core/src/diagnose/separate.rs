@@ -22,7 +22,8 @@ fn residual_basis(a: &DMatrix<f64>, q: Option<&DMatrix<f64>>) -> Option<DMatrix<
         Some(q) => a - q * (q.transpose() * a),
         None => a.clone(),
     };
-    let svd = r.svd(true, false);
+    // Checked: finite input, an iteration cap (None otherwise).
+    let svd = crate::identify::lsq::svd(r, true, false, "the likeness basis").ok()?;
     let u = svd.u?;
     let smax = svd.singular_values.max();
     if smax <= 0.0 {
