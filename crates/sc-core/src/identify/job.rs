@@ -239,10 +239,10 @@ pub struct Prepared {
 ///   the speed), where Coulomb friction switches and the acceleration jumps. All are kept
 ///   when nothing was differentiated, or when fewer than half would remain (with a note).
 /// - **The current.** A centred differentiator's acceleration at sample i averages the motion
-///   on both sides of t_i. A held current is iq[i-1] before t_i and iq[i] after, so the
-///   torque that matches it is K_t (iq[i-1] + iq[i]) / 2 (to first order: a held signal is
-///   the continuous one delayed by half a sample); a linear one is iq[i]. Where the
-///   acceleration is measured, both readings take iq[i].
+///   on both sides of t_i. A held current is `iq[i-1]` before t_i and `iq[i]` after, so the
+///   torque that matches it is `K_t (iq[i-1] + iq[i]) / 2` (to first order: a held signal is
+///   the continuous one delayed by half a sample); a linear one is `iq[i]`. Where the
+///   acceleration is measured, both readings take `iq[i]`.
 pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
     let mut prepared = prepare_with(&trace, WindowChoice::Auto)?;
     if let Some((m, order)) = prepared.filter {

@@ -1,4 +1,5 @@
-//! Output-error refinement: Levenberg-Marquardt on simulated-versus-measured theta and omega
+//! Output-error refinement: Levenberg-Marquardt on simulated-versus-measured theta (and omega,
+//! x_b, v_b where they were measured, never a differentiated estimate; [`super::job::Traces`])
 //! (the RK4 model at each trace's sample period, driven by its own iq) over windows of the
 //! record whose initial states are estimated with the parameters (multiple shooting,
 //! [`super::shooting`]), starting from an equation-error estimate. The equation error differentiates
