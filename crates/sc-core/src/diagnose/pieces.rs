@@ -43,10 +43,24 @@ impl Piece {
 }
 
 /// Complete the derivatives of `part` (a stretch of `whole` starting at raw index `start`).
-fn piece(name: String, whole: &Trace, start: usize, part: Trace) -> Result<Piece, DiagnoseError> {
+fn piece(
+    name: String,
+    whole: &Trace,
+    start: usize,
+    mut part: Trace,
+) -> Result<Piece, DiagnoseError> {
     let omega_measured = part.omega.is_some();
+    let counts = crate::measure::centre_counts(&mut part.theta);
     let raw = part.clone();
-    let (trace, notes) = prepare(part).map_err(|e| DiagnoseError::Data(format!("{name}: {e}")))?;
+    let (trace, mut notes) =
+        prepare(part).map_err(|e| DiagnoseError::Data(format!("{name}: {e}")))?;
+    if let Some(n) = counts {
+        notes.push(format!(
+            "theta lies on an encoder lattice of {n} counts per revolution: read as the middle \
+             of each count (half a count, {:.3e} rad, added)",
+            std::f64::consts::PI / n as f64
+        ));
+    }
     let first = trace.t.first().copied().unwrap_or(f64::INFINITY);
     let lead = whole.t[..]
         .iter()

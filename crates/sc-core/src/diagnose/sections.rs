@@ -11,7 +11,7 @@ use crate::derivative::estimate_noise;
 use crate::dynamics::Model as Dynamics;
 use crate::identify::job::prepare;
 use crate::input::Input;
-use crate::measure::Measurement;
+use crate::measure::{encoder_counts, Measurement};
 use crate::params::Params;
 use crate::simulate::{simulate, SimOptions};
 use crate::trace::Trace;
@@ -71,17 +71,27 @@ fn residual_tests(r: &[f64], params: &Params, held: &[Piece], replica_rms: f64) 
     }
 }
 
-/// The measurement of a raw piece as the data shows it: noise levels estimated from the
-/// signals, omega dropped where it was not measured.
+/// The measurement of a raw piece as the data shows it: the encoder's quantisation where the
+/// angle lies on a lattice ([`encoder_counts`]), else noise levels estimated from the
+/// signals; omega dropped where it was not measured.
 fn measurement_like(raw: &Trace, seed: u64) -> Measurement {
+    // An angle on an encoder's lattice is quantised like it, not given Gaussian noise: at the
+    // speeds where a sample period spans nearly a whole number of counts the quantisation
+    // error varies slowly, a structure that white noise of the same size lacks and that a
+    // right model leaves too.
+    let counts_per_rev = encoder_counts(&raw.theta);
     Measurement {
-        theta_noise: estimate_noise(&raw.theta),
+        counts_per_rev,
+        theta_noise: if counts_per_rev.is_some() {
+            0.0
+        } else {
+            estimate_noise(&raw.theta)
+        },
         omega_noise: raw.omega.as_deref().map_or(0.0, estimate_noise),
         drop_omega: raw.omega.is_none(),
         drop_alpha: raw.alpha.is_none(),
         drop_slider: true,
         seed,
-        ..Measurement::default()
     }
 }
 
@@ -137,7 +147,13 @@ pub fn replica(params: &Params, pieces: &[Piece], seed: u64) -> Option<Vec<Piece
         };
         let mut tr = simulate(params, &input, &opts).ok()?.trace;
         tr.t = tr.t.iter().map(|t| t + t0).collect();
-        let measured = measurement_like(raw, seed * 7919 + out.len() as u64).apply(&tr);
+        let like = measurement_like(raw, seed * 7919 + out.len() as u64);
+        let mut measured = like.apply(&tr);
+        if let Some(n) = like.counts_per_rev {
+            // Centred like the data (`pieces::piece`).
+            let half = std::f64::consts::PI / n as f64;
+            measured.theta.iter_mut().for_each(|t| *t += half);
+        }
         let (prepared, _) = prepare(measured).ok()?;
         out.push(Piece {
             name: p.name.clone(),
