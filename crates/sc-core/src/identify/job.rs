@@ -138,15 +138,31 @@ pub fn equation_datas(
     prepared: &[(&str, &Prepared)],
     template: &Params,
 ) -> Result<Vec<(Intersample, EquationData)>, IdentifyError> {
-    let differ = prepared.iter().any(|(_, p)| p.readings_differ);
+    let sets: Vec<(&str, &[Trace; 2])> = prepared.iter().map(|(n, p)| (*n, &p.fitted)).collect();
+    reading_datas(choice, &sets, readings_differ(prepared), template)
+}
+
+/// Whether any trace's two readings of the current differ ([`Prepared::readings_differ`]).
+fn readings_differ(prepared: &[(&str, &Prepared)]) -> bool {
+    prepared.iter().any(|(_, p)| p.readings_differ)
+}
+
+/// The equation data of the named per-reading samples `sets` for each reading `choice` asks
+/// for (zoh alone where the readings do not differ).
+fn reading_datas(
+    choice: IntersampleChoice,
+    sets: &[(&str, &[Trace; 2])],
+    differ: bool,
+    template: &Params,
+) -> Result<Vec<ReadingData>, IdentifyError> {
     choice
         .readings()
         .into_iter()
         .filter(|r| *r == Intersample::Zoh || differ)
         .map(|reading| {
-            let named: Vec<(&str, &Trace)> = prepared
+            let named: Vec<(&str, &Trace)> = sets
                 .iter()
-                .map(|(name, p)| (*name, &p.fitted[reading as usize]))
+                .map(|(name, s)| (*name, &s[reading as usize]))
                 .collect();
             EquationData::new(&named, template).map(|d| (reading, d))
         })
@@ -175,20 +191,8 @@ pub fn alternate_datas(
         .map(|(name, p)| p.alternate.as_ref().map(|a| (*name, a)))
         .collect::<Option<_>>()?;
     let windows = alts.first()?.1 .1;
-    let differ = prepared.iter().any(|(_, p)| p.readings_differ);
-    let datas = choice
-        .readings()
-        .into_iter()
-        .filter(|r| *r == Intersample::Zoh || differ)
-        .map(|reading| {
-            let named: Vec<(&str, &Trace)> = alts
-                .iter()
-                .map(|(name, a)| (*name, &a.0[reading as usize]))
-                .collect();
-            EquationData::new(&named, template).map(|d| (reading, d))
-        })
-        .collect::<Result<Vec<_>, _>>()
-        .ok()?;
+    let sets: Vec<(&str, &[Trace; 2])> = alts.iter().map(|(n, a)| (*n, &a.0)).collect();
+    let datas = reading_datas(choice, &sets, readings_differ(prepared), template).ok()?;
     Some((datas, windows))
 }
 
@@ -244,12 +248,12 @@ pub struct Prepared {
 ///   the continuous one delayed by half a sample); a linear one is `iq[i]`. Where the
 ///   acceleration is measured, both readings take `iq[i]`.
 pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
-    let mut prepared = prepare_with(&trace, WindowChoice::Auto)?;
+    let mut prepared = prepare_with(trace.clone(), WindowChoice::Auto)?;
     if let Some((m, order)) = prepared.filter {
         let m_alt = m + (m / 2).max(1);
         prepared.prepared.alternate = SgFilter::new(m_alt, order)
             .ok()
-            .and_then(|f| prepare_with(&trace, WindowChoice::Fixed(f)).ok())
+            .and_then(|f| prepare_with(trace, WindowChoice::Fixed(f)).ok())
             .map(|alt| (alt.prepared.fitted, (m, m_alt)));
     }
     Ok(prepared.prepared)
@@ -262,8 +266,7 @@ struct WithFilter {
 }
 
 /// [`prepare_for_fit`] with the differentiator `window` (no alternate).
-fn prepare_with(trace: &Trace, window: WindowChoice) -> Result<WithFilter, DerivativeError> {
-    let trace = trace.clone();
+fn prepare_with(trace: Trace, window: WindowChoice) -> Result<WithFilter, DerivativeError> {
     let raw_iq = trace.iq.clone();
     if trace.omega.is_some() && trace.alpha.is_some() {
         let fitted = [trace.clone(), trace.clone()];
