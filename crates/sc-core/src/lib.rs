@@ -43,6 +43,7 @@ pub mod derivative;
 pub mod diagnose;
 pub mod dynamics;
 pub mod effects;
+pub mod encoder;
 pub mod error;
 pub mod identify;
 pub mod input;

@@ -7,6 +7,8 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::trace::Trace;
 
+pub use crate::encoder::{centre_counts, encoder_counts};
+
 /// What the sensors do to the true signals.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Measurement {
@@ -101,110 +103,10 @@ impl Measurement {
     }
 }
 
-/// The encoder resolution of a measured angle, if it lies on a lattice: the smallest whole
-/// number of counts per revolution N such that every step between samples is a whole number
-/// of counts 2 pi / N (to 1e-6 of a count), with at least 10 non-zero steps. None for an
-/// angle with noise on it, or one that hardly moves.
-pub fn encoder_counts(theta: &[f64]) -> Option<u32> {
-    let steps: Vec<f64> = theta
-        .windows(2)
-        .map(|w| (w[1] - w[0]).abs())
-        .filter(|d| *d > 1e-12)
-        .collect();
-    if steps.len() < 10 || !steps.iter().all(|d| d.is_finite()) {
-        return None;
-    }
-    let whole = |q: f64| {
-        steps.iter().all(|d| {
-            let c = d / q;
-            (c - c.round()).abs() < 1e-6 * c.max(1.0)
-        })
-    };
-    // The count is the greatest common divisor of the steps (Euclid's algorithm, to 1e-9
-    // rad): the coarsest lattice every step fits.
-    let gcd = |mut a: f64, mut b: f64| {
-        if a < b {
-            std::mem::swap(&mut a, &mut b);
-        }
-        while b > 1e-9 {
-            let r = a % b;
-            a = b;
-            b = r;
-        }
-        a
-    };
-    let q = steps.iter().copied().fold(steps[0], gcd);
-    let n = (2.0 * std::f64::consts::PI / q).round();
-    if !(2.0..=f64::from(u32::MAX)).contains(&n) {
-        return None;
-    }
-    let q_n = 2.0 * std::f64::consts::PI / n;
-    ((q_n / q - 1.0).abs() < 1e-6 && whole(q_n)).then_some(n as u32)
-}
-
-/// Read an angle that lies on an encoder's lattice ([`encoder_counts`]) as the middle of
-/// each count: an incremental encoder reports the count it has reached (the angle rounded
-/// down, as [`Measurement`] does), so the angle is on average half a count above it. Left as
-/// it is, that half count is an offset of the crank angle, which gravity and the geometry
-/// turn into a torque a model would have to invent. Returns the counts per revolution.
-pub fn centre_counts(theta: &mut [f64]) -> Option<u32> {
-    let n = encoder_counts(theta)?;
-    let half = std::f64::consts::PI / n as f64;
-    theta.iter_mut().for_each(|t| *t += half);
-    Some(n)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::{simulate, Input, Params, SimOptions};
-
-    /// The resolution of a quantised angle is found (a power of two, and one that is not);
-    /// an angle with noise, or at rest, has none.
-    #[test]
-    fn encoder_counts_are_found_on_a_lattice_only() {
-        let tr = truth();
-        for n in [1024, 4096, 1250] {
-            let m = Measurement {
-                counts_per_rev: Some(n),
-                ..Measurement::default()
-            };
-            assert_eq!(encoder_counts(&m.apply(&tr).theta), Some(n), "{n}");
-        }
-        let noisy = Measurement {
-            theta_noise: 1e-4,
-            ..Measurement::default()
-        };
-        assert_eq!(encoder_counts(&noisy.apply(&tr).theta), None);
-        assert_eq!(encoder_counts(&tr.theta), None);
-        assert_eq!(encoder_counts(&[0.0; 100]), None);
-        // Only large steps (every one many counts: a fast crank sampled coarsely).
-        let m = Measurement {
-            counts_per_rev: Some(4096),
-            ..Measurement::default()
-        };
-        let coarse: Vec<f64> = m.apply(&tr).theta[1000..]
-            .iter()
-            .step_by(20)
-            .copied()
-            .collect();
-        assert!(coarse
-            .windows(2)
-            .all(|w| w[1] - w[0] > 64.0 * 2.0 * std::f64::consts::PI / 4096.0));
-        assert_eq!(encoder_counts(&coarse), Some(4096));
-        // Centred: half a count up, the lattice kept, and the mean error gone.
-        let m = Measurement {
-            counts_per_rev: Some(4096),
-            ..Measurement::default()
-        };
-        let mut th = m.apply(&tr).theta;
-        assert_eq!(centre_counts(&mut th), Some(4096));
-        let bias = th.iter().zip(&tr.theta).map(|(a, b)| a - b).sum::<f64>() / th.len() as f64;
-        assert!(
-            bias.abs() < 0.1 * 2.0 * std::f64::consts::PI / 4096.0,
-            "{bias}"
-        );
-    }
 
     fn truth() -> Trace {
         simulate(

@@ -50,15 +50,20 @@ fn piece(
     mut part: Trace,
 ) -> Result<Piece, DiagnoseError> {
     let omega_measured = part.omega.is_some();
-    let counts = crate::measure::centre_counts(&mut part.theta);
+    let counts = crate::encoder::centre_counts(&mut part.theta);
     let raw = part.clone();
     let (trace, mut notes) =
         prepare(part).map_err(|e| DiagnoseError::Data(format!("{name}: {e}")))?;
-    if let Some(n) = counts {
+    if let Some(lat) = counts {
+        let under = match lat.noise > 0.0 {
+            true => format!(" under noise of about {:.1e} rad", lat.noise),
+            false => String::new(),
+        };
         notes.push(format!(
-            "theta lies on an encoder lattice of {n} counts per revolution: read as the middle \
-             of each count (half a count, {:.3e} rad, added)",
-            std::f64::consts::PI / n as f64
+            "theta lies on an encoder lattice of {} counts per revolution{under}: read as the \
+             middle of each count (half a count, {:.3e} rad, added)",
+            lat.counts,
+            std::f64::consts::PI / f64::from(lat.counts)
         ));
     }
     let first = trace.t.first().copied().unwrap_or(f64::INFINITY);

@@ -9,9 +9,10 @@ use super::report::{ResidualTests, Section};
 use super::stats::{binned, edges, effective_samples, quantile_edges, whiteness};
 use crate::derivative::estimate_noise;
 use crate::dynamics::Model as Dynamics;
+use crate::encoder::lattice;
 use crate::identify::job::prepare;
 use crate::input::Input;
-use crate::measure::{encoder_counts, Measurement};
+use crate::measure::Measurement;
 use crate::params::Params;
 use crate::simulate::{simulate, SimOptions};
 use crate::trace::Trace;
@@ -72,20 +73,19 @@ fn residual_tests(r: &[f64], params: &Params, held: &[Piece], replica_rms: f64) 
 }
 
 /// The measurement of a raw piece as the data shows it: the encoder's quantisation where the
-/// angle lies on a lattice ([`encoder_counts`]), else noise levels estimated from the
-/// signals; omega dropped where it was not measured.
+/// angle lies on a lattice ([`lattice`]; with the noise found on top of the counts), else
+/// noise levels estimated from the signals; omega dropped where it was not measured.
 fn measurement_like(raw: &Trace, seed: u64) -> Measurement {
-    // An angle on an encoder's lattice is quantised like it, not given Gaussian noise: at the
-    // speeds where a sample period spans nearly a whole number of counts the quantisation
+    // An angle on an encoder's lattice is quantised like it, not given Gaussian noise alone: at
+    // the speeds where a sample period spans nearly a whole number of counts the quantisation
     // error varies slowly, a structure that white noise of the same size lacks and that a
     // right model leaves too.
-    let counts_per_rev = encoder_counts(&raw.theta);
+    let lat = lattice(&raw.theta);
     Measurement {
-        counts_per_rev,
-        theta_noise: if counts_per_rev.is_some() {
-            0.0
-        } else {
-            estimate_noise(&raw.theta)
+        counts_per_rev: lat.map(|l| l.counts),
+        theta_noise: match lat {
+            Some(l) => l.noise,
+            None => estimate_noise(&raw.theta),
         },
         omega_noise: raw.omega.as_deref().map_or(0.0, estimate_noise),
         drop_omega: raw.omega.is_none(),

@@ -1,0 +1,284 @@
+//! Reading an encoder's angle: the lattice of counts it lies on, exactly (a quantised angle)
+//! or under additive noise (a quantised angle with electrical noise on top), and the centring
+//! of each count (docs/formats.md#measurement-effects).
+
+use std::f64::consts::PI;
+
+/// The encoder resolution of a measured angle, if it lies on a lattice: the smallest whole
+/// number of counts per revolution N such that every step between samples is a whole number
+/// of counts 2 pi / N (to 1e-6 of a count), with at least 10 non-zero steps. None for an
+/// angle with noise on it, or one that hardly moves.
+pub fn encoder_counts(theta: &[f64]) -> Option<u32> {
+    let steps: Vec<f64> = theta
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .filter(|d| *d > 1e-12)
+        .collect();
+    if steps.len() < 10 || !steps.iter().all(|d| d.is_finite()) {
+        return None;
+    }
+    let whole = |q: f64| {
+        steps.iter().all(|d| {
+            let c = d / q;
+            (c - c.round()).abs() < 1e-6 * c.max(1.0)
+        })
+    };
+    // The count is the greatest common divisor of the steps (Euclid's algorithm, to 1e-9
+    // rad): the coarsest lattice every step fits.
+    let gcd = |mut a: f64, mut b: f64| {
+        if a < b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        while b > 1e-9 {
+            let r = a % b;
+            a = b;
+            b = r;
+        }
+        a
+    };
+    let q = steps.iter().copied().fold(steps[0], gcd);
+    let n = (2.0 * PI / q).round();
+    if !(2.0..=f64::from(u32::MAX)).contains(&n) {
+        return None;
+    }
+    let q_n = 2.0 * PI / n;
+    ((q_n / q - 1.0).abs() < 1e-6 && whole(q_n)).then_some(n as u32)
+}
+
+/// An angle's encoder lattice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lattice {
+    /// Counts per revolution N (a count is 2 pi / N rad).
+    pub counts: u32,
+    /// Standard deviation of the noise on top of the counts, rad (0 on an exact lattice).
+    pub noise: f64,
+}
+
+/// Counts per revolution that [`noisy_lattice`] tries: powers of two (64 to 2^22), and 1, 2,
+/// 2.5, 3.6, 4, 5 and 8 times powers of ten (100 to 10^6): the resolutions encoders are sold
+/// in, with quadrature decoding (4 times the lines) included.
+pub fn common_counts() -> Vec<u32> {
+    let mut out: Vec<u32> = (6..=22).map(|k| 1u32 << k).collect();
+    for j in 2..=6 {
+        for m in [10u32, 20, 25, 36, 40, 50, 80] {
+            out.push(m * 10u32.pow(j) / 10);
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// Most samples [`noisy_lattice`] uses (evenly strided beyond this).
+const LATTICE_SAMPLES: usize = 20_000;
+
+/// The mean resultant length |mean(exp(i f theta))| of the angle at spatial frequency `f`
+/// (cycles per radian times 2 pi: f = N for a lattice of N counts).
+fn resultant(theta: &[f64], f: f64) -> f64 {
+    let (s, c) = theta.iter().fold((0.0, 0.0), |(s, c), t| {
+        let (a, b) = (f * t).sin_cos();
+        (s + a, c + b)
+    });
+    (s * s + c * c).sqrt() / theta.len() as f64
+}
+
+/// The encoder lattice of an angle measured with noise on top of its counts, among the
+/// [`common_counts`]: a lattice of N counts with Gaussian noise sigma gives the mean resultant
+/// length R = |mean(exp(i N theta))| = exp(-N^2 sigma^2 / 2), far above the 1/sqrt(n) of an
+/// angle off any lattice. It is found when R is at least 0.2 and 8/sqrt(n), and a peak: 4
+/// times R at 0.71 N and at 1.37 N (an angle that dwells long at one place has a large R at
+/// every frequency, falling with it). Of the lattices found the one with the largest R (the
+/// coarsest) is taken, and sigma = sqrt(-2 ln R) / N. None with fewer than 100 samples.
+pub fn noisy_lattice(theta: &[f64]) -> Option<Lattice> {
+    if theta.len() < 100 || !theta.iter().all(|t| t.is_finite()) {
+        return None;
+    }
+    let stride = theta.len().div_ceil(LATTICE_SAMPLES);
+    let th: Vec<f64> = theta.iter().step_by(stride).copied().collect();
+    let floor = 8.0 / (th.len() as f64).sqrt();
+    common_counts()
+        .into_iter()
+        .filter_map(|n| {
+            let f = f64::from(n);
+            let r = resultant(&th, f);
+            let beside = resultant(&th, 0.71 * f).max(resultant(&th, 1.37 * f));
+            (r >= 0.2_f64.max(floor) && r > 4.0 * beside).then_some((n, r))
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(n, r)| Lattice {
+            counts: n,
+            noise: (-2.0 * r.ln()).max(0.0).sqrt() / f64::from(n),
+        })
+}
+
+/// The lattice of an angle: exact ([`encoder_counts`]), else under noise ([`noisy_lattice`]).
+pub fn lattice(theta: &[f64]) -> Option<Lattice> {
+    match encoder_counts(theta) {
+        Some(counts) => Some(Lattice { counts, noise: 0.0 }),
+        None => noisy_lattice(theta),
+    }
+}
+
+/// Read an angle that lies on an encoder's lattice ([`lattice`], exact or under noise) as the
+/// middle of each count: an incremental encoder reports the count it has reached (the angle
+/// rounded down, as [`crate::measure::Measurement`] does), so the angle is on average half a
+/// count above it. Left as it is, that half count is an offset of the crank angle, which
+/// gravity and the geometry turn into a torque a model would have to invent. Returns the
+/// lattice.
+pub fn centre_counts(theta: &mut [f64]) -> Option<Lattice> {
+    let lat = lattice(theta)?;
+    let half = PI / f64::from(lat.counts);
+    theta.iter_mut().for_each(|t| *t += half);
+    Some(lat)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::Measurement;
+    use crate::trace::Trace;
+    use crate::{simulate, Input, Params, SimOptions};
+
+    /// The resolution of a quantised angle is found (a power of two, and one that is not);
+    /// an angle with noise, or at rest, has none.
+    #[test]
+    fn encoder_counts_are_found_on_a_lattice_only() {
+        let tr = truth();
+        for n in [1024, 4096, 1250] {
+            let m = Measurement {
+                counts_per_rev: Some(n),
+                ..Measurement::default()
+            };
+            assert_eq!(encoder_counts(&m.apply(&tr).theta), Some(n), "{n}");
+        }
+        let noisy = Measurement {
+            theta_noise: 1e-4,
+            ..Measurement::default()
+        };
+        assert_eq!(encoder_counts(&noisy.apply(&tr).theta), None);
+        assert_eq!(encoder_counts(&tr.theta), None);
+        assert_eq!(encoder_counts(&[0.0; 100]), None);
+        // Only large steps (every one many counts: a fast crank sampled coarsely).
+        let m = Measurement {
+            counts_per_rev: Some(4096),
+            ..Measurement::default()
+        };
+        let coarse: Vec<f64> = m.apply(&tr).theta[1000..]
+            .iter()
+            .step_by(20)
+            .copied()
+            .collect();
+        assert!(coarse
+            .windows(2)
+            .all(|w| w[1] - w[0] > 64.0 * 2.0 * PI / 4096.0));
+        assert_eq!(encoder_counts(&coarse), Some(4096));
+        // Centred: half a count up, the lattice kept, and the mean error gone.
+        let m = Measurement {
+            counts_per_rev: Some(4096),
+            ..Measurement::default()
+        };
+        let mut th = m.apply(&tr).theta;
+        assert_eq!(centre_counts(&mut th).map(|l| l.counts), Some(4096));
+        let bias = th.iter().zip(&tr.theta).map(|(a, b)| a - b).sum::<f64>() / th.len() as f64;
+        assert!(bias.abs() < 0.1 * 2.0 * PI / 4096.0, "{bias}");
+    }
+
+    /// Under noise smaller than a count, the lattice is still found, with the noise's level;
+    /// an angle off any lattice, noisy or at rest for long, has none.
+    #[test]
+    fn a_lattice_is_found_under_noise() {
+        let tr = truth();
+        for (n, sigma) in [(4096u32, 2e-4), (1000, 1e-3), (8192, 5e-5)] {
+            let m = Measurement {
+                counts_per_rev: Some(n),
+                theta_noise: sigma,
+                seed: 3,
+                ..Measurement::default()
+            };
+            let th = m.apply(&tr).theta;
+            assert_eq!(encoder_counts(&th), None);
+            let lat = noisy_lattice(&th).expect("found");
+            assert_eq!(lat.counts, n);
+            assert!((lat.noise / sigma - 1.0).abs() < 0.15, "{n}: {}", lat.noise);
+            assert_eq!(lattice(&th), Some(lat));
+        }
+        // Noise of half a count hides it.
+        let m = Measurement {
+            counts_per_rev: Some(4096),
+            theta_noise: 0.5 * 2.0 * PI / 4096.0,
+            seed: 3,
+            ..Measurement::default()
+        };
+        assert_eq!(noisy_lattice(&m.apply(&tr).theta), None);
+        // Off any lattice: noisy, and dwelling (at rest for half the record, then moving).
+        let noisy = Measurement {
+            theta_noise: 2e-4,
+            seed: 3,
+            ..Measurement::default()
+        };
+        assert_eq!(noisy_lattice(&noisy.apply(&tr).theta), None);
+        let dwell: Vec<f64> = (0..2000)
+            .map(|i| {
+                if i < 1000 {
+                    0.3
+                } else {
+                    0.3 + 1e-3 * (i - 1000) as f64
+                }
+            })
+            .collect();
+        assert_eq!(noisy_lattice(&dwell), None);
+        assert_eq!(
+            noisy_lattice(
+                &noisy
+                    .apply(&Trace {
+                        theta: dwell.clone(),
+                        ..tr.clone()
+                    })
+                    .theta[..2000]
+            ),
+            None
+        );
+        // The exact lattice wins where there is one.
+        let exact = Measurement {
+            counts_per_rev: Some(4096),
+            ..Measurement::default()
+        };
+        assert_eq!(
+            lattice(&exact.apply(&tr).theta),
+            Some(Lattice {
+                counts: 4096,
+                noise: 0.0
+            })
+        );
+    }
+
+    /// Centring under noise removes the half-count bias too.
+    #[test]
+    fn centring_under_noise_removes_the_bias() {
+        let tr = truth();
+        let q = 2.0 * PI / 4096.0;
+        let m = Measurement {
+            counts_per_rev: Some(4096),
+            theta_noise: 2e-4,
+            seed: 5,
+            ..Measurement::default()
+        };
+        let mut th = m.apply(&tr).theta;
+        let bias = |th: &[f64]| {
+            th.iter().zip(&tr.theta).map(|(a, b)| a - b).sum::<f64>() / th.len() as f64
+        };
+        assert!((bias(&th) + 0.5 * q).abs() < 0.1 * q, "{}", bias(&th));
+        assert_eq!(centre_counts(&mut th).map(|l| l.counts), Some(4096));
+        assert!(bias(&th).abs() < 0.1 * q, "{}", bias(&th));
+    }
+
+    fn truth() -> Trace {
+        simulate(
+            &Params::paper(),
+            &Input::constant(0.4),
+            &SimOptions::default(),
+        )
+        .unwrap()
+        .trace
+    }
+}
