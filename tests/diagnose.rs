@@ -172,23 +172,34 @@ fn external_force_current_lag_and_torque_constant() {
     close(&r, "current_lag", "t_c", 0.005, 0.2);
 }
 
-/// With the masses free, a torque-constant error is the same as scaling the masses, the
-/// damping and the friction by 1 / (1 + eps): it is confounded with a crank damping under any
-/// input, and sc must say so and that no input separates them.
+/// With the masses free, a torque-constant error (1 + eps) K_t iq scales the inertia, which
+/// the masses absorb, and the known motor damping and friction by 1 / (1 + eps), which a crank
+/// damping half mimics: the equation error's columns are alike (a canonical correlation near
+/// 1), but the known J_m and the slider friction are not scaled, and the output error tells
+/// them apart. Each rival is refitted in the finding's place at the final model
+/// (`diagnose::regroup`): the damping predicts far worse, so the error is named alone, and
+/// exactly.
 #[test]
-fn torque_constant_error_is_confounded_with_damping_when_masses_are_free() {
-    let r = case(
-        r#"{"torque_constant_error": {"eps": 0.05}}"#,
-        MULTISINE,
-        1e-3,
-        2.0,
-        Some(0.01),
-    );
-    let f = grouped(&r, "torque_constant_error", "crank_viscous_damping");
-    let sep = f.separation.as_ref().expect("the separation was tried");
-    assert!(!sep.separable, "{sep:?}");
-    assert!(r.summary.contains("no input"), "{}", r.summary);
-    assert!(f.gain.omega_rms_after < 0.05 * f.gain.omega_rms_before);
+fn torque_constant_error_is_told_from_damping_by_the_output_error() {
+    for eps in [0.05, -0.05] {
+        let r = case(
+            &format!(r#"{{"torque_constant_error": {{"eps": {eps}}}}}"#),
+            MULTISINE,
+            1e-3,
+            2.0,
+            Some(0.01),
+        );
+        assert_eq!(r.findings.len(), 1, "{eps}: {:?}\n{}", named(&r), r.summary);
+        close(&r, "torque_constant_error", "eps", eps, 0.01);
+        let f = first(&r, "torque_constant_error");
+        assert!(
+            !f.confounded_with
+                .contains(&"crank_viscous_damping".to_string()),
+            "{eps}: {:?}",
+            named(&r)
+        );
+        assert!(f.gain.omega_rms_after < 0.05 * f.gain.omega_rms_before);
+    }
 }
 
 #[test]
@@ -321,4 +332,47 @@ fn a_disturbance_outside_the_catalogue_is_unexplained() {
         named(&r),
         r.summary
     );
+}
+
+/// The sweep's last null false positive: an encoder's counts (rounded down) with noise on top
+/// hide the lattice from the steps, and the half count left as a crank-angle offset was named
+/// an external slider force. The lattice is found under the noise and each count read as its
+/// middle.
+#[test]
+fn a_null_trace_with_noise_on_its_counts_names_nothing() {
+    let r = run(Generated {
+        effects: "{}",
+        input: "steps:t=0;0.5;1;1.5,v=0.2;0.5;0.3;0.6",
+        t_end: 2.0,
+        dt: 1e-3,
+        counts_per_rev: ENCODER,
+        theta_noise: 2e-4,
+        omega_noise: None,
+        seed: 9801,
+    }
+    .trace());
+    assert!(r.findings.is_empty(), "{:?}\n{}", named(&r), r.summary);
+    assert_eq!(r.verdict, Verdict::NoSignificantEffect, "{}", r.summary);
+}
+
+/// A ripple of one period per revolution, A sin(theta + psi), is a crank imbalance's torque
+/// -mu_e g cos(theta + psi') exactly: whichever leads, the other is in its group (judged at
+/// the final model, beside a second effect that a model lacking it would blur).
+#[test]
+fn an_imbalance_is_grouped_with_its_exact_equivalent() {
+    let r = case(
+        r#"{"crank_imbalance": {"mu_e": 0.002, "psi": -2.2},
+            "slider_coulomb_friction": {"f_c": 0.3}}"#,
+        "steps:t=0;0.5;1;1.5,v=0.2;0.5;0.3;0.6",
+        1e-3,
+        2.0,
+        Some(0.01),
+    );
+    let f = r
+        .findings
+        .iter()
+        .find(|f| group(f).contains(&"crank_imbalance"))
+        .unwrap_or_else(|| panic!("no imbalance: {:?}\n{}", named(&r), r.summary));
+    assert!(group(f).contains(&"torque_ripple"), "{:?}", named(&r));
+    close(&r, "slider_coulomb_friction", "f_c", 0.3, 0.15);
 }

@@ -20,6 +20,7 @@
 //! catalogue order: a stated prior, not evidence.
 
 use std::collections::BTreeMap;
+use std::sync::Mutex;
 
 use rayon::prelude::*;
 
@@ -27,7 +28,7 @@ use super::candidates::Candidate;
 use super::curves::CandidateBar;
 use super::holdout::{score, Score};
 use super::pieces::Piece;
-use super::refine::{knobs, refine, residuals};
+use super::refine::{knobs, refine_best, residuals};
 use super::report::CandidateScore;
 use super::score::{predicted_gains, AtOptimum};
 use super::select::{gain, Model, Problem, CONFOUND_MARGIN, THRESHOLD};
@@ -77,7 +78,7 @@ pub struct Fitted {
 }
 
 impl Fitted {
-    fn held_sse(&self) -> f64 {
+    pub(super) fn held_sse(&self) -> f64 {
         self.held.iter().map(|v| v * v).sum()
     }
 
@@ -85,9 +86,11 @@ impl Fitted {
         self.ls.selected.iter().map(Candidate::dof).sum::<usize>() as f64
     }
 
-    /// In-sample BIC on the estimation output error.
-    fn in_sample_bic(&self) -> f64 {
-        let (sse, n, n_eff) = self.est;
+    /// In-sample BIC on the estimation output error, on `n_eff` effective samples (one value
+    /// for every model compared: a model's own residuals would count its misfit's structure
+    /// as correlation and so discount its misfit; [`Context::est_samples`]).
+    pub(super) fn in_sample_bic(&self, n_eff: f64) -> f64 {
+        let (sse, n, _) = self.est;
         n_eff * (sse / n.max(1) as f64).ln() + self.dof() * n_eff.ln()
     }
 }
@@ -114,9 +117,41 @@ pub struct Context<'a> {
     /// of every refinement, since a least-squares or a warm start can hold a mass at its
     /// bound, where a bounded solver stalls.
     pub nominal: &'a Params,
+    /// Models already fitted, by the labels of their effects in order ([`Context::finish_from`]
+    /// returns a model of the same effects once fitted: forward selection, the backward step
+    /// and [`super::regroup`] meet the same models).
+    pub fitted: FitCache,
+}
+
+/// Fitted models by the labels of their effects, in order.
+pub type FitCache = Mutex<BTreeMap<Vec<String>, Fitted>>;
+
+/// The key of a fit: its effects' labels in order, and the warm start (a pure memo: the same
+/// model from the same starts).
+fn cache_key(ls: &Model, warm: Option<&Params>) -> Vec<String> {
+    let mut key: Vec<String> = ls.selected.iter().map(Candidate::label).collect();
+    key.push(warm.map_or_else(String::new, |w| {
+        serde_json::to_string(w).unwrap_or_default()
+    }));
+    key
+}
+
+/// Whether `p` carries effect `id`.
+fn has_effect(p: &Params, id: &str) -> bool {
+    serde_json::to_value(p.effects)
+        .ok()
+        .and_then(|v| v.get(id).map(|e| !e.is_null()))
+        .unwrap_or(false)
 }
 
 impl Context<'_> {
+    /// The effective samples of the estimation output error of `f`'s data: the replica's
+    /// held-out figure scaled by the residual counts (the same measurement noise through the
+    /// same processing).
+    pub fn est_samples(&self, f: &Fitted) -> f64 {
+        (self.n_eff.1 * f.est.1 as f64 / f.held.len().max(1) as f64).max(1.0)
+    }
+
     /// Refine (if on) and score a least-squares model. None when it cannot be simulated.
     pub fn finish(&self, ls: Model) -> Option<Fitted> {
         self.finish_from(ls, None)
@@ -126,9 +161,23 @@ impl Context<'_> {
     /// least-squares estimates, the same with the nominal masses of `--params`, and with
     /// `warm` (the current refined model) the current model plus the newest effect at its
     /// least-squares size and at zero size (the nested start: the refined model then ends no
-    /// worse than the current one). The least-squares estimates of a term and its look-alikes
-    /// can be far off together, and a warm start can sit in the valley of a misspecified model.
+    /// worse than the current one), and `warm` itself when it carries every effect of the
+    /// model. The least-squares estimates of a term and its look-alikes can be far off
+    /// together, and a warm start can sit in the valley of a misspecified model. A model
+    /// fitted once from the same warm start is returned from [`Context::fitted`].
     pub fn finish_from(&self, ls: Model, warm: Option<&Params>) -> Option<Fitted> {
+        let key = cache_key(&ls, warm);
+        if let Some(f) = self.fitted.lock().ok().and_then(|c| c.get(&key).cloned()) {
+            return Some(f);
+        }
+        let f = self.finish_fresh(ls, warm)?;
+        if let Ok(mut c) = self.fitted.lock() {
+            c.entry(key).or_insert_with(|| f.clone());
+        }
+        Some(f)
+    }
+
+    fn finish_fresh(&self, ls: Model, warm: Option<&Params>) -> Option<Fitted> {
         let (params, stderr, est, optimum) = match self.refine {
             true => {
                 let ks = knobs(self.free, &ls.selected);
@@ -137,6 +186,14 @@ impl Context<'_> {
                 from_nominal.mechanism = self.nominal.mechanism;
                 if from_nominal.validate().is_ok() && from_nominal != ls.params {
                     starts.push(from_nominal);
+                }
+                // The warm start as it is, when it carries every effect of the model (the
+                // backward step and the regrouping refit a model from the final one without
+                // an effect: its refined values are the best start there is).
+                if let Some(w) = warm.filter(|w| ls.selected.iter().all(|c| has_effect(w, c.id))) {
+                    if w.validate().is_ok() && !starts.contains(w) {
+                        starts.push(w.clone());
+                    }
                 }
                 if let (Some(w), Some(newest)) = (warm, ls.selected.last()) {
                     let mut p = w.clone();
@@ -150,13 +207,11 @@ impl Context<'_> {
                         starts.push(p);
                     }
                 }
-                // Every start is refined and the lowest end kept: a start's own cost does not
-                // tell which valley it lies in (a warm start from a misfitted model can hold a
-                // mass at its bound, a least-squares start at 20 ms can be far off).
-                let r = starts
-                    .par_iter()
-                    .filter_map(|p| refine(p, &ks, self.free, self.est))
-                    .min_by(|a, b| a.cost.1.total_cmp(&b.cost.1))?;
+                // Every start is refined (a few iterations, then the best two in full) and the
+                // lowest end kept: a start's own cost does not tell which valley it lies in (a
+                // warm start from a misfitted model can hold a mass at its bound, a
+                // least-squares start at 20 ms can be far off).
+                let r = refine_best(&starts, &ks, self.free, self.est)?;
                 let n = r.residuals.len();
                 let n_eff = effective_samples(&r.residuals).max(1.0);
                 let optimum = Some((r.residuals, r.jacobian, r.states));
@@ -242,13 +297,13 @@ pub fn output_gain(old: &Fitted, new: &Fitted, n_eff: f64) -> f64 {
 pub const MIN_RELATIVE_GAIN: f64 = 0.05;
 
 /// Whether `new` lowers the held-out output error of `old` by [`MIN_RELATIVE_GAIN`] or more.
-fn relevant(old: &Fitted, new: &Fitted) -> bool {
+pub(super) fn relevant(old: &Fitted, new: &Fitted) -> bool {
     new.held_sse() <= (1.0 - MIN_RELATIVE_GAIN) * old.held_sse()
 }
 
 /// Keep the first of each identifier (ripple orders compete among themselves: the best k
 /// only).
-fn dedupe_ids(order: &mut Vec<usize>, cands: &[Candidate]) {
+pub(super) fn dedupe_ids(order: &mut Vec<usize>, cands: &[Candidate]) {
     let mut seen: Vec<&str> = Vec::new();
     order.retain(|i| {
         let id = cands[*i].id;
@@ -261,7 +316,7 @@ fn dedupe_ids(order: &mut Vec<usize>, cands: &[Candidate]) {
 /// Predicted delta BIC of each candidate on top of `current` by the score test
 /// ([`super::score`]) on the estimation output error: n_eff ln(1 - dSSE / SSE) + dof
 /// ln(n_eff). None without refinement.
-fn score_test(ctx: &Context, current: &Fitted, cands: &[Candidate]) -> Option<Vec<f64>> {
+pub(super) fn score_test(ctx: &Context, current: &Fitted, cands: &[Candidate]) -> Option<Vec<f64>> {
     let (r, jac, states) = current.optimum.as_ref()?;
     let at = AtOptimum {
         params: &current.params,
@@ -326,7 +381,7 @@ pub struct Selection {
 /// c_s, tau_c, f_e, mu_e, a, eps, t_c, k_s) lies more than 2 standard errors from zero: a
 /// term refined to nothing has not earned its place, whatever the least-squares stage said.
 /// Without refinement the least-squares standard error is used.
-fn significant(f: &Fitted, c: &Candidate) -> bool {
+pub(super) fn significant(f: &Fitted, c: &Candidate) -> bool {
     let Some(key) = catalogue()
         .into_iter()
         .find(|e| e.id == c.id)
@@ -355,6 +410,36 @@ fn catalogue_rank(id: &str) -> usize {
         .unwrap_or(usize::MAX)
 }
 
+/// The order of a confounded group (`ids`, their fitted models `fits`; the first is the one
+/// the held-out data put first) and what decided it: the held-out data alone for one member,
+/// the clearly lowest in-sample BIC of the refined output error, else catalogue order (a
+/// stated prior, not evidence).
+pub(super) fn rank_group(
+    ctx: &Context,
+    ids: &[&str],
+    fits: &[&Fitted],
+) -> (Vec<usize>, &'static str) {
+    let n_eff = ctx.est_samples(fits[0]);
+    let bic: Vec<f64> = fits.iter().map(|f| f.in_sample_bic(n_eff)).collect();
+    let lowest = bic.iter().copied().fold(f64::INFINITY, f64::min);
+    let clear = bic
+        .iter()
+        .filter(|b| **b < lowest + CONFOUND_MARGIN)
+        .count()
+        == 1;
+    let mut idx: Vec<usize> = (0..ids.len()).collect();
+    let ranked_by = if ids.len() == 1 {
+        "held-out data"
+    } else if clear {
+        idx.sort_by(|a, b| bic[*a].total_cmp(&bic[*b]));
+        "estimation data (in-sample BIC)"
+    } else {
+        idx.sort_by_key(|i| catalogue_rank(ids[*i]));
+        "catalogue order (the data cannot rank them)"
+    };
+    (idx, ranked_by)
+}
+
 /// Run forward selection from `baseline` over `cands`, adding at most `max_effects`.
 pub fn forward(
     ctx: &Context,
@@ -362,6 +447,7 @@ pub fn forward(
     mut remaining: Vec<Candidate>,
     max_effects: usize,
 ) -> Selection {
+    let all = remaining.clone();
     let mut current = baseline.clone();
     let mut sel = Selection {
         baseline,
@@ -513,23 +599,9 @@ pub fn forward(
                 group.push((k, f.clone()));
             }
         }
-        let bic: Vec<f64> = group.iter().map(|(_, f)| f.in_sample_bic()).collect();
-        let lowest = bic.iter().copied().fold(f64::INFINITY, f64::min);
-        let clear = bic
-            .iter()
-            .filter(|b| **b < lowest + CONFOUND_MARGIN)
-            .count()
-            == 1;
-        let mut idx: Vec<usize> = (0..group.len()).collect();
-        let ranked_by = if group.len() == 1 {
-            "held-out data"
-        } else if clear {
-            idx.sort_by(|a, b| bic[*a].total_cmp(&bic[*b]));
-            "estimation data (in-sample BIC)"
-        } else {
-            idx.sort_by_key(|i| catalogue_rank(remaining[order[group[*i].0]].id));
-            "catalogue order (the data cannot rank them)"
-        };
+        let ids: Vec<&str> = group.iter().map(|(k, _)| remaining[order[*k]].id).collect();
+        let fits: Vec<&Fitted> = group.iter().map(|(_, f)| f).collect();
+        let (idx, ranked_by) = rank_group(ctx, &ids, &fits);
         let (lead_k, lead) = group[idx[0]].clone();
         let leader = remaining[order[lead_k]].clone();
         let confounded: Vec<Candidate> = idx[1..]
@@ -556,12 +628,13 @@ pub fn forward(
         current = lead;
     }
     backward(ctx, &mut sel, &mut current);
+    super::regroup::regroup(ctx, &mut sel, &mut current, &all);
     sel.current = current;
     sel
 }
 
 /// `p` without effect `id`.
-fn without_effect(p: &Params, id: &str) -> Option<Params> {
+pub(super) fn without_effect(p: &Params, id: &str) -> Option<Params> {
     let mut v = serde_json::to_value(p.effects).ok()?;
     v.as_object_mut()?.remove(id);
     let mut out = p.clone();
@@ -574,7 +647,7 @@ fn without_effect(p: &Params, id: &str) -> Option<Params> {
 /// delta BIC of adding it back at or above [`THRESHOLD`]) is dropped, with a note. A later
 /// effect can make an earlier one redundant, and a step taken from a model that was not
 /// quite at its optimum can add a term that the optimum does not need.
-fn backward(ctx: &Context, sel: &mut Selection, current: &mut Fitted) {
+pub(super) fn backward(ctx: &Context, sel: &mut Selection, current: &mut Fitted) {
     let n_eff = ctx.n_eff.1;
     let mut i = sel.steps.len();
     while sel.steps.len() >= 2 && i > 0 {

@@ -27,6 +27,7 @@ pub mod forward;
 pub mod holdout;
 pub mod pieces;
 pub mod refine;
+pub mod regroup;
 pub mod report;
 pub mod run;
 pub mod score;

@@ -8,6 +8,8 @@
 
 use std::collections::BTreeMap;
 
+use rayon::prelude::*;
+
 use super::candidates::Candidate;
 use super::pieces::Piece;
 use super::stats::autocorrelation_time;
@@ -153,6 +155,56 @@ pub fn refine(
     free: &FreeSet,
     channels: &[Channel],
 ) -> Option<Refined> {
+    refine_for(params, knobs, free, channels, MAX_ITER)
+}
+
+/// Most Levenberg-Marquardt iterations of a refinement.
+pub const MAX_ITER: usize = 40;
+
+/// Iterations every start of [`refine_best`] is given before the [`KEEP`] lowest go on.
+pub const PROBE_ITER: usize = 3;
+
+/// Starts of [`refine_best`] refined to convergence.
+pub const KEEP: usize = 2;
+
+/// [`refine`] from each of `starts`, keeping the lowest end. With more than [`KEEP`] starts,
+/// each is first given [`PROBE_ITER`] iterations and only the [`KEEP`] lowest then go on to
+/// convergence: a few iterations show which valley a start lies in far better than its own
+/// cost does, at a fraction of refining every start in full. None when nothing can be
+/// simulated.
+pub fn refine_best(
+    starts: &[Params],
+    knobs: &[Knob],
+    free: &FreeSet,
+    channels: &[Channel],
+) -> Option<Refined> {
+    let lowest = |a: &Refined, b: &Refined| a.cost.1.total_cmp(&b.cost.1);
+    let full = |ps: Vec<&Params>| {
+        ps.par_iter()
+            .filter_map(|p| refine(p, knobs, free, channels))
+            .collect::<Vec<_>>()
+            .into_iter()
+            .min_by(lowest)
+    };
+    if starts.len() <= KEEP {
+        return full(starts.iter().collect());
+    }
+    let mut probed: Vec<Refined> = starts
+        .par_iter()
+        .filter_map(|p| refine_for(p, knobs, free, channels, PROBE_ITER))
+        .collect();
+    probed.sort_by(lowest);
+    probed.truncate(KEEP);
+    full(probed.iter().map(|r| &r.params).collect())
+}
+
+fn refine_for(
+    params: &Params,
+    knobs: &[Knob],
+    free: &FreeSet,
+    channels: &[Channel],
+    max_iter: usize,
+) -> Option<Refined> {
     if knobs.is_empty() {
         return None;
     }
@@ -174,7 +226,7 @@ pub fn refine(
     // cost by less than 1e-6 of itself (a few thousandths of a unit of the weighted chi-square
     // on these records: nothing a delta BIC can see).
     let opts = LmOptions {
-        max_iter: 40,
+        max_iter,
         ftol: 1e-6,
         xtol: 1e-8,
         fd_step: 1e-6,

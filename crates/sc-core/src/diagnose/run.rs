@@ -126,6 +126,7 @@ pub fn run(
         refine: opts.refine,
         n_eff,
         nominal: template,
+        fitted: Default::default(),
     };
     let baseline = problem
         .fit(&[])
