@@ -1,15 +1,54 @@
 //! The hidden-effect sweep of `sc_core::diagnose::diagnose` (docs/diagnose-accuracy.md).
 //!
-//! A measurement, not a pass/fail test: it generates traces with known hidden effects (the
-//! truth integrated by the adaptive integrator, the profile sampled and held like a digital
-//! drive, then quantised, noised and with omega measured or not), diagnoses each with the
-//! defaults, scores what was named against what was hidden, and prints one machine-readable
-//! line per case (`SWEEP_CASE {json}`) and the aggregate tables in Markdown. The only
-//! assertion is that every diagnose call returns Ok, without panicking, within the timeout.
+//! A measurement, not a pass/fail test: it generates traces with known hidden effects, diagnoses
+//! each with the defaults, scores what was named against what was hidden, and prints one
+//! machine-readable line per case (`SWEEP_CASE {json}`), the aggregate tables in Markdown and a
+//! headline (`SWEEP_SUMMARY {json}`). The only assertion is that every diagnose call returns Ok,
+//! without panicking, within the timeout.
 //!
 //! ```text
-//! cargo test --release --test diagnose_sweep -- --ignored --nocapture
+//! SC_SWEEP_SEEDS=1 cargo test --release --test diagnose_sweep -- --ignored --nocapture
 //! ```
+//!
+//! **No inverse crime.** The truth is not sc-core's reduced model: it is the two-coordinate
+//! constrained formulation of tests/support ([`hybrid_dae_trace`]: phi and theta with a
+//! Lagrange multiplier, every catalogue effect written as forces on the two coordinates, static
+//! friction, the current lag as a fifth state; tests/dae.rs checks it against the reduced model
+//! effect by effect), integrated by the adaptive integrator at rtol 1e-10, driven by the profile
+//! sampled and held like a digital drive, then quantised, noised and with omega measured or not
+//! (the MEAS table: mild and harsh theta noise, 1024 or 4096 counts per revolution, omega with
+//! noise or missing).
+//!
+//! **Base parameters.** Each scenario's mechanism (m1, m2, m3, r, l) is the paper's scaled by
+//! factors drawn uniformly in [0.8, 1.2], deterministic from the scenario's index
+//! ([`base_factors`]). diagnose is given what a user would pass as `--params`
+//! ([`known_params`]): the true motor, load, g and geometry (r, l), with the nominal (paper)
+//! masses. The slider spring's free length follows l (x0 = l + 13 mm).
+//!
+//! **Cases** (one seed each with `SC_SWEEP_SEEDS=1`, 158 in all): every catalogue effect alone
+//! at two strengths, both sample periods (1 ms over 2 s, 20 ms over 4 s), two inputs each,
+//! rotating over the six INPUTS (80); twelve pairs at both periods (24); null traces, every
+//! input at both periods with two measurement settings (24); and seven kinds of disturbance
+//! outside the catalogue, each under two inputs at both periods (28), expected verdict
+//! `unexplained_residual` ([`disturbance`], sizes there): hidden current pulses (not in the
+//! recorded iq), a slider load periodic in the slider position (wavelength 30 mm, 1 N), torque
+//! bursts (8 Hz, 0.05 N m, raised-cosine windows of 0.25 s), a dead zone of 0.08 A in the
+//! delivered current (only under inputs that change sign), current ripple at 7.3 Hz in time
+//! (0.05 A), a friction bump at one crank angle (0.04 N m, width 0.15 rad), and raised-cosine
+//! force pulses on the slider (50 ms, +3 N and -2.5 N).
+//!
+//! **Strengths.** Two fixed levels per effect (`effect_member`), kept from the earlier sweep:
+//! *strong*, a level at which the effect changes the noise-free held-out omega by at least
+//! about 1 % on every scenario (the visibility table, printed each run, is the check), and
+//! *moderate*, 0.3 to 0.4 times strong (with the sign flipped for F_E and eps, so both signs
+//! are tested). The rule is this visibility floor, not an equation-error signal-to-noise ratio:
+//! a moderate ripple (visibility ~0.5 %) is meant to be near the edge.
+//!
+//! **Scores.** Recall (first hand, or inside a reported confounded group), precision, the
+//! verdicts of null and out-of-catalogue traces, and for single effects named first hand the
+//! scored parameter (c_d, f_c, c_s, tau_c, f_e, mu_e, a, eps, t_c, k_s; |a| and |mu_e|
+//! compared) with its relative error and whether it lies within 2 and within 3 of the report's
+//! standard errors (`findings[i].stderr[key]`).
 //!
 //! Environment: `SC_SWEEP_SEEDS` (seeds per scenario, default 3), `SC_SWEEP_ONLY` (run only
 //! the scenarios whose id contains this substring; for re-running a part), `SC_SWEEP_TIMEOUT`
@@ -20,15 +59,17 @@
 //! The wall time of each call is measured in the child around `diagnose` alone.
 //!
 //! `SC_SWEEP_EXPORT=DIR` also exports every case for an outside scorer and for other tools
-//! (bench/peers/README.md, "sc diagnose side by side"): the parent writes `DIR/params.json`
-//! (the known parameters diagnose is given, what a user passes as `--params`) and at the end
-//! `DIR/manifest.json` (each case's category, difficulty, hidden effects with their parameters,
-//! expected verdict and acceptable groups; [`acceptable_groups`]); each child writes
+//! (bench/peers/README.md, "sc diagnose side by side"): the parent writes
+//! `DIR/params/<case>.json` per case (the known parameters diagnose is given, what a user
+//! passes as `--params`; the base parameters vary per case, so there is no common params.json)
+//! and at the end `DIR/manifest.json` (each case's category, difficulty, hidden effects with
+//! their parameters, expected verdict and acceptable groups, [`acceptable_groups`]; its
+//! `params` path, the true mechanism, and the out-of-catalogue kind); each child writes
 //! `DIR/traces/<case>.csv` (the measured trace exactly as diagnosed, sc's trace CSV) and
 //! `DIR/sc/<case>.json` (sc's full report, as the CLI writes it). `<case>` is the scenario id
 //! and the seed, filesystem-safe ([`case_file_id`]). Unset, nothing changes.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -40,10 +81,9 @@ use sc_core::diagnose::report::unexplained;
 use sc_core::diagnose::separate::likeness;
 use sc_core::diagnose::{diagnose, DiagnoseOptions, Report};
 use sc_core::identify::data::linear_columns;
-use sc_core::integrate::Method;
 use sc_core::measure::Measurement;
 use sc_core::{Input, Params, SimOptions, Trace};
-use sc_workspace_tests::{run_child, ChildOutcome, Generated, SweepEnv};
+use sc_workspace_tests::{hybrid_dae_trace, run_child, ChildOutcome, Disturbance, SweepEnv};
 use serde_json::json;
 
 /// The input profiles (docs/formats.md#input-specs), rotated over the scenarios.
@@ -154,6 +194,10 @@ struct Scenario {
     strength: &'static str,
     input: &'static str,
     meas: Meas,
+    /// The base parameters' factors (m1, m2, m3, r, l), each in [0.8, 1.2] ([`base_factors`]).
+    base: [f64; 5],
+    /// The out-of-catalogue kind (unexplained scenarios), else "-".
+    ooc: &'static str,
 }
 
 fn short(input: &str) -> &str {
@@ -170,7 +214,7 @@ fn dt_label(dt: f64) -> &'static str {
 
 /// The JSON member of effect `id` at strength `strong`, variant `v` (phase and k rotation),
 /// with its scored value.
-fn effect_member(id: &str, strong: bool, v: usize) -> (String, f64, Option<u32>) {
+fn effect_member(id: &str, strong: bool, v: usize, base: [f64; 5]) -> (String, f64, Option<u32>) {
     let s = |a: f64, b: f64| if strong { a } else { b };
     match id {
         "crank_viscous_damping" => {
@@ -222,22 +266,130 @@ fn effect_member(id: &str, strong: bool, v: usize) -> (String, f64, Option<u32>)
         }
         "slider_spring" => {
             let k = s(30.0, 10.0);
-            (format!(r#""{id}": {{"k_s": {k:e}, "x0": 0.23}}"#), k, None)
+            let x0 = spring_x0(base);
+            (
+                format!(r#""{id}": {{"k_s": {k:e}, "x0": {x0:e}}}"#),
+                k,
+                None,
+            )
         }
         other => panic!("unknown effect {other}"),
     }
 }
 
+/// The base parameters' factors (m1, m2, m3, r, l) of scenario `index`: each uniform in
+/// [0.8, 1.2], deterministic (SplitMix64 of the index and the parameter's position).
+fn base_factors(index: usize) -> [f64; 5] {
+    let mut out = [1.0; 5];
+    for (j, f) in out.iter_mut().enumerate() {
+        let mut z = (index as u64 * 5 + j as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        *f = 0.8 + 0.4 * (z >> 11) as f64 / (1u64 << 53) as f64;
+    }
+    out
+}
+
+/// The paper's parameters with the mechanism scaled by `base` (no effects).
+fn base_params(base: [f64; 5]) -> Params {
+    let mut p = Params::paper();
+    let m = &mut p.mechanism;
+    m.m1 *= base[0];
+    m.m2 *= base[1];
+    m.m3 *= base[2];
+    m.r *= base[3];
+    m.l *= base[4];
+    p
+}
+
+/// The slider spring's free length: 13 mm beyond the rod length (the paper's l = 0.217 m gives
+/// x0 = 0.23 m), so the spring acts alike whatever l is.
+fn spring_x0(base: [f64; 5]) -> f64 {
+    let l = Params::paper().mechanism.l * base[4];
+    ((l + 0.013) * 1e6).round() / 1e6
+}
+
+/// The out-of-catalogue kinds, each with the two inputs it is run under (chosen so that no
+/// catalogue shape can stand in for it under that input: the dead zone only under inputs that
+/// change sign, where it is not a gain change or a constant torque).
+const OOC: [(&str, [&str; 2]); 7] = [
+    ("current_pulses", [INPUTS[0], INPUTS[5]]),
+    ("periodic_slider_load", [INPUTS[0], INPUTS[1]]),
+    ("torque_bursts", [INPUTS[0], INPUTS[2]]),
+    ("current_dead_zone", [INPUTS[4], INPUTS[5]]),
+    ("current_ripple", [INPUTS[0], INPUTS[1]]),
+    ("friction_bump", [INPUTS[0], INPUTS[2]]),
+    ("slider_pulses", [INPUTS[2], INPUTS[5]]),
+];
+
+/// The out-of-catalogue disturbance of kind `kind` over `t_end` s (sizes in the module docs).
+fn disturbance(kind: &str, t_end: f64) -> Disturbance {
+    // Irregular starts: every 0.23 to 0.37 s from t = 0.13 s.
+    let starts = || {
+        let mut out = Vec::new();
+        let mut t = 0.13;
+        let mut k = 0usize;
+        while t < t_end {
+            out.push((k, t));
+            t += 0.23 + 0.035 * ((7 * k) % 5) as f64;
+            k += 1;
+        }
+        out
+    };
+    match kind {
+        "current_pulses" => Disturbance::CurrentPulses(
+            starts()
+                .into_iter()
+                .map(|(k, t)| (t, 0.06, [0.25, -0.2][k % 2]))
+                .collect(),
+        ),
+        "periodic_slider_load" => Disturbance::PeriodicSliderLoad {
+            amp: 1.0,
+            wavelength: 0.03,
+            psi: 0.3,
+        },
+        "torque_bursts" => Disturbance::TorqueBursts {
+            windows: starts()
+                .into_iter()
+                .step_by(2)
+                .map(|(_, t)| (t, 0.25))
+                .collect(),
+            amp: 0.05,
+            freq: 8.0,
+        },
+        "current_dead_zone" => Disturbance::CurrentDeadZone { width: 0.08 },
+        "current_ripple" => Disturbance::CurrentRipple {
+            amp: 0.05,
+            freq: 7.3,
+            psi: 0.5,
+        },
+        "friction_bump" => Disturbance::FrictionBump {
+            peak: 0.04,
+            theta0: 1.0,
+            width: 0.15,
+        },
+        "slider_pulses" => Disturbance::SliderPulses(
+            starts()
+                .into_iter()
+                .map(|(k, t)| (t, 0.05, [3.0, -2.5][k % 2]))
+                .collect(),
+        ),
+        other => panic!("unknown out-of-catalogue kind {other}"),
+    }
+}
+
 fn scenarios() -> Vec<Scenario> {
-    let mut out = Vec::new();
+    let mut out: Vec<Scenario> = Vec::new();
     // Each effect alone, at two strengths and both sample periods, each with two inputs;
     // inputs and measurement settings rotate (every effect sees every input).
     for (i, (id, key)) in EFFECTS.iter().enumerate() {
         for s in 0..2 {
             for d in 0..2 {
                 for r in 0..2 {
+                    let base = base_factors(out.len());
                     let v = 4 * r + 2 * s + d;
-                    let (member, value, k) = effect_member(id, s == 0, v);
+                    let (member, value, k) = effect_member(id, s == 0, v, base);
                     let input = INPUTS[(i + 3 * s + d + 2 * r) % INPUTS.len()];
                     let meas = MEAS[d][(i + s + 2 * d + r) % 4];
                     let strength = if s == 0 { "strong" } else { "moderate" };
@@ -255,13 +407,15 @@ fn scenarios() -> Vec<Scenario> {
                         strength,
                         input,
                         meas,
+                        base,
+                        ooc: "-",
                     });
                 }
             }
         }
     }
     // Two effects at once (the clearly visible strength), both sample periods.
-    let pairs: [(&str, &str); 8] = [
+    let pairs: [(&str, &str); 12] = [
         ("crank_viscous_damping", "torque_ripple"),
         ("slider_coulomb_friction", "crank_imbalance"),
         ("slider_spring", "current_lag"),
@@ -270,12 +424,17 @@ fn scenarios() -> Vec<Scenario> {
         ("torque_ripple", "crank_imbalance"),
         ("crank_viscous_damping", "slider_spring"),
         ("current_lag", "crank_imbalance"),
+        ("slider_viscous_friction", "torque_constant_error"),
+        ("external_slider_force", "motor_coulomb_friction"),
+        ("slider_coulomb_friction", "current_lag"),
+        ("crank_imbalance", "slider_spring"),
     ];
     for (p, (a, b)) in pairs.iter().enumerate() {
         for d in 0..2 {
+            let base = base_factors(out.len());
             let v = p + d;
-            let (ma, _, _) = effect_member(a, true, v);
-            let (mb, _, _) = effect_member(b, true, v + 2);
+            let (ma, _, _) = effect_member(a, true, v, base);
+            let (mb, _, _) = effect_member(b, true, v + 2, base);
             let input = INPUTS[(p + 2 * d) % INPUTS.len()];
             let meas = MEAS[d][(p + d) % 4];
             let (ia, ib) = (
@@ -292,95 +451,96 @@ fn scenarios() -> Vec<Scenario> {
                 strength: "strong",
                 input,
                 meas,
+                base,
+                ooc: "-",
             });
         }
     }
-    // Null traces: every input at both sample periods.
+    // Null traces: every input at both sample periods, two measurement settings each.
     for (j, input) in INPUTS.iter().enumerate() {
         for d in 0..2 {
-            let meas = MEAS[d][(j + d) % 4];
-            out.push(Scenario {
-                id: format!("null/{}/{}", short(input), dt_label(meas.dt)),
-                kind: Kind::Null,
-                effects: "{}".into(),
-                hidden: Vec::new(),
-                truth: None,
-                ripple_k: None,
-                strength: "-",
-                input,
-                meas,
-            });
+            for m in 0..2 {
+                let meas = MEAS[d][(j + d + 2 * m) % 4];
+                out.push(Scenario {
+                    id: format!("null/{}/{}/m{}", short(input), dt_label(meas.dt), m),
+                    kind: Kind::Null,
+                    effects: "{}".into(),
+                    hidden: Vec::new(),
+                    truth: None,
+                    ripple_k: None,
+                    strength: "-",
+                    input,
+                    meas,
+                    base: base_factors(out.len()),
+                    ooc: "-",
+                });
+            }
         }
     }
-    // Unexplained: hidden current pulses (not in the recorded iq), three inputs, both periods.
-    for (j, input) in [INPUTS[0], INPUTS[2], INPUTS[5]].iter().enumerate() {
-        for d in 0..2 {
-            let meas = MEAS[d][(j + 2 * d) % 4];
-            out.push(Scenario {
-                id: format!("unexplained/pulses/{}/{}", short(input), dt_label(meas.dt)),
-                kind: Kind::Unexplained,
-                effects: "{}".into(),
-                hidden: Vec::new(),
-                truth: None,
-                ripple_k: None,
-                strength: "-",
-                input,
-                meas,
-            });
+    // Out of the catalogue: seven kinds of disturbance, two inputs each, both periods.
+    for (j, (kind, inputs)) in OOC.iter().enumerate() {
+        for (q, input) in inputs.iter().enumerate() {
+            for d in 0..2 {
+                let meas = MEAS[d][(j + q + 2 * d) % 4];
+                out.push(Scenario {
+                    id: format!("unexplained/{kind}/{}/{}", short(input), dt_label(meas.dt)),
+                    kind: Kind::Unexplained,
+                    effects: "{}".into(),
+                    hidden: Vec::new(),
+                    truth: None,
+                    ripple_k: None,
+                    strength: "-",
+                    input,
+                    meas,
+                    base: base_factors(out.len()),
+                    ooc: kind,
+                });
+            }
         }
     }
     out
 }
 
-/// The hidden current pulses: (start s, duration s, amplitude A): 60 ms long, +0.25 A and
-/// -0.2 A alternately, starting every 0.23 to 0.37 s (irregularly) from t = 0.13 s.
-fn pulses(t_end: f64) -> Vec<(f64, f64, f64)> {
-    let mut out = Vec::new();
-    let mut t = 0.13;
-    let mut k = 0usize;
-    while t < t_end {
-        out.push((t, 0.06, [0.25, -0.2][k % 2]));
-        t += 0.23 + 0.035 * ((7 * k) % 5) as f64;
-        k += 1;
-    }
-    out
+/// The truth of a scenario: the varied base parameters with the hidden effects.
+fn truth_params(sc: &Scenario) -> Params {
+    let mut p = base_params(sc.base);
+    p.effects = serde_json::from_str(&sc.effects).expect("effects JSON");
+    p
 }
 
-/// The measured trace of the pulse scenario: the truth driven by the held profile plus the
-/// pulses, with the recorded iq (the held profile without them), then measured.
-fn pulse_trace(input: &str, meas: Meas, seed: u64, ideal: bool) -> Trace {
+/// The known parameters handed to diagnose (what a user passes as `--params`): the true motor,
+/// load, g and geometry (r, l), with the nominal (paper) masses, and no effects.
+fn known_params(sc: &Scenario) -> Params {
+    let truth = base_params(sc.base);
+    let mut p = Params::paper();
+    p.mechanism.r = truth.mechanism.r;
+    p.mechanism.l = truth.mechanism.l;
+    p
+}
+
+/// The noise-free truth of a scenario: the two-coordinate DAE ([`hybrid_dae_trace`], not the
+/// reduced model that diagnoses it) at rtol 1e-10, driven by the profile sampled and held like
+/// a digital drive, with its out-of-catalogue disturbance if any (`with_disturbance`); every
+/// channel exact, iq the recorded (held) command.
+fn clean_trace(sc: &Scenario, with_disturbance: bool) -> Trace {
     let opts = SimOptions {
-        t_end: meas.t_end,
-        dt: meas.dt,
-        method: Method::adaptive(1e-10),
+        t_end: sc.meas.t_end,
+        dt: sc.meas.dt,
         ..SimOptions::default()
     };
     let times = opts.sample_times().expect("options");
-    let recorded: Vec<f64> = {
-        let held = Input::parse(input, meas.t_end).expect("spec").held(&times);
-        times.iter().map(|t| held.iq(*t)).collect()
-    };
-    let ps = pulses(meas.t_end);
-    let driven: Vec<f64> = times
-        .iter()
-        .zip(&recorded)
-        .map(|(t, iq)| {
-            iq + ps
-                .iter()
-                .filter(|(p, w, _)| *t >= *p - 1e-9 && *t < p + w - 1e-9)
-                .map(|(_, _, a)| a)
-                .sum::<f64>()
-        })
-        .collect();
-    let truth_input = Input::Csv {
-        file: "(held profile + hidden pulses)".into(),
-        t: times.clone(),
-        iq: driven,
-    };
-    let mut clean = sc_core::simulate(&Params::paper(), &truth_input, &opts)
-        .expect("simulation")
-        .trace;
-    clean.iq = recorded;
+    let input = Input::parse(sc.input, sc.meas.t_end)
+        .expect("input spec")
+        .held(&times);
+    let dist = (with_disturbance && sc.kind == Kind::Unexplained)
+        .then(|| disturbance(sc.ooc, sc.meas.t_end));
+    hybrid_dae_trace(&truth_params(sc), &input, dist, &times, 1e-10)
+}
+
+/// The trace as diagnosed: the truth measured (quantised, noised, omega dropped or not, no
+/// alpha and no slider channels); `ideal`: exact theta and omega.
+fn trace_of(sc: &Scenario, seed: u64, ideal: bool) -> Trace {
+    let clean = clean_trace(sc, true);
     let m = if ideal {
         Measurement {
             drop_alpha: true,
@@ -390,10 +550,10 @@ fn pulse_trace(input: &str, meas: Meas, seed: u64, ideal: bool) -> Trace {
         }
     } else {
         Measurement {
-            counts_per_rev: meas.counts,
-            theta_noise: meas.theta_noise,
-            omega_noise: meas.omega_noise.unwrap_or(0.0),
-            drop_omega: meas.omega_noise.is_none(),
+            counts_per_rev: sc.meas.counts,
+            theta_noise: sc.meas.theta_noise,
+            omega_noise: sc.meas.omega_noise.unwrap_or(0.0),
+            drop_omega: sc.meas.omega_noise.is_none(),
             drop_alpha: true,
             drop_slider: true,
             seed,
@@ -402,46 +562,16 @@ fn pulse_trace(input: &str, meas: Meas, seed: u64, ideal: bool) -> Trace {
     m.apply(&clean)
 }
 
-fn generated<'a>(sc: &'a Scenario, seed: u64, ideal: bool) -> Generated<'a> {
-    Generated {
-        effects: &sc.effects,
-        input: sc.input,
-        t_end: sc.meas.t_end,
-        dt: sc.meas.dt,
-        counts_per_rev: if ideal { None } else { sc.meas.counts },
-        theta_noise: if ideal { 0.0 } else { sc.meas.theta_noise },
-        omega_noise: if ideal {
-            Some(0.0)
-        } else {
-            sc.meas.omega_noise
-        },
-        seed,
-    }
-}
-
-fn trace_of(sc: &Scenario, seed: u64, ideal: bool) -> Trace {
-    match sc.kind {
-        Kind::Unexplained => pulse_trace(sc.input, sc.meas, seed, ideal),
-        _ => generated(sc, seed, ideal).trace(),
-    }
-}
-
-/// How much the hidden effects change the true omega on the held-out tail (last 30 %):
-/// RMS(omega - omega_null) / RMS(omega_null) there.
-fn visibility(sc: &Scenario, nulls: &mut HashMap<String, Vec<f64>>) -> f64 {
-    let key = format!("{}|{}", sc.input, sc.meas.dt);
-    let null = nulls
-        .entry(key)
-        .or_insert_with(|| {
-            let n = Scenario {
-                kind: Kind::Null,
-                effects: "{}".into(),
-                ..sc.clone()
-            };
-            trace_of(&n, 0, true).omega.expect("omega")
-        })
-        .clone();
-    let w = trace_of(sc, 0, true).omega.expect("omega");
+/// How much the hidden effects (or the disturbance) change the true omega on the held-out tail
+/// (last 30 %): RMS(omega - omega_null) / RMS(omega_null) there, the null being the same
+/// scenario without them.
+fn visibility(sc: &Scenario) -> f64 {
+    let n = Scenario {
+        effects: "{}".into(),
+        ..sc.clone()
+    };
+    let null = clean_trace(&n, false).omega.expect("omega");
+    let w = clean_trace(sc, true).omega.expect("omega");
     let start = (0.7 * w.len() as f64) as usize;
     let rms = |x: &mut dyn Iterator<Item = f64>| {
         let v: Vec<f64> = x.collect();
@@ -467,8 +597,9 @@ struct Case {
     missed: Vec<String>,
     true_findings: usize,
     false_findings: Vec<String>,
-    /// (estimate, stderr, relative error, within 3 stderr) of the scored parameter.
-    param: Option<(f64, Option<f64>, f64, bool)>,
+    /// The scored parameter: (estimate, stderr, relative error, within 2 stderr, within 3
+    /// stderr); |a| and |mu_e| compared for the ripple and the imbalance.
+    param: Option<(f64, Option<f64>, f64, bool, bool)>,
     ripple_k_found: Option<u32>,
     residual_remains: bool,
     /// Held-out equation-error RMS over its replica's, baseline and extended model.
@@ -524,9 +655,21 @@ fn score(sc: &Scenario, seed: u64, vis: f64, rep: &Report, elapsed_s: f64) -> Ca
         if let Some(f) = rep.findings.iter().find(|f| f.effect == sc.hidden[0]) {
             if let Some(est) = f.parameters.get(key) {
                 let se = f.stderr.get(key).copied().filter(|s| s.is_finite());
+                // A ripple or an imbalance may be reported with the opposite amplitude and
+                // the phase shifted by pi: the same term.
+                let est = if matches!(key, "a" | "mu_e") {
+                    est.abs()
+                } else {
+                    *est
+                };
+                let truth = if matches!(key, "a" | "mu_e") {
+                    truth.abs()
+                } else {
+                    truth
+                };
                 let rel = (est - truth) / truth.abs();
-                let within = se.is_some_and(|s| (est - truth).abs() <= 3.0 * s);
-                param = Some((*est, se, rel, within));
+                let within = |n: f64| se.is_some_and(|s| (est - truth).abs() <= n * s);
+                param = Some((est, se, rel, within(2.0), within(3.0)));
             }
             if sc.ripple_k.is_some() {
                 ripple_k_found = f.parameters.get("k").map(|k| k.round() as u32);
@@ -619,6 +762,8 @@ fn case_json(c: &Case) -> serde_json::Value {
         "theta_noise": m.theta_noise,
         "omega_noise": m.omega_noise,
         "visibility": c.visibility,
+        "out_of_catalogue": c.sc.ooc,
+        "base_factors": c.sc.base,
         "error": c.error,
         "verdict": c.verdict,
         "findings": c.findings_detail,
@@ -627,10 +772,11 @@ fn case_json(c: &Case) -> serde_json::Value {
         "missed": c.missed,
         "true_findings": c.true_findings,
         "false_findings": c.false_findings,
-        "param": c.param.map(|(est, se, rel, within)| json!({
+        "param": c.param.map(|(est, se, rel, within2, within3)| json!({
             "key": c.sc.truth.map(|t| t.0),
             "truth": c.sc.truth.map(|t| t.1),
-            "estimate": est, "stderr": se, "rel_error": rel, "within_3_stderr": within
+            "estimate": est, "stderr": se, "rel_error": rel, "within_2_stderr": within2,
+            "within_3_stderr": within3
         })),
         "ripple_k": c.sc.ripple_k,
         "ripple_k_found": c.ripple_k_found,
@@ -661,7 +807,7 @@ fn run_case(sc: &Scenario, seed: u64, vis: f64, export: Option<&Path>) -> Case {
     let est = [(sc.id.clone(), trace)];
     let start = Instant::now();
     let r = catch_unwind(AssertUnwindSafe(|| {
-        diagnose(&est, &[], &Params::paper(), &DiagnoseOptions::new(seed))
+        diagnose(&est, &[], &known_params(sc), &DiagnoseOptions::new(seed))
     }));
     let elapsed = start.elapsed().as_secs_f64();
     if let (Some(dir), Ok(Ok((rep, _)))) = (export, &r) {
@@ -788,7 +934,14 @@ fn print_tables(cases: &[Case]) {
         }
     }
     vis_row("(pairs)", "strong", &pairs);
-    vis_row("(hidden pulses)", "-", &unexpl);
+    for (kind, _) in OOC {
+        let cs: Vec<&Case> = unexpl
+            .iter()
+            .copied()
+            .filter(|c| c.sc.ooc == kind)
+            .collect();
+        vis_row(&format!("(out of catalogue: {kind})"), "-", &cs);
+    }
 
     println!("\n### Recall per effect, single-effect cases\n");
     println!("| effect | n | found first | first or in group | missed |");
@@ -1003,6 +1156,39 @@ fn print_tables(cases: &[Case]) {
         frac(eff_ok, with_effects.len())
     );
 
+    println!("\n### Out-of-catalogue kinds (expected verdict unexplained_residual)\n");
+    println!(
+        "| kind | n | unexplained_residual | effects_found | no_significant_effect | findings |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for (kind, _) in OOC {
+        let cs: Vec<&Case> = unexpl
+            .iter()
+            .copied()
+            .filter(|c| c.sc.ooc == kind)
+            .collect();
+        let v = |s: &str| cs.iter().filter(|c| c.verdict == s).count();
+        let mut fs: BTreeMap<String, usize> = BTreeMap::new();
+        for c in &cs {
+            for f in &c.findings {
+                *fs.entry(f.0.clone()).or_default() += 1;
+            }
+        }
+        let fs: Vec<String> = fs.iter().map(|(k, n)| format!("{k} ({n})")).collect();
+        println!(
+            "| {kind} | {} | {} | {} | {} | {} |",
+            cs.len(),
+            v("unexplained_residual"),
+            v("effects_found"),
+            v("no_significant_effect"),
+            if fs.is_empty() {
+                "-".into()
+            } else {
+                fs.join(", ")
+            }
+        );
+    }
+
     println!("\n### What was named first in single-effect cases (leader of the first finding)\n");
     println!("| hidden | named first (count) |");
     println!("|---|---|");
@@ -1043,33 +1229,41 @@ fn print_tables(cases: &[Case]) {
         );
     }
 
-    println!("\n### Parameter accuracy (single effects found first)\n");
-    println!("| effect | parameter | n | median abs rel error | 90th pct abs rel error | within 3 stderr |");
-    println!("|---|---|---|---|---|---|");
-    for (id, key) in EFFECTS {
-        let ps: Vec<(f64, bool)> = singles
-            .iter()
-            .filter(|c| c.sc.hidden[0] == id)
-            .filter_map(|c| c.param.map(|p| (p.2.abs(), p.3)))
+    println!("\n### Parameter accuracy and standard-error coverage (single effects found first)\n");
+    println!("The scored parameter of the hidden effect when it is named first hand (|a| and |mu_e| compared); coverage: |estimate - truth| within 2 and within 3 of the report's stderr.\n");
+    println!("| effect | parameter | n | median abs rel error | 90th pct abs rel error | within 2 stderr | within 3 stderr |");
+    println!("|---|---|---|---|---|---|---|");
+    let param_row = |label: &str, key: &str, cs: &mut dyn Iterator<Item = &&Case>| {
+        let ps: Vec<(f64, bool, bool)> = cs
+            .filter_map(|c| c.param.map(|p| (p.2.abs(), p.3, p.4)))
             .collect();
         let errs: Vec<f64> = ps.iter().map(|p| p.0).collect();
-        let within = ps.iter().filter(|p| p.1).count();
+        let w2 = ps.iter().filter(|p| p.1).count();
+        let w3 = ps.iter().filter(|p| p.2).count();
+        let pct = |q: f64| {
+            if errs.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{:.1} %", 100.0 * percentile(&errs, q))
+            }
+        };
         println!(
-            "| {id} | {key} | {} | {} | {} | {} |",
+            "| {label} | {key} | {} | {} | {} | {} | {} |",
             ps.len(),
-            if errs.is_empty() {
-                "-".into()
-            } else {
-                format!("{:.1} %", 100.0 * percentile(&errs, 0.5))
-            },
-            if errs.is_empty() {
-                "-".into()
-            } else {
-                format!("{:.1} %", 100.0 * percentile(&errs, 0.9))
-            },
-            frac(within, ps.len())
+            pct(0.5),
+            pct(0.9),
+            frac(w2, ps.len()),
+            frac(w3, ps.len())
+        );
+    };
+    for (id, key) in EFFECTS {
+        param_row(
+            id,
+            key,
+            &mut singles.iter().filter(|c| c.sc.hidden[0] == id),
         );
     }
+    param_row("**all**", "-", &mut singles.iter());
     let rk: Vec<&&Case> = singles
         .iter()
         .filter(|c| c.ripple_k_found.is_some())
@@ -1099,6 +1293,119 @@ fn print_tables(cases: &[Case]) {
             ts.iter().copied().fold(0.0, f64::max)
         );
     }
+    headline(cases, &ok);
+}
+
+/// The headline figures: a Markdown list and one machine-readable `SWEEP_SUMMARY {json}` line.
+fn headline(cases: &[Case], ok: &[&Case]) {
+    let ratio = |a: usize, b: usize| {
+        if b == 0 {
+            f64::NAN
+        } else {
+            a as f64 / b as f64
+        }
+    };
+    let with_effects: Vec<&Case> = ok
+        .iter()
+        .copied()
+        .filter(|c| matches!(c.sc.kind, Kind::Single | Kind::Pair))
+        .collect();
+    let all_findings: usize = ok.iter().map(|c| c.findings.len()).sum();
+    let true_findings: usize = ok.iter().map(|c| c.true_findings).sum();
+    let recall = |d: Option<&str>| {
+        let cs: Vec<&&Case> = with_effects
+            .iter()
+            .filter(|c| d.is_none_or(|d| dt_label(c.sc.meas.dt) == d))
+            .collect();
+        let n: usize = cs.iter().map(|c| c.sc.hidden.len()).sum();
+        let m: usize = cs
+            .iter()
+            .map(|c| c.found_first.len() + c.found_group.len())
+            .sum();
+        (m, n)
+    };
+    let of = |k: Kind| -> Vec<&Case> { ok.iter().copied().filter(|c| c.sc.kind == k).collect() };
+    let nulls = of(Kind::Null);
+    let null_fp = nulls
+        .iter()
+        .filter(|c| c.verdict != "no_significant_effect")
+        .count();
+    let unexpl = of(Kind::Unexplained);
+    let ue_ok = unexpl
+        .iter()
+        .filter(|c| c.verdict == "unexplained_residual")
+        .count();
+    let verdict_ok = cases
+        .iter()
+        .filter(|c| {
+            c.verdict
+                == match c.sc.kind {
+                    Kind::Single | Kind::Pair => "effects_found",
+                    Kind::Null => "no_significant_effect",
+                    Kind::Unexplained => "unexplained_residual",
+                }
+        })
+        .count();
+    let params: Vec<(f64, bool, bool)> = ok
+        .iter()
+        .filter_map(|c| c.param.map(|p| (p.2.abs(), p.3, p.4)))
+        .collect();
+    let errs: Vec<f64> = params.iter().map(|p| p.0).collect();
+    let w2 = params.iter().filter(|p| p.1).count();
+    let w3 = params.iter().filter(|p| p.2).count();
+    let times: Vec<f64> = ok.iter().map(|c| c.elapsed_s).collect();
+    let (r1, n1) = recall(Some("1ms"));
+    let (r20, n20) = recall(Some("20ms"));
+    let (ra, na) = recall(None);
+    println!("\n### Headline\n");
+    println!(
+        "- precision (findings naming a hidden effect or its group): {true_findings}/{all_findings} ({:.1} %)",
+        100.0 * ratio(true_findings, all_findings)
+    );
+    println!(
+        "- recall (first or in group): {} ; 1 ms {} ; 20 ms {}",
+        frac(ra, na),
+        frac(r1, n1),
+        frac(r20, n20)
+    );
+    println!("- null false positives: {}", frac(null_fp, nulls.len()));
+    println!(
+        "- out of catalogue -> unexplained_residual: {}",
+        frac(ue_ok, unexpl.len())
+    );
+    println!("- verdict accuracy: {}", frac(verdict_ok, cases.len()));
+    println!(
+        "- scored parameter (single, named first): n {}, median abs rel error {:.1} %, within 2 stderr {}, within 3 stderr {}",
+        params.len(),
+        100.0 * percentile(&errs, 0.5),
+        frac(w2, params.len()),
+        frac(w3, params.len())
+    );
+    println!(
+        "- time per diagnose call: median {:.2} s, max {:.2} s",
+        percentile(&times, 0.5),
+        times.iter().copied().fold(0.0, f64::max)
+    );
+    println!(
+        "SWEEP_SUMMARY {}",
+        json!({
+            "cases": cases.len(),
+            "errors": cases.len() - ok.len(),
+            "precision": ratio(true_findings, all_findings),
+            "recall": ratio(ra, na),
+            "recall_1ms": ratio(r1, n1),
+            "recall_20ms": ratio(r20, n20),
+            "null_false_positive_rate": ratio(null_fp, nulls.len()),
+            "ooc_unexplained_rate": ratio(ue_ok, unexpl.len()),
+            "verdict_accuracy": ratio(verdict_ok, cases.len()),
+            "param_n": params.len(),
+            "param_median_abs_rel_error": percentile(&errs, 0.5),
+            "stderr_coverage_2": ratio(w2, params.len()),
+            "stderr_coverage_3": ratio(w3, params.len()),
+            "time_median_s": percentile(&times, 0.5),
+            "time_max_s": times.iter().copied().fold(0.0, f64::max),
+        })
+    );
 }
 
 /// The float of `v[key]` (NaN when null: JSON has no infinity).
@@ -1139,6 +1446,7 @@ fn case_from_json(sc: &Scenario, seed: u64, v: &serde_json::Value) -> Case {
             num(p, "estimate"),
             p.get("stderr").and_then(|x| x.as_f64()),
             num(p, "rel_error"),
+            p["within_2_stderr"].as_bool().unwrap_or(false),
             p["within_3_stderr"].as_bool().unwrap_or(false),
         )
     });
@@ -1226,12 +1534,12 @@ const ACCEPTABLE_LIKENESS: f64 = 0.99;
 /// The acceptable groups of a scenario, one per hidden effect, decided from the physics before
 /// the tool runs, by this rule: the group of hidden effect h is {h} plus every other catalogue
 /// candidate c whose regressor columns, on the noise-free truth of this case (the true
-/// trajectory with exact theta, omega and alpha, `Generated::clean`), have a canonical
+/// trajectory of the DAE with exact theta, omega and alpha, [`clean_trace`]), have a canonical
 /// correlation >= 0.99 with h's columns once the baseline's mass columns (m1, m2, m3) are
 /// projected out (`separate::likeness`, the measure the diagnosis itself uses for "alike").
 /// The design mirrors `diagnose::run` (the baseline's linear columns of the default free set,
 /// every catalogue column, the base indices of the masses), built at the true parameters
-/// (`Params::paper()` with the hidden effects). A hidden ripple is represented by its true
+/// (the case's varied base parameters with the hidden effects, [`truth_params`]). A hidden ripple is represented by its true
 /// k; as a stand-in, `torque_ripple` joins a group when a ripple of some order k is alike
 /// (a report names the ripple by its identifier; an order-1 ripple is the same torque as a
 /// crank imbalance, so it is an honest stand-in for one). The
@@ -1243,9 +1551,8 @@ fn acceptable_groups(sc: &Scenario) -> Vec<Vec<String>> {
     if sc.hidden.is_empty() {
         return Vec::new();
     }
-    let g = generated(sc, 0, true);
-    let truth = g.truth();
-    let clean = g.clean();
+    let truth = truth_params(sc);
+    let clean = clean_trace(sc, true);
     let base_cols = linear_columns(&DiagnoseOptions::new(0).free.free);
     let columns = all_columns(&base_cols);
     let design = Design::new(&truth, &[Piece::exact(&sc.id, clean)], &columns)
@@ -1295,6 +1602,9 @@ fn manifest_case(sc: &Scenario, seed: u64, groups: &[Vec<String>]) -> serde_json
         "seed": seed,
         "category": category,
         "difficulty": format!("{}/{}/{}", sc.strength, short(sc.input), dt_label(sc.meas.dt)),
+        "params": format!("params/{}.json", case_file_id(sc, seed)),
+        "out_of_catalogue": (sc.kind == Kind::Unexplained).then_some(sc.ooc),
+        "true_mechanism": truth_params(sc).mechanism,
         "hidden_effects": hidden,
         "expected": {
             "verdict": verdict,
@@ -1317,11 +1627,9 @@ fn diagnose_sweep() {
         return;
     }
     if let Some(dir) = &export {
-        for sub in ["traces", "sc"] {
+        for sub in ["traces", "sc", "params"] {
             std::fs::create_dir_all(dir.join(sub)).expect("create the export directory");
         }
-        let params = serde_json::to_string_pretty(&Params::paper()).expect("params JSON");
-        std::fs::write(dir.join("params.json"), format!("{params}\n")).expect("params.json");
     }
     let mut manifest = Vec::new();
     let (seeds, timeout_s) = (env.seeds, env.timeout_s);
@@ -1332,10 +1640,9 @@ fn diagnose_sweep() {
         rayon::current_num_threads()
     );
     let start = Instant::now();
-    let mut nulls = HashMap::new();
     let mut cases = Vec::new();
     for &(i, sc) in &chosen {
-        let vis = visibility(sc, &mut nulls);
+        let vis = visibility(sc);
         // Decided from the noise-free truth before any case of the scenario runs.
         let groups = export.as_ref().map(|_| acceptable_groups(sc));
         for s in 0..seeds {
@@ -1344,7 +1651,13 @@ fn diagnose_sweep() {
             c.visibility = vis;
             println!("SWEEP_CASE {}", case_json(&c));
             cases.push(c);
-            if let Some(g) = &groups {
+            if let (Some(g), Some(dir)) = (&groups, &export) {
+                // The known parameters of this case, as a user passes them (`--params`).
+                let params = serde_json::to_string_pretty(&known_params(sc)).expect("params JSON");
+                let path = dir
+                    .join("params")
+                    .join(format!("{}.json", case_file_id(sc, seed)));
+                std::fs::write(&path, format!("{params}\n")).expect("the case's params");
                 manifest.push(manifest_case(sc, seed, g));
             }
         }
@@ -1352,7 +1665,6 @@ fn diagnose_sweep() {
     if let Some(dir) = &export {
         let m = json!({
             "source": "tests/diagnose_sweep.rs (SC_SWEEP_EXPORT)",
-            "params": "params.json",
             "cases": manifest,
         });
         let text = serde_json::to_string_pretty(&m).expect("manifest JSON");
@@ -1380,4 +1692,76 @@ fn diagnose_sweep() {
         }
     }
     assert!(bad.is_empty(), "diagnose failed:\n{}", bad.join("\n"));
+}
+
+/// The scenario list (no diagnosis, CI-sized): at least 150 cases with one seed; every effect
+/// alone under every input at both sample periods; at least six out-of-catalogue kinds; the
+/// base parameters varied within +-20 % and the known parameters the true geometry with the
+/// nominal masses; ids unique.
+#[test]
+fn scenario_list_covers_the_conditions() {
+    let all = scenarios();
+    assert!(all.len() >= 150, "{} scenarios", all.len());
+    let mut ids: Vec<&str> = all.iter().map(|s| s.id.as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), all.len(), "scenario ids are unique");
+    for (id, _) in EFFECTS {
+        for input in INPUTS {
+            assert!(
+                all.iter()
+                    .any(|s| s.kind == Kind::Single && s.hidden == [id] && s.input == input),
+                "{id} under {input}"
+            );
+        }
+        for dt in [1e-3, 20e-3] {
+            assert!(all
+                .iter()
+                .any(|s| s.kind == Kind::Single && s.hidden == [id] && s.meas.dt == dt));
+        }
+    }
+    let mut kinds: Vec<&str> = all
+        .iter()
+        .filter(|s| s.kind == Kind::Unexplained)
+        .map(|s| s.ooc)
+        .collect();
+    kinds.dedup();
+    assert!(kinds.len() >= 6, "{kinds:?}");
+    let paper = Params::paper();
+    let mut spread = [(f64::MAX, f64::MIN); 5];
+    for s in &all {
+        for (j, f) in s.base.iter().enumerate() {
+            assert!((0.8..=1.2).contains(f), "{}: factor {f}", s.id);
+            spread[j] = (spread[j].0.min(*f), spread[j].1.max(*f));
+        }
+        let known = known_params(s);
+        let truth = truth_params(s);
+        truth.validate().expect("a valid truth");
+        assert_eq!(known.mechanism.r, truth.mechanism.r);
+        assert_eq!(known.mechanism.l, truth.mechanism.l);
+        assert_eq!(known.mechanism.m1, paper.mechanism.m1);
+        assert!(known.effects.is_empty());
+    }
+    for (lo, hi) in spread {
+        assert!(
+            lo < 0.85 && hi > 1.15,
+            "factors spread over the range: {lo} {hi}"
+        );
+    }
+}
+
+/// One out-of-catalogue trace of each kind: the DAE integrates it, and the disturbance changes
+/// the noise-free crank motion.
+#[test]
+fn every_disturbance_is_visible() {
+    let all = scenarios();
+    for (kind, _) in OOC {
+        let sc = all
+            .iter()
+            .find(|s| s.ooc == kind && s.meas.dt > 5e-3)
+            .expect("a 20 ms case");
+        let v = visibility(sc);
+        println!("{kind}: visibility {v:.3}");
+        assert!(v > 1e-3, "{kind}: visibility {v}");
+    }
 }
