@@ -3,7 +3,10 @@
 //! written here from the Lagrangian without any of sc-core's dynamics, against the reduced
 //! Eq. 35. The formulation lives in the test-support crate ([`sc_workspace_tests::Dae`])
 //! because the identification sweep (tests/identify_sweep.rs) generates its traces with it
-//! ([`sc_workspace_tests::dae_trace`]).
+//! ([`sc_workspace_tests::dae_trace`]), and the diagnosis sweep (tests/diagnose_sweep.rs) with
+//! its hybrid form carrying every catalogue effect, static friction and the current lag
+//! ([`sc_workspace_tests::HybridDae`], [`sc_workspace_tests::hybrid_dae_trace`]); the last two
+//! tests check that form effect by effect against the reduced model.
 
 use sc_core::effects::CrankViscousDamping;
 use sc_core::integrate::{integrate, Method};

@@ -25,7 +25,7 @@
 //! ([`known_params`]): the true motor, load, g and geometry (r, l), with the nominal (paper)
 //! masses. The slider spring's free length follows l (x0 = l + 13 mm).
 //!
-//! **Cases** (one seed each with `SC_SWEEP_SEEDS=1`, 158 in all): every catalogue effect alone
+//! **Cases** (one seed each with `SC_SWEEP_SEEDS=1`, 156 in all): every catalogue effect alone
 //! at two strengths, both sample periods (1 ms over 2 s, 20 ms over 4 s), two inputs each,
 //! rotating over the six INPUTS (80); twelve pairs at both periods (24); null traces, every
 //! input at both periods with two measurement settings (24); and seven kinds of disturbance
