@@ -56,7 +56,8 @@ impl Geometry {
     /// All theta-dependent kinematic quantities at crank angle `theta` (rad).
     #[inline]
     pub fn at(&self, theta: f64) -> Kinematics {
-        let (sin, cos) = theta.sin_cos();
+        // One range reduction for both (std's sin_cos calls sin and cos apart).
+        let (sin, cos) = libm::sincos(theta);
         self.at_sin_cos(sin, cos)
     }
 
