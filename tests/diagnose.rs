@@ -376,3 +376,56 @@ fn an_imbalance_is_grouped_with_its_exact_equivalent() {
     assert!(group(f).contains(&"torque_ripple"), "{:?}", named(&r));
     close(&r, "slider_coulomb_friction", "f_c", 0.3, 0.15);
 }
+
+/// Torque bursts (8 Hz under raised-cosine windows, not a catalogue shape) on a 20 ms record
+/// under a sine current: the twice-differentiated angle is too noisy for the equation error to
+/// show them (its RMS stays near its replica's), but the measured angle and speed do. The
+/// held-out output error of the model is judged against the model's own replicas
+/// (`output_ratio`), and the verdict is `unexplained_residual` (the sweep's case
+/// `unexplained/torque_bursts/sine/20ms`, `no_significant_effect` before).
+#[test]
+fn torque_bursts_at_20_ms_are_unexplained_by_the_measured_channels() {
+    use sc_workspace_tests::{hybrid_dae_trace, Disturbance};
+    let (t_end, dt) = (4.0, 0.02);
+    let opts = sc_core::SimOptions {
+        t_end,
+        dt,
+        ..sc_core::SimOptions::default()
+    };
+    let times = opts.sample_times().unwrap();
+    let input = Input::parse("sine:offset=0.3,amp=0.3,freq=1", t_end)
+        .unwrap()
+        .held(&times);
+    let windows: Vec<(f64, f64)> = (0..7).map(|k| (0.13 + 0.55 * k as f64, 0.25)).collect();
+    let bursts = Disturbance::TorqueBursts {
+        windows,
+        amp: 0.05,
+        freq: 8.0,
+    };
+    let clean = hybrid_dae_trace(&Params::paper(), &input, Some(bursts), &times, 1e-10);
+    let m = sc_core::measure::Measurement {
+        counts_per_rev: ENCODER,
+        omega_noise: 0.01,
+        drop_alpha: true,
+        drop_slider: true,
+        seed: 1,
+        ..sc_core::measure::Measurement::default()
+    };
+    let r = run(m.apply(&clean));
+    assert_eq!(r.verdict, Verdict::UnexplainedResidual, "{}", r.summary);
+    let section = if r.findings.is_empty() {
+        &r.baseline
+    } else {
+        &r.extended
+    };
+    let t = &section.residual_tests;
+    let ratio = t.output_ratio.expect("computed");
+    assert!(ratio > 2.0, "{ratio}");
+    // The equation error alone would not have said so.
+    assert!(
+        t.equation_rms < 1.5 * t.replica_equation_rms,
+        "{} against {}",
+        t.equation_rms,
+        t.replica_equation_rms
+    );
+}

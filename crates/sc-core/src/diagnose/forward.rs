@@ -195,7 +195,21 @@ impl Context<'_> {
                         starts.push(w.clone());
                     }
                 }
-                if let (Some(w), Some(newest)) = (warm, ls.selected.last()) {
+                // The newest effect: the one `warm` lacks (a rival in a finding's place need
+                // not be last), else the last.
+                let newest = warm.and_then(|w| {
+                    let missing: Vec<&Candidate> = ls
+                        .selected
+                        .iter()
+                        .filter(|c| !has_effect(w, c.id))
+                        .collect();
+                    match missing.as_slice() {
+                        [one] => Some(*one),
+                        [] => ls.selected.last(),
+                        _ => None,
+                    }
+                });
+                if let (Some(w), Some(newest)) = (warm, newest) {
                     let mut p = w.clone();
                     copy_effect(&ls.params, &mut p, newest.id);
                     if p.validate().is_ok() {

@@ -48,6 +48,11 @@ pub struct ResidualTests {
     /// simulation with the estimated measurement noise, through the same derivative
     /// estimation), N m: what a right model leaves.
     pub replica_equation_rms: f64,
+    /// The held-out output error's mean square (weighted theta, and omega where measured, in
+    /// windows whose states are fitted with the model fixed) over that of the model's own
+    /// replicas: about 1 for a right model, above it when the measurements hold structure
+    /// the model cannot follow. None when it cannot be computed.
+    pub output_ratio: Option<f64>,
 }
 
 /// A model and how it predicts the held-out data.
@@ -273,7 +278,17 @@ pub fn summary(r: &Report) -> String {
 /// Ratio of a residual's RMS to its replica's above which it counts as unexplained.
 pub const UNEXPLAINED_RATIO: f64 = 1.5;
 
-/// True when the held-out residual is structured beyond what the model leaves on its replica.
+/// Ratio of the held-out output error's mean square to its replicas' above which it counts as
+/// unexplained ([`ResidualTests::output_ratio`]). On the 156-case sweep (docs/diagnose-accuracy.md)
+/// no null trace came above 1.12 and no right model above 1.19; a model missing an effect, or
+/// with a wrong ripple order, came above 2.
+pub const UNEXPLAINED_OUTPUT_RATIO: f64 = 2.0;
+
+/// True when the held-out residual is structured beyond what the model leaves on its replica:
+/// the equation error's RMS above [`UNEXPLAINED_RATIO`] times the replica's, or the output
+/// error's mean square above [`UNEXPLAINED_OUTPUT_RATIO`] times the replicas' (the measured
+/// channels themselves: at 20 ms the equation error's derivatives hide what the angle shows).
 pub fn unexplained(t: &ResidualTests) -> bool {
     t.equation_rms > UNEXPLAINED_RATIO * t.replica_equation_rms
+        || t.output_ratio.is_some_and(|r| r > UNEXPLAINED_OUTPUT_RATIO)
 }

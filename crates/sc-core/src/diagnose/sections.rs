@@ -5,6 +5,7 @@
 
 use super::holdout::{equation_residuals, score, Prediction};
 use super::pieces::Piece;
+use super::refine::{channels, residuals, windows};
 use super::report::{ResidualTests, Section};
 use super::stats::{binned, edges, effective_samples, quantile_edges, whiteness};
 use crate::derivative::estimate_noise;
@@ -69,7 +70,30 @@ fn residual_tests(r: &[f64], params: &Params, held: &[Piece], replica_rms: f64) 
         whiteness: whiteness(r, WHITENESS_LAGS),
         structure,
         replica_equation_rms: replica_rms,
+        output_ratio: output_ratio(params, held),
     }
+}
+
+/// Mean square of the weighted held-out output errors of `params` on `pieces` (window
+/// states fitted with the model fixed, [`residuals`]).
+fn output_mean_square(params: &Params, pieces: &[Piece]) -> Option<f64> {
+    let w = windows(pieces);
+    let r = residuals(params, &channels(&w))?;
+    (!r.is_empty()).then(|| r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64)
+}
+
+/// The held-out output error's mean square on the data over that on [`REPLICAS`] replicas
+/// made by the model itself ([`replica`]): what structure the measured channels hold beyond
+/// what a right model leaves, judged on the measurements themselves (at 20 ms the
+/// equation error's derivatives are as noisy as the effects).
+fn output_ratio(params: &Params, held: &[Piece]) -> Option<f64> {
+    let data = output_mean_square(params, held)?;
+    let mut total = 0.0;
+    for seed in 1..=REPLICAS {
+        total += output_mean_square(params, &replica(params, held, seed)?)?;
+    }
+    let floor = total / REPLICAS as f64;
+    (floor > 0.0 && data.is_finite()).then_some(data / floor)
 }
 
 /// The measurement of a raw piece as the data shows it: the encoder's quantisation where the
