@@ -235,6 +235,9 @@ pub struct Prepared {
 
 /// [`prepare`] for the equation-error fit.
 ///
+/// - **Angle.** An angle on an encoder's lattice (exact, or under noise) is read as the middle
+///   of each count ([`crate::encoder::centre_counts`], with a note): the counts sit half a
+///   count below the angle on average.
 /// - **Samples.** A smoothing differentiator whose window straddles a step of the held
 ///   current fits one polynomial across the kink that the step puts in the speed, so its
 ///   acceleration is wrong there; those samples are left out of the equation error (they stay
@@ -247,8 +250,17 @@ pub struct Prepared {
 ///   torque that matches it is `K_t (iq[i-1] + iq[i]) / 2` (to first order: a held signal is
 ///   the continuous one delayed by half a sample); a linear one is `iq[i]`. Where the
 ///   acceleration is measured, both readings take `iq[i]`.
-pub fn prepare_for_fit(trace: Trace) -> Result<Prepared, DerivativeError> {
+pub fn prepare_for_fit(mut trace: Trace) -> Result<Prepared, DerivativeError> {
+    let lattice = crate::encoder::centre_counts(&mut trace.theta);
     let mut prepared = prepare_with(trace.clone(), WindowChoice::Auto)?;
+    if let Some(lat) = lattice {
+        prepared.prepared.notes.push(format!(
+            "theta lies on an encoder lattice of {} counts per revolution: read as the middle \
+             of each count (half a count, {:.3e} rad, added)",
+            lat.counts,
+            std::f64::consts::PI / f64::from(lat.counts)
+        ));
+    }
     if let Some((m, order)) = prepared.filter {
         let m_alt = m + (m / 2).max(1);
         prepared.prepared.alternate = SgFilter::new(m_alt, order)
