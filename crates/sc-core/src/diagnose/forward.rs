@@ -10,14 +10,16 @@
 //! output-error delta BIC (window states fitted, the replica's effective sample size) is
 //! below [`THRESHOLD`], it lowers the held-out output error by [`MIN_RELATIVE_GAIN`] and its
 //! size lies 2 standard errors from zero. With two or more effects a backward step drops any
-//! whose return no longer pays.
+//! whose return no longer pays, and every finding is then re-judged at the final model against
+//! its rivals in its place ([`super::regroup`]).
 //!
 //! Candidates that pay about as well (within [`CONFOUND_MARGIN`]) or look alike on this data
 //! (canonical correlation of their columns at least [`ALIKE`]) and add nothing on top of the
-//! best (by the same output-error criterion) are confounded with it. The group is led by the member with the clearly lowest
-//! in-sample BIC of the refined output error (the estimation data may hold what the held-out
-//! data lacks, e.g. a spin-up), or, when the estimation data cannot rank them either, by
-//! catalogue order: a stated prior, not evidence.
+//! best (by the same output-error criterion) are confounded with it. The group is led by the
+//! member with the clearly lowest in-sample BIC of the refined output error, on one effective
+//! sample size for all ([`Context::est_samples`]; the estimation data may hold what the
+//! held-out data lacks, e.g. a spin-up), or, when the estimation data cannot rank them
+//! either, by catalogue order: a stated prior, not evidence.
 
 use std::collections::BTreeMap;
 use std::sync::Mutex;
@@ -117,13 +119,13 @@ pub struct Context<'a> {
     /// of every refinement, since a least-squares or a warm start can hold a mass at its
     /// bound, where a bounded solver stalls.
     pub nominal: &'a Params,
-    /// Models already fitted, by the labels of their effects in order ([`Context::finish_from`]
-    /// returns a model of the same effects once fitted: forward selection, the backward step
-    /// and [`super::regroup`] meet the same models).
+    /// Models already fitted, by the labels of their effects in order and the warm start
+    /// ([`Context::finish_from`] does not fit the same model from the same starts twice:
+    /// forward selection, the backward step and [`super::regroup`] meet the same models).
     pub fitted: FitCache,
 }
 
-/// Fitted models by the labels of their effects, in order.
+/// Fitted models by the labels of their effects, in order, and the warm start.
 pub type FitCache = Mutex<BTreeMap<Vec<String>, Fitted>>;
 
 /// The key of a fit: its effects' labels in order, and the warm start (a pure memo: the same
