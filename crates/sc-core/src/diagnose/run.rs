@@ -212,8 +212,10 @@ pub fn run(
         .collect();
 
     // b, d. What each model gets wrong on the held-out data.
-    let (base_section, base_preds) = section(&baseline.params, &held);
-    let (ext_section, ext_preds) = section(&current.params, &held);
+    // The output-error test judges models fitted by output error (with refinement off, the
+    // least-squares fit's own bias would count as structure).
+    let (base_section, base_preds) = section(&baseline.params, &held, opts.refine);
+    let (ext_section, ext_preds) = section(&current.params, &held, opts.refine);
     // A structured residual that the extended model leaves is reported as such, with the
     // effects found still listed.
     let verdict = if !findings.is_empty() {

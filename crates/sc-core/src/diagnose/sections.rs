@@ -25,7 +25,13 @@ pub const WHITENESS_LAGS: usize = 25;
 pub const REPLICAS: u64 = 2;
 
 /// Residual tests of a held-out equation-error residual `r` of `params`.
-fn residual_tests(r: &[f64], params: &Params, held: &[Piece], replica_rms: f64) -> ResidualTests {
+fn residual_tests(
+    r: &[f64],
+    params: &Params,
+    held: &[Piece],
+    replica_rms: f64,
+    output: bool,
+) -> ResidualTests {
     let n = r.len();
     let n_eff = effective_samples(r);
     let geo = Dynamics::new(params).map(|m| *m.geometry()).ok();
@@ -70,7 +76,11 @@ fn residual_tests(r: &[f64], params: &Params, held: &[Piece], replica_rms: f64) 
         whiteness: whiteness(r, WHITENESS_LAGS),
         structure,
         replica_equation_rms: replica_rms,
-        output_ratio: output_ratio(params, held),
+        output_ratio: if output {
+            output_ratio(params, held)
+        } else {
+            None
+        },
     }
 }
 
@@ -192,8 +202,10 @@ pub fn replica(params: &Params, pieces: &[Piece], seed: u64) -> Option<Vec<Piece
     Some(out)
 }
 
-/// The section of the report for a model with `params`, and its predictions.
-pub fn section(params: &Params, held: &[Piece]) -> (Section, Vec<Prediction>) {
+/// The section of the report for a model with `params`, and its predictions; with `output`
+/// (a model refined by output error) the output-error test too
+/// ([`ResidualTests::output_ratio`]).
+pub fn section(params: &Params, held: &[Piece], output: bool) -> (Section, Vec<Prediction>) {
     let (s, preds) = score(params, held);
     let r = equation_residuals(params, held).unwrap_or_default();
     let rr = replica_rms(params, held);
@@ -201,7 +213,7 @@ pub fn section(params: &Params, held: &[Piece]) -> (Section, Vec<Prediction>) {
         Section {
             parameters: params.clone(),
             holdout: s,
-            residual_tests: residual_tests(&r, params, held, rr),
+            residual_tests: residual_tests(&r, params, held, rr, output),
         },
         preds,
     )
