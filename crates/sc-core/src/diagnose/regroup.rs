@@ -188,7 +188,15 @@ pub fn regroup(ctx: &Context, sel: &mut Selection, current: &mut Fitted, cands: 
                 .collect();
             let (new_lead, new_fit) = all[idx[0]].clone();
             let step = &mut sel.steps[i];
-            step.confounded = idx[1..].iter().map(|k| all[*k].0.clone()).collect();
+            // One entry per effect (the ripple's orders are rivals of their own).
+            let mut confounded: Vec<Candidate> = Vec::new();
+            for k in &idx[1..] {
+                let c = &all[*k].0;
+                if c.id != all[idx[0]].0.id && !confounded.iter().any(|o| o.id == c.id) {
+                    confounded.push(c.clone());
+                }
+            }
+            step.confounded = confounded;
             step.ranked_by = ranked_by;
             if new_lead.id != lead.id {
                 step.leader = new_lead;
