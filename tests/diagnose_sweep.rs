@@ -200,6 +200,33 @@ struct Scenario {
     ooc: &'static str,
 }
 
+impl Scenario {
+    /// A scenario that hides no catalogue effect (a null trace, or a disturbance outside the
+    /// catalogue of kind `ooc`).
+    fn without_effects(
+        id: String,
+        kind: Kind,
+        input: &'static str,
+        meas: Meas,
+        base: [f64; 5],
+        ooc: &'static str,
+    ) -> Scenario {
+        Scenario {
+            id,
+            kind,
+            effects: "{}".into(),
+            hidden: Vec::new(),
+            truth: None,
+            ripple_k: None,
+            strength: "-",
+            input,
+            meas,
+            base,
+            ooc,
+        }
+    }
+}
+
 fn short(input: &str) -> &str {
     input.split(':').next().unwrap_or(input)
 }
@@ -461,19 +488,14 @@ fn scenarios() -> Vec<Scenario> {
         for d in 0..2 {
             for m in 0..2 {
                 let meas = MEAS[d][(j + d + 2 * m) % 4];
-                out.push(Scenario {
-                    id: format!("null/{}/{}/m{}", short(input), dt_label(meas.dt), m),
-                    kind: Kind::Null,
-                    effects: "{}".into(),
-                    hidden: Vec::new(),
-                    truth: None,
-                    ripple_k: None,
-                    strength: "-",
+                out.push(Scenario::without_effects(
+                    format!("null/{}/{}/m{}", short(input), dt_label(meas.dt), m),
+                    Kind::Null,
                     input,
                     meas,
-                    base: base_factors(out.len()),
-                    ooc: "-",
-                });
+                    base_factors(out.len()),
+                    "-",
+                ));
             }
         }
     }
@@ -482,19 +504,14 @@ fn scenarios() -> Vec<Scenario> {
         for (q, input) in inputs.iter().enumerate() {
             for d in 0..2 {
                 let meas = MEAS[d][(j + q + 2 * d) % 4];
-                out.push(Scenario {
-                    id: format!("unexplained/{kind}/{}/{}", short(input), dt_label(meas.dt)),
-                    kind: Kind::Unexplained,
-                    effects: "{}".into(),
-                    hidden: Vec::new(),
-                    truth: None,
-                    ripple_k: None,
-                    strength: "-",
+                out.push(Scenario::without_effects(
+                    format!("unexplained/{kind}/{}/{}", short(input), dt_label(meas.dt)),
+                    Kind::Unexplained,
                     input,
                     meas,
-                    base: base_factors(out.len()),
-                    ooc: kind,
-                });
+                    base_factors(out.len()),
+                    kind,
+                ));
             }
         }
     }

@@ -54,6 +54,22 @@ pub struct Lattice {
     pub noise: f64,
 }
 
+impl Lattice {
+    /// The note of a trace read as the middle of each count ([`centre_counts`]).
+    pub fn note(&self) -> String {
+        let under = match self.noise > 0.0 {
+            true => format!(" under noise of about {:.1e} rad", self.noise),
+            false => String::new(),
+        };
+        format!(
+            "theta lies on an encoder lattice of {} counts per revolution{under}: read as the \
+             middle of each count (half a count, {:.3e} rad, added)",
+            self.counts,
+            PI / f64::from(self.counts)
+        )
+    }
+}
+
 /// Counts per revolution that [`noisy_lattice`] tries: powers of two (64 to 2^22), and 1, 2,
 /// 2.5, 3.6, 4, 5 and 8 times powers of ten (100 to 10^6): the resolutions encoders are sold
 /// in, with quadrature decoding (4 times the lines) included.
@@ -135,9 +151,9 @@ pub fn centre_counts(theta: &mut [f64]) -> Option<Lattice> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::measure::tests::truth;
     use crate::measure::Measurement;
     use crate::trace::Trace;
-    use crate::{simulate, Input, Params, SimOptions};
 
     /// The resolution of a quantised angle is found (a power of two, and one that is not);
     /// an angle with noise, or at rest, has none.
@@ -270,15 +286,5 @@ mod tests {
         assert!((bias(&th) + 0.5 * q).abs() < 0.1 * q, "{}", bias(&th));
         assert_eq!(centre_counts(&mut th).map(|l| l.counts), Some(4096));
         assert!(bias(&th).abs() < 0.1 * q, "{}", bias(&th));
-    }
-
-    fn truth() -> Trace {
-        simulate(
-            &Params::paper(),
-            &Input::constant(0.4),
-            &SimOptions::default(),
-        )
-        .unwrap()
-        .trace
     }
 }

@@ -104,11 +104,12 @@ impl Measurement {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::{simulate, Input, Params, SimOptions};
 
-    fn truth() -> Trace {
+    /// The paper's run under 0.4 A, as simulated (the traces the tests measure).
+    pub(crate) fn truth() -> Trace {
         simulate(
             &Params::paper(),
             &Input::constant(0.4),

@@ -140,10 +140,7 @@ fn cache_key(ls: &Model, warm: Option<&Params>) -> Vec<String> {
 
 /// Whether `p` carries effect `id`.
 fn has_effect(p: &Params, id: &str) -> bool {
-    serde_json::to_value(p.effects)
-        .ok()
-        .and_then(|v| v.get(id).map(|e| !e.is_null()))
-        .unwrap_or(false)
+    p.effects.identifiers().contains(&id)
 }
 
 impl Context<'_> {

@@ -55,16 +55,7 @@ fn piece(
     let (trace, mut notes) =
         prepare(part).map_err(|e| DiagnoseError::Data(format!("{name}: {e}")))?;
     if let Some(lat) = counts {
-        let under = match lat.noise > 0.0 {
-            true => format!(" under noise of about {:.1e} rad", lat.noise),
-            false => String::new(),
-        };
-        notes.push(format!(
-            "theta lies on an encoder lattice of {} counts per revolution{under}: read as the \
-             middle of each count (half a count, {:.3e} rad, added)",
-            lat.counts,
-            std::f64::consts::PI / f64::from(lat.counts)
-        ));
+        notes.push(lat.note());
     }
     let first = trace.t.first().copied().unwrap_or(f64::INFINITY);
     let lead = whole.t[..]

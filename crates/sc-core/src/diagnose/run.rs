@@ -5,7 +5,7 @@ use std::time::Instant;
 use super::candidates::{all, all_columns, Candidate};
 use super::curves::{Curves, HoldoutCurves};
 use super::design::Design;
-use super::forward::{forward, Context, Selection};
+use super::forward::{forward, Context, Fitted, Selection};
 use super::holdout::{equation_residuals, Prediction};
 use super::pieces::{split, whole, Piece};
 use super::refine::{channels, effect_value, jackknife, knobs, residuals, windows};
@@ -213,9 +213,13 @@ pub fn run(
 
     // b, d. What each model gets wrong on the held-out data.
     // The output-error test judges models fitted by output error (with refinement off, the
-    // least-squares fit's own bias would count as structure).
-    let (base_section, base_preds) = section(&baseline.params, &held, opts.refine);
-    let (ext_section, ext_preds) = section(&current.params, &held, opts.refine);
+    // least-squares fit's own bias would count as structure), on their held-out output errors.
+    let held_ms = |f: &Fitted| {
+        (opts.refine && !f.held.is_empty())
+            .then(|| f.held.iter().map(|v| v * v).sum::<f64>() / f.held.len() as f64)
+    };
+    let (base_section, base_preds) = section(&baseline.params, &held, held_ms(&baseline));
+    let (ext_section, ext_preds) = section(&current.params, &held, held_ms(&current));
     // A structured residual that the extended model leaves is reported as such, with the
     // effects found still listed.
     let verdict = if !findings.is_empty() {

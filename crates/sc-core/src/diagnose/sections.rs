@@ -30,7 +30,7 @@ fn residual_tests(
     params: &Params,
     held: &[Piece],
     replica_rms: f64,
-    output: bool,
+    output: Option<f64>,
 ) -> ResidualTests {
     let n = r.len();
     let n_eff = effective_samples(r);
@@ -76,11 +76,7 @@ fn residual_tests(
         whiteness: whiteness(r, WHITENESS_LAGS),
         structure,
         replica_equation_rms: replica_rms,
-        output_ratio: if output {
-            output_ratio(params, held)
-        } else {
-            None
-        },
+        output_ratio: output.and_then(|ms| output_ratio(params, held, ms)),
     }
 }
 
@@ -92,12 +88,12 @@ fn output_mean_square(params: &Params, pieces: &[Piece]) -> Option<f64> {
     (!r.is_empty()).then(|| r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64)
 }
 
-/// The held-out output error's mean square on the data over that on [`REPLICAS`] replicas
-/// made by the model itself ([`replica`]): what structure the measured channels hold beyond
-/// what a right model leaves, judged on the measurements themselves (at 20 ms the
-/// equation error's derivatives are as noisy as the effects).
-fn output_ratio(params: &Params, held: &[Piece]) -> Option<f64> {
-    let data = output_mean_square(params, held)?;
+/// The held-out output error's mean square on the data (`data`, the model's own held-out
+/// windows) over that on [`REPLICAS`] replicas made by the model itself ([`replica`]): what
+/// structure the measured channels hold beyond what a right model leaves, judged on the
+/// measurements themselves (at 20 ms the equation error's derivatives are as noisy as the
+/// effects).
+fn output_ratio(params: &Params, held: &[Piece], data: f64) -> Option<f64> {
     let mut total = 0.0;
     for seed in 1..=REPLICAS {
         total += output_mean_square(params, &replica(params, held, seed)?)?;
@@ -203,9 +199,9 @@ pub fn replica(params: &Params, pieces: &[Piece], seed: u64) -> Option<Vec<Piece
 }
 
 /// The section of the report for a model with `params`, and its predictions; with `output`
-/// (a model refined by output error) the output-error test too
-/// ([`ResidualTests::output_ratio`]).
-pub fn section(params: &Params, held: &[Piece], output: bool) -> (Section, Vec<Prediction>) {
+/// (the held-out output error's mean square of a model refined by output error) the
+/// output-error test too ([`ResidualTests::output_ratio`]).
+pub fn section(params: &Params, held: &[Piece], output: Option<f64>) -> (Section, Vec<Prediction>) {
     let (s, preds) = score(params, held);
     let r = equation_residuals(params, held).unwrap_or_default();
     let rr = replica_rms(params, held);

@@ -254,12 +254,7 @@ pub fn prepare_for_fit(mut trace: Trace) -> Result<Prepared, DerivativeError> {
     let lattice = crate::encoder::centre_counts(&mut trace.theta);
     let mut prepared = prepare_with(trace.clone(), WindowChoice::Auto)?;
     if let Some(lat) = lattice {
-        prepared.prepared.notes.push(format!(
-            "theta lies on an encoder lattice of {} counts per revolution: read as the middle \
-             of each count (half a count, {:.3e} rad, added)",
-            lat.counts,
-            std::f64::consts::PI / f64::from(lat.counts)
-        ));
+        prepared.prepared.notes.push(lat.note());
     }
     if let Some((m, order)) = prepared.filter {
         let m_alt = m + (m / 2).max(1);
