@@ -82,3 +82,59 @@ def test_a_rust_panic_is_a_python_exception_and_the_interpreter_survives():
     assert type(info.value).__name__ == "PanicException"
     # the next call works
     assert math.isfinite(sc.simulate(t_end=0.01)["theta"][-1])
+
+
+# Ctrl-C (SIGINT) during a long call: the call stops within a fraction of a second with
+# KeyboardInterrupt, and the next call runs normally. Each case runs in its own interpreter
+# so that the signal reaches nothing else.
+_CTRL_C = """
+import os, signal, sys, threading, time
+import numpy as np
+import slidercrank as sc
+
+def long_call():
+    {call}
+
+threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+t0 = time.monotonic()
+try:
+    long_call()
+except KeyboardInterrupt:
+    took = time.monotonic() - t0
+    run = sc.simulate(t_end=0.05)
+    print(f"interrupted {{took:.3f}} {{len(run['t'])}}")
+    sys.exit(0)
+print(f"finished {{time.monotonic() - t0:.3f}}")
+sys.exit(1)
+"""
+
+_LONG_CALLS = {
+    # 3e7 RK4 steps: about 30 s uninterrupted.
+    "simulate": "sc.simulate(t_end=300.0, dt=1e-3, steps_per_sample=100)",
+    # A long record diagnosed: its simulations are long.
+    "diagnose": (
+        "run = sc.simulate(t_end=120.0, dt=1e-3, input='multisine:amp=0.5,freqs=1;3;7');"
+        "sc.diagnose({k: run[k] for k in ('t', 'theta', 'omega', 'alpha', 'iq')})"
+    ),
+    # Output-error refinement of a long record.
+    "identify": (
+        "run = sc.simulate(t_end=120.0, dt=1e-3, input='multisine:amp=0.5,freqs=1;3;7');"
+        "sc.identify({k: run[k] for k in ('t', 'theta', 'omega', 'alpha', 'iq')}, refine=True)"
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(_LONG_CALLS))
+def test_ctrl_c_interrupts_a_long_call(name):
+    import subprocess
+    import sys
+
+    code = _CTRL_C.format(call=_LONG_CALLS[name])
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    word, took, samples = out.stdout.split()
+    assert word == "interrupted"
+    # The signal comes at 0.5 s (after the record of diagnose/identify is simulated, which
+    # is itself interruptible); the call stops promptly after it.
+    assert float(took) < 3.0, out.stdout
+    assert samples == "51"

@@ -121,6 +121,11 @@ pub struct Args {
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     counts_per_rev: Option<f64>,
 
+    /// Seconds per unit of the traces' t column: 1e-3 if t is in milliseconds, 1e-6 in
+    /// microseconds (t is multiplied by it as it is read) [default: 1, t in s]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    time_scale: Option<f64>,
+
     /// Write the report JSON to FILE [default: standard output] (replaced atomically)
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -236,6 +241,7 @@ fn run_axis(args: &Args) -> Result<()> {
         known_force: args.known_force.clone(),
         idim: args.preprocess.idim(),
         counts_per_rev: args.counts_per_rev,
+        time_scale: args.time_scale.unwrap_or(1.0),
         out: args.out.as_deref(),
         plots: args.plots.as_deref(),
     })
@@ -284,6 +290,7 @@ pub fn run(args: &Args) -> Result<()> {
     let sink = Sink::open(args.out.as_deref())?;
     let read = ReadOptions {
         counts_per_rev: args.counts_per_rev,
+        time_scale: args.time_scale.unwrap_or(1.0),
         ..ReadOptions::default()
     };
     let (est, mut notes) = read_all(&args.traces, &read, Trace::read_csv_file)?;

@@ -62,6 +62,8 @@ pub struct AxisArgs<'a> {
     pub known_force: Option<String>,
     pub idim: IdimOptions,
     pub counts_per_rev: Option<f64>,
+    /// Seconds per unit of t ([`ReadOptions::time_scale`]).
+    pub time_scale: f64,
     pub out: Option<&'a Path>,
     pub plots: Option<&'a Path>,
 }
@@ -87,6 +89,7 @@ pub fn run(a: &AxisArgs) -> Result<()> {
     let sink = Sink::open(a.out)?;
     let read = ReadOptions {
         counts_per_rev: a.counts_per_rev,
+        time_scale: a.time_scale,
         ..ReadOptions::default()
     };
     let (est, mut notes) = read_all(a.traces, &read, AxisTrace::read_csv_file)?;

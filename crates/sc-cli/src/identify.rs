@@ -180,6 +180,11 @@ pub struct Args {
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     counts_per_rev: Option<f64>,
 
+    /// Seconds per unit of the traces' t column: 1e-3 if t is in milliseconds, 1e-6 in
+    /// microseconds (t is multiplied by it as it is read) [default: 1, t in s]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    time_scale: Option<f64>,
+
     /// Write the result JSON to FILE [default: standard output]
     ///
     /// The file is replaced atomically: a failed run leaves an existing FILE untouched.
@@ -255,6 +260,7 @@ fn run_axis(args: &Args) -> Result<()> {
     let idim = args.preprocess.idim();
     let read = ReadOptions {
         counts_per_rev: args.counts_per_rev,
+        time_scale: args.time_scale.unwrap_or(1.0),
         ..ReadOptions::default()
     };
     let sink = Sink::open(args.out.as_deref())?;
@@ -452,6 +458,7 @@ pub fn run(args: &Args) -> Result<()> {
     let sink = Sink::open(args.out.as_deref())?;
     let read = ReadOptions {
         counts_per_rev: args.counts_per_rev,
+        time_scale: args.time_scale.unwrap_or(1.0),
         ..ReadOptions::default()
     };
     let loaded = args

@@ -638,6 +638,22 @@ fn option_cases(c: &Corpus) -> Vec<Case> {
             ],
             &["counts_per_rev"],
         ),
+        case(
+            "time_scale_negative",
+            &["diagnose", "--time-scale=-1e-3", "good.csv"],
+            &["time_scale", "positive"],
+        ),
+        case(
+            "time_scale_nan",
+            &[
+                "identify",
+                "--no-progress",
+                "--time-scale",
+                "nan",
+                "good.csv",
+            ],
+            &["time_scale"],
+        ),
     ]);
     cases
 }
@@ -853,6 +869,49 @@ fn tolerable_inputs_are_accepted() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert!(!names.iter().any(|n| n.ends_with(".tmp")), "{names:?}");
+}
+
+/// A file with t in microseconds, read with `--time-scale 1e-6`, identifies the same
+/// parameters as the file in seconds (and says it converted t); without the flag the error
+/// names the option to use.
+#[test]
+fn time_scale_reads_a_microsecond_file_as_the_seconds_file() {
+    let c = Corpus::new();
+    c.write("us.csv", scale_time(&c.trace, 1e6));
+    let identify = |file: &str, extra: &[&str], out: &str| {
+        let mut args = vec!["identify", "--no-progress", file, "--out", out];
+        args.extend(extra);
+        let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+        run(c.path(), file, &args).0
+    };
+    let refused = identify("us.csv", &[], "r0.json");
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(err.contains("--time-scale 1e-6"), "{err}");
+    let seconds = identify("good.csv", &[], "r1.json");
+    assert!(seconds.status.success());
+    let micro = identify("us.csv", &["--time-scale", "1e-6"], "r2.json");
+    let err = String::from_utf8_lossy(&micro.stderr);
+    assert!(micro.status.success(), "{err}");
+    let read = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(c.path().join(name)).unwrap()).unwrap()
+    };
+    let (a, b) = (read("r1.json"), read("r2.json"));
+    assert!(
+        b["inputs"][0]["notes"]
+            .to_string()
+            .contains("t converted to seconds"),
+        "{}",
+        b["inputs"]
+    );
+    for key in ["m1", "m2", "m3", "r", "l"] {
+        let (x, y) = (
+            a["estimate"][key].as_f64().unwrap(),
+            b["estimate"][key].as_f64().unwrap(),
+        );
+        // t * 1e6 * 1e-6 is not bit-exact: the estimates agree to rounding, not bits.
+        assert!((x - y).abs() <= 1e-6 * x.abs(), "{key}: {x} vs {y}");
+    }
 }
 
 /// An interrupted run (SIGTERM, as `timeout` sends; SIGINT alike) leaves no temporary file.

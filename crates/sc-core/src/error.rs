@@ -109,6 +109,12 @@ pub enum SimError {
     /// The parameters are invalid.
     #[error(transparent)]
     Params(#[from] ParamError),
+    /// The run was interrupted ([`crate::cancel::request`], e.g. Ctrl-C in Python).
+    #[error("interrupted at t = {t} s")]
+    Interrupted {
+        /// Time reached, s.
+        t: f64,
+    },
     /// The run used up its step budget ([`crate::integrate::budget`]).
     #[error(
         "the simulation exceeded its budget of {budget} integrator steps at t = {t} s (of \

@@ -39,6 +39,7 @@
 #![warn(missing_docs)]
 
 pub mod axis;
+pub mod cancel;
 pub mod derivative;
 pub mod diagnose;
 pub mod dynamics;

@@ -189,7 +189,7 @@ pub fn diagnose_axis<'py>(
         Some(v) => sources(v, "validate")?,
         None => Vec::new(),
     };
-    let report = py.detach(move || -> PyResult<_> {
+    let report = crate::interrupt::detach(py, move || -> PyResult<_> {
         let est = read(est)?;
         let val = read(val)?;
         let (e, v) = (as_records(&est), as_records(&val));

@@ -31,13 +31,16 @@ pub fn check_params<'py>(
 }
 
 /// Read a trace CSV as `sc identify` does: a dict of numpy arrays (absent channels omitted)
-/// and `notes` (what the reader did, e.g. unwrapped angles).
+/// and `notes` (what the reader did, e.g. unwrapped angles). `time_scale` is the seconds per
+/// unit of the file's `t` (1e-3 for milliseconds; sc-core's `ReadOptions::time_scale`, which
+/// checks it).
 #[pyfunction]
-#[pyo3(signature = (path, counts_per_rev = None))]
+#[pyo3(signature = (path, counts_per_rev = None, time_scale = 1.0))]
 pub fn read_trace(
     py: Python<'_>,
     path: PathBuf,
     counts_per_rev: Option<f64>,
+    time_scale: f64,
 ) -> PyResult<Bound<'_, PyAny>> {
     if let Some(n) = counts_per_rev {
         if !(n.is_finite() && n > 0.0) {
@@ -49,6 +52,7 @@ pub fn read_trace(
     }
     let read = ReadOptions {
         counts_per_rev,
+        time_scale,
         ..ReadOptions::default()
     };
     let (trace, notes): (Trace, Vec<String>) = py

@@ -84,7 +84,7 @@ pub fn diagnose<'py>(
         ..ReadOptions::default()
     };
     // Reading and the whole diagnosis run without the GIL.
-    let report = py.detach(move || -> PyResult<_> {
+    let report = crate::interrupt::detach(py, move || -> PyResult<_> {
         let strip = |v: Vec<(String, sc_core::Trace, Vec<String>)>| {
             v.into_iter().map(|(n, t, _)| (n, t)).collect::<Vec<_>>()
         };

@@ -470,33 +470,20 @@ pub fn identify<'py>(
         Method::Rga(o) | Method::RgaPaper(o) => Some(o.seed),
         _ => None,
     };
-    // Reading, derivative estimation, identification and re-simulation run without the GIL;
-    // the GA re-takes it between generations only to let Ctrl-C (KeyboardInterrupt) stop it.
-    let report: Report = py.detach(move || -> PyResult<Report> {
+    // Reading, derivative estimation, identification and re-simulation run without the GIL,
+    // interruptible by Ctrl-C (KeyboardInterrupt) at the next integrator step or generation.
+    let report: Report = crate::interrupt::detach(py, move || -> PyResult<Report> {
         let loaded = load(sources, &read)?;
         let prepared: Vec<(&str, &job::Prepared)> = loaded
             .iter()
             .map(|l| (l.name.as_str(), &l.prepared))
             .collect();
-        let mut interrupted: Option<PyErr> = None;
-        let observe = |_: &sc_core::identify::rga::Generation| match Python::attach(|py| {
-            py.check_signals()
-        }) {
-            Ok(()) => true,
-            Err(e) => {
-                interrupted = Some(e);
-                false
-            }
-        };
         let traces: Vec<&Trace> = loaded.iter().map(|l| &l.prepared.trace).collect();
         let stages = Stages { refine, slider };
         let start = Instant::now();
         let outcome =
-            job::run_prepared(choice, &prepared, &params, &free, &method, stages, observe);
+            job::run_prepared(choice, &prepared, &params, &free, &method, stages, |_| true);
         let elapsed_s = start.elapsed().as_secs_f64();
-        if let Some(e) = interrupted {
-            return Err(e);
-        }
         let outcome = outcome.map_err(identify_error)?;
         let inputs: Vec<InputFile> = loaded
             .iter()

@@ -20,6 +20,7 @@ mod convert;
 mod diagnose;
 mod errors;
 mod identify;
+mod interrupt;
 mod simulate;
 
 /// Slider-crank servo toolkit (compiled core). Use the `slidercrank` package, not this module.

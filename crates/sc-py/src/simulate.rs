@@ -159,7 +159,7 @@ pub fn simulate<'py>(
     };
     // Parsing (a csv: input reads a file) and integrating run without the GIL.
     // (PyErr is created lazily, so errors can be built while detached.)
-    let sim: Simulation = py.detach(move || {
+    let sim: Simulation = crate::interrupt::detach(py, move || {
         let mut input = Input::parse(&input, opts.t_end).map_err(input_error)?;
         if hold {
             input = input.held(&opts.sample_times().map_err(sim_error)?);

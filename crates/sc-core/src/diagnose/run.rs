@@ -80,6 +80,10 @@ pub fn run(
     if estimation.is_empty() {
         return Err(DiagnoseError::Data("no estimation trace given".into()));
     }
+    for (name, trace) in estimation.iter().chain(validation) {
+        crate::trace::limits::check_simulable(&trace.t, "the diagnosis")
+            .map_err(|why| DiagnoseError::Data(format!("{name}: {why}")))?;
+    }
     let mut notes = Vec::new();
     let cands = candidates(opts, template, &mut notes)?;
     let (est, held) = if validation.is_empty() {

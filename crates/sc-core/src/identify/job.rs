@@ -685,6 +685,14 @@ fn stages_after(
     }
     let mut refined = None;
     if stages.refine {
+        for (k, trace) in traces.completed.iter().enumerate() {
+            crate::trace::limits::check_simulable(&trace.t, "output-error refinement").map_err(
+                |reason| IdentifyError::Option {
+                    option: "refine",
+                    reason: format!("trace {}: {reason}", k + 1),
+                },
+            )?;
+        }
         // Extra starts for the multi-start refinement: the best cells of a coarse separable
         // least-squares grid over the free geometry.
         let starts: Vec<super::Values> = if geometry_free {

@@ -133,7 +133,7 @@ where
     let mut fit = score(&pop);
     let mut evaluations = n as u64;
     let mut history = vec![record(0, &pop, &fit)];
-    if !observe(&history[0]) {
+    if !observe(&history[0]) || crate::cancel::requested() {
         return Ok(finish(pop, fit, history, evaluations));
     }
     for gen in 1..=opts.generations {
@@ -195,7 +195,7 @@ where
         all.truncate(n);
         (fit, pop) = all.into_iter().unzip();
         history.push(record(gen, &pop, &fit));
-        if !observe(history.last().expect("just pushed")) {
+        if !observe(history.last().expect("just pushed")) || crate::cancel::requested() {
             break;
         }
     }

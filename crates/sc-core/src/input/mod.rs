@@ -387,7 +387,12 @@ impl Input {
             "csv" => Input::read_csv(body),
             _ => {
                 let profile = KV_PROFILES.iter().find(|p| p.name == name).ok_or_else(|| {
-                    spec_error(spec, SpecProblem::UnknownProfile { name: name.into() })
+                    spec_error(
+                        spec,
+                        SpecProblem::UnknownProfile {
+                            name: crate::trace::table::clip(name),
+                        },
+                    )
                 })?;
                 let kv = KeyValues::parse(spec, profile, body)?;
                 (profile.build)(&kv, t_end)
@@ -404,6 +409,12 @@ impl Input {
             source,
         })?;
         parse_csv(file, &data)
+    }
+
+    /// [`Input::read_csv`] for the raw bytes of a `csv:` table; `name` stands for the file in
+    /// messages.
+    pub fn read_csv_bytes(data: &[u8], name: &str) -> Result<Input, InputError> {
+        parse_csv(name, data)
     }
 
     /// The profile as a digital drive applies it: sampled at `times` (s) and held until the
@@ -707,11 +718,18 @@ fn multisine_sum(amp: f64, freqs: &[f64], t: f64) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // Spec parsing
 
+/// Longest spec quoted whole in an error, characters (a longer one is cut, with its length).
+const SPEC_QUOTE_CHARS: usize = 120;
+
 fn spec_error(spec: &str, problem: SpecProblem) -> InputError {
-    InputError::Spec {
-        spec: spec.into(),
-        problem,
-    }
+    let n = spec.chars().count();
+    let spec = if n <= SPEC_QUOTE_CHARS {
+        spec.to_string()
+    } else {
+        let head: String = spec.chars().take(SPEC_QUOTE_CHARS - 20).collect();
+        format!("{head}... ({n} characters)")
+    };
+    InputError::Spec { spec, problem }
 }
 
 /// A finite number; the text is trimmed first.
@@ -722,10 +740,13 @@ fn parse_number(text: &str) -> Result<f64, ValueProblem> {
     }
     match text.parse::<f64>() {
         Ok(x) if x.is_finite() => Ok(x),
-        Ok(_) => Err(ValueProblem::NotFinite(text.into())),
-        Err(_) => Err(ValueProblem::NotANumber(text.into())),
+        Ok(_) => Err(ValueProblem::NotFinite(crate::trace::table::clip(text))),
+        Err(_) => Err(ValueProblem::NotANumber(crate::trace::table::clip(text))),
     }
 }
+
+/// The highest frequency a profile accepts, Hz.
+pub const MAX_FREQUENCY_HZ: f64 = 1e6;
 
 /// A `key=value,...` profile: its name, its keys in canonical order, and its builder.
 struct Profile {
@@ -810,14 +831,14 @@ impl<'a> KeyValues<'a> {
         }
         let Some((key, value)) = token.split_once('=') else {
             return Err(self.error(SpecProblem::NotKeyValue {
-                token: token.into(),
+                token: crate::trace::table::clip(token),
                 expected: expected(),
             }));
         };
         let key = key.trim();
         if !self.profile.keys.contains(&key) {
             return Err(self.error(SpecProblem::UnknownKey {
-                key: key.into(),
+                key: crate::trace::table::clip(key),
                 profile: self.profile.name,
                 known: self.profile.keys,
             }));
@@ -839,13 +860,27 @@ impl<'a> KeyValues<'a> {
             .map(|&(_, v)| v)
     }
 
+    /// A finite number of plausible size: at most [`crate::trace::limits::PROFILE`] in
+    /// magnitude (1e9 s, Hz, A, N or rad; larger overflows the profile's arithmetic), and
+    /// not subnormal.
     fn number(&self, key: &str, text: &str) -> Result<f64, InputError> {
-        parse_number(text).map_err(|problem| {
-            self.error(SpecProblem::BadValue {
-                key: Some(key.into()),
-                problem,
+        parse_number(text)
+            .and_then(|x| {
+                crate::trace::table::plausible(
+                    Some(x),
+                    text.trim(),
+                    key,
+                    crate::trace::limits::PROFILE,
+                    "(s, Hz, A, N or rad)",
+                )
+                .map(|_| x)
             })
-        })
+            .map_err(|problem| {
+                self.error(SpecProblem::BadValue {
+                    key: Some(key.into()),
+                    problem,
+                })
+            })
     }
 
     fn missing(&self, key: &'static str) -> InputError {
@@ -887,6 +922,13 @@ impl<'a> KeyValues<'a> {
                 f,
                 "must not be negative (frequencies are in Hz, >= 0; for a phase flip use a \
                  negative amp)",
+            ));
+        }
+        if f > MAX_FREQUENCY_HZ {
+            return Err(self.out_of_range(
+                key,
+                f,
+                "must be at most 1e6 Hz (far above any sampled mechanical record)",
             ));
         }
         if positive && f == 0.0 {

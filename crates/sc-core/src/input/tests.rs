@@ -603,3 +603,21 @@ fn linear_table_interpolates_without_breakpoints() {
     assert!(lin.breakpoints(0.0, 3.0).is_empty());
     assert_eq!(lin.to_string(), "linear:(test)");
 }
+
+/// Issue 16 (found by sc-fuzz): a frequency of 1e308 Hz made 2 pi f overflow to inf and the
+/// current NaN; a spec's numbers are bounded in size, and a long spec is quoted cut short.
+#[test]
+fn absurd_spec_numbers_are_refused_and_long_specs_are_quoted_short() {
+    let err = Input::parse("multisine:amp=0.5,freqs=1;1e308;7", 1.0).unwrap_err();
+    assert!(err.to_string().contains("implausibly large"), "{err}");
+    let err = Input::parse("multisine:amp=0.5,freqs=1;3e6", 1.0).unwrap_err();
+    assert!(err.to_string().contains("at most 1e6 Hz"), "{err}");
+    let err = Input::parse("sine:offset=1e308,amp=1,freq=1", 1.0).unwrap_err();
+    assert!(err.to_string().contains("`offset`"), "{err}");
+    // 1e6 Hz and 1e9 A are still accepted (the limits are generous).
+    assert!(Input::parse("multisine:amp=1e9,freqs=1e6", 1.0).is_ok());
+    let long = "step:t0=0.1,a0=0,a1=0.4".repeat(100);
+    let err = Input::parse(&long, 1.0).unwrap_err().to_string();
+    assert!(err.len() < 400, "{} bytes: {err}", err.len());
+    assert!(err.contains("(2300 characters)"), "{err}");
+}

@@ -281,6 +281,9 @@ fn drive<S: System<N>, St: Stepper<N>, const N: usize>(
             if stats.steps >= max_steps {
                 return Err(budget::exceeded(&stats, max_steps, t, t0, t_end));
             }
+            if crate::cancel::requested() {
+                return Err(SimError::Interrupted { t });
+            }
             let bp = sys.next_breakpoint(t).filter(|&b| b <= t_target);
             let t_stop = bp.unwrap_or(t_target);
             let t_cap = if bp.is_some() {

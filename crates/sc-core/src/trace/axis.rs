@@ -212,6 +212,15 @@ impl AxisTrace {
     ) -> Result<(AxisTrace, Vec<String>), TraceError> {
         parse(name, text.as_bytes(), opts)
     }
+
+    /// [`AxisTrace::read_csv_file`] for the raw bytes of a file; `name` stands for the file.
+    pub fn read_csv_bytes(
+        data: &[u8],
+        name: &str,
+        opts: &ReadOptions,
+    ) -> Result<(AxisTrace, Vec<String>), TraceError> {
+        parse(name, data, opts)
+    }
 }
 
 /// Why an other column is not kept.

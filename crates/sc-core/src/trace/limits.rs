@@ -59,14 +59,34 @@ pub fn unit_hint(step: f64) -> String {
     if step > WARN_STEP {
         if let Some((f, unit)) = units.iter().find(|(f, _)| scale(*f)) {
             return format!(
-                "; if t is in {unit}, convert it to seconds: multiply t by {f:e} \
-                 (ReadOptions::time_scale = {f:e} in the library)"
+                "; if t is in {unit}, read it with a time scale of {f:e} s per unit \
+                 (`--time-scale {f:e}` in sc, `time_scale={f:e}` in Python, \
+                 ReadOptions::time_scale in Rust)"
             );
         }
     } else if step < MIN_STEP {
         return "; t must be in seconds (a step this short is a glitch or a wrong unit)".into();
     }
     String::new()
+}
+
+/// Longest median sample period, s, that the simulation-based stages (output-error
+/// refinement, the diagnosis's held-out output error) accept: they integrate in steps of at
+/// most 1 ms ([`crate::identify::report::resim_method`]), so a record sampled every few
+/// seconds (times in milliseconds read as seconds) would cost hours.
+pub const MAX_SIMULATED_STEP: f64 = WARN_STEP;
+
+/// Check that a record sampled at `t` (s) can be re-simulated at a sensible cost: its median
+/// step at most [`MAX_SIMULATED_STEP`]. `what` names the stage, for the message.
+pub fn check_simulable(t: &[f64], what: &str) -> Result<(), String> {
+    match median_step(t) {
+        Some(step) if step > MAX_SIMULATED_STEP => Err(format!(
+            "{what} simulates the record in steps of at most 1 ms, and its samples are              {step:.3e} s apart (a span of {:.3e} s): not a servo record in seconds{}",
+            t[t.len() - 1] - t[0],
+            unit_hint(step)
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Check the time column of a record: its median step within [`MIN_STEP`, `MAX_STEP`] and

@@ -110,6 +110,16 @@ impl Trace {
     ) -> Result<(Trace, Vec<String>), TraceError> {
         parse(name, text.as_bytes(), opts)
     }
+
+    /// [`Trace::read_csv_file`] for the raw bytes of a file (not necessarily UTF-8: a cell
+    /// that is not is an error naming its line and column); `name` stands for the file.
+    pub fn read_csv_bytes(
+        data: &[u8],
+        name: &str,
+        opts: &ReadOptions,
+    ) -> Result<(Trace, Vec<String>), TraceError> {
+        parse(name, data, opts)
+    }
 }
 
 /// The trace columns, in file order of [`Trace::columns`].

@@ -1,0 +1,200 @@
+//! sc-fuzz: mutation fuzzing of sc's parsers and numeric front door on stable Rust (issue 16).
+//!
+//! A coverage-blind but structure-aware fuzzer: each [`targets::Target`] has a seed corpus of
+//! valid inputs ([`seeds`]); the [`mutate::Mutator`] edits them (bytes, numbers, lines,
+//! columns); [`run`] feeds every mutant to the target under a watchdog and a panic catcher.
+//! A run records:
+//! - a **panic** (caught, the input saved, the run goes on);
+//! - a **hang**: a run longer than the time limit (the watchdog saves the input and stops
+//!   the process with exit code 3: a hang cannot be interrupted from inside);
+//! - a **finding**: a target's check failed (an accepted input gave non-finite or inconsistent
+//!   results, or an error message was empty or huge).
+//!
+//! Saved inputs go to the crash directory as `<kind>-<target>-<hash>.bin`; copied into
+//! `crates/sc-fuzz/regressions/<target>/`, they are replayed by the crate's tests.
+
+pub mod mutate;
+pub mod seeds;
+pub mod targets;
+
+use std::panic::{self, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use mutate::Mutator;
+use targets::{Target, Verdict};
+
+/// Options of a fuzz run.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Mutants to run.
+    pub runs: u64,
+    /// Seed of the mutator (and of the variants).
+    pub seed: u64,
+    /// Longest a single run may take.
+    pub limit: Duration,
+    /// Where crashing, hanging and failing inputs are saved (none: not saved).
+    pub crashes: Option<PathBuf>,
+}
+
+/// What a fuzz run found.
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    /// Runs made.
+    pub runs: u64,
+    /// Inputs accepted (their results passed the checks).
+    pub accepted: u64,
+    /// Inputs rejected with a clear error.
+    pub rejected: u64,
+    /// Panics: (message, input).
+    pub panics: Vec<(String, Vec<u8>)>,
+    /// Failed checks: (what, input).
+    pub findings: Vec<(String, Vec<u8>)>,
+    /// The first distinct rejection messages (at most [`SAMPLE_MESSAGES`]), for a look at
+    /// what the errors say.
+    pub messages: Vec<String>,
+    /// Longest single run.
+    pub slowest: Duration,
+    /// Wall time of the whole run.
+    pub elapsed: Duration,
+}
+
+impl Summary {
+    /// One line of figures.
+    pub fn line(&self, target: &str) -> String {
+        format!(
+            "{target}: {} runs in {:.1} s ({:.0}/s): {} accepted, {} rejected, {} panics, \
+             {} failed checks; slowest run {:.3} s",
+            self.runs,
+            self.elapsed.as_secs_f64(),
+            self.runs as f64 / self.elapsed.as_secs_f64().max(1e-9),
+            self.accepted,
+            self.rejected,
+            self.panics.len(),
+            self.findings.len(),
+            self.slowest.as_secs_f64()
+        )
+    }
+}
+
+/// How many distinct rejection messages a [`Summary`] keeps.
+pub const SAMPLE_MESSAGES: usize = 40;
+
+/// The run in progress, for the watchdog: when it started and its input.
+struct Current {
+    started: Instant,
+    input: Vec<u8>,
+    busy: bool,
+    done: bool,
+}
+
+/// FNV-1a of `data`, for file names.
+fn hash(data: &[u8]) -> u64 {
+    data.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Save `input` as `<kind>-<target>-<hash>.bin` in `dir`; returns the path.
+pub fn save(dir: &Path, kind: &str, target: &str, input: &[u8]) -> Option<PathBuf> {
+    std::fs::create_dir_all(dir).ok()?;
+    let path = dir.join(format!("{kind}-{target}-{:016x}.bin", hash(input)));
+    std::fs::write(&path, input).ok()?;
+    Some(path)
+}
+
+/// Run `input` through `target` with variant `v`, catching a panic (its message).
+pub fn run_one(target: &Target, input: &[u8], v: u64) -> Result<targets::Check, String> {
+    panic::catch_unwind(AssertUnwindSafe(|| (target.run)(input, v))).map_err(|payload| {
+        payload
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "a panic without a message".into())
+    })
+}
+
+/// Fuzz `target` with `opts`.
+pub fn run(target: &Target, opts: &Options) -> Summary {
+    let seeds = (target.seeds)();
+    let mut mutator = Mutator::new(opts.seed, target.mode);
+    let current = Arc::new(Mutex::new(Current {
+        started: Instant::now(),
+        input: Vec::new(),
+        busy: false,
+        done: false,
+    }));
+    let watchdog = {
+        let current = Arc::clone(&current);
+        let (limit, crashes, name) = (opts.limit, opts.crashes.clone(), target.name);
+        std::thread::spawn(move || loop {
+            std::thread::sleep(Duration::from_millis(20));
+            let c = current.lock().unwrap_or_else(|e| e.into_inner());
+            if c.done {
+                return;
+            }
+            if c.busy && c.started.elapsed() > limit {
+                let saved = crashes
+                    .as_deref()
+                    .and_then(|d| save(d, "hang", name, &c.input));
+                eprintln!(
+                    "HANG: {name}: a run took longer than {limit:?}; input saved to {saved:?}:\n{}",
+                    String::from_utf8_lossy(&c.input[..c.input.len().min(400)])
+                );
+                std::process::exit(3);
+            }
+        })
+    };
+    // Panics are caught and counted; the default hook would print each one.
+    let hook = panic::take_hook();
+    panic::set_hook(Box::new(|_| {}));
+    let mut s = Summary::default();
+    let started = Instant::now();
+    for k in 0..opts.runs {
+        let seed = &seeds[mutator.below(seeds.len())];
+        let input = if k < seeds.len() as u64 {
+            seeds[k as usize].clone()
+        } else {
+            mutator.mutate(seed, &seeds)
+        };
+        let v = mutator.below(1 << 20) as u64;
+        {
+            let mut c = current.lock().unwrap_or_else(|e| e.into_inner());
+            c.started = Instant::now();
+            c.input.clone_from(&input);
+            c.busy = true;
+        }
+        let t0 = Instant::now();
+        let outcome = run_one(target, &input, v);
+        s.slowest = s.slowest.max(t0.elapsed());
+        current.lock().unwrap_or_else(|e| e.into_inner()).busy = false;
+        s.runs += 1;
+        match outcome {
+            Ok(Ok(Verdict::Accepted)) => s.accepted += 1,
+            Ok(Ok(Verdict::Rejected(m))) => {
+                s.rejected += 1;
+                if s.messages.len() < SAMPLE_MESSAGES && !s.messages.contains(&m) {
+                    s.messages.push(m);
+                }
+            }
+            Ok(Err(what)) => {
+                if let Some(d) = &opts.crashes {
+                    save(d, "finding", target.name, &input);
+                }
+                s.findings.push((what, input));
+            }
+            Err(message) => {
+                if let Some(d) = &opts.crashes {
+                    save(d, "panic", target.name, &input);
+                }
+                s.panics.push((message, input));
+            }
+        }
+    }
+    s.elapsed = started.elapsed();
+    panic::set_hook(hook);
+    current.lock().unwrap_or_else(|e| e.into_inner()).done = true;
+    let _ = watchdog.join();
+    s
+}
