@@ -110,7 +110,8 @@ pub enum PreprocessError {
         /// The minimum, [`MIN_SAMPLES_OUT`](super::MIN_SAMPLES_OUT).
         min: usize,
     },
-    /// The filter design library returned something unexpected (not a user error).
+    /// The design gave non-finite sections or initial states (not expected for any input the
+    /// other checks accept; not a user error).
     #[error("Butterworth design: {0}")]
     Design(String),
 }

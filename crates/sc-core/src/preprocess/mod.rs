@@ -16,11 +16,14 @@
 //!    transient, and keeps every `decimate`-th sample (the low-pass is the anti-aliasing
 //!    filter: by default the decimated Nyquist frequency equals the cutoff).
 //!
-//! The filter design and the forward-backward filtering are those of the `sci-rs` crate, a
-//! port of `scipy.signal.butter(..., output='sos')` and `scipy.signal.sosfiltfilt` with
-//! scipy's default edge handling (odd extension of 3 x the number of taps at each end, filter
-//! states started at the step-response steady state); the tests compare it with scipy.
+//! The filter design (`butter.rs`) and the forward-backward filtering (`filter.rs`) are this
+//! crate's own transcription of `scipy.signal.butter(..., output='sos')` and
+//! `scipy.signal.sosfiltfilt`, rounding as scipy does, with scipy's default edge handling (odd
+//! extension of 3 x the number of taps at each end, filter states started at the
+//! step-response steady state); the tests compare the sections, the initial states, the
+//! frequency response and the filtered output with scipy's.
 
+mod butter;
 mod diff;
 mod error;
 mod filter;

@@ -207,7 +207,8 @@ fn filtfilt_lowpass_errors() {
 #[test]
 fn a_cutoff_far_below_nyquist_is_an_error_not_a_panic() {
     // a 1e-18 s sample period (the default cutoff 100 Hz is 2e-16 of the Nyquist frequency):
-    // sci-rs's zpk2sos asserts on such a design
+    // the poles round onto z = 1 for such a design (sci-rs, the filter before the own one,
+    // panicked on it)
     let t: Vec<f64> = (0..400).map(|k| k as f64 * 1e-18).collect();
     let q: Vec<f64> = (0..400).map(|k| (k as f64 * 0.01).sin()).collect();
     let u = vec![1.0; 400];

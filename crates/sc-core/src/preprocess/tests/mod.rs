@@ -1,17 +1,24 @@
 //! Tests of the IDIM-LS preprocessing: scipy reference, filter response, differences, the
 //! whole chain on a synthetic record, the error messages.
 
+mod butter;
 mod diff;
 mod errors;
 mod filter;
 mod idim;
 
-/// Least squares `min |X p - y|` by SVD, `X` given by columns.
+/// Least squares `min |X p - y|` by Householder QR, `X` (full column rank) given by columns.
+/// (nalgebra's SVD solve was off by 1.2e-5 relative for a sine and a cosine sampled at 10
+/// points per period, two orthogonal columns of equal norm.)
 fn lstsq(columns: &[&[f64]], y: &[f64]) -> Vec<f64> {
     let n = y.len();
     let x = nalgebra::DMatrix::from_fn(n, columns.len(), |i, j| columns[j][i]);
     let y = nalgebra::DVector::from_column_slice(y);
-    let p = x.svd(true, true).solve(&y, 1e-14).expect("svd solve");
+    let qr = x.qr();
+    let p = qr
+        .r()
+        .solve_upper_triangular(&(qr.q().transpose() * y))
+        .expect("full column rank");
     p.iter().copied().collect()
 }
 
