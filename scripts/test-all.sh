@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test command of the project: every Rust test (unit, integration, doctests), then the
-# Python package built from source and installed into .venv as a user would, then its tests.
+# Python package built from source and installed into .venv as a user would, then its doctests
+# (the Examples of every docstring) and its tests.
 #
 #   bash scripts/test-all.sh
 #
@@ -65,6 +66,11 @@ section "Python: pip install . (build the slidercrank wheel with maturin)"
 "$PY" -c 'import slidercrank, sys; print("slidercrank", slidercrank.__version__, "from", slidercrank.__file__)'
 
 # ---------------------------------------------------------------------------------------------
+# Every Examples section of the installed package's docstrings (what help() shows) runs as a
+# doctest; a failing example fails the run.
+section "Python: doctests of the installed package (pytest --doctest-modules --pyargs slidercrank)"
+"$PY" -m pytest -q -p no:cacheprovider --doctest-modules --pyargs slidercrank
+
 section "Python: pytest tests/python"
 # Run from the repository root against the installed package (python/ is not on sys.path).
 # pytest's summary stays the last line of the output.

@@ -1,40 +1,45 @@
 """slidercrank: model, simulate, identify and diagnose servo-driven slider-crank mechanisms.
 
 The Python face of **sc**: the physics runs in Rust (the sc-core crate, compiled into
-``slidercrank._slidercrank``); this package re-exports it with numpy arrays in and out.
+``slidercrank._slidercrank``); this package gives it Python signatures, documentation and
+objects that fit together:
+
+- :func:`simulate` returns a :class:`Trace` (numpy float64 channels and ``stats``), which
+  :meth:`Trace.to_csv` writes and :func:`read_trace` reads back;
+- :func:`identify` takes traces (a :class:`Trace`, a CSV path, a dict of arrays, or a list of
+  them) and returns an :class:`IdentifyResult`, whose ``.parameters`` is a :class:`Params`;
+- :func:`diagnose` takes the same traces and returns a :class:`DiagnoseReport`, whose
+  ``.parameters`` is the extended model;
+- a :class:`Params` goes wherever ``params=`` goes, and every object is a mapping, so it goes
+  wherever the plain dict went. :mod:`slidercrank.plot` draws them, :mod:`slidercrank.fleet`
+  identifies many mechanisms at once.
 
 >>> import slidercrank as sc
 >>> run = sc.simulate()                      # the paper's Sec. 5.2 run
 >>> round(float(run["theta"][-1]), 6)
 29.382504
->>> p = sc.paper_params(); p["load"]["f_b"] = 0.0
->>> run = sc.simulate(p, input="step:t0=0.5,a1=0.4", method="adaptive", rtol=1e-9)
->>> fit = sc.identify(sc.simulate(), method="rls")   # the masses back from the trace
->>> sorted(fit["estimate"])
+>>> fit = sc.identify(run, method="rls")     # the masses back from the trace
+>>> sorted(fit.estimate)
 ['m1', 'm2', 'm3']
->>> report = sc.diagnose("data/paper_story.csv")   # doctest: +SKIP
+>>> sc.simulate(fit.parameters, t_end=0.5)  # the fitted model runs as it is
+Trace(501 samples, 0..0.5 s, channels t, theta, omega, alpha, iq, x_b, v_b; stats)
 """
 
-import functools
-from typing import Any, Callable
-
-from slidercrank import _slidercrank as _core
-from slidercrank._objects import Params, Result, Trace, read_trace
-from slidercrank._slidercrank import (
-    SimulationError,
-    __version__,
+from slidercrank._api import (
     check_params,
+    diagnose,
     diagnose_axis,
     effects,
+    identify,
     paper_params,
     simulate,
 )
+from slidercrank._objects import DiagnoseReport, IdentifyResult, Params, Result, Trace, read_trace
+from slidercrank._slidercrank import SimulationError, __version__
 from slidercrank._types import (
-    DiagnoseReport,
     FloatArray,
     Generation,
     IdentifyInput,
-    IdentifyResult,
     IdentifyRms,
     ParamsDict,
     ParamsLike,
@@ -44,45 +49,45 @@ from slidercrank._types import (
     TracesLike,
 )
 
+SimulationError.__doc__ = """A simulation that could not be completed.
 
+The state became non-finite, friction events chattered, or the adaptive step size underflowed.
+Invalid arguments raise ValueError instead. A subclass of RuntimeError.
 
-def _returning_result(f: Callable[..., Any]) -> Callable[..., Result]:
-    """``f`` with its dict result wrapped as a :class:`Result` (same keys and values)."""
-
-    @functools.wraps(f)
-    def call(*args: Any, **kwargs: Any) -> Result:
-        return Result(f(*args, **kwargs))
-
-    return call
-
-
-identify = _returning_result(_core.identify)
-diagnose = _returning_result(_core.diagnose)
+Examples
+--------
+>>> import slidercrank as sc
+>>> try:
+...     sc.simulate(input="const:1e300")         # a current that blows the state up
+... except sc.SimulationError as e:
+...     print("failed:", e)
+failed: the state became non-finite at t = 0.001 s
+"""
 
 __all__ = [
     "DiagnoseReport",
-    "Params",
-    "Result",
-    "Trace",
-    "check_params",
-    "effects",
-    "read_trace",
     "FloatArray",
     "Generation",
     "IdentifyInput",
     "IdentifyResult",
     "IdentifyRms",
+    "Params",
     "ParamsDict",
     "ParamsLike",
+    "Result",
     "SimulationError",
     "SimulationResult",
     "SimulationStats",
+    "Trace",
     "TraceLike",
     "TracesLike",
     "__version__",
+    "check_params",
     "diagnose",
     "diagnose_axis",
+    "effects",
     "identify",
     "paper_params",
+    "read_trace",
     "simulate",
 ]

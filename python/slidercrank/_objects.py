@@ -1,38 +1,121 @@
-"""``Params`` and ``Trace``: small validated value objects over the plain dicts the compiled
-core takes and returns. Both are read-only ``Mapping``s, so they can be passed anywhere a dict
-is accepted (``simulate(params=...)``, ``identify(traces=...)``), and both pickle."""
+"""The value objects of :mod:`slidercrank`, over the plain dicts the compiled core takes and
+returns:
+
+- :class:`Params`: validated parameters, a read-only mapping with the JSON keys;
+- :class:`Trace`: a trace's channels (numpy float64 arrays), what :func:`slidercrank.simulate`
+  and :func:`read_trace` return and what identify, diagnose, fleet and plot take;
+- :class:`IdentifyResult` and :class:`DiagnoseReport` (both :class:`Result`, a ``dict``): what
+  :func:`slidercrank.identify` and :func:`slidercrank.diagnose` return, the CLI's JSON object
+  with typed attributes.
+
+All are mappings, so each goes wherever a dict of the same keys went, and all pickle.
+"""
 
 import copy
 import json
 import os
 from collections.abc import Mapping
-from typing import Any, Dict, Iterator, Optional, Sequence, Union
+from typing import (
+    IO,
+    Any,
+    ClassVar,
+    Dict,
+    FrozenSet,
+    ItemsView,
+    Iterator,
+    KeysView,
+    List,
+    Optional,
+    Sequence,
+    Type,
+    TypeVar,
+    Union,
+    ValuesView,
+)
 
 import numpy as np
 
+from slidercrank import _slidercrank
 from slidercrank._slidercrank import check_params
 from slidercrank._slidercrank import read_trace as _read_trace
+from slidercrank._types import (
+    DiagnoseReportDict,
+    FloatArray,
+    Generation,
+    IdentifyInput,
+    IdentifyResultDict,
+    IdentifyRms,
+    SimulationStats,
+)
 
-__all__ = ["Params", "Result", "Trace", "read_trace"]
+__all__ = ["DiagnoseReport", "IdentifyResult", "Params", "Result", "Trace", "read_trace"]
+
+PathType = Union[str, "os.PathLike[str]"]
 
 
-class Params(Mapping):
-    """Validated slider-crank parameters with the JSON keys of docs/formats.md#params-json (``mechanism``,
-    ``motor``, ``load``, ``g``, optional ``effects``). Construction validates with the CLI's
-    messages (ValueError naming the field); the object is immutable: ``to_dict()`` gives an
-    editable copy.
+def _json_text_or_path(text_or_path: Union[str, "os.PathLike[str]"]) -> str:
+    """JSON text as given, or read from the file it names: a str is JSON text when it starts
+    with ``{`` or ``[`` (after whitespace and a byte-order mark), as for ``params=``."""
+    if isinstance(text_or_path, str) and text_or_path.lstrip("\ufeff \t\r\n").startswith(("{", "[")):
+        return text_or_path
+    with open(text_or_path, encoding="utf-8-sig") as f:
+        return f.read()
 
-    >>> from slidercrank import Params
-    >>> p = Params.paper()
+
+class Params(Mapping[str, Any]):
+    """Validated slider-crank parameters: a read-only mapping with the JSON keys.
+
+    The keys are those of docs/formats.md#params-json: ``kind``, ``mechanism`` (``m1``, ``m2``,
+    ``m3`` in kg; ``r``, ``l`` in m), ``motor`` (``kt`` N m/A, ``jm`` kg m^2, ``bm``
+    N m s/rad), ``load`` (``f_b``, ``f_e`` in N), ``g`` (m/s^2) and, when effects are
+    present, ``effects`` (``{identifier: {key: value}}``, see :func:`slidercrank.effects`).
+    Construction validates with the CLI's messages. The object is immutable and hashable;
+    indexing hands out copies, and :meth:`to_dict` gives an editable copy. A ``Params`` goes
+    wherever a params dict goes (``simulate(params=...)``, ``identify(..., params=...)``).
+
+    Parameters
+    ----------
+    data : None, str, os.PathLike or Mapping, optional
+        None for the paper's Sec. 5.1 values; a mapping with the JSON keys (a dict, another
+        ``Params``, an identification's ``parameters``); an :class:`IdentifyResult` or a
+        :class:`DiagnoseReport` (its :attr:`Result.parameters`); a JSON string; or the path of
+        a JSON file (an ``sc identify`` result file works too). A ``str`` that does not start
+        with ``{`` is read as a path.
+
+    Raises
+    ------
+    ValueError
+        Invalid parameters; the message names the field (``invalid parameter `mechanism.l` =
+        0.01: must be greater than r``), or malformed JSON.
+    TypeError
+        ``data`` of another type.
+    FileNotFoundError
+        A path that does not exist.
+
+    See Also
+    --------
+    slidercrank.paper_params : the paper's values as a plain dict.
+    slidercrank.check_params : validate without building an object.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> p = sc.Params.paper()
     >>> p["mechanism"]["r"]
     0.03
-    >>> q = p.to_dict(); q["load"]["f_e"] = 0.5; Params(q)["load"]["f_e"]
+    >>> q = p.to_dict()
+    >>> q["load"]["f_e"] = 0.5
+    >>> sc.Params(q)["load"]["f_e"]
     0.5
+    >>> sc.Params.from_json(p.to_json()) == p
+    True
     """
 
     __slots__ = ("_data",)
 
-    def __init__(self, data: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None):
+    def __init__(self, data: Union[None, PathType, Mapping[str, Any]] = None):
+        if isinstance(data, Result):
+            data = data.parameters
         if isinstance(data, Params):
             data = data._data
         plain = data if data is None or isinstance(data, (str, os.PathLike)) else dict(data)
@@ -40,26 +123,120 @@ class Params(Mapping):
 
     @classmethod
     def paper(cls) -> "Params":
-        """The paper's Sec. 5.1 values."""
+        """The paper's Sec. 5.1 parameters.
+
+        Returns
+        -------
+        Params
+            m1 = 0.232, m2 = 0.332, m3 = 0.600 kg; r = 0.030, l = 0.217 m; Kt = 0.5652 N m/A,
+            Jm = 6.7e-5 kg m^2, Bm = 1.43e-2 N m s/rad; f_b = 0.100, f_e = 0 N; g = 9.81 m/s^2.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.Params.paper()["motor"]["kt"]
+        0.5652
+        """
         return cls(None)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Params":
-        """Validate a dict with the JSON keys."""
+        """Validate a mapping with the JSON keys.
+
+        Parameters
+        ----------
+        data : Mapping
+            The parameter object (nested dicts with the keys of docs/formats.md#params-json).
+
+        Returns
+        -------
+        Params
+            The validated parameters.
+
+        Raises
+        ------
+        ValueError
+            Invalid parameters, naming the field.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> d = sc.paper_params()
+        >>> d["mechanism"]["m3"] = 1.0
+        >>> sc.Params.from_dict(d)["mechanism"]["m3"]
+        1.0
+        """
         return cls(dict(data))
 
     @classmethod
-    def from_json(cls, text_or_path: Union[str, "os.PathLike[str]"]) -> "Params":
-        """Validate a JSON string, or the JSON file at a path (an ``sc identify`` result or an
-        ``sc diagnose`` report's ``extended.parameters`` works too)."""
+    def from_json(cls, text_or_path: PathType) -> "Params":
+        """Validate JSON text, or the JSON file at a path.
+
+        Parameters
+        ----------
+        text_or_path : str or os.PathLike
+            JSON text (a ``str`` starting with ``{``), or the path of a JSON file: a params
+            file, an ``sc identify`` result, or an ``sc diagnose`` report's
+            ``extended.parameters`` written out.
+
+        Returns
+        -------
+        Params
+            The validated parameters.
+
+        Raises
+        ------
+        ValueError
+            Malformed JSON or invalid parameters (the message names the field).
+        FileNotFoundError
+            A path that does not exist.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> p = sc.Params.paper()
+        >>> sc.Params.from_json(p.to_json()) == p
+        True
+        """
         return cls(text_or_path)
 
     def to_dict(self) -> Dict[str, Any]:
-        """An editable deep copy, every key present."""
+        """An editable deep copy with every key.
+
+        Returns
+        -------
+        dict
+            The parameter object, as :func:`slidercrank.paper_params` returns it.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> d = sc.Params.paper().to_dict()
+        >>> d["g"] = 1.62                      # the Moon; the Params is unchanged
+        >>> sc.Params(d)["g"]
+        1.62
+        """
         return copy.deepcopy(self._data)
 
     def to_json(self, indent: Optional[int] = None) -> str:
-        """The JSON text (``sc simulate --params`` reads it)."""
+        """The JSON text, which ``sc simulate --params`` and :meth:`from_json` read.
+
+        Parameters
+        ----------
+        indent : int, optional
+            Indentation of the JSON text; None writes one line.
+
+        Returns
+        -------
+        str
+            The JSON object.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.Params.paper().to_json()[:40]
+        '{"kind": "slider_crank", "mechanism": {"'
+        """
         return json.dumps(self._data, indent=indent)
 
     def __getitem__(self, key: str) -> Any:
@@ -89,7 +266,7 @@ class Params(Mapping):
 _CHANNELS = ("t", "theta", "omega", "alpha", "iq", "x_b", "v_b")
 
 
-def _column(name: str, value: Any, n: Optional[int]) -> np.ndarray:
+def _column(name: str, value: Any, n: Optional[int], own: bool) -> FloatArray:
     try:
         a = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as e:
@@ -98,26 +275,90 @@ def _column(name: str, value: Any, n: Optional[int]) -> np.ndarray:
         raise ValueError(f"Trace.{name} must be one-dimensional, not of shape {a.shape}")
     if n is not None and len(a) != n:
         raise ValueError(f"Trace.{name} has {len(a)} samples, t has {n}")
-    a = a.view()
-    a.flags.writeable = False
+    if not own:
+        a = a.view()
+        a.flags.writeable = False
     return a
 
 
-class Trace(Mapping):
-    """A measured or simulated trace: numpy float64 arrays ``t`` (s), ``theta`` (rad), ``iq``
-    (A) and optional ``omega`` (rad/s), ``alpha`` (rad/s^2), ``x_b`` (m), ``v_b`` (m/s), plus
-    ``notes`` (what the reader did). Arrays of float64 are kept without a copy (as read-only
-    views). A read-only ``Mapping`` of the present channels, so ``identify(trace)`` and
-    ``diagnose(trace)`` take it as it is; it pickles. The finer checks (finite values,
-    increasing t) are the core's, when the trace is used.
+class Trace(Mapping[str, Any]):
+    """A measured or simulated trace: numpy float64 channels, with statistics and notes.
 
+    The channels are ``t`` (s), ``theta`` (rad), ``iq`` (A) and the optional ``omega``
+    (rad/s), ``alpha`` (rad/s^2), ``x_b`` (m) and ``v_b`` (m/s), as attributes (None when
+    absent) and as keys. :func:`slidercrank.simulate` and :func:`read_trace` return a
+    ``Trace``; :func:`slidercrank.identify`, :func:`slidercrank.diagnose`,
+    :func:`slidercrank.fleet.identify_many` and the :mod:`slidercrank.plot` helpers take one
+    wherever they take a path or a dict of arrays.
+
+    A ``Trace`` is a mapping with the keys of the dict that ``simulate`` used to return: the
+    present channels in the CSV's column order, then ``stats`` when it has statistics. As for
+    a pandas DataFrame, ``len()`` is the number of samples and iteration gives the keys.
+    Arrays given to the constructor are kept without a copy, as read-only views (writing
+    through the trace cannot change your data); the arrays of a ``simulate`` or ``read_trace``
+    result belong to it alone and are writable. Two traces are equal when they have the same
+    channels with the same values (``stats`` and ``notes`` are not compared), so
+    ``read_trace(path)`` equals the trace that ``to_csv(path)`` wrote. It pickles.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times, s (strictly increasing, for identify and diagnose).
+    theta : array_like
+        Crank angle, rad, one value per sample.
+    iq : array_like
+        q-axis current, A.
+    omega : array_like, optional
+        Crank speed, rad/s.
+    alpha : array_like, optional
+        Crank acceleration, rad/s^2.
+    x_b : array_like, optional
+        Slider position, m.
+    v_b : array_like, optional
+        Slider velocity, m/s.
+    notes : sequence of str, optional
+        What made or read the trace (:func:`read_trace` fills it in).
+    stats : dict, optional
+        The integrator's statistics (:class:`slidercrank.SimulationStats`; ``simulate`` fills
+        it in).
+
+    Raises
+    ------
+    ValueError
+        ``theta`` or ``iq`` missing, a channel not one-dimensional, or of another length than
+        ``t``. (The finer checks, finite values and increasing ``t``, are the core's, when the
+        trace is used.)
+    TypeError
+        A channel that is not numbers.
+
+    See Also
+    --------
+    read_trace : read a trace CSV.
+    slidercrank.simulate : a simulated trace.
+
+    Examples
+    --------
     >>> import slidercrank as sc
-    >>> tr = sc.Trace.from_dict(sc.simulate(t_end=0.01))
-    >>> len(tr), sorted(tr)[:3]
-    (11, ['alpha', 'iq', 'omega'])
+    >>> tr = sc.simulate(t_end=0.01)
+    >>> tr
+    Trace(11 samples, 0..0.01 s, channels t, theta, omega, alpha, iq, x_b, v_b; stats)
+    >>> len(tr), list(tr)[:3], tr.stats["steps"]
+    (11, ['t', 'theta', 'omega'], 10)
+    >>> own = sc.Trace(t=[0.0, 0.1, 0.2], theta=[0.0, 0.01, 0.04], iq=[0.4, 0.4, 0.4])
+    >>> own.omega is None, float(own["theta"][-1])
+    (True, 0.04)
     """
 
-    __slots__ = ("_columns", "notes")
+    __slots__ = ("_columns", "notes", "stats")
+
+    #: The channel names, in the column order of the trace CSV.
+    CHANNELS: ClassVar[Sequence[str]] = _CHANNELS
+
+    _columns: Dict[str, FloatArray]
+    notes: List[str]
+    """What made or read the trace (e.g. the reader's notes on skipped lines)."""
+    stats: Optional[SimulationStats]
+    """The integrator's statistics of a :func:`slidercrank.simulate` result, else None."""
 
     def __init__(
         self,
@@ -129,92 +370,685 @@ class Trace(Mapping):
         x_b: Any = None,
         v_b: Any = None,
         notes: Sequence[str] = (),
+        stats: Optional[Mapping[str, Any]] = None,
     ):
-        tt = _column("t", t, None)
+        given = {"t": t, "theta": theta, "omega": omega, "alpha": alpha, "iq": iq}
+        given.update(x_b=x_b, v_b=v_b)
+        self._fill(given, notes, stats, own=False)
+
+    def _fill(
+        self,
+        given: Mapping[str, Any],
+        notes: Sequence[str],
+        stats: Optional[Mapping[str, Any]],
+        own: bool,
+    ) -> None:
+        tt = _column("t", given.get("t"), None, own)
         cols = {"t": tt}
-        given = {"theta": theta, "iq": iq, "omega": omega, "alpha": alpha, "x_b": x_b, "v_b": v_b}
         for name in _CHANNELS[1:]:
-            value = given[name]
+            value = given.get(name)
             if value is None:
                 if name in ("theta", "iq"):
                     raise ValueError(f"Trace.{name} is required")
                 continue
-            cols[name] = _column(name, value, len(tt))
-        self._columns: Dict[str, np.ndarray] = {k: cols[k] for k in _CHANNELS if k in cols}
+            cols[name] = _column(name, value, len(tt), own)
+        self._columns = cols
         self.notes = list(notes)
+        self.stats = None if stats is None else dict(stats)  # type: ignore[assignment]
+
+    @classmethod
+    def _adopt(
+        cls,
+        columns: Mapping[str, Any],
+        notes: Sequence[str] = (),
+        stats: Optional[Mapping[str, Any]] = None,
+    ) -> "Trace":
+        """A trace that owns ``columns`` (fresh arrays nobody else holds): kept writable."""
+        tr = cls.__new__(cls)
+        tr._fill(columns, notes, stats, own=True)
+        return tr
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Trace":
-        """From a dict of arrays (e.g. a :func:`slidercrank.simulate` result); other keys
-        (``stats``) are ignored."""
+        """A trace from a mapping of arrays.
+
+        Parameters
+        ----------
+        data : Mapping
+            ``t``, ``theta``, ``iq`` and any of ``omega``, ``alpha``, ``x_b``, ``v_b`` (arrays
+            or sequences of numbers); ``stats`` and ``notes`` are kept when present, other keys
+            are ignored. A plain simulate dict, another ``Trace`` or :meth:`to_dict`'s output.
+
+        Returns
+        -------
+        Trace
+            A trace whose float64 arrays are read-only views of those given (no copy).
+
+        Raises
+        ------
+        ValueError
+            ``t``, ``theta`` or ``iq`` missing, or channels of different lengths.
+
+        Examples
+        --------
+        >>> import numpy as np, slidercrank as sc
+        >>> d = {"t": np.arange(3) * 0.1, "theta": np.zeros(3), "iq": np.ones(3), "x": 1}
+        >>> sc.Trace.from_dict(d)
+        Trace(3 samples, 0..0.2 s, channels t, theta, iq)
+        """
         missing = [k for k in ("t", "theta", "iq") if k not in data]
         if missing:
             raise ValueError(f"a trace needs {', '.join(missing)}")
-        return cls(**{k: data[k] for k in _CHANNELS if k in data}, notes=data.get("notes", ()))
+        if isinstance(data, Trace):
+            notes: Sequence[str] = data.notes
+            stats: Optional[Mapping[str, Any]] = data.stats
+        else:
+            notes, stats = data.get("notes", ()), data.get("stats")
+        columns = {k: data[k] for k in _CHANNELS if k in data}
+        return cls(**columns, notes=notes, stats=stats)
 
-    def __getattr__(self, name: str) -> Any:
-        if name in _CHANNELS:
-            return self._columns.get(name)
-        raise AttributeError(name)
+    # -- the channels ---------------------------------------------------------------------
 
-    def to_dict(self) -> Dict[str, np.ndarray]:
-        """The present channels as writable copies."""
-        return {k: v.copy() for k, v in self._columns.items()}
+    @property
+    def t(self) -> FloatArray:
+        """Sample times, s."""
+        return self._columns["t"]
+
+    @property
+    def theta(self) -> FloatArray:
+        """Crank angle, rad (unwrapped)."""
+        return self._columns["theta"]
+
+    @property
+    def iq(self) -> FloatArray:
+        """q-axis current, A (for a simulation, the value that applies from ``t`` on)."""
+        return self._columns["iq"]
+
+    @property
+    def omega(self) -> Optional[FloatArray]:
+        """Crank speed, rad/s, or None when not measured."""
+        return self._columns.get("omega")
+
+    @property
+    def alpha(self) -> Optional[FloatArray]:
+        """Crank acceleration, rad/s^2, or None when not measured."""
+        return self._columns.get("alpha")
+
+    @property
+    def x_b(self) -> Optional[FloatArray]:
+        """Slider position, m, or None when not measured."""
+        return self._columns.get("x_b")
+
+    @property
+    def v_b(self) -> Optional[FloatArray]:
+        """Slider velocity, m/s, or None when not measured."""
+        return self._columns.get("v_b")
+
+    @property
+    def channels(self) -> List[str]:
+        """The present channels' names, in the CSV's column order."""
+        return list(self._columns)
+
+    # -- conversions ----------------------------------------------------------------------
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The mapping as a plain dict of writable copies.
+
+        Returns
+        -------
+        dict
+            The present channels (new float64 arrays) and, when present, ``stats`` (a copy):
+            the dict that ``simulate`` used to return.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> d = sc.simulate(t_end=0.01).to_dict()
+        >>> d["theta"][:] = 0.0                # a copy: edit it freely
+        >>> sorted(d)[:3], type(d["stats"])
+        (['alpha', 'iq', 'omega'], <class 'dict'>)
+        """
+        out: Dict[str, Any] = {k: v.copy() for k, v in self._columns.items()}
+        if self.stats is not None:
+            out["stats"] = copy.deepcopy(self.stats)
+        return out
 
     def to_pandas(self) -> Any:
-        """A ``pandas.DataFrame`` with one column per present channel (needs pandas)."""
+        """A ``pandas.DataFrame`` with one column per present channel (needs pandas).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``t``, ``theta``, ... in the CSV's order, one row per sample (copies).
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> df = sc.simulate(t_end=0.01, drop=["slider"]).to_pandas()
+        >>> df.shape, list(df.columns)
+        ((11, 5), ['t', 'theta', 'omega', 'alpha', 'iq'])
+        """
         try:
             import pandas as pd  # type: ignore[import-untyped]
         except ImportError as e:  # pragma: no cover - depends on the environment
             raise ImportError("Trace.to_pandas needs pandas: pip install pandas") from e
-        return pd.DataFrame(self.to_dict())
+        return pd.DataFrame({k: v.copy() for k, v in self._columns.items()})
 
-    def __getitem__(self, key: str) -> np.ndarray:
+    def to_csv(self, path: Union[None, PathType, IO[str]] = None) -> Optional[str]:
+        """Write the trace CSV that :func:`read_trace` and ``sc identify`` read.
+
+        The header names the present channels in the column order of ``sc simulate --out``;
+        every number is written in the shortest form that reads back to the same float64,
+        so ``read_trace(path) == trace`` (a trace needs 10 samples to be read back, and a
+        theta that looks wrapped within one turn is unwrapped by the reader).
+
+        Parameters
+        ----------
+        path : str, os.PathLike, text file or None, optional
+            Where to write: a file path (overwritten), an open text file, or None to return
+            the text.
+
+        Returns
+        -------
+        str or None
+            The CSV text when ``path`` is None, else None.
+
+        Raises
+        ------
+        OSError
+            The file cannot be written.
+
+        Examples
+        --------
+        >>> import os, tempfile, slidercrank as sc
+        >>> tr = sc.simulate(t_end=0.05)
+        >>> print(tr.to_csv().splitlines()[0])
+        t,theta,omega,alpha,iq,x_b,v_b
+        >>> path = os.path.join(tempfile.mkdtemp(), "run.csv")
+        >>> tr.to_csv(path)
+        >>> sc.read_trace(path) == tr
+        True
+        """
+        names = list(self._columns)
+        rows = zip(*(self._columns[k].tolist() for k in names))
+        lines = [",".join(names)]
+        lines.extend(",".join(map(repr, row)) for row in rows)
+        text = "\n".join(lines) + "\n"
+        if path is None:
+            return text
+        if hasattr(path, "write"):
+            path.write(text)
+            return None
+        with open(path, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+        return None
+
+    # -- the mapping ----------------------------------------------------------------------
+
+    def _plain(self) -> Dict[str, Any]:
+        out: Dict[str, Any] = dict(self._columns)
+        if self.stats is not None:
+            out["stats"] = self.stats
+        return out
+
+    def __getitem__(self, key: str) -> Any:
+        if key == "stats" and self.stats is not None:
+            return self.stats
         return self._columns[key]
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._columns)
+        yield from self._columns
+        if self.stats is not None:
+            yield "stats"
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._columns or (key == "stats" and self.stats is not None)
 
     def __len__(self) -> int:
         return len(self._columns["t"])
 
+    def keys(self) -> KeysView[str]:
+        """The keys: the present channels, then ``stats`` if present (as a dict's keys)."""
+        return self._plain().keys()
+
+    def values(self) -> ValuesView[Any]:
+        """The channels' arrays, then the stats dict if present."""
+        return self._plain().values()
+
+    def items(self) -> ItemsView[str, Any]:
+        """(key, value) pairs, as :meth:`keys` orders them."""
+        return self._plain().items()
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Trace):
+            return NotImplemented
+        a, b = self._columns, other._columns
+        return list(a) == list(b) and all(np.array_equal(a[k], b[k]) for k in a)
+
+    __hash__ = None  # type: ignore[assignment]
+
     def __repr__(self) -> str:
         n = len(self)
         span = f"{self.t[0]:g}..{self.t[-1]:g} s" if n else "empty"
-        return f"Trace({n} samples, {span}, channels {', '.join(self._columns)})"
+        extra = "; stats" if self.stats is not None else ""
+        return f"Trace({n} samples, {span}, channels {', '.join(self._columns)}{extra})"
 
     def __reduce__(self) -> Any:
-        kw = dict(self._columns)
-        return (_rebuild_trace, (kw, self.notes))
+        return (_rebuild_trace, (dict(self._columns), self.notes, self.stats))
 
 
-def _rebuild_trace(columns: Dict[str, np.ndarray], notes: Sequence[str]) -> Trace:
-    return Trace(**columns, notes=notes)
+def _rebuild_trace(
+    columns: Dict[str, Any], notes: Sequence[str], stats: Optional[Mapping[str, Any]] = None
+) -> Trace:
+    # The unpickled arrays belong to the new trace alone.
+    return Trace._adopt(columns, notes, stats)
 
 
-def read_trace(path: Union[str, "os.PathLike[str]"], counts_per_rev: Optional[float] = None) -> Trace:
-    """Read a trace CSV as ``sc identify`` and ``sc diagnose`` do (comments, index columns,
-    wrapped angles, raw counts with ``counts_per_rev``); errors name the file, line and column.
+def read_trace(path: PathType, counts_per_rev: Optional[float] = None) -> Trace:
+    """Read a trace CSV as ``sc identify`` and ``sc diagnose`` do.
+
+    The format of docs/formats.md#trace-csv: a header naming ``t``, ``theta``, ``iq`` and any
+    of ``omega``, ``alpha``, ``x_b``, ``v_b`` (any order; other columns such as an index are
+    ignored), ``#`` comments and blank lines skipped, wrapped angles unwrapped, and at least 10
+    rows. What the reader did is in the result's ``notes``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file.
+    counts_per_rev : float, optional
+        ``theta`` holds raw encoder counts, this many per revolution (converted to rad).
+
+    Returns
+    -------
+    Trace
+        The present channels (writable float64 arrays) and the reader's ``notes``.
+
+    Raises
+    ------
+    FileNotFoundError
+        The file does not exist.
+    ValueError
+        A malformed file; the message names the file, line and column (``bad.csv line 3,
+        column 2 (`theta`): `abc` is not a number``).
+
+    See Also
+    --------
+    Trace.to_csv : write one.
+
+    Examples
+    --------
+    >>> import os, tempfile, slidercrank as sc
+    >>> path = os.path.join(tempfile.mkdtemp(), "run.csv")
+    >>> sc.simulate(t_end=0.05, drop=["alpha", "slider"]).to_csv(path)
+    >>> tr = sc.read_trace(path)
+    >>> tr, tr.notes
+    (Trace(51 samples, 0..0.05 s, channels t, theta, omega, iq), [])
     """
     d = _read_trace(path, counts_per_rev)
     notes = d.pop("notes")
-    return Trace(**d, notes=notes)
+    return Trace._adopt(d, notes)
 
 
-class Result(dict):  # type: ignore[type-arg]
-    """What :func:`slidercrank.identify` and :func:`slidercrank.diagnose` return: the JSON
-    object the CLI writes, as a dict with the same keys, plus ``to_dict()`` (a plain deep
-    copy) and ``parameters`` (the identified, or for a diagnosis the extended, parameters as
-    :class:`Params`). It pickles like a dict."""
+# -- results ------------------------------------------------------------------------------
+
+R = TypeVar("R", bound="Result")
+
+
+def _short(value: Any, width: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+class Result(Dict[str, Any]):
+    """The base of :class:`IdentifyResult` and :class:`DiagnoseReport`: the JSON object the CLI
+    writes, as a ``dict`` with the same keys and values, plus conversions.
+
+    A ``Result`` is a ``dict`` (every dict operation, ``json.dumps`` and pickling work as
+    before), with :meth:`to_dict`, :meth:`to_json`, :meth:`from_json`, :attr:`parameters` and
+    a short ``repr`` (print ``r.to_dict()`` for everything). In Jupyter it renders as HTML
+    when the compiled core has a renderer.
+
+    Parameters
+    ----------
+    data : Mapping, optional
+        The JSON object (as the compiled core or ``json.load`` gives it).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+    >>> isinstance(fit, sc.Result) and isinstance(fit, dict)
+    True
+    """
+
+    #: Keys shown by ``repr`` (subclasses choose theirs).
+    _SHOWN: ClassVar[Sequence[str]] = ()
 
     def to_dict(self) -> Dict[str, Any]:
-        """A plain, deep copy."""
+        """A plain, deep copy.
+
+        Returns
+        -------
+        dict
+            The JSON object as plain dicts and lists.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+        >>> type(fit.to_dict()) is dict and fit.to_dict() == fit
+        True
+        """
         return copy.deepcopy(dict(self))
+
+    def to_json(self, indent: Optional[int] = None) -> str:
+        """The JSON text (the keys and values of the CLI's ``--out`` file).
+
+        Parameters
+        ----------
+        indent : int, optional
+            Indentation; None writes one line.
+
+        Returns
+        -------
+        str
+            The JSON object, which :meth:`from_json` reads back to an equal result.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+        >>> sc.IdentifyResult.from_json(fit.to_json()) == fit
+        True
+        """
+        return json.dumps(self, indent=indent)
+
+    @classmethod
+    def from_json(cls: Type[R], text_or_path: PathType) -> R:
+        """Read a result from JSON text or a JSON file (e.g. ``sc identify --out fit.json``).
+
+        Parameters
+        ----------
+        text_or_path : str or os.PathLike
+            JSON text (a ``str`` starting with ``{``), or the path of a JSON file.
+
+        Returns
+        -------
+        Result
+            An object of the class it is called on, with the file's keys.
+
+        Raises
+        ------
+        ValueError
+            Malformed JSON, or JSON that is not an object.
+        FileNotFoundError
+            A path that does not exist.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.IdentifyResult.from_json('{"method": "rls", "estimate": {"m3": 0.6}}').estimate
+        {'m3': 0.6}
+        """
+        data = json.loads(_json_text_or_path(text_or_path))
+        if not isinstance(data, dict):
+            raise ValueError(f"{cls.__name__}.from_json: the JSON is not an object")
+        return cls(data)
 
     @property
     def parameters(self) -> Params:
-        """The full parameter object: ``parameters`` of an identification, or
-        ``extended.parameters`` of a diagnosis."""
+        """The full parameter object as :class:`Params`: an identification's ``parameters``
+        (the estimates written in), or a diagnosis's ``extended.parameters`` (the extended
+        model). ``r["parameters"]`` is the same as a plain dict."""
         if "parameters" in self:
             return Params(self["parameters"])
         return Params(self["extended"]["parameters"])
+
+    def _repr_html_(self) -> Optional[str]:
+        """HTML for Jupyter, when the compiled core has the renderer ``report_html``."""
+        render = getattr(_slidercrank, "report_html", None)
+        return None if render is None else render(self)
+
+    def __repr__(self) -> str:
+        shown = [k for k in self._SHOWN if k in self]
+        parts = [f"{k}={_short(self[k])}" for k in shown]
+        rest = len(self) - len(shown)
+        if rest:
+            parts.append(f"... {rest} more key{'s' if rest != 1 else ''}")
+        return f"{type(self).__name__}({', '.join(parts)})"
+
+
+class IdentifyResult(Result):
+    """The result of :func:`slidercrank.identify`: the JSON object that ``sc identify`` writes
+    (docs/formats.md#identify-result-json), as a ``dict`` with typed attributes.
+
+    ``fit["estimate"]`` and ``fit.estimate`` are the same dict. ``fit.parameters`` is the full
+    parameter object with the estimates written in, as :class:`Params`, usable as
+    ``params=``; ``fit["parameters"]`` is the same as a plain dict. Non-finite numbers are None,
+    as in the JSON file.
+
+    Parameters
+    ----------
+    data : Mapping, optional
+        The JSON object (as the compiled core or ``json.load`` gives it).
+
+    See Also
+    --------
+    slidercrank.identify : makes one.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+    >>> fit.method, sorted(fit.estimate), round(fit.estimate["m3"], 6)
+    ('rls', ['m1', 'm2', 'm3'], 0.6)
+    >>> fit.parameters["mechanism"]["m3"] == fit["parameters"]["mechanism"]["m3"]
+    True
+    """
+
+    #: The keys every identification has (as ``typing.TypedDict`` names them).
+    __required_keys__: ClassVar[FrozenSet[str]] = IdentifyResultDict.__required_keys__
+    #: The keys present only when their stage ran (``refine``, ``slider``, ...).
+    __optional_keys__: ClassVar[FrozenSet[str]] = IdentifyResultDict.__optional_keys__
+
+    _SHOWN = ("method", "estimate", "stderr", "rms", "warnings")
+
+    @property
+    def method(self) -> str:
+        """``rga``, ``rga-paper``, ``rls`` or ``varpro`` (``+refine`` when refined)."""
+        return self["method"]  # type: ignore[no-any-return]
+
+    @property
+    def estimate(self) -> Dict[str, float]:
+        """The free parameters' estimates by name (m1, m2, m3 in kg; r, l in m; c_d in
+        N m s/rad)."""
+        return self["estimate"]  # type: ignore[no-any-return]
+
+    @property
+    def stderr(self) -> Dict[str, float]:
+        """Their standard errors, in the same units (docs/formats.md#identify-result-json)."""
+        return self["stderr"]  # type: ignore[no-any-return]
+
+    @property
+    def correlation(self) -> Dict[str, Dict[str, float]]:
+        """Their correlations, by name pair."""
+        return self["correlation"]  # type: ignore[no-any-return]
+
+    @property
+    def condition_number(self) -> Optional[float]:
+        """Condition number of the relatively scaled problem (None where infinite)."""
+        return self.get("condition_number")
+
+    @property
+    def fitness(self) -> Optional[float]:
+        """D / sum E_i^2 (Eq. 37a); None where infinite (an exact fit)."""
+        return self.get("fitness")
+
+    @property
+    def rms(self) -> IdentifyRms:
+        """RMS errors: ``equation`` (N m), and ``theta`` (rad), ``omega`` (rad/s) of
+        re-simulating every trace."""
+        return self["rms"]  # type: ignore[no-any-return]
+
+    @property
+    def history(self) -> Union[List[Generation], List[List[float]], None]:
+        """GA: one record per generation; RLS: the estimate after each sample; else None."""
+        return self.get("history")
+
+    @property
+    def history_genes(self) -> List[str]:
+        """The genes of the GA history, in order (RLS: the estimated parameters)."""
+        return self["history_genes"]  # type: ignore[no-any-return]
+
+    @property
+    def seed(self) -> Optional[int]:
+        """The GA seed (None for rls and varpro)."""
+        return self.get("seed")
+
+    @property
+    def elapsed_s(self) -> float:
+        """Wall time of the identification, s."""
+        return self["elapsed_s"]  # type: ignore[no-any-return]
+
+    @property
+    def evaluations(self) -> int:
+        """Equation-error passes over the samples."""
+        return self["evaluations"]  # type: ignore[no-any-return]
+
+    @property
+    def inputs(self) -> List[IdentifyInput]:
+        """Per trace: ``file`` (the path, or ``trace`` / ``traces[i]``), ``samples``,
+        ``notes``."""
+        return self["inputs"]  # type: ignore[no-any-return]
+
+    @property
+    def warnings(self) -> List[str]:
+        """E.g. an estimate at its search bound, a poorly determined combination."""
+        return self["warnings"]  # type: ignore[no-any-return]
+
+    @property
+    def refine(self) -> Optional[Dict[str, float]]:
+        """Output-error refinement ``{cost_before, cost_after}``; None without ``refine``."""
+        return self.get("refine")
+
+    @property
+    def slider(self) -> Optional[Dict[str, Any]]:
+        """What the slider measurements added; None when none were used."""
+        return self.get("slider")
+
+    @property
+    def intersample(self) -> Optional[Dict[str, Any]]:
+        """The reading of the current between samples: ``choice``, ``used``,
+        ``equation_sse``."""
+        return self.get("intersample")
+
+    @property
+    def derivative_sensitivity(self) -> Optional[Dict[str, Any]]:
+        """How the estimates move with a longer differentiation window, or None."""
+        return self.get("derivative_sensitivity")
+
+
+class DiagnoseReport(Result):
+    """The result of :func:`slidercrank.diagnose`: the report that ``sc diagnose`` writes
+    (docs/formats.md#diagnosis-report-json), as a ``dict`` with typed attributes.
+
+    ``report["verdict"]`` and ``report.verdict`` are the same. ``report.parameters`` is the
+    extended model's full parameter object as :class:`Params` (``extended.parameters``),
+    usable as ``params=``; :attr:`effects` lists the effects found. Nested objects are plain
+    dicts and lists with the documented keys; every non-finite number is None.
+
+    Parameters
+    ----------
+    data : Mapping, optional
+        The JSON object (as the compiled core or ``json.load`` gives it).
+
+    See Also
+    --------
+    slidercrank.diagnose : makes one.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> truth = {"crank_viscous_damping": {"c_d": 3e-4}}
+    >>> run = sc.simulate(effects=truth, t_end=2, dt=0.02, noise_omega=0.01, seed=1)
+    >>> r = sc.diagnose(run, effects=["crank_viscous_damping", "torque_ripple"], refine=False)
+    >>> r.verdict, r.effects
+    ('effects_found', ['crank_viscous_damping'])
+    >>> sc.simulate(r.parameters, t_end=0.1).stats["steps"]   # the extended model runs
+    100
+    """
+
+    #: The keys of every report (as ``typing.TypedDict`` names them).
+    __required_keys__: ClassVar[FrozenSet[str]] = DiagnoseReportDict.__required_keys__
+    __optional_keys__: ClassVar[FrozenSet[str]] = DiagnoseReportDict.__optional_keys__
+
+    @property
+    def verdict(self) -> str:
+        """``effects_found``, ``no_significant_effect`` or ``unexplained_residual``."""
+        return self["verdict"]  # type: ignore[no-any-return]
+
+    @property
+    def effects(self) -> List[str]:
+        """The identifiers of the effects found, in the order selected."""
+        return [f["effect"] for f in self.get("findings", [])]
+
+    @property
+    def findings(self) -> List[Dict[str, Any]]:
+        """One per selected effect: ``effect``, ``parameters``, ``stderr``, ``gain``,
+        ``confounded_with``, ``ranked_by``, ``separation``."""
+        return self["findings"]  # type: ignore[no-any-return]
+
+    @property
+    def baseline(self) -> Dict[str, Any]:
+        """The baseline model: ``parameters``, ``holdout`` {theta_rms rad, omega_rms rad/s,
+        fit_percent}, ``residual_tests``."""
+        return self["baseline"]  # type: ignore[no-any-return]
+
+    @property
+    def extended(self) -> Dict[str, Any]:
+        """As :attr:`baseline`, for the extended model."""
+        return self["extended"]  # type: ignore[no-any-return]
+
+    @property
+    def summary(self) -> str:
+        """The paragraph that ``sc diagnose`` prints."""
+        return self["summary"]  # type: ignore[no-any-return]
+
+    @property
+    def candidates(self) -> List[Dict[str, Any]]:
+        """Every candidate's first-step score."""
+        return self["candidates"]  # type: ignore[no-any-return]
+
+    @property
+    def criterion(self) -> Dict[str, Any]:
+        """The selection criterion in words, with its thresholds."""
+        return self["criterion"]  # type: ignore[no-any-return]
+
+    @property
+    def data(self) -> List[Dict[str, Any]]:
+        """Each piece of data: name, role (estimation/holdout), samples, span, notes."""
+        return self["data"]  # type: ignore[no-any-return]
+
+    @property
+    def notes(self) -> List[str]:
+        """Remarks."""
+        return self["notes"]  # type: ignore[no-any-return]
+
+    @property
+    def elapsed_s(self) -> float:
+        """Wall time, s."""
+        return self["elapsed_s"]  # type: ignore[no-any-return]
+
+    def __repr__(self) -> str:
+        if "verdict" not in self:
+            return super().__repr__()
+        return (
+            f"DiagnoseReport(verdict={self.verdict!r}, effects={self.effects!r}, "
+            f"... {len(self) - 1} more keys)"
+        )

@@ -1,4 +1,12 @@
-"""Types of the values that :mod:`slidercrank` returns (plain dicts, typed for checkers)."""
+"""Types of what :mod:`slidercrank` takes and returns, for type checkers and editors.
+
+The aliases (``ParamsLike``, ``TraceLike``, ``TracesLike``, ``FloatArray``, ``ParamsDict``)
+name what an argument accepts; the ``TypedDict`` classes name the keys of the plain dicts that
+the compiled core returns (a :class:`slidercrank.Trace` of :func:`slidercrank.simulate` has the
+keys of :class:`SimulationResult`, an :class:`slidercrank.IdentifyResult` those of
+:class:`IdentifyResultDict`, a :class:`slidercrank.DiagnoseReport` those of
+:class:`DiagnoseReportDict`).
+"""
 
 import os
 from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, TypedDict, Union
@@ -9,8 +17,9 @@ import numpy.typing as npt
 __all__ = [
     "FloatArray",
     "Generation",
+    "DiagnoseReportDict",
     "IdentifyInput",
-    "IdentifyResult",
+    "IdentifyResultDict",
     "IdentifyRms",
     "ParamsDict",
     "ParamsLike",
@@ -36,12 +45,27 @@ ParamsDict = Dict[str, Any]
 plus the optional ``"kind"`` and ``"effects"`` keys.
 """
 
-ParamsLike = Union[None, ParamsDict, str, os.PathLike]
-"""What ``params=`` accepts: None (the paper's values), a dict, a JSON string or a path."""
+ParamsLike = Union[None, Mapping[str, Any], str, os.PathLike[str]]
+"""What ``params=`` accepts: None (the paper's values), a dict or any mapping with the JSON keys
+(a :class:`slidercrank.Params` too), a JSON string, or a path to a JSON file."""
 
 
 class SimulationStats(TypedDict):
-    """What the integrator did (``simulate(...)["stats"]``)."""
+    """What the integrator did: ``simulate(...).stats`` (also ``simulate(...)["stats"]``).
+
+    A plain dict with the int keys ``steps`` (accepted steps), ``rejected`` (rejected steps,
+    adaptive only), ``evaluations`` (right-hand side evaluations, event location included),
+    ``events`` (friction mode switches), ``kinks`` (located slider dead centres),
+    ``breakpoints`` (input discontinuities stepped onto), and the float keys ``h_min`` and
+    ``h_max`` (smallest and largest accepted step, s).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> stats = sc.simulate(t_end=0.1).stats
+    >>> stats["steps"], stats["rejected"], round(stats["h_max"], 9)
+    (100, 0, 0.001)
+    """
 
     steps: int
     """Accepted steps."""
@@ -62,10 +86,19 @@ class SimulationStats(TypedDict):
 
 
 class SimulationResult(TypedDict):
-    """The result of :func:`slidercrank.simulate`: the trace's channels and the statistics.
+    """The keys of a :func:`slidercrank.simulate` result (a :class:`slidercrank.Trace`), as
+    ``dict(trace)`` or the compiled core's plain dict has them.
 
-    Every array has one value per sample, at ``t = k dt`` for ``k = 0 .. floor(t_end/dt)``.
-    The array keys and their order are those of the trace CSV that ``sc simulate`` writes.
+    Float64 arrays ``t`` (s), ``theta`` (rad), ``omega`` (rad/s), ``alpha`` (rad/s^2), ``iq``
+    (A), ``x_b`` (m), ``v_b`` (m/s), one value per sample at ``t = k dt`` for
+    ``k = 0 .. floor(t_end/dt)``, in the column order of the trace CSV that ``sc simulate``
+    writes; and ``stats`` (:class:`SimulationStats`).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> list(dict(sc.simulate(t_end=0.01)))
+    ['t', 'theta', 'omega', 'alpha', 'iq', 'x_b', 'v_b', 'stats']
     """
 
     t: FloatArray
@@ -86,15 +119,16 @@ class SimulationResult(TypedDict):
     """Integrator statistics."""
 
 
-TraceLike = Union[str, os.PathLike, Mapping[str, Any]]
-"""One trace for :func:`slidercrank.identify`: a trace CSV file (str or ``os.PathLike``), or a
-dict of one-dimensional arrays with the keys ``t``, ``theta``, ``iq`` and optionally ``omega``,
-``alpha``, ``x_b``, ``v_b`` (a :func:`slidercrank.simulate` result works as it is)."""
+TraceLike = Union[str, os.PathLike[str], Mapping[str, Any]]
+"""One trace for :func:`slidercrank.identify` and :func:`slidercrank.diagnose`: a
+:class:`slidercrank.Trace` (what :func:`slidercrank.simulate` and :func:`slidercrank.read_trace`
+return), a trace CSV file (str or ``os.PathLike``), or a dict of one-dimensional arrays with
+the keys ``t``, ``theta``, ``iq`` and optionally ``omega``, ``alpha``, ``x_b``, ``v_b``."""
 
 TracesLike = Union[TraceLike, Sequence[TraceLike]]
 """What ``identify(traces=...)`` accepts: one trace or a list of traces, fitted together."""
 
-AxisRecordLike = Union[str, os.PathLike, Mapping[str, Any]]
+AxisRecordLike = Union[str, os.PathLike[str], Mapping[str, Any]]
 """One axis record for :func:`slidercrank.diagnose_axis`: a CSV file (columns ``t``, ``q`` and
 the drive ``u``, or ``force``/``torque``), or a dict of one-dimensional arrays with those keys
 (other keys are kept as named columns, e.g. for ``known_force``)."""
@@ -104,7 +138,19 @@ AxisRecordsLike = Union[AxisRecordLike, Sequence[AxisRecordLike]]
 
 
 class Generation(TypedDict):
-    """One GA generation of ``identify(...)["history"]`` (the paper's Figs. 6 and 8)."""
+    """One GA generation of ``identify(...).history`` (the paper's Figs. 6 and 8).
+
+    A plain dict: ``generation`` (int, 0 = the initial population), ``best_fitness`` and
+    ``mean_fitness`` (the best and mean fitness D / sum E_i^2) and ``best`` (the best
+    individual's genes, named by ``history_genes``).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> fit = sc.identify(sc.simulate(t_end=0.5), method="rga-paper", pop=10, gens=2)
+    >>> [g["generation"] for g in fit.history], fit.history_genes
+    ([0, 1, 2], ['m1', 'm2', 'm3', 'r', 'l'])
+    """
 
     generation: int
     """Generation number (0 = the initial population)."""
@@ -117,7 +163,19 @@ class Generation(TypedDict):
 
 
 class IdentifyRms(TypedDict):
-    """RMS errors of a fit (``identify(...)["rms"]``)."""
+    """RMS errors of a fit: ``identify(...).rms``.
+
+    A plain dict: ``equation`` (the RMS equation error of Eq. 36, N m), ``theta`` (RMS of
+    measured minus re-simulated theta over all traces, rad) and ``omega`` (the same for omega
+    over the traces that have it, rad/s).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> rms = sc.identify(sc.simulate(t_end=0.5), method="rls").rms
+    >>> sorted(rms), rms["theta"] < 1e-6
+    (['equation', 'omega', 'theta'], True)
+    """
 
     equation: float
     """RMS equation error (Eq. 36), N m."""
@@ -128,7 +186,18 @@ class IdentifyRms(TypedDict):
 
 
 class IdentifyInput(TypedDict):
-    """One trace of the fit (``identify(...)["inputs"]``)."""
+    """One trace of a fit: an item of ``identify(...).inputs``.
+
+    A plain dict: ``file`` (the path as given, or ``trace`` / ``traces[i]`` for a
+    :class:`slidercrank.Trace` or a dict of arrays), ``samples`` (the samples used, after the
+    derivative estimation's trimming) and ``notes`` (what reading and preprocessing did).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> sc.identify(sc.simulate(t_end=0.5), method="rls").inputs
+    [{'file': 'trace', 'samples': 501, 'notes': []}]
+    """
 
     file: str
     """The path as given, or ``trace`` / ``traces[i]`` for a dict of arrays."""
@@ -155,9 +224,10 @@ class _IdentifyOptionalKeys(TypedDict, total=False):
     moves with the longer window). ``stderr`` already includes each shift in quadrature."""
 
 
-class IdentifyResult(_IdentifyOptionalKeys):
-    """The result of :func:`slidercrank.identify`: the object that ``sc identify`` writes as JSON,
-    with the same keys and values (docs/formats.md#identify-result-json)."""
+class IdentifyResultDict(_IdentifyOptionalKeys):
+    """The keys of an identification (:class:`slidercrank.IdentifyResult` is a dict with them):
+    the object that ``sc identify`` writes as JSON, with the same keys and values
+    (docs/formats.md#identify-result-json). The compiled core returns this plain dict."""
 
     method: str
     """``rga``, ``rga-paper``, ``rls`` or ``varpro`` (``+refine`` when refined)."""
@@ -194,10 +264,12 @@ class IdentifyResult(_IdentifyOptionalKeys):
     """E.g. an estimate at its search bound, a poorly determined combination."""
 
 
-class DiagnoseReport(TypedDict):
-    """The result of :func:`slidercrank.diagnose`: the report that ``sc diagnose`` writes as
-    JSON, with the same keys and values (docs/formats.md#diagnosis-report-json). Nested objects are plain dicts
-    and lists with the documented keys; every non-finite number is None."""
+class DiagnoseReportDict(TypedDict):
+    """The keys of a diagnosis (:class:`slidercrank.DiagnoseReport` is a dict with them): the
+    report that ``sc diagnose`` writes as JSON, with the same keys and values
+    (docs/formats.md#diagnosis-report-json). Nested objects are plain dicts and lists with the
+    documented keys; every non-finite number is None. The compiled core returns this plain
+    dict."""
 
     baseline: Dict[str, Any]
     """``parameters``, ``holdout`` {theta_rms, omega_rms, fit_percent}, ``residual_tests``."""

@@ -1,12 +1,16 @@
 """Plotting helpers (matplotlib, optional): the paper's figures from sc's results.
 
-Each function takes what :func:`slidercrank.simulate`, :func:`slidercrank.identify` or
-:func:`slidercrank.diagnose` returned, draws on a new figure (or on ``ax``/``axes`` given) and
-returns the matplotlib ``Figure``. Nothing here computes physics.
+Each function takes what :func:`slidercrank.simulate` (a :class:`slidercrank.Trace`),
+:func:`slidercrank.read_trace`, :func:`slidercrank.identify` (an
+:class:`slidercrank.IdentifyResult`) or :func:`slidercrank.diagnose` (a
+:class:`slidercrank.DiagnoseReport`) returned, or the plain dicts with the same keys; draws on
+a new figure (or on the ``ax``/``axes`` given) and returns the matplotlib ``Figure``. Nothing
+here computes physics.
 
 >>> import slidercrank as sc
->>> from slidercrank import plot                                   # doctest: +SKIP
->>> fig = plot.compare(sc.simulate(), [("adaptive", sc.simulate(method="adaptive"))])  # doctest: +SKIP
+>>> from slidercrank import plot
+>>> run = sc.simulate(t_end=0.5)
+>>> fig = plot.compare(run, [("adaptive", sc.simulate(t_end=0.5, method="adaptive"))])
 >>> fig.savefig("compare.png")                                      # doctest: +SKIP
 """
 
@@ -29,7 +33,7 @@ def _pyplot() -> Any:
 
 def _need(obj: Mapping[str, Any], keys: Sequence[str], what: str) -> None:
     if not isinstance(obj, Mapping):
-        raise TypeError(f"{what} must be a dict, not {type(obj).__name__}")
+        raise TypeError(f"{what} must be a Trace, a result or a dict, not {type(obj).__name__}")
     missing = [k for k in keys if k not in obj]
     if missing:
         raise ValueError(f"{what} lacks {', '.join(missing)}")
@@ -42,10 +46,36 @@ def compare(
 ) -> Any:
     """Measured against simulated theta and omega over time (the paper's Figs. 3-4).
 
-    Args:
-        measured: A trace dict (``t``, ``theta``, optional ``omega``), e.g. a simulate() result.
-        simulated: (label, trace dict) pairs drawn over it.
-        axes: Two matplotlib axes to draw on (theta, omega); None: a new figure.
+    Parameters
+    ----------
+    measured : Trace or Mapping
+        A trace with ``t`` (s), ``theta`` (rad) and optionally ``omega`` (rad/s): a
+        :class:`slidercrank.Trace` or a dict of arrays.
+    simulated : sequence of (str, Trace or Mapping), optional
+        (label, trace) pairs drawn over it.
+    axes : pair of matplotlib Axes, optional
+        The axes to draw theta and omega on; None: a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    TypeError
+        ``measured`` is not a mapping.
+    ValueError
+        A trace lacks ``t`` or ``theta`` (or ``omega`` for a simulated one).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> from slidercrank import plot
+    >>> run = sc.simulate(t_end=0.5)
+    >>> fig = plot.compare(run, [("adaptive", sc.simulate(t_end=0.5, method="adaptive"))])
+    >>> [len(ax.lines) for ax in fig.axes]
+    [2, 2]
     """
     _need(measured, ["t", "theta"], "measured")
     plt = _pyplot()
@@ -69,9 +99,32 @@ def residual_vs_angle(report: Mapping[str, Any], ax: Optional[Any] = None) -> An
     """A diagnosis's held-out equation error, mean per crank-angle bin, before and after
     extending the model: a position-dependent effect (ripple, imbalance) shows at a glance.
 
-    Args:
-        report: A :func:`slidercrank.diagnose` result.
-        ax: A matplotlib axes; None: a new figure.
+    Parameters
+    ----------
+    report : DiagnoseReport or Mapping
+        A :func:`slidercrank.diagnose` result (or its JSON, read back).
+    ax : matplotlib Axes, optional
+        The axes to draw on; None: a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on: mean equation error (N m) against crank angle (rad, mod 2 pi).
+
+    Raises
+    ------
+    ValueError
+        ``report`` lacks ``baseline`` or ``extended``.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> from slidercrank import plot
+    >>> fx = {"torque_ripple": {"a": 0.02, "k": 2, "psi": 0.0}}
+    >>> run = sc.simulate(effects=fx, t_end=2, dt=0.02, noise_omega=0.01, seed=1)
+    >>> fig = plot.residual_vs_angle(sc.diagnose(run, effects=["torque_ripple"], refine=False))
+    >>> fig.axes[0].get_xlabel()
+    'crank angle (rad, mod 2 pi)'
     """
     _need(report, ["baseline", "extended"], "report")
     plt = _pyplot()
@@ -98,9 +151,33 @@ def gain(report: Mapping[str, Any], ax: Optional[Any] = None) -> Any:
     """Every candidate effect's held-out delta BIC against the baseline (negative pays), with
     the selection threshold.
 
-    Args:
-        report: A :func:`slidercrank.diagnose` result.
-        ax: A matplotlib axes; None: a new figure.
+    Parameters
+    ----------
+    report : DiagnoseReport or Mapping
+        A :func:`slidercrank.diagnose` result (or its JSON, read back).
+    ax : matplotlib Axes, optional
+        The axes to draw on; None: a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on: one bar per candidate, the effects found in green.
+
+    Raises
+    ------
+    ValueError
+        ``report`` lacks ``candidates`` or ``criterion``.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> from slidercrank import plot
+    >>> run = sc.simulate(effects={"crank_viscous_damping": {"c_d": 3e-4}}, t_end=2, dt=0.02)
+    >>> fx = ["crank_viscous_damping", "torque_ripple"]
+    >>> r = sc.diagnose(run, effects=fx, refine=False)
+    >>> fig = plot.gain(r)
+    >>> len(fig.axes[0].patches) == len([c for c in r.candidates if c["delta_bic"] is not None])
+    True
     """
     _need(report, ["candidates", "criterion"], "report")
     plt = _pyplot()
@@ -126,9 +203,31 @@ def gain(report: Mapping[str, Any], ax: Optional[Any] = None) -> Any:
 def ga_history(fit: Mapping[str, Any], ax: Optional[Any] = None) -> Any:
     """Best and mean fitness per generation of a GA identification (the paper's Figs. 6, 8).
 
-    Args:
-        fit: A :func:`slidercrank.identify` result of method ``rga`` or ``rga-paper``.
-        ax: A matplotlib axes; None: a new figure.
+    Parameters
+    ----------
+    fit : IdentifyResult or Mapping
+        A :func:`slidercrank.identify` result of method ``rga`` or ``rga-paper``.
+    ax : matplotlib Axes, optional
+        The axes to draw on; None: a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on: fitness D / sum E^2 (log scale) against generation.
+
+    Raises
+    ------
+    ValueError
+        ``fit`` has no GA history (another method).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> from slidercrank import plot
+    >>> fit = sc.identify(sc.simulate(t_end=0.5), method="rga-paper", pop=20, gens=5)
+    >>> fig = plot.ga_history(fit)
+    >>> [line.get_label() for line in fig.axes[0].lines]
+    ['best', 'mean']
     """
     _need(fit, ["history"], "fit")
     hist = fit["history"]
@@ -152,10 +251,35 @@ def rga_vs_rls(
     """RLS estimates per sample against the RGA's final estimates, one panel per estimated
     parameter (the paper's Fig. 10).
 
-    Args:
-        rga: An identify() result of method ``rga`` or ``rga-paper``.
-        rls: An identify() result of method ``rls``.
-        axes: One matplotlib axes per RLS parameter; None: a new figure.
+    Parameters
+    ----------
+    rga : IdentifyResult or Mapping
+        A :func:`slidercrank.identify` result of method ``rga`` or ``rga-paper`` (any result
+        with ``estimate`` works).
+    rls : IdentifyResult or Mapping
+        A :func:`slidercrank.identify` result of method ``rls``.
+    axes : sequence of matplotlib Axes, optional
+        One axes per RLS parameter; None: a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on: each parameter's RLS estimate (kg, or N m s/rad for c_d) against
+        the sample index.
+
+    Raises
+    ------
+    ValueError
+        ``rls`` has no per-sample history (another method).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> from slidercrank import plot
+    >>> run = sc.simulate(t_end=0.5)
+    >>> fig = plot.rga_vs_rls(sc.identify(run), sc.identify(run, method="rls"))
+    >>> [ax.get_ylabel() for ax in fig.axes]
+    ['m1', 'm2', 'm3']
     """
     _need(rga, ["estimate"], "rga")
     _need(rls, ["history", "history_genes"], "rls")

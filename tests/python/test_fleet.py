@@ -33,7 +33,11 @@ def test_serial_and_cluster_agree_bit_for_bit():
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster, distributed.Client(cluster) as client:
         remote = identify_many(traces, client=client, **options)
+        # Trace objects travel to the workers too (they pickle), results come back typed.
+        objects = identify_many([sc.Trace.from_dict(t) for t in traces], client=client, **options)
     assert [_strip(r) for r in remote] == [_strip(r) for r in serial]
+    assert [_strip(r) for r in objects] == [_strip(r) for r in serial]
+    assert {type(r) for r in remote + objects} == {sc.IdentifyResult}
 
 
 def test_errors_reach_the_caller():

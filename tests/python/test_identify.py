@@ -158,6 +158,19 @@ def test_a_dict_without_derivatives_has_them_estimated(paper_run):
     assert max(relative_errors(fit["estimate"]).values()) < 1e-5, fit["estimate"]
 
 
+def test_unaligned_arrays_are_read_as_well(paper_run):
+    """Dask hands a worker unaligned arrays (pickle protocol 5 buffers): they are copied, not
+    read in place (which is undefined, and a panic in a debug build)."""
+    n = len(paper_run)
+    t = np.frombuffer(bytearray(8 * n + 1), dtype=np.float64, offset=1, count=n)
+    t[:] = paper_run["t"]
+    assert not t.flags.aligned
+    trace = {"t": t, "theta": paper_run["theta"], "omega": paper_run["omega"],
+             "alpha": paper_run["alpha"], "iq": paper_run["iq"]}
+    aligned = {**trace, "t": paper_run["t"]}
+    assert sc.identify(trace, method="rls").estimate == sc.identify(aligned, method="rls").estimate
+
+
 def test_several_traces_are_fitted_together(paper_run):
     fit = sc.identify([SEC52, Path(SEC52), paper_run], method="rls", with_damping=True)
     assert [i["samples"] for i in fit["inputs"]] == [2001] * 3

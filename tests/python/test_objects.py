@@ -1,6 +1,8 @@
 """Params, Trace, read_trace, effects: validated value objects that work wherever dicts do,
 and pickle."""
 
+import io
+import json
 import pickle
 from pathlib import Path
 
@@ -110,3 +112,149 @@ def test_results_are_dicts_with_to_dict_and_parameters():
     assert pickle.loads(pickle.dumps(fit)) == fit
     r = sc.diagnose(str(REPO / "data" / "paper_story.csv"), refine=False)
     assert "crank_viscous_damping" in r.parameters["effects"]
+
+
+# --- issue 14: objects that fit together ---------------------------------------------------
+
+CHANNELS = ["t", "theta", "omega", "alpha", "iq", "x_b", "v_b"]
+
+
+def test_simulate_returns_a_trace_that_works_as_the_dict_did():
+    run = sc.simulate(t_end=0.5)
+    assert type(run) is sc.Trace
+    assert list(run) == CHANNELS + ["stats"] and list(run.keys()) == list(run)
+    assert len(run.keys()) == len(run.items()) == len(run.values()) == 8
+    assert run["stats"] is run.stats and run.stats["steps"] >= 500
+    assert run["theta"] is run.theta and "stats" in run and "notes" not in run
+    assert run.channels == CHANNELS
+    plain = dict(run)
+    assert list(plain) == CHANNELS + ["stats"]
+    copied = run.to_dict()
+    assert type(copied) is dict and list(copied) == list(plain)
+    assert not np.shares_memory(copied["theta"], run.theta) and copied["stats"] == run.stats
+    again = sc.Trace.from_dict(copied)
+    assert again == run and again.stats == run.stats
+    short = sc.simulate(t_end=0.1, drop=["alpha", "slider"])
+    assert list(short) == ["t", "theta", "omega", "iq", "stats"]
+    assert short.alpha is None and short.x_b is None and len(short) == 101
+    back = pickle.loads(pickle.dumps(run))
+    assert back == run and back.stats == run.stats
+    back.theta[0] = 1.0  # an unpickled trace owns its arrays
+    assert run.theta[0] == 0.0
+    assert run != sc.simulate(t_end=0.5, theta0=0.1) and run != plain
+
+
+def test_trace_csv_round_trip(tmp_path):
+    runs = [
+        sc.simulate(t_end=0.5),
+        sc.simulate(t_end=0.3, noise=(1e-3, 1e-2), drop=["alpha"], seed=3),
+        sc.simulate(input="chirp:amp=0.6,f0=0.2,f1=3", t_end=1.0, dt=0.002, hold=True),
+    ]
+    for i, run in enumerate(runs):
+        path = tmp_path / f"run{i}.csv"
+        assert run.to_csv(path) is None
+        back = sc.read_trace(path)
+        assert back == run, i
+        for k in run.channels:  # bit for bit, signs of zeros included
+            assert back[k].tobytes() == run[k].tobytes(), (i, k)
+        assert back.stats is None and back.notes == [] and "stats" not in back
+        assert run.to_csv() == path.read_text()
+        buf = io.StringIO()
+        run.to_csv(buf)
+        assert buf.getvalue() == path.read_text()
+    # The file reads as sc identify reads it: the same fit from the file and from memory.
+    a = sc.identify(tmp_path / "run0.csv", method="rls")
+    b = sc.identify(runs[0], method="rls")
+    assert a.estimate == b.estimate and a.inputs[0]["file"].endswith("run0.csv")
+
+
+def test_params_json_round_trip():
+    p = sc.Params.paper()
+    assert sc.Params.from_json(p.to_json()) == p
+    assert sc.Params.from_json(p.to_json(indent=2)) == p
+    fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+    assert sc.Params.from_json(fit.parameters.to_json()) == fit.parameters
+    assert sc.Params(fit) == fit.parameters  # an identify result reads as its parameters
+
+
+def test_identify_result_is_a_typed_dict_like_object(tmp_path, monkeypatch):
+    fit = sc.identify(sc.simulate(t_end=0.5), method="rls", refine=True)
+    assert type(fit) is sc.IdentifyResult and isinstance(fit, dict)
+    props = {k for k, v in vars(sc.IdentifyResult).items() if isinstance(v, property)}
+    assert set(fit) - {"parameters"} <= props, set(fit) - props
+    for key in set(fit) - {"parameters"}:
+        assert getattr(fit, key) is fit[key] or getattr(fit, key) == fit[key], key
+    assert fit.refine is not None and fit.derivative_sensitivity is None
+    assert fit.parameters == sc.Params(fit["parameters"])
+    assert set(sc.IdentifyResult.__required_keys__) <= set(fit)
+    assert pickle.loads(pickle.dumps(fit)) == fit
+    assert type(pickle.loads(pickle.dumps(fit))) is sc.IdentifyResult
+    text = fit.to_json()
+    assert json.loads(text) == fit and text == json.dumps(fit)
+    assert sc.IdentifyResult.from_json(text) == fit
+    f = tmp_path / "fit.json"
+    f.write_text(fit.to_json(indent=2))
+    assert sc.IdentifyResult.from_json(f) == fit and sc.IdentifyResult.from_json(str(f)) == fit
+    assert sc.Params.from_json(f) == fit.parameters  # the CLI's result file reads as params
+    with pytest.raises(ValueError, match="not an object"):
+        sc.IdentifyResult.from_json("[1, 2]")
+    r = repr(fit)
+    assert r.startswith("IdentifyResult(method='rls+refine', estimate={") and len(r) < 500
+    assert "more keys" in r
+    # Jupyter: HTML from the core's renderer when it has one, else None (plain repr).
+    monkeypatch.delattr(sc._objects._slidercrank, "report_html", raising=False)
+    assert fit._repr_html_() is None
+    seen = []
+    monkeypatch.setattr(
+        sc._objects._slidercrank, "report_html", lambda rep: seen.append(rep) or "<b>x</b>",
+        raising=False,
+    )
+    assert fit._repr_html_() == "<b>x</b>" and seen == [fit]
+
+
+def test_diagnose_report_is_a_typed_dict_like_object():
+    r = sc.diagnose(str(REPO / "data" / "paper_story.csv"), refine=False)
+    assert type(r) is sc.DiagnoseReport and isinstance(r, sc.Result)
+    props = {k for k, v in vars(sc.DiagnoseReport).items() if isinstance(v, property)}
+    assert set(r) <= props, set(r) - props
+    assert r.verdict == r["verdict"] == "effects_found"
+    assert r.effects == [f["effect"] for f in r["findings"]]
+    assert r.effects[0] == "crank_viscous_damping"
+    assert r.parameters == sc.Params(r["extended"]["parameters"])
+    assert set(sc.DiagnoseReport.__required_keys__) == set(r)
+    assert pickle.loads(pickle.dumps(r)) == r
+    assert sc.DiagnoseReport.from_json(r.to_json()) == r
+    assert repr(r).startswith("DiagnoseReport(verdict='effects_found', effects=[")
+
+
+def test_a_trace_goes_wherever_a_path_or_a_dict_goes(tmp_path):
+    fx = {"crank_viscous_damping": {"c_d": 3e-4}}
+    run = sc.simulate(effects=fx, t_end=2.0, dt=0.02, noise_omega=0.01, seed=1)
+    path = tmp_path / "run.csv"
+    run.to_csv(path)
+    read = sc.read_trace(path)
+    as_dict = {k: run[k] for k in run.channels}
+    fits = [sc.identify(x, method="rls", with_damping=True) for x in (run, read, path, as_dict)]
+    assert all(f.estimate == fits[0].estimate for f in fits)
+    both = sc.identify([run, path], method="rls")
+    assert [i["file"] for i in both.inputs] == ["traces[0]", str(path)]
+    reports = [
+        sc.diagnose(x, effects=["crank_viscous_damping"], refine=False) for x in (run, path)
+    ]
+    assert reports[0].effects == reports[1].effects == ["crank_viscous_damping"]
+    assert reports[0]["findings"] == reports[1]["findings"]
+    r = sc.diagnose(run, validate=read, effects="crank_viscous_damping", refine=False)
+    assert [d["role"] for d in r.data] == ["estimation", "holdout"]
+    # Params and results go where params dicts go.
+    assert sc.simulate(r.parameters, t_end=0.1) == sc.simulate(r["extended"]["parameters"], t_end=0.1)
+    fit = sc.identify(run, params=sc.Params.paper(), method="rls", with_damping=True)
+    assert fit.estimate == fits[0].estimate
+    from slidercrank.fleet import identify_many
+
+    many = identify_many([run, read, [run, path]], method="rls")
+    assert [type(f) for f in many] == [sc.IdentifyResult] * 3
+    assert many[0].estimate == many[1].estimate
+    with pytest.raises(TypeError, match="one per mechanism"):
+        identify_many(run)
+    with pytest.raises(TypeError, match="one per mechanism"):
+        identify_many(path)

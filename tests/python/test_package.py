@@ -1,10 +1,12 @@
 """The installed package: public names, version, typing files, GIL release."""
 
+import inspect
 import re
 import subprocess
 import sys
 import threading
 import time
+import typing
 from pathlib import Path
 
 import pytest
@@ -15,13 +17,40 @@ import slidercrank._slidercrank as core
 REPO = Path(__file__).resolve().parents[2]
 
 
+FUNCTIONS = ("simulate", "identify", "diagnose", "diagnose_axis", "check_params", "paper_params",
+             "effects")
+
+
 def test_public_api():
     assert sorted(sc.__all__) == sorted(set(sc.__all__))
     for name in sc.__all__:
         assert hasattr(sc, name), name
-    assert sc.simulate is core.simulate and sc.paper_params is core.paper_params
+    assert sc.SimulationError is core.SimulationError
     assert sc.SimulationError.__module__ == "slidercrank"
     assert {"simulate", "paper_params", "SimulationError", "__version__"} <= set(sc.__all__)
+
+
+def test_functions_are_python_functions_with_the_cores_arguments():
+    """Each public function is a real Python function (its signature and docstring reach
+    editors and help()) taking every argument of the compiled function, with its defaults
+    (identify's seed: None, which the core reads as 0 without warning for non-GA methods)."""
+    for name in FUNCTIONS:
+        py, native = getattr(sc, name), getattr(core, name)
+        assert inspect.isfunction(py), name
+        ours = inspect.signature(py).parameters
+        theirs = inspect.signature(native).parameters
+        assert list(ours) == list(theirs), name
+        for arg, p in theirs.items():
+            if (name, arg) != ("identify", "seed"):
+                assert ours[arg].default == p.default, (name, arg)
+    assert inspect.signature(sc.identify).parameters["seed"].default is None
+    hints = {name: typing.get_type_hints(getattr(sc, name))["return"] for name in FUNCTIONS}
+    assert hints["simulate"] is sc.Trace
+    assert hints["identify"] is sc.IdentifyResult
+    assert hints["diagnose"] is sc.DiagnoseReport
+    kinds = {n: p.kind for n, p in inspect.signature(sc.identify).parameters.items()}
+    assert kinds.pop("traces") == kinds.pop("params") == inspect.Parameter.POSITIONAL_OR_KEYWORD
+    assert set(kinds.values()) == {inspect.Parameter.KEYWORD_ONLY}
 
 
 def test_version_is_the_workspace_version():

@@ -90,7 +90,8 @@ pub(crate) fn sources_from_py(
     )))
 }
 
-/// One channel as a float64 vector.
+/// One channel as a float64 vector. An unaligned array (as Dask or pickle protocol 5 may hand
+/// out, e.g. on a fleet's workers) is copied first: reading it in place would be undefined.
 pub(crate) fn channel(value: &Bound<'_, PyAny>, name: &str, key: &str) -> PyResult<Vec<f64>> {
     let py = value.py();
     let kwargs = PyDict::new(py);
@@ -112,6 +113,12 @@ pub(crate) fn channel(value: &Bound<'_, PyAny>, name: &str, key: &str) -> PyResu
             "{name}: `{key}` must be one-dimensional, got shape {shape}"
         )));
     }
+    let aligned: bool = array.getattr("flags")?.getattr("aligned")?.extract()?;
+    let array = if aligned {
+        array
+    } else {
+        array.call_method0("copy")?
+    };
     let array: PyReadonlyArray1<'_, f64> = array.extract()?;
     Ok(array.as_array().iter().copied().collect())
 }

@@ -1,0 +1,621 @@
+"""The functions of :mod:`slidercrank`: thin Python signatures and documentation over the
+compiled core (``slidercrank._slidercrank``), which does all the work. Each converts the
+core's plain result into the package's objects (:class:`Trace`, :class:`IdentifyResult`,
+:class:`DiagnoseReport`) and passes every argument through unchanged."""
+
+import os
+from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, cast
+
+from slidercrank import _slidercrank as _core
+from slidercrank._objects import DiagnoseReport, IdentifyResult, Trace
+from slidercrank._types import AxisRecordsLike, ParamsDict, ParamsLike, TracesLike
+
+__all__ = [
+    "check_params",
+    "diagnose",
+    "diagnose_axis",
+    "effects",
+    "identify",
+    "paper_params",
+    "simulate",
+]
+
+
+def simulate(
+    params: ParamsLike = None,
+    input: str = "const:0.4",
+    t_end: float = 2.0,
+    dt: float = 0.001,
+    method: Literal["rk4", "adaptive"] = "rk4",
+    rtol: float = 1e-10,
+    atol: Optional[float] = None,
+    steps_per_sample: int = 1,
+    theta0: float = 0.0,
+    omega0: float = 0.0,
+    fb_reading: Literal["coulomb", "constant-push", "constant_push"] = "coulomb",
+    counts_per_rev: Optional[int] = None,
+    noise_theta: float = 0.0,
+    noise_omega: float = 0.0,
+    drop: Optional[Sequence[Literal["omega", "alpha", "slider"]]] = None,
+    seed: int = 0,
+    effects: Optional[Mapping[str, Mapping[str, float]]] = None,
+    noise: Union[None, float, Tuple[float, float]] = None,
+    hold: bool = False,
+) -> Trace:
+    """Simulate the servo-driven slider-crank and sample it every ``dt`` from 0 to ``t_end``.
+
+    The paper's Eq. 35 with any catalogue effects, integrated by sc-core: the same computation
+    as ``sc simulate``, bit for bit, with the same arguments (``--t-end`` is ``t_end``, and so
+    on). The defaults are the paper's Sec. 5.2 run: the paper's parameters, iq = 0.4 A, 2 s at
+    1 ms with RK4, from rest at theta = 0 (theta(2 s) = 29.38250370 rad). The simulation runs
+    without holding the GIL, so other Python threads keep running.
+
+    Parameters
+    ----------
+    params : None, dict, Params, str or os.PathLike, optional
+        The parameters: None for the paper's values (:func:`paper_params`); a mapping with the
+        JSON keys (``mechanism``, ``motor``, ``load``, ``g``, optional ``effects`` and
+        ``kind``), e.g. a :class:`Params` or an identification's ``parameters``; the same
+        object as JSON text; or the path of a JSON file (an ``sc identify`` result file works
+        too). Unknown and missing keys are errors.
+    input : str, optional
+        The current profile iq(t), A, as an ``sc --input`` spec: ``const:0.4``,
+        ``step:t0=0.5,a0=0,a1=0.4``, ``steps:t=0;1.3,v=0.2;0.4``,
+        ``sine:offset=0.3,amp=0.2,freq=1,phase=0``, ``square:amp=0.4,period=1``,
+        ``chirp:amp=0.4,f0=0.2,f1=8``, ``multisine:amp=0.5,freqs=0.5;1;2``, or ``csv:FILE``
+        (columns ``t`` and ``iq``; a trace CSV works).
+    t_end : float, optional
+        End time, s (> 0).
+    dt : float, optional
+        Sample period, s (0 < dt <= t_end); also the RK4 step unless ``steps_per_sample`` > 1.
+    method : {"rk4", "adaptive"}, optional
+        The paper's fixed-step classical Runge-Kutta, or an adaptive Dormand-Prince 5(4) with
+        error control, for reference runs.
+    rtol : float, optional
+        Relative tolerance per step of ``"adaptive"``, in (0, 1); ignored by ``"rk4"``.
+    atol : float, optional
+        Absolute tolerance per step of ``"adaptive"`` (> 0); default ``rtol * 1e-2``.
+    steps_per_sample : int, optional
+        RK4 steps per sample (>= 1); ignored by ``"adaptive"``.
+    theta0 : float, optional
+        Initial crank angle, rad.
+    omega0 : float, optional
+        Initial crank speed, rad/s.
+    fb_reading : {"coulomb", "constant-push"}, optional
+        How ``load.f_b`` is read: slider Coulomb friction ``F_B = -f_b sgn(v_B)`` (default),
+        or the paper's literal constant force ``+f_b`` along +X (also spelt
+        ``"constant_push"``; theta(2 s) = 29.5848 rad).
+    counts_per_rev : int, optional
+        Measurement: encoder counts per revolution; theta is rounded down to whole counts.
+    noise_theta : float, optional
+        Measurement: standard deviation of Gaussian noise added to theta, rad.
+    noise_omega : float, optional
+        Measurement: standard deviation of Gaussian noise added to omega, rad/s.
+    drop : sequence of {"omega", "alpha", "slider"}, optional
+        Measurement: channels left out of the result (``"slider"`` is x_b and v_b).
+    seed : int, optional
+        Seed of the measurement noise (the same seed gives the CLI's noise).
+    effects : dict, optional
+        Catalogue effects to add to (or replace in) ``params``, ``{identifier: {key: value}}``
+        (see :func:`effects`), e.g. ``{"crank_viscous_damping": {"c_d": 3e-4}}`` (N m s/rad).
+    noise : float or (float, float), optional
+        Shorthand for the noise: theta's (rad), or the pair (theta rad, omega rad/s); not
+        together with ``noise_theta``/``noise_omega``.
+    hold : bool, optional
+        Sample the input at ``dt`` and hold it (a digital drive's zero-order hold), as
+        identify and diagnose read a trace's iq.
+
+    Returns
+    -------
+    Trace
+        The channels ``t`` (s), ``theta`` (rad), ``omega`` (rad/s), ``alpha`` (rad/s^2),
+        ``iq`` (A), ``x_b`` (m), ``v_b`` (m/s), each of ``floor(t_end/dt) + 1`` samples (less
+        those dropped), as writable float64 arrays, and ``stats`` (also ``trace["stats"]``):
+        the integrator's ``steps``, ``rejected``, ``evaluations``, ``events``, ``kinks``,
+        ``breakpoints`` and ``h_min``, ``h_max`` (s). Its keys are those of the dict this
+        function used to return, so ``run["theta"]`` works as before.
+
+    Raises
+    ------
+    ValueError
+        Invalid parameters, input spec or option; the message names the field (``invalid
+        parameter `mechanism.l` = 0.01: must be greater than r``).
+    TypeError
+        An argument of the wrong type (``params=42``, ``t_end="2"``) or an unknown keyword.
+    OSError
+        A parameter file or ``csv:`` input file that cannot be read (``FileNotFoundError``
+        when it does not exist).
+    SimulationError
+        The run failed numerically (non-finite state, chattering friction events, step size
+        underflow).
+
+    See Also
+    --------
+    identify : fit the parameters back from a trace.
+    Trace.to_csv : write the trace CSV that ``sc identify`` reads.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> run = sc.simulate()                        # the paper's Sec. 5.2 run
+    >>> round(float(run.theta[-1]), 6), len(run), run.stats["rejected"]
+    (29.382504, 2001, 0)
+    >>> p = sc.paper_params()
+    >>> p["load"]["f_e"] = 0.5                     # a 0.5 N push on the slider
+    >>> run = sc.simulate(p, input="step:t0=0.05,a1=0.4", t_end=0.1, method="adaptive")
+    >>> len(run), run.stats["breakpoints"]
+    (101, 1)
+    """
+    d = cast(
+        Dict[str, Any],
+        _core.simulate(
+            params,
+            input,
+            t_end,
+            dt,
+            method,
+            rtol,
+            atol,
+            steps_per_sample,
+            theta0,
+            omega0,
+            fb_reading,
+            counts_per_rev,
+            noise_theta,
+            noise_omega,
+            drop,
+            seed,
+            effects,
+            noise,
+            hold,
+        ),
+    )
+    stats = d.pop("stats")
+    return Trace._adopt(d, (), stats)
+
+
+def identify(
+    traces: TracesLike,
+    params: ParamsLike = None,
+    *,
+    method: Literal["rga", "rga-paper", "rga_paper", "rls", "varpro"] = "varpro",
+    free: Union[None, str, Sequence[str]] = None,
+    with_damping: bool = False,
+    bounds: Optional[Mapping[str, Tuple[float, float]]] = None,
+    seed: Optional[int] = None,
+    pop: Optional[int] = None,
+    gens: Optional[int] = None,
+    crossover: Optional[float] = None,
+    mutation: Optional[float] = None,
+    d: Optional[float] = None,
+    grid: Optional[int] = None,
+    p0: Optional[float] = None,
+    forgetting: Optional[float] = None,
+    counts_per_rev: Optional[float] = None,
+    refine: bool = False,
+    slider: bool = True,
+    intersample: Literal["zoh", "foh", "auto"] = "auto",
+) -> IdentifyResult:
+    """Identify the slider-crank's unknown parameters from measured traces.
+
+    Fits the paper's Eq. 35 to the samples by minimising the sum of squared equation errors
+    (Eq. 36), i.e. maximising the fitness D / sum E_i^2 (Eq. 37a): the computation of
+    ``sc identify`` with the same defaults and the same result, bit for bit (``elapsed_s``
+    apart). By default the paper's Table 1 problem: m1, m2, m3, r and l free in the paper's
+    domains, the motor, load and g known from ``params``. Reading, differentiation, the fit and
+    the re-simulation run without holding the GIL; Ctrl-C stops a GA at the next generation.
+    Options that do not apply to the method (``seed`` for ``"varpro"``, ...) are ignored with
+    a ``UserWarning``, as the CLI warns.
+
+    Parameters
+    ----------
+    traces : Trace, str, os.PathLike, dict, or a list of them
+        One trace or a list of traces, fitted together with one set of parameters: a
+        :class:`Trace` (a :func:`simulate` or :func:`read_trace` result), a trace CSV file
+        (columns ``t``, ``theta``, ``iq``, optional ``omega``, ``alpha``, ``x_b``, ``v_b``;
+        see :func:`read_trace`), or a dict of one-dimensional arrays with those keys. In-memory
+        traces need finite values, strictly increasing ``t`` and at least 10 samples. A missing
+        ``omega`` or ``alpha`` is estimated from ``theta`` by a Savitzky-Golay differentiator
+        whose window is chosen from the noise; the half-window is trimmed from each end, and a
+        note in ``inputs`` says so.
+    params : None, dict, Params, str or os.PathLike, optional
+        The known parameters, as for :func:`simulate` (None: the paper's): the motor, load, g
+        and the values of the parameters that are not free (for ``"rls"``, r and l). An
+        identification's ``parameters`` or result file works too.
+    method : {"varpro", "rga", "rga-paper", "rls"}, optional
+        ``"varpro"``: deterministic separable least squares (a grid over r, l with the masses
+        solved exactly, then Levenberg-Marquardt). ``"rga"``: a GA over r and l with the
+        masses solved exactly, then a polish (population 40, 30 generations). ``"rga-paper"``:
+        the paper's Sec. 3.1 real-coded GA over all free parameters (population 200, 100
+        generations), no polish. ``"rls"``: recursive least squares (Eqs. 45-47) for the
+        masses (and c_d), r and l known.
+    free : str or sequence of str, optional
+        The free parameters among ``m1``, ``m2``, ``m3``, ``r``, ``l``, ``c_d`` (a list or a
+        comma-separated str). Default ``m1,m2,m3,r,l`` (Table 1); ``m1,m2,m3`` for ``"rls"``.
+    with_damping : bool, optional
+        Free the crank damping c_d (Eq. 49, Table 2) as well.
+    bounds : dict, optional
+        Search domains ``{name: (lo, hi)}`` of free parameters: default m1, m2, m3 0-1 kg,
+        r 0-0.1 m, l 0-1 m, c_d 0-0.001 N m s/rad. Bounds of a fixed parameter are ignored
+        with a warning.
+    seed : int, optional
+        Seed of the GA (``"rga"``, ``"rga-paper"``); None is 0. A run is bit-identical for a
+        seed, whatever the thread count.
+    pop : int, optional
+        GA population size (even); default 40, 200 for ``"rga-paper"``.
+    gens : int, optional
+        GA generations; default 30, 100 for ``"rga-paper"``.
+    crossover : float, optional
+        GA crossover probability p_c; default 1.
+    mutation : float, optional
+        GA mutation probability p_m per gene; default 0.08.
+    d : float, optional
+        The constant D of the fitness D / sum E_i^2; default 1.
+    grid : int, optional
+        Grid points per free geometry parameter, ``"varpro"`` only; default 10.
+    p0 : float, optional
+        Initial RLS covariance P(0) = p0 I, ``"rls"`` only; default 1e8.
+    forgetting : float, optional
+        RLS forgetting factor in (0, 1], ``"rls"`` only; default 1.
+    counts_per_rev : float, optional
+        The traces' theta is in raw encoder counts, this many per revolution (converted to
+        rad; files and in-memory traces alike).
+    refine : bool, optional
+        Refine by output error (``sc identify --refine``): Levenberg-Marquardt on simulated
+        versus measured theta and omega, from the equation-error estimate.
+    slider : bool, optional
+        Use the slider measurements ``x_b``, ``v_b`` when a trace has them, to pin the geometry
+        (``slider=False`` is ``--no-slider``).
+    intersample : {"auto", "zoh", "foh"}, optional
+        How the logged iq behaves between samples: held (``"zoh"``, a drive logging its own
+        set-point), linear (``"foh"``, a sampled continuous current), or both fitted and the
+        one with the smaller equation error kept (``"auto"``).
+
+    Returns
+    -------
+    IdentifyResult
+        A dict with the keys of the ``sc identify`` JSON (docs/formats.md#identify-result-json)
+        and typed attributes: ``method``, ``estimate``, ``stderr`` and ``correlation`` by
+        parameter name (kg, m, N m s/rad), ``parameters`` (the full parameter object with the
+        estimates written in; ``.parameters`` as a :class:`Params`), ``condition_number``,
+        ``fitness``, ``rms`` (``equation`` N m, ``theta`` rad, ``omega`` rad/s),
+        ``history``, ``history_genes``, ``seed``, ``elapsed_s`` (s), ``evaluations``,
+        ``inputs``, ``warnings``, and ``refine``, ``slider``, ``intersample`` when those
+        stages ran. Non-finite numbers are None, as in the JSON file.
+
+    Raises
+    ------
+    ValueError
+        An invalid method, option, free name, bound, parameter or trace (the message names it,
+        with the file and line for a trace file).
+    TypeError
+        An argument of the wrong type.
+    OSError
+        A trace or parameter file that cannot be read (``FileNotFoundError`` when it does not
+        exist).
+
+    See Also
+    --------
+    diagnose : name the effects the baseline model misses.
+    slidercrank.fleet.identify_many : many mechanisms in one call.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> run = sc.simulate(t_end=0.5)
+    >>> fit = sc.identify(run, method="rls")            # the masses back, r and l known
+    >>> {k: round(v, 6) for k, v in fit.estimate.items()}
+    {'m1': 0.232, 'm2': 0.332, 'm3': 0.6}
+    >>> fit = sc.identify(run, free=["m1", "m2", "m3", "r", "l"])   # varpro: the geometry too
+    >>> round(fit.estimate["r"], 6), round(fit.estimate["l"], 6)
+    (0.03, 0.217)
+    >>> sc.simulate(fit.parameters, t_end=0.1).stats["steps"]      # the fit runs as it is
+    100
+    """
+    return IdentifyResult(
+        _core.identify(
+            traces,
+            params,
+            method=method,
+            free=free,
+            with_damping=with_damping,
+            bounds=bounds,
+            seed=seed,
+            pop=pop,
+            gens=gens,
+            crossover=crossover,
+            mutation=mutation,
+            d=d,
+            grid=grid,
+            p0=p0,
+            forgetting=forgetting,
+            counts_per_rev=counts_per_rev,
+            refine=refine,
+            slider=slider,
+            intersample=intersample,
+        )
+    )
+
+
+def diagnose(
+    traces: TracesLike,
+    params: ParamsLike = None,
+    *,
+    validate: Optional[TracesLike] = None,
+    holdout: float = 0.3,
+    effects: Union[None, str, Sequence[str]] = None,
+    free: Union[None, str, Sequence[str]] = None,
+    seed: int = 0,
+    max_effects: int = 3,
+    refine: bool = True,
+    counts_per_rev: Optional[float] = None,
+) -> DiagnoseReport:
+    """Diagnose the model against measured traces and name what it misses.
+
+    Fits the baseline (the paper's Eq. 35 with the known motor and geometry), shows what it
+    gets wrong on held-out data, names the cause from the catalogue of effects (forward
+    selection by held-out delta BIC), extends the model and measures the gain: the computation
+    of ``sc diagnose`` with the same defaults and the same report, bit for bit (``elapsed_s``
+    apart). Runs without holding the GIL.
+
+    Parameters
+    ----------
+    traces : Trace, str, os.PathLike, dict, or a list of them
+        One trace or a list of traces, diagnosed together (as for :func:`identify`). ``iq`` is
+        read as piecewise constant.
+    params : None, dict, Params, str or os.PathLike, optional
+        The known parameters (None: the paper's): motor, load, g, the geometry and the values
+        of the parameters not free; effects given here are known, not searched.
+    validate : Trace, str, os.PathLike, dict, or a list of them, optional
+        Traces held out whole (the estimation traces are then used whole); None: each trace's
+        last ``holdout`` fraction is held out.
+    holdout : float, optional
+        Fraction of each trace's duration held out at its end, in (0, 1).
+    effects : str or sequence of str, optional
+        Catalogue identifiers to try (a list or a comma-separated str); None or ``"all"``:
+        every effect (see :func:`effects`).
+    free : str or sequence of str, optional
+        The baseline's free parameters (default ``m1, m2, m3``; the geometry known).
+    seed : int, optional
+        Seed of the baseline's GA.
+    max_effects : int, optional
+        Most effects forward selection adds (>= 1).
+    refine : bool, optional
+        Refine the baseline and the extended model by output error.
+    counts_per_rev : float, optional
+        The traces' theta is in raw encoder counts, this many per revolution.
+
+    Returns
+    -------
+    DiagnoseReport
+        A dict with the keys of the ``sc diagnose`` JSON (docs/formats.md#diagnosis-report-json)
+        and typed attributes: ``verdict`` (``effects_found``, ``no_significant_effect`` or
+        ``unexplained_residual``), ``findings`` (one per selected effect, with its parameters,
+        standard errors and held-out gain), ``effects`` (their identifiers), ``baseline`` and
+        ``extended`` (each model's parameters, held-out theta/omega RMS in rad and rad/s, and
+        residual tests), ``summary``, ``candidates``, ``criterion``, ``data``, ``notes``,
+        ``elapsed_s``; ``.parameters`` is the extended model as a :class:`Params`.
+
+    Raises
+    ------
+    ValueError
+        Bad parameters, an unknown effect, a holdout outside (0, 1), too few samples, or a
+        malformed file (the message names the file and line).
+    TypeError
+        An argument of the wrong type.
+    FileNotFoundError
+        A trace file that does not exist.
+
+    See Also
+    --------
+    identify : the fit alone.
+    effects : the catalogue searched.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> truth = {"crank_viscous_damping": {"c_d": 3e-4}}        # hidden in the "measurement"
+    >>> run = sc.simulate(effects=truth, t_end=2, dt=0.02, noise_omega=0.01, seed=1)
+    >>> r = sc.diagnose(run, effects=["crank_viscous_damping", "torque_ripple"])
+    >>> r.verdict, r.effects
+    ('effects_found', ['crank_viscous_damping'])
+    >>> abs(r.findings[0]["parameters"]["c_d"] - 3e-4) < 3e-5
+    True
+    """
+    return DiagnoseReport(
+        _core.diagnose(
+            traces,
+            params,
+            validate=validate,
+            holdout=holdout,
+            effects=effects,
+            free=free,
+            seed=seed,
+            max_effects=max_effects,
+            refine=refine,
+            counts_per_rev=counts_per_rev,
+        )
+    )
+
+
+def diagnose_axis(
+    records: AxisRecordsLike,
+    validate: Optional[AxisRecordsLike] = None,
+    reference: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None,
+    known_force: Optional[str] = None,
+    holdout: float = 0.3,
+    effects: Union[None, str, Sequence[str]] = None,
+    max_effects: int = 5,
+    cutoff: Optional[float] = None,
+    decimate: Optional[int] = None,
+    held_force: bool = False,
+) -> Dict[str, Any]:
+    """Diagnose a direct-drive axis (``u = m q_dd + effects``) on measured records.
+
+    The computation of ``sc diagnose --mechanism axis`` with the same defaults and the same
+    report (docs/formats.md#axis-diagnosis-report-json): IDIM-LS preprocessing, the ladder of
+    models by held-out delta BIC of the force error with each rung's simulated velocity error,
+    the reference model's structure against its values, and the localisation test of what
+    remains. Runs without holding the GIL.
+
+    Parameters
+    ----------
+    records : str, os.PathLike, dict, or a list of them
+        One record or a list: CSV paths (columns ``t`` s, ``q`` m and the drive ``u``, or
+        ``force`` N / ``torque``), or dicts of arrays with those keys (other keys are kept as
+        named columns, e.g. for ``known_force``).
+    validate : str, os.PathLike, dict, or a list of them, optional
+        Records to judge on (the benchmark's protocol); None: each record's last ``holdout``
+        fraction.
+    reference : dict, str or os.PathLike, optional
+        An axis params dict, JSON text or path whose structure is fitted and compared value by
+        value (``data/emps/emps_reference.json``).
+    known_force : str, optional
+        A record column added to the drive as a known force on the axis, N.
+    holdout : float, optional
+        Held-out fraction of each record without ``validate``, in (0, 0.9).
+    effects : str or sequence of str, optional
+        Axis effect identifiers to try (None or ``"all"``: the axis catalogue).
+    max_effects : int, optional
+        Most effects to add (>= 1).
+    cutoff : float, optional
+        The preprocessing's low-pass cutoff, Hz (None: min(100 Hz, 0.2 fs)).
+    decimate : int, optional
+        The preprocessing's decimation factor (None: to the cutoff's Nyquist rate).
+    held_force : bool, optional
+        The recorded force was held over each sample period (zero-order hold): align it with
+        the acceleration before fitting. When False, the report's ``force_timing`` says whether
+        the held reading would predict better.
+
+    Returns
+    -------
+    dict
+        The axis report of docs/formats.md#axis-diagnosis-report-json: ``effects`` (the
+        identifiers selected), ``verdict``, the ladder, the reference comparison, the
+        localisation, and notes.
+
+    Raises
+    ------
+    ValueError
+        A malformed record (the message names the file, line and column), bad options, an
+        unknown effect, or too few samples.
+    TypeError
+        An argument of the wrong type.
+    FileNotFoundError
+        A record file that does not exist.
+
+    Examples
+    --------
+    >>> import numpy as np, slidercrank as sc
+    >>> t = np.arange(4000) * 1e-3                           # 4 s at 1 kHz
+    >>> q = 0.05 * np.sin(2 * np.pi * 0.5 * t)               # position, m
+    >>> qdd = -(2 * np.pi * 0.5) ** 2 * q
+    >>> qd = np.gradient(q, t)
+    >>> u = 2.0 * qdd + 8.0 * qd                             # m = 2 kg, viscous 8 N s/m
+    >>> r = sc.diagnose_axis({"t": t, "q": q, "force": u}, effects=["viscous_friction"])
+    >>> r["effects"]
+    ['viscous_friction']
+    """
+    return _core.diagnose_axis(
+        records,
+        validate,
+        reference,
+        known_force,
+        holdout,
+        effects,
+        max_effects,
+        cutoff,
+        decimate,
+        held_force,
+    )
+
+
+def effects() -> List[Dict[str, Any]]:
+    """The catalogue of effects that :func:`diagnose` searches and ``effects=`` names.
+
+    Returns
+    -------
+    list of dict
+        As ``sc effects --json`` prints it, per effect: ``id`` (the key in
+        ``params["effects"]``), ``term``, ``enters`` (``crank_torque``, ``slider_force`` or
+        ``motor_torque``), ``params`` (each with ``key``, ``unit``, ``bounds``, ``linear``) and
+        the regressor ``columns``.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> cat = sc.effects()
+    >>> cat[0]["id"], [p["key"] for p in cat[0]["params"]], cat[0]["params"][0]["unit"]
+    ('crank_viscous_damping', ['c_d'], 'N m s/rad')
+    """
+    return _core.effects()
+
+
+def check_params(params: ParamsLike = None) -> ParamsDict:
+    """Validate parameters as the CLI does and return them with every key.
+
+    Parameters
+    ----------
+    params : None, dict, Params, str or os.PathLike, optional
+        As ``params=`` of :func:`simulate`: None (the paper's), a mapping, JSON text, or the
+        path of a JSON file.
+
+    Returns
+    -------
+    dict
+        The parameter object with every key (``kind``, ``mechanism``, ``motor``, ``load``,
+        ``g``, and ``effects`` when present).
+
+    Raises
+    ------
+    ValueError
+        Invalid parameters; the message names the field.
+    TypeError
+        ``params`` of another type.
+    FileNotFoundError
+        A path that does not exist.
+
+    See Also
+    --------
+    Params : the validated, immutable object.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> p = sc.paper_params()
+    >>> p["mechanism"]["l"] = 0.01                  # shorter than the crank
+    >>> sc.check_params(p)
+    Traceback (most recent call last):
+    ...
+    ValueError: invalid parameter `mechanism.l` = 0.01: must be greater than r = 0.03 m (else the slider locks)
+    """
+    return _core.check_params(params)
+
+
+def paper_params() -> ParamsDict:
+    """The paper's parameters (Sec. 5.1) as a fresh, editable dict with the JSON keys.
+
+    Returns
+    -------
+    dict
+        ``{"kind": "slider_crank", "mechanism": {"m1": 0.232, "m2": 0.332, "m3": 0.6,
+        "r": 0.03, "l": 0.217}, "motor": {"kt": 0.5652, "jm": 6.7e-05, "bm": 0.0143},
+        "load": {"f_b": 0.1, "f_e": 0.0}, "g": 9.81}``: masses in kg, lengths in m, kt in
+        N m/A, jm in kg m^2, bm in N m s/rad, forces in N, g in m/s^2. A new dict on every
+        call: edit it and pass it as ``params=``.
+
+    See Also
+    --------
+    Params.paper : the same as a validated, immutable object.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> p = sc.paper_params()
+    >>> p["mechanism"]
+    {'m1': 0.232, 'm2': 0.332, 'm3': 0.6, 'r': 0.03, 'l': 0.217}
+    >>> p["mechanism"]["m3"] = 1.2                  # a heavier slider
+    >>> float(sc.simulate(p, t_end=0.1).theta[-1]) < float(sc.simulate(t_end=0.1).theta[-1])
+    True
+    """
+    return _core.paper_params()
