@@ -700,9 +700,15 @@ def read_trace(path: PathType, counts_per_rev: Optional[float] = None) -> Trace:
 R = TypeVar("R", bound="Result")
 
 
-def _short(value: Any, width: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= width else text[: width - 3] + "..."
+def _short(value: Any) -> str:
+    """A compact repr: floats to 6 significant digits, long lists by their length."""
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k!r}: {_short(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list) and len(repr(value)) > 80:
+        return f"[{len(value)} items]"
+    return repr(value)
 
 
 class Result(Dict[str, Any]):
