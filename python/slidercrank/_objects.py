@@ -649,7 +649,9 @@ def _rebuild_trace(
     return Trace._adopt(columns, notes, stats)
 
 
-def read_trace(path: PathType, counts_per_rev: Optional[float] = None) -> Trace:
+def read_trace(
+    path: PathType, counts_per_rev: Optional[float] = None, time_scale: float = 1.0
+) -> Trace:
     """Read a trace CSV as ``sc identify`` and ``sc diagnose`` do.
 
     The format of docs/formats.md#trace-csv: a header naming ``t``, ``theta``, ``iq`` and any
@@ -663,6 +665,10 @@ def read_trace(path: PathType, counts_per_rev: Optional[float] = None) -> Trace:
         The CSV file.
     counts_per_rev : float, optional
         ``theta`` holds raw encoder counts, this many per revolution (converted to rad).
+    time_scale : float, default 1.0
+        Seconds per unit of the file's ``t`` column: ``1e-3`` if ``t`` is in milliseconds,
+        ``1e-6`` in microseconds (``t`` is multiplied by it; a note says so). The error on a
+        ``t`` that looks like milliseconds or microseconds suggests the value.
 
     Returns
     -------
@@ -690,7 +696,7 @@ def read_trace(path: PathType, counts_per_rev: Optional[float] = None) -> Trace:
     >>> tr, tr.notes
     (Trace(51 samples, 0..0.05 s, channels t, theta, omega, iq), [])
     """
-    d = _read_trace(path, counts_per_rev)
+    d = _read_trace(path, counts_per_rev, time_scale)
     notes = d.pop("notes")
     return Trace._adopt(d, notes)
 

@@ -134,7 +134,9 @@ def check_params(params: ParamsLike = None) -> ParamsDict:
     """Validate parameters and return them with every key; see :func:`slidercrank.check_params`."""
 
 def read_trace(
-    path: Union[str, "os.PathLike[str]"], counts_per_rev: Optional[float] = None
+    path: Union[str, "os.PathLike[str]"],
+    counts_per_rev: Optional[float] = None,
+    time_scale: float = 1.0,
 ) -> Dict[str, Any]:
     """Read a trace CSV as ``sc identify`` does: the present channels as numpy float64 arrays
     and ``notes`` (a list of str); :func:`slidercrank.read_trace` makes it a

@@ -138,3 +138,25 @@ def test_ctrl_c_interrupts_a_long_call(name):
     # is itself interruptible); the call stops promptly after it.
     assert float(took) < 3.0, out.stdout
     assert samples == "51"
+
+
+def test_time_scale_reads_a_millisecond_file(tmp_path):
+    """A logger's t in milliseconds: refused by the re-simulating diagnosis with the hint,
+    read with time_scale=1e-3 as the file in seconds."""
+    run = sc.simulate(t_end=0.5, dt=0.002, input="square:amp=0.4,period=0.25")
+    seconds = tmp_path / "s.csv"
+    run.to_csv(seconds)
+    lines = seconds.read_text().splitlines()
+    ms = [lines[0]]
+    for line in lines[1:]:
+        t, rest = line.split(",", 1)
+        ms.append(f"{float(t) * 1e3!r},{rest}")
+    path = tmp_path / "ms.csv"
+    path.write_text("\n".join(ms) + "\n")
+    with pytest.raises(ValueError, match=r"time_scale=1e-3"):
+        sc.diagnose(str(path))
+    tr = sc.read_trace(path, time_scale=1e-3)
+    assert any("t converted to seconds" in n for n in tr.notes)
+    np.testing.assert_allclose(tr["t"], sc.read_trace(seconds)["t"], rtol=1e-12, atol=1e-15)
+    with pytest.raises(ValueError, match="time_scale"):
+        sc.read_trace(path, time_scale=-1.0)
