@@ -293,7 +293,7 @@ pub fn run(args: &Args) -> Result<()> {
     notes.append(&mut report.notes);
     report.notes = notes;
     if let Some(dir) = &args.plots {
-        let written = crate::plots::write_plots(dir, &curves)
+        let written = sc_report::plots::write_plots(dir, &curves)
             .map_err(|e| format!("cannot write the plots: {e}"))?;
         eprintln!("plots: {} files in {}", written.len(), dir.display());
     }

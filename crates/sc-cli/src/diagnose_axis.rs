@@ -115,7 +115,7 @@ pub fn run(a: &AxisArgs) -> Result<()> {
     notes.append(&mut report.notes);
     report.notes = notes;
     if let Some(dir) = a.plots {
-        let written = crate::plots::axis::write_axis_plots(dir, &curves, &report)
+        let written = sc_report::plots::axis::write_axis_plots(dir, &curves, &report)
             .map_err(|e| format!("cannot write the plots: {e}"))?;
         eprintln!("plots: {} files in {}", written.len(), dir.display());
     }

@@ -12,7 +12,6 @@ mod error;
 mod identify;
 mod inputs;
 mod output;
-mod plots;
 mod simulate;
 
 /// Model, simulate, identify and diagnose servo-driven slider-crank mechanisms.

@@ -25,7 +25,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-pub(crate) mod axis;
+pub mod axis;
 mod crank;
 mod series;
 mod style;
