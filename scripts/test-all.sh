@@ -5,9 +5,13 @@
 #   bash scripts/test-all.sh
 #
 # Needs only a Rust toolchain (cargo), python3 (>= 3.9) with venv or virtualenv, and access to
-# crates.io and PyPI. Environment:
+# crates.io and PyPI; for the browser test of the HTML report (tests/python/test_html.py) also
+# Chromium, which is installed with apt-get when missing and running as root (without it that
+# test is skipped, loudly). Environment:
 #   PYTHON   the interpreter for the venv (default: python3)
 #   VENV     the venv directory (default: .venv in the repository root; reused if it works)
+#   SC_HTML_ARTEFACTS  where the browser test saves its screenshots (default:
+#            target/html-artefacts)
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -25,9 +29,36 @@ section "Rust: cargo test --workspace"
 cargo --version
 cargo test --workspace
 
-# The `sc` binary, for the test that compares the CLI with the wheel (tests/python/test_cli.py).
-section "Rust: cargo build -p sc-cli (the sc binary for the CLI/wheel comparison)"
-cargo build -p sc-cli --bin sc
+# The `sc` binary, for the tests that compare the CLI with the wheel (tests/python/test_cli.py)
+# and render its HTML reports (test_html.py). The test profile (optimised, see Cargo.toml) is
+# the one `cargo test` just built it with: nothing is compiled again, and the diagnoses run fast.
+section "Rust: cargo build -p sc-cli --profile test (the sc binary for the Python tests)"
+cargo build -p sc-cli --bin sc --profile test
+
+# ---------------------------------------------------------------------------------------------
+section "Browser: Chromium for tests/python/test_html.py"
+find_chromium() {
+    for c in chromium chromium-browser google-chrome; do
+        if command -v "$c" >/dev/null 2>&1; then command -v "$c"; return 0; fi
+    done
+    return 1
+}
+if ! find_chromium >/dev/null && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "no chromium: installing Debian's chromium package with apt-get"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq </dev/null || true
+    apt-get install -y -qq chromium </dev/null || echo "apt-get install chromium failed" >&2
+fi
+if CHROMIUM=$(find_chromium); then
+    export SC_CHROMIUM=$CHROMIUM
+    "$CHROMIUM" --version 2>/dev/null || true
+else
+    printf '%s\n' \
+        "!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!" \
+        "!! NO CHROMIUM, AND IT CANNOT BE INSTALLED HERE (needs root and apt-get):      !!" \
+        "!! the browser tests of the HTML report (tests/python/test_html.py) will SKIP. !!" \
+        "!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!" >&2
+fi
 
 # ---------------------------------------------------------------------------------------------
 section "Python: virtual environment $VENV"
@@ -52,10 +83,12 @@ fi
 PY=$VENV/bin/python
 "$PY" --version
 
-section "Python: pip install --upgrade pip maturin pytest numpy mypy matplotlib pandas dask[distributed]"
+section "Python: pip install --upgrade pip maturin pytest numpy mypy matplotlib pandas dask[distributed] websocket-client"
 export PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1
 # mypy: tests/python/test_package.py checks the .pyi stubs against the module with stubtest.
-"$PY" -m pip install -q --upgrade pip maturin pytest numpy mypy matplotlib pandas "dask[distributed]"
+# websocket-client: tests/python/test_html.py drives Chromium over the DevTools protocol.
+"$PY" -m pip install -q --upgrade pip maturin pytest numpy mypy matplotlib pandas "dask[distributed]" \
+    websocket-client
 "$PY" -m pip --version
 
 # `pip install .` is what users do: pip runs maturin (pyproject.toml) in an isolated build

@@ -27,6 +27,7 @@ from slidercrank._slidercrank import (
     diagnose_axis,
     effects,
     paper_params,
+    report_html,
     simulate,
 )
 from slidercrank._types import (
@@ -84,5 +85,6 @@ __all__ = [
     "diagnose_axis",
     "identify",
     "paper_params",
+    "report_html",
     "simulate",
 ]

@@ -12,6 +12,7 @@ import numpy as np
 
 from slidercrank._slidercrank import check_params
 from slidercrank._slidercrank import read_trace as _read_trace
+from slidercrank._slidercrank import report_html
 
 __all__ = ["Params", "Result", "Trace", "read_trace"]
 
@@ -218,3 +219,7 @@ class Result(dict):  # type: ignore[type-arg]
         if "parameters" in self:
             return Params(self["parameters"])
         return Params(self["extended"]["parameters"])
+
+    def _repr_html_(self) -> str:
+        """The one-page HTML report (:func:`slidercrank.report_html`), shown by Jupyter."""
+        return report_html(self)

@@ -367,3 +367,15 @@ def read_trace(
     and ``notes`` (a list of str). Use :func:`slidercrank.read_trace`, which returns a
     :class:`slidercrank.Trace`. Raises FileNotFoundError for a missing file and ValueError
     naming the line and column for a malformed one."""
+
+def report_html(report: Union[Mapping[str, Any], str]) -> str:
+    """The one-page HTML report of a result: the page ``sc diagnose --html`` and ``sc identify
+    --html`` write, from the dict :func:`slidercrank.diagnose`, :func:`slidercrank.diagnose_axis`
+    or :func:`slidercrank.identify` returned (or its JSON text). Self-contained: inline CSS and
+    SVG figures, one small script (the copy button of the parameters JSON), no external
+    request; every text of the report is escaped.
+
+    The figures are those the result alone allows: for a diagnosis the gain ladder (and for an
+    axis the binned residual against velocity); the figures of the records against the model
+    need the run's curves, which only the CLI's ``--html`` has. Raises ValueError for an
+    object that is not such a result, TypeError for a value that JSON cannot hold."""

@@ -45,12 +45,13 @@ Report JSON (--out FILE, or standard output), stable top-level keys:
   summary     the paragraph printed to standard error
   candidates  every candidate's held-out delta BIC against the baseline
   criterion, data, notes, elapsed_s
-With --plots DIR: compare, residual_time, residual_angle and gain, as PNG and SVG.
+With --plots DIR: compare, residual_time, residual_angle and gain, as PNG and SVG.\nWith --html FILE: one self-contained page of the report with those figures inline.
 
 Examples:
   sc diagnose data/paper_story.csv
   sc diagnose run1.csv --validate run2.csv --effects crank_viscous_damping,motor_coulomb_friction
   sc diagnose trace.csv --params known.json --out report.json --plots plots/
+  sc diagnose data/paper_story.csv --out report.json --html report.html
   sc diagnose --mechanism axis data/emps/emps_estimation.csv \\
       --validate data/emps/emps_validation_pulses.csv --reference data/emps/emps_reference.json
 
@@ -133,6 +134,12 @@ pub struct Args {
     /// Write plots (PNG and SVG) into DIR
     #[arg(long, value_name = "DIR")]
     plots: Option<PathBuf>,
+
+    /// Write a one-page HTML report to FILE: verdict, findings, figures, candidates, data and
+    /// the parameters JSON; self-contained (inline SVG and CSS, no external request) and
+    /// replaced atomically
+    #[arg(long, value_name = "FILE", verbatim_doc_comment)]
+    html: Option<PathBuf>,
 
     /// Mechanism kind: slider_crank, or axis (a direct-drive axis: columns t, q and u, or
     /// `force`/`torque`, e.g. the EMPS benchmark) [default: the kind of --params, else
@@ -238,6 +245,7 @@ fn run_axis(args: &Args) -> Result<()> {
         counts_per_rev: args.counts_per_rev,
         out: args.out.as_deref(),
         plots: args.plots.as_deref(),
+        html: args.html.as_deref(),
     })
 }
 
@@ -282,6 +290,7 @@ pub fn run(args: &Args) -> Result<()> {
         None => Params::paper(),
     };
     let sink = Sink::open(args.out.as_deref())?;
+    let html = crate::output::html_sink(args.html.as_deref(), args.out.as_deref())?;
     let read = ReadOptions {
         counts_per_rev: args.counts_per_rev,
         ..ReadOptions::default()
@@ -297,7 +306,13 @@ pub fn run(args: &Args) -> Result<()> {
             .map_err(|e| format!("cannot write the plots: {e}"))?;
         eprintln!("plots: {} files in {}", written.len(), dir.display());
     }
-    write_report(sink, &report, |out| summary(&report, out))
+    let page = html
+        .as_ref()
+        .map(|_| sc_report::html::diagnosis_page(&report, &curves))
+        .transpose()
+        .map_err(|e| format!("cannot render the HTML report: {e}"))?;
+    write_report(sink, &report, |out| summary(&report, out))?;
+    crate::output::write_html(html, page)
 }
 
 /// Write a report's JSON to `sink` (atomically), then its summary for a person to stderr.

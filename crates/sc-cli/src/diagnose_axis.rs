@@ -64,6 +64,7 @@ pub struct AxisArgs<'a> {
     pub counts_per_rev: Option<f64>,
     pub out: Option<&'a Path>,
     pub plots: Option<&'a Path>,
+    pub html: Option<&'a Path>,
 }
 
 fn as_records(read: &[(String, AxisTrace)]) -> Vec<AxisRecord<'_>> {
@@ -85,6 +86,7 @@ pub fn run(a: &AxisArgs) -> Result<()> {
         ..AxisDiagnoseOptions::default()
     };
     let sink = Sink::open(a.out)?;
+    let html = crate::output::html_sink(a.html, a.out)?;
     let read = ReadOptions {
         counts_per_rev: a.counts_per_rev,
         ..ReadOptions::default()
@@ -119,7 +121,13 @@ pub fn run(a: &AxisArgs) -> Result<()> {
             .map_err(|e| format!("cannot write the plots: {e}"))?;
         eprintln!("plots: {} files in {}", written.len(), dir.display());
     }
-    write_report(sink, &report, |out| summary(&report, out))
+    let page = html
+        .as_ref()
+        .map(|_| sc_report::html::axis_diagnosis_page(&report, &curves))
+        .transpose()
+        .map_err(|e| format!("cannot render the HTML report: {e}"))?;
+    write_report(sink, &report, |out| summary(&report, out))?;
+    crate::output::write_html(html, page)
 }
 
 fn extra_columns(est: &[(String, AxisTrace)], val: &[(String, AxisTrace)]) -> String {

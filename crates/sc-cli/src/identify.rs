@@ -8,7 +8,7 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use sc_core::axis::diagnose::AxisRecord;
 use sc_core::axis::identify::{identify_axis, BENCHMARK_EFFECTS};
-use sc_core::identify::job::{self, IntersampleChoice, Stages};
+use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::rga::Generation;
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
@@ -16,6 +16,7 @@ use sc_core::identify::{Fit, FreeSet, IdentifyError, Method, Param};
 use sc_core::params::Kind;
 use sc_core::trace::{AxisTrace, ReadOptions};
 use sc_core::{Params, Trace};
+use sc_report::plots::identify::{axis_curves, crank_curves};
 
 use crate::error::{context, BoxError, Result};
 use crate::output::Sink;
@@ -81,7 +82,8 @@ Examples:
   sc identify --rga data/paper_sec52.csv
   sc identify --rls data/paper_sec52.csv --with-damping
   sc identify --method varpro trace.csv --free m1,m2,m3,r,l,c_d --out fit.json
-  sc identify --mechanism axis data/emps/emps_estimation.csv     (IDIM-LS, the EMPS model)";
+  sc identify --mechanism axis data/emps/emps_estimation.csv     (IDIM-LS, the EMPS model)
+  sc identify data/paper_sec52.csv --out fit.json --html fit.html  (and a one-page report)";
 
 /// Identify the parameters of a slider-crank from measured traces and write the result JSON.
 #[derive(Debug, clap::Args)]
@@ -186,6 +188,12 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
 
+    /// Write a one-page HTML report to FILE: estimates with standard errors, fit statistics,
+    /// notes, the measured records against the identified model, the parameters JSON;
+    /// self-contained (inline SVG and CSS, no external request) and replaced atomically
+    #[arg(long, value_name = "FILE", verbatim_doc_comment)]
+    html: Option<PathBuf>,
+
     /// No progress bar on standard error
     #[arg(long)]
     no_progress: bool,
@@ -258,9 +266,18 @@ fn run_axis(args: &Args) -> Result<()> {
         ..ReadOptions::default()
     };
     let sink = Sink::open(args.out.as_deref())?;
+    let html = crate::output::html_sink(args.html.as_deref(), args.out.as_deref())?;
     let (recs, _) = crate::diagnose::read_all(&args.traces, &read, AxisTrace::read_csv_file)?;
     let records: Vec<AxisRecord> = recs.iter().map(|(n, tr)| AxisRecord::of(n, tr)).collect();
     let result = identify_axis(&records, &effects, &idim)?;
+    let page = html
+        .as_ref()
+        .map(|_| {
+            let curves = axis_curves(&result.parameters, &records, &idim);
+            sc_report::html::identification_page(&result, Some(&curves))
+        })
+        .transpose()
+        .map_err(|e| format!("cannot render the HTML report: {e}"))?;
     crate::diagnose::write_report(sink, &result, |out| {
         let mut s = format!(
             "sc identify (axis, IDIM-LS, {} samples, RMS force residual {:.3} N):\n",
@@ -274,7 +291,8 @@ fn run_axis(args: &Args) -> Result<()> {
             result.elapsed_s
         ));
         s
-    })
+    })?;
+    crate::output::write_html(html, page)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -450,6 +468,7 @@ pub fn run(args: &Args) -> Result<()> {
         None => Params::paper(),
     };
     let sink = Sink::open(args.out.as_deref())?;
+    let html = crate::output::html_sink(args.html.as_deref(), args.out.as_deref())?;
     let read = ReadOptions {
         counts_per_rev: args.counts_per_rev,
         ..ReadOptions::default()
@@ -502,10 +521,26 @@ pub fn run(args: &Args) -> Result<()> {
         })
         .collect();
     let report = Report::of_outcome(&outcome, &traces, inputs, seed, elapsed_s);
+    let page = html
+        .as_ref()
+        .map(|_| {
+            let reading = outcome
+                .intersample
+                .as_ref()
+                .map_or(Intersample::Zoh, |i| i.used);
+            let named: Vec<(&str, &Trace)> = loaded
+                .iter()
+                .map(|l| (l.name.as_str(), &l.prepared.trace))
+                .collect();
+            let curves = crank_curves(&fit.params, &named, reading);
+            sc_report::html::identification_page(&report, Some(&curves))
+        })
+        .transpose()
+        .map_err(|e| format!("cannot render the HTML report: {e}"))?;
     let name = sink.name();
     sink.write(|w| writeln!(w, "{}", report.to_json_pretty()))?;
     eprint!("{}", summary(fit, &report, seed, &name));
-    Ok(())
+    crate::output::write_html(html, page)
 }
 
 fn progress_bar(generations: usize) -> ProgressBar {

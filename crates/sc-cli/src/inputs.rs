@@ -101,7 +101,7 @@ pub fn register(args: &[OsString]) -> Result<()> {
 }
 
 /// Whether `a` and `b` are one file: the same path once resolved, or the same inode.
-fn same_file(a: &Path, b: &Path) -> bool {
+pub fn same_file(a: &Path, b: &Path) -> bool {
     if let (Ok(x), Ok(y)) = (a.canonicalize(), b.canonicalize()) {
         if x == y {
             return true;

@@ -64,10 +64,15 @@ impl Sink {
     /// Standard output for `None`; otherwise create the temporary file for `path` now, so an
     /// unwritable target fails before any work is done.
     pub fn open(path: Option<&Path>) -> Result<Sink> {
-        let Some(path) = path else {
-            return Ok(Sink::Stdout);
-        };
-        crate::inputs::check_output(path, "--out")?;
+        match path {
+            Some(path) => Sink::open_file(path, "--out"),
+            None => Ok(Sink::Stdout),
+        }
+    }
+
+    /// A file sink for `path`, given as the option `flag` (named when `path` is an input).
+    pub fn open_file(path: &Path, flag: &str) -> Result<Sink> {
+        crate::inputs::check_output(path, flag)?;
         let what = format!("cannot write {}", path.display());
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,
@@ -155,6 +160,38 @@ where
     w.flush()?;
     drop(w);
     file.sync_all()?;
+    Ok(())
+}
+
+/// The sink of `--html FILE` (opened before any work, like `--out`), refusing the `--out`
+/// target: one file cannot hold both.
+pub fn html_sink(html: Option<&Path>, out: Option<&Path>) -> Result<Option<Sink>> {
+    let Some(html) = html else {
+        return Ok(None);
+    };
+    if let Some(out) = out {
+        let same = match (std::path::absolute(html), std::path::absolute(out)) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => html == out,
+        } || crate::inputs::same_file(html, out);
+        if same {
+            return Err(format!(
+                "--html {} and --out name the same file: give the page its own file",
+                html.display()
+            )
+            .into());
+        }
+    }
+    Sink::open_file(html, "--html").map(Some)
+}
+
+/// Write `page` to the `--html` sink, if any, and say where on standard error.
+pub fn write_html(sink: Option<Sink>, page: Option<String>) -> Result<()> {
+    if let (Some(sink), Some(page)) = (sink, page) {
+        let name = sink.name();
+        sink.write(|w| w.write_all(page.as_bytes()))?;
+        eprintln!("html report written to {name} ({} kB)", page.len().div_ceil(1000));
+    }
     Ok(())
 }
 

@@ -10,7 +10,8 @@
 //! - [`identify`]: `identify` (the computation of `sc identify`);
 //! - [`diagnose`]: `diagnose` (the computation of `sc diagnose`);
 //! - [`axis`]: `diagnose_axis` (the computation of `sc diagnose --mechanism axis`);
-//! - [`catalog`]: `effects`, `check_params`, `read_trace`.
+//! - [`catalog`]: `effects`, `check_params`, `read_trace`;
+//! - [`html`]: `report_html` (the page of `sc diagnose --html`, from a result).
 
 use pyo3::prelude::*;
 
@@ -19,6 +20,7 @@ mod catalog;
 mod convert;
 mod diagnose;
 mod errors;
+mod html;
 mod identify;
 mod simulate;
 
@@ -38,6 +40,7 @@ fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(catalog::effects, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::check_params, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::read_trace, m)?)?;
+    m.add_function(wrap_pyfunction!(html::report_html, m)?)?;
     m.add_function(wrap_pyfunction!(panic_for_test, m)?)?;
     Ok(())
 }

@@ -86,37 +86,54 @@ pub struct Report {
     pub derivative_sensitivity: Option<DerivativeSensitivity>,
 }
 
-/// Re-simulate `params` on each trace's own input (its iq, held or linear between the
-/// samples as `reading` says) from its first measured state, with RK4 in steps of at most
-/// 1 ms, and return the RMS theta and omega errors over all traces.
+/// Re-simulate `params` on one trace's own input (its iq, held or linear between the samples
+/// as `reading` says) from its first measured state, with RK4 in steps of at most 1 ms: the
+/// simulated theta (rad) and omega (rad/s) at the trace's samples (cut to the shorter of the
+/// two). `None` when the trace has fewer than 2 samples or the simulation fails.
+pub fn resimulate(
+    params: &Params,
+    tr: &Trace,
+    reading: Intersample,
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = tr.len();
+    if n < 2 {
+        return None;
+    }
+    let t0 = tr.t[0];
+    let input = super::refine::trace_input(tr, reading);
+    let dt = (tr.t[n - 1] - t0) / (n - 1) as f64;
+    let opts = SimOptions {
+        t_end: tr.t[n - 1] - t0,
+        dt,
+        method: resim_method(dt),
+        theta0: tr.theta[0],
+        omega0: tr.omega.as_ref().map_or(0.0, |w| w[0]),
+        ..SimOptions::default()
+    };
+    let sim = simulate(params, &input, &opts).ok()?;
+    let m = sim.trace.len().min(n);
+    let omega = sim.trace.omega.expect("simulations carry omega");
+    let mut theta = sim.trace.theta;
+    theta.truncate(m);
+    Some((theta, omega[..m].to_vec()))
+}
+
+/// Re-simulate `params` on each trace ([`resimulate`]) and return the RMS theta and omega
+/// errors over all traces (infinite when a simulation fails).
 pub fn resimulation_rms(params: &Params, traces: &[&Trace], reading: Intersample) -> (f64, f64) {
     let (mut se_th, mut n_th, mut se_w, mut n_w) = (0.0, 0usize, 0.0, 0usize);
     for tr in traces {
-        let n = tr.len();
-        if n < 2 {
+        if tr.len() < 2 {
             continue;
         }
-        let t0 = tr.t[0];
-        let input = super::refine::trace_input(tr, reading);
-        let dt = (tr.t[n - 1] - t0) / (n - 1) as f64;
-        let opts = SimOptions {
-            t_end: tr.t[n - 1] - t0,
-            dt,
-            method: resim_method(dt),
-            theta0: tr.theta[0],
-            omega0: tr.omega.as_ref().map_or(0.0, |w| w[0]),
-            ..SimOptions::default()
-        };
-        let Ok(sim) = simulate(params, &input, &opts) else {
+        let Some((theta, omega)) = resimulate(params, tr, reading) else {
             return (f64::INFINITY, f64::INFINITY);
         };
-        let m = sim.trace.len().min(n);
-        let sim_w = sim.trace.omega.as_ref().expect("simulations carry omega");
-        for i in 0..m {
-            se_th += (tr.theta[i] - sim.trace.theta[i]).powi(2);
+        for i in 0..theta.len() {
+            se_th += (tr.theta[i] - theta[i]).powi(2);
             n_th += 1;
             if let Some(w) = &tr.omega {
-                se_w += (w[i] - sim_w[i]).powi(2);
+                se_w += (w[i] - omega[i]).powi(2);
                 n_w += 1;
             }
         }

@@ -1,4 +1,5 @@
-//! The figures of `sc diagnose --plots DIR`, drawn from [`Curves`] with `plotters`:
+//! The figures of `sc diagnose --plots DIR` (and of the `--html` page), drawn from [`Curves`]
+//! with `plotters`:
 //!
 //! - `compare`: measured, baseline and extended theta and omega on the held-out pieces;
 //! - `residual_time`: the equation-error residual of baseline and extended against time;
@@ -13,7 +14,8 @@
 //!
 //! The machinery (font, atomic writing through [`write_figures`] and [`FigureSpec`], title and
 //! legend strip, time panels, thinning, ranges) is shared with the axis figures in
-//! [`axis`].
+//! [`axis`], and with the compare figures of an identification in [`identify`]. For a page,
+//! [`svgs`] renders figures to SVG text instead of files.
 //!
 //! [`Curves`]: sc_core::diagnose::Curves
 
@@ -27,11 +29,23 @@ use plotters::style::FontStyle;
 
 pub mod axis;
 mod crank;
+pub mod identify;
 mod series;
 mod style;
 mod timeline;
 
-pub use crank::write_plots;
+pub use crank::{slider_svgs, write_plots};
+#[cfg(test)]
+pub(crate) use crank::fixtures as crank_fixtures;
+
+/// A figure rendered to SVG text (plotters escapes every text it draws), for inlining in a page.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Svg {
+    /// The figure's file name without extension under `--plots` (`compare`, `axis_ladder`, ...).
+    pub stem: &'static str,
+    /// The SVG document, `<svg ...>...</svg>`, with a `viewBox` of its size in px.
+    pub text: String,
+}
 
 /// The family name the bundled font is registered under (plotters' default family).
 const FONT: &str = "sans-serif";
@@ -67,6 +81,20 @@ pub(crate) fn write_figures<F: FigureSpec>(
         }
     }
     Ok(written)
+}
+
+/// Render `figures` to SVG text, in order.
+pub(crate) fn svgs<F: FigureSpec>(figures: &[F]) -> Result<Vec<Svg>, String> {
+    register_bundled_font()?;
+    figures
+        .iter()
+        .map(|f| {
+            Ok(Svg {
+                stem: f.stem(),
+                text: svg_text(f)?,
+            })
+        })
+        .collect()
 }
 
 /// Register the bundled font with plotters, once per process.
@@ -138,6 +166,11 @@ fn render_png<F: FigureSpec>(path: &Path, figure: &F) -> Result<(), String> {
 }
 
 fn render_svg<F: FigureSpec>(path: &Path, figure: &F) -> Result<(), String> {
+    fs::write(path, svg_text(figure)?).map_err(to_string)
+}
+
+/// `figure` as an SVG document (the bundled font must be registered, for text measuring).
+fn svg_text<F: FigureSpec>(figure: &F) -> Result<String, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, figure.size()).into_drawing_area();
@@ -145,7 +178,7 @@ fn render_svg<F: FigureSpec>(path: &Path, figure: &F) -> Result<(), String> {
         figure.draw(&root)?;
         root.present().map_err(to_string)?;
     }
-    fs::write(path, svg).map_err(to_string)
+    Ok(svg)
 }
 
 pub(crate) fn to_string<E: std::fmt::Display>(e: E) -> String {

@@ -21,9 +21,11 @@ use plotters::prelude::*;
 use sc_core::axis::diagnose::report::AxisReport;
 use sc_core::axis::diagnose::AxisCurves;
 
+use serde_json::Value;
+
 use crate::plots::series::{format_number, rms, Extent};
 use crate::plots::timeline::{TimeSeries, Timeline};
-use crate::plots::{write_figures, FigureSpec};
+use crate::plots::{svgs, to_string, write_figures, FigureSpec, Svg};
 
 #[cfg(test)]
 mod fixtures;
@@ -44,7 +46,34 @@ pub fn write_axis_plots(
     curves: &AxisCurves,
     report: &AxisReport,
 ) -> Result<Vec<PathBuf>, String> {
-    write_summarised(dir, curves, &Summary::of(curves, report))
+    let json = serde_json::to_value(report).map_err(to_string)?;
+    write_summarised(dir, curves, &Summary::of(curves, &json))
+}
+
+/// The four axis figures as SVG text, in the order [`write_axis_plots`] writes them, from the
+/// curves and the report's JSON. With empty curves (a report given as JSON alone), only the
+/// ladder and the binned residual have data: pass `only_from_report` to get just those two.
+pub fn axis_svgs(
+    curves: &AxisCurves,
+    report: &Value,
+    only_from_report: bool,
+) -> Result<Vec<Svg>, String> {
+    let summary = Summary::of(curves, report);
+    let figures: Vec<Axis> = AxisFigure::ALL
+        .into_iter()
+        .filter(|f| {
+            !only_from_report || matches!(f, AxisFigure::Ladder | AxisFigure::ResidualVelocity)
+        })
+        .map(|figure| Axis {
+            figure,
+            curves,
+            summary: &summary,
+        })
+        .collect();
+    let mut out = svgs(&figures)?;
+    // On a page the ladder, the gain of each model, comes first.
+    out.sort_by_key(|s| s.stem != "axis_ladder");
+    Ok(out)
 }
 
 fn write_summarised(
@@ -98,20 +127,26 @@ struct BinnedMeans {
 }
 
 impl Summary {
-    fn of(curves: &AxisCurves, report: &AxisReport) -> Summary {
+    /// What the figures take from a report, read from its JSON (docs/formats.md#axis-diagnosis-
+    /// report-json), so that a report given as JSON alone (the wheel's dict) draws the same.
+    fn of(curves: &AxisCurves, report: &Value) -> Summary {
+        let list = |v: &Value| v.as_array().cloned().unwrap_or_default();
+        let text = |v: &Value| v.as_str().map(str::to_string);
+        let number = |v: &Value| v.as_f64();
         // The held-out records: the validation records, else the tail of each estimation one.
-        let (files, tail) = if report.data.validation.is_empty() {
-            (&report.data.estimation, true)
+        let validation = list(&report["data"]["validation"]);
+        let (files, tail) = if validation.is_empty() {
+            (list(&report["data"]["estimation"]), true)
         } else {
-            (&report.data.validation, false)
+            (validation, false)
         };
         let records = curves.t.len().max(curves.velocity_t.len());
         let names = (0..records)
-            .map(|i| match files.get(i) {
-                Some(info) => {
-                    let name = Path::new(&info.file)
+            .map(|i| match files.get(i).and_then(|info| text(&info["file"])) {
+                Some(file) => {
+                    let name = Path::new(&file)
                         .file_name()
-                        .map_or_else(|| info.file.clone(), |n| n.to_string_lossy().into());
+                        .map_or_else(|| file.clone(), |n| n.to_string_lossy().into());
                     if tail {
                         format!("{name} (held-out tail)")
                     } else {
@@ -121,7 +156,8 @@ impl Summary {
                 None => format!("record {}", i + 1),
             })
             .collect();
-        let rungs = if report.ladder.is_empty() {
+        let ladder = list(&report["ladder"]);
+        let rungs = if ladder.is_empty() {
             curves
                 .labels
                 .iter()
@@ -134,36 +170,47 @@ impl Summary {
                 })
                 .collect()
         } else {
-            report
-                .ladder
+            ladder
                 .iter()
-                .map(|r| RungBar {
-                    label: match (r.added, r.removed) {
-                        (_, Some(gone)) => format!("− {gone}"),
-                        (Some(effect), None) => format!("+ {effect}"),
-                        (None, None) if r.effects.is_empty() => "inertia only".to_string(),
-                        (None, None) => format!("+ {}", r.effects.join(" + ")),
-                    },
-                    force_rms: r.heldout_rms_force,
-                    velocity_rms: r.heldout_rms_velocity,
-                    delta_bic: r.delta_bic,
+                .map(|r| {
+                    let effects: Vec<String> =
+                        list(&r["effects"]).iter().filter_map(text).collect();
+                    RungBar {
+                        label: match (text(&r["added"]), text(&r["removed"])) {
+                            (_, Some(gone)) => format!("− {gone}"),
+                            (Some(effect), None) => format!("+ {effect}"),
+                            (None, None) if effects.is_empty() => "inertia only".to_string(),
+                            (None, None) => format!("+ {}", effects.join(" + ")),
+                        },
+                        force_rms: number(&r["heldout_rms_force"]).unwrap_or(f64::NAN),
+                        velocity_rms: number(&r["heldout_rms_velocity"]),
+                        delta_bic: number(&r["delta_bic"]),
+                    }
                 })
                 .collect()
         };
-        let binned = report
-            .residual
-            .versus_velocity
-            .each_ref()
-            .map(|b| BinnedMeans {
-                centres: b.centres.clone(),
-                mean: b.mean.clone(),
-                count: b.count.clone(),
-            });
+        let binned = [0, 1].map(|k| {
+            let b = &report["residual"]["versus_velocity"][k];
+            let numbers = |key: &str| -> Vec<f64> {
+                list(&b[key])
+                    .iter()
+                    .map(|v| number(v).unwrap_or(f64::NAN))
+                    .collect()
+            };
+            BinnedMeans {
+                centres: numbers("centres"),
+                mean: numbers("mean"),
+                count: list(&b["count"])
+                    .iter()
+                    .map(|v| v.as_u64().unwrap_or(0) as usize)
+                    .collect(),
+            }
+        });
         Summary {
             names,
             rungs,
             binned,
-            final_effects: report.effects.len(),
+            final_effects: list(&report["effects"]).len(),
         }
     }
 

@@ -7,11 +7,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use sc_core::diagnose::{Curves, HoldoutCurves};
 
-use super::{write_figures, FigureSpec};
+use super::{svgs, write_figures, FigureSpec, Svg};
 
 mod compare;
 #[cfg(test)]
-pub(super) mod fixtures;
+pub(crate) mod fixtures;
 mod gain;
 mod residual;
 
@@ -26,6 +26,11 @@ pub fn write_plots(dir: &Path, curves: &Curves) -> Result<Vec<PathBuf>, String> 
         dir,
         &Figure::ALL.map(|figure| SliderFigure { figure, curves }),
     )
+}
+
+/// The four figures as SVG text, in the order [`write_plots`] writes them.
+pub fn slider_svgs(curves: &Curves) -> Result<Vec<Svg>, String> {
+    svgs(&Figure::ALL.map(|figure| SliderFigure { figure, curves }))
 }
 
 /// The figures, in the order they are written.

@@ -1,0 +1,239 @@
+//! The page of a slider-crank diagnosis (`sc diagnose`, docs/formats.md#diagnosis-report-json):
+//! verdict and summary, findings with their confounded groups and separating input, the
+//! baseline against the extended model, figures, candidates and criterion, data and notes,
+//! the extended model's parameters.
+
+use serde_json::Value;
+
+use super::markup::{
+    before_after, cell, entries, items, key_values, num_cell, number, text, texts, with_stderr,
+    Cell, Table, MISSING,
+};
+use super::page::Page;
+use super::{data_names, elapsed, verdict_words};
+use crate::plots::Svg;
+
+/// The page of `r`, with `figures`; `missing` notes figures that could not be drawn.
+pub fn page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<String, String> {
+    let names = data_names(items(&r["data"]).iter().map(|p| &p["name"]));
+    let mut page = Page::new(
+        "sc diagnose: slider-crank",
+        &format!("Diagnosis of {names}"),
+    );
+    let verdict = text(&r["verdict"]);
+    page.verdict(&verdict, verdict_words(&verdict));
+    page.summary(&text(&r["summary"]));
+    findings(&mut page, r);
+    models(&mut page, r);
+    page.figures(figures, missing)?;
+    candidates(&mut page, r);
+    data(&mut page, r);
+    page.parameters(
+        "Parameters (extended model)",
+        "The extended model's full parameter object, in SI units: `sc simulate --params FILE` \
+         and `sc identify --params FILE` accept it.",
+        &r["extended"]["parameters"],
+    );
+    Ok(page.finish(&format!(
+        "sc {} · diagnosis in {} · report JSON: docs/formats.md#diagnosis-report-json",
+        env!("CARGO_PKG_VERSION"),
+        elapsed(&r["elapsed_s"])
+    )))
+}
+
+/// The separating input of a confounded group, in words.
+fn separation(s: &Value) -> String {
+    if s.is_null() {
+        return MISSING.to_string();
+    }
+    if s["separable"].as_bool() == Some(false) {
+        return format!(
+            "none: they stay alike under every standard profile tried (likeness {} here, at \
+             least {} elsewhere)",
+            number(&s["likeness_here"]),
+            number(&s["likeness_there"])
+        );
+    }
+    format!(
+        "{} (likeness {} here, {} there)",
+        text(&s["input"]),
+        number(&s["likeness_here"]),
+        number(&s["likeness_there"])
+    )
+}
+
+fn findings(page: &mut Page, r: &Value) {
+    let found = items(&r["findings"]);
+    let h = page.section("findings", "Findings");
+    if found.is_empty() {
+        h.para("", "No catalogue effect was selected.");
+    } else {
+        let mut t = Table::new(&[
+            "effect",
+            "parameters (± standard error)",
+            "held-out ΔBIC, output error",
+            "held-out ΔBIC, equation error",
+            "ω RMS (rad/s), before → after",
+            "θ RMS (rad), before → after",
+            "ω fit (%), before → after",
+            "confounded with",
+            "ranked by",
+            "separating input",
+        ]);
+        for f in found {
+            let g = &f["gain"];
+            let params: Vec<String> = entries(&f["parameters"])
+                .into_iter()
+                .map(|(k, v)| format!("{k} = {}", with_stderr(v, &f["stderr"][k])))
+                .collect();
+            let group = texts(&f["confounded_with"]);
+            t.row(vec![
+                cell(text(&f["effect"])),
+                cell(params.join(", ")),
+                num_cell(&g["delta_bic_output"]),
+                num_cell(&g["delta_bic"]),
+                cell(before_after(&g["omega_rms_before"], &g["omega_rms_after"])),
+                cell(before_after(&g["theta_rms_before"], &g["theta_rms_after"])),
+                cell(before_after(
+                    &g["fit_percent_before"],
+                    &g["fit_percent_after"],
+                )),
+                cell(if group.is_empty() {
+                    "none".to_string()
+                } else {
+                    group.join(", ")
+                }),
+                cell(text(&f["ranked_by"])),
+                cell(separation(&f["separation"])),
+            ]);
+        }
+        h.table(&t);
+        let groups: Vec<String> = found
+            .iter()
+            .filter(|f| !items(&f["confounded_with"]).is_empty())
+            .map(|f| {
+                format!(
+                    "{} cannot be told from {} on this data (each explains the residual about \
+                     as well, and neither adds anything on top of the other); separating input: \
+                     {}.",
+                    text(&f["effect"]),
+                    texts(&f["confounded_with"]).join(", "),
+                    separation(&f["separation"])
+                )
+            })
+            .collect();
+        h.list("notes", &groups);
+    }
+    page.end();
+}
+
+fn models(page: &mut Page, r: &Value) {
+    let (b, e) = (&r["baseline"], &r["extended"]);
+    let row = |name: &str, pick: &dyn Fn(&Value) -> Cell| vec![cell(name), pick(b), pick(e)];
+    let mut t = Table::new(&["held-out quantity", "baseline", "extended"]);
+    t.row(row("θ RMS error (rad)", &|s| num_cell(&s["holdout"]["theta_rms"])));
+    t.row(row("ω RMS error (rad/s)", &|s| num_cell(&s["holdout"]["omega_rms"])));
+    t.row(row("ω fit (%)", &|s| num_cell(&s["holdout"]["fit_percent"])));
+    t.row(row("equation error RMS (N m)", &|s| {
+        num_cell(&s["residual_tests"]["equation_rms"])
+    }));
+    t.row(row("… on the model's own replica (N m)", &|s| {
+        num_cell(&s["residual_tests"]["replica_equation_rms"])
+    }));
+    t.row(row("output error / replica's (mean square)", &|s| {
+        num_cell(&s["residual_tests"]["output_ratio"])
+    }));
+    t.row(row("effective samples", &|s| {
+        num_cell(&s["residual_tests"]["effective_samples"])
+    }));
+    t.row(row("residual white (Ljung-Box p)", &|s| {
+        let w = &s["residual_tests"]["whiteness"];
+        let white = match w["white"].as_bool() {
+            Some(true) => "yes",
+            Some(false) => "no",
+            None => MISSING,
+        };
+        cell(format!("{white} (p = {})", number(&w["p_value"])))
+    }));
+    for (k, against) in items(&b["residual_tests"]["structure"]).iter().enumerate() {
+        let label = format!("mean residual against {} (F test p)", text(&against["against"]));
+        t.row(row(&label, &|s| {
+            num_cell(&s["residual_tests"]["structure"][k]["p_value"])
+        }));
+    }
+    let h = page.section("models", "Baseline and extended model on the held-out data");
+    h.table(&t);
+    page.end();
+}
+
+fn candidates(page: &mut Page, r: &Value) {
+    let selected: Vec<String> = items(&r["findings"])
+        .iter()
+        .map(|f| text(&f["effect"]))
+        .collect();
+    let mut t = Table::new(&[
+        "effect",
+        "variant",
+        "held-out ΔBIC, equation error",
+        "held-out ΔBIC, output error",
+        "ω RMS with it (rad/s)",
+        "selected",
+        "note",
+    ]);
+    for c in items(&r["candidates"]) {
+        let effect = text(&c["effect"]);
+        let chosen = if selected.contains(&effect) { "yes" } else { "" };
+        t.row(vec![
+            cell(effect),
+            cell(c["variant"].as_str().unwrap_or("")),
+            num_cell(&c["delta_bic"]),
+            num_cell(&c["delta_bic_output"]),
+            num_cell(&c["omega_rms"]),
+            cell(chosen),
+            cell(c["note"].as_str().unwrap_or("")),
+        ]);
+    }
+    let crit = &r["criterion"];
+    let h = page.section("candidates", "Candidates against the baseline");
+    h.table(&t);
+    h.para(
+        "note",
+        &format!(
+            "Criterion (a candidate pays below ΔBIC {}, confounded within {}): {}",
+            number(&crit["threshold"]),
+            number(&crit["confound_margin"]),
+            text(&crit["statement"])
+        ),
+    );
+    page.end();
+}
+
+fn data(page: &mut Page, r: &Value) {
+    let mut t = Table::new(&["trace", "role", "samples", "span (s)"]);
+    let mut notes = Vec::new();
+    for p in items(&r["data"]) {
+        let span = &p["span_s"];
+        t.row(vec![
+            cell(text(&p["name"])),
+            cell(text(&p["role"])),
+            num_cell(&p["samples"]),
+            cell(format!("{} – {}", number(&span[0]), number(&span[1]))),
+        ]);
+        for n in texts(&p["notes"]) {
+            notes.push(format!("{}: {n}", text(&p["name"])));
+        }
+    }
+    let h = page.section("data", "Data and preprocessing");
+    h.table(&t);
+    h.list("notes", &notes);
+    let remarks = texts(&r["notes"]);
+    if !remarks.is_empty() {
+        h.element("h3", "", "Notes");
+        h.list("notes", &remarks);
+    }
+    h.table(&key_values(&[(
+        "wall time of the diagnosis",
+        elapsed(&r["elapsed_s"]),
+    )]));
+    page.end();
+}

@@ -1,0 +1,256 @@
+//! The pages of real results (tests/fixtures: `sc diagnose data/paper_story.csv`, the EMPS
+//! axis diagnosis, `sc identify` of both kinds): every section present, the figures well-formed
+//! SVG, text escaped wherever a report carries it, nothing loaded from elsewhere.
+
+use serde_json::Value;
+
+use super::*;
+use crate::plots::identify::{AxisPiece, CrankPiece};
+
+const HOSTILE: &str = "<script>alert('x')</script><img src=x onerror=alert(1)>&amp;\"";
+
+fn fixture(name: &str) -> Value {
+    let text = match name {
+        "diagnose" => include_str!("../../tests/fixtures/diagnose.json"),
+        "axis_diagnose" => include_str!("../../tests/fixtures/axis_diagnose.json"),
+        "identify" => include_str!("../../tests/fixtures/identify.json"),
+        "axis_identify" => include_str!("../../tests/fixtures/axis_identify.json"),
+        _ => unreachable!(),
+    };
+    serde_json::from_str(text).unwrap()
+}
+
+/// Every `<svg>...</svg>` of a page.
+fn svgs_of(page: &str) -> Vec<&str> {
+    let mut out = Vec::new();
+    let mut rest = page;
+    while let Some(start) = rest.find("<svg") {
+        let end = rest[start..].find("</svg>").expect("an <svg> is closed") + start + 6;
+        out.push(&rest[start..end]);
+        rest = &rest[end..];
+    }
+    out
+}
+
+/// What every page must be: one document, the one script and style sheet, a CSP, no external
+/// reference, the given section ids, well-formed figures.
+fn check_page(page: &str, sections: &[&str], figures: usize) {
+    assert!(page.starts_with("<!DOCTYPE html>"));
+    assert!(page.trim_end().ends_with("</html>"));
+    assert_eq!(page.matches("<script").count(), 1, "one script");
+    assert_eq!(page.matches("<style").count(), 1, "one style sheet");
+    assert!(page.contains("http-equiv=\"Content-Security-Policy\""));
+    assert!(page.contains("name=\"viewport\""));
+    // No external resource: the only URLs are the SVG namespace.
+    let without_ns = page.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");
+    for needle in ["http://", "https://", "src=", "@import", "url("] {
+        assert!(!without_ns.contains(needle), "{needle}");
+    }
+    for id in sections
+        .iter()
+        .chain(&["verdict", "summary", "parameters", "params-json"])
+    {
+        assert!(page.contains(&format!("id=\"{id}\"")), "section {id}");
+    }
+    let svgs = svgs_of(page);
+    assert_eq!(svgs.len(), figures, "figures");
+    for s in svgs {
+        svg::check(s).unwrap();
+        assert!(s.contains("viewBox=") && s.contains("role=\"img\""));
+    }
+    assert!(page.contains("<button class=\"copy\""));
+}
+
+/// The parameters block holds the JSON, escaped, that parses back to `params`.
+fn check_params_block(page: &str, params: &Value) {
+    let start = page.find("<pre id=\"params-json\">").unwrap() + 22;
+    let end = start + page[start..].find("</pre>").unwrap();
+    let text = page[start..end]
+        .replace("&quot;", "\"")
+        .replace("&#39;", "'")
+        .replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&amp;", "&");
+    let back: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(&back, params);
+}
+
+#[test]
+fn html_diagnosis_page_has_every_section() {
+    let r = fixture("diagnose");
+    assert_eq!(ReportKind::of(&r).unwrap(), ReportKind::Diagnosis);
+    let page = render(&r, &[]).unwrap();
+    check_page(
+        &page,
+        &["findings", "models", "figures", "candidates", "data"],
+        1,
+    );
+    check_params_block(&page, &r["extended"]["parameters"]);
+    for text in [
+        "Effects found",
+        "crank_viscous_damping",
+        "motor_coulomb_friction, torque_constant_error",
+        "multisine:amp=0.8000,freqs=0.5;1;2;4,offset=0",
+        "catalogue order (the data cannot rank them)",
+        "id=\"fig-gain\"",
+        "carries no curves",
+        "paper_story.csv",
+    ] {
+        assert!(page.contains(text), "{text}");
+    }
+}
+
+#[test]
+fn html_diagnosis_page_with_curves_has_four_figures() {
+    let r = fixture("diagnose");
+    let mut curves = crate::plots::crank_fixtures::sample_curves();
+    curves.holdout[0].name = HOSTILE.into();
+    let mut figures = slider_svgs(&curves).unwrap();
+    figures.sort_by_key(|s| s.stem != "gain");
+    let page = render(&r, &figures).unwrap();
+    check_page(
+        &page,
+        &["findings", "models", "figures", "candidates", "data"],
+        4,
+    );
+    assert!(!page.contains("carries no curves"));
+    let gain = page.find("id=\"fig-gain\"").unwrap();
+    assert!(gain < page.find("id=\"fig-compare\"").unwrap());
+    assert!(!page.contains("<script>alert"));
+}
+
+#[test]
+fn html_axis_diagnosis_page_has_every_section() {
+    let r = fixture("axis_diagnose");
+    assert_eq!(ReportKind::of(&r).unwrap(), ReportKind::AxisDiagnosis);
+    let page = render(&r, &[]).unwrap();
+    check_page(
+        &page,
+        &[
+            "findings",
+            "ladder",
+            "remaining",
+            "figures",
+            "candidates",
+            "data",
+        ],
+        2,
+    );
+    check_params_block(&page, &r["parameters"]);
+    for text in [
+        "id=\"fig-axis_ladder\"",
+        "id=\"fig-axis_residual_velocity\"",
+        "inertia only",
+        "Preprocessing (IDIM-LS)",
+        "Reference model",
+    ] {
+        assert!(page.contains(text), "{text}");
+    }
+}
+
+#[test]
+fn html_identification_pages_have_every_section() {
+    let r = fixture("identify");
+    assert_eq!(ReportKind::of(&r).unwrap(), ReportKind::Identification);
+    let t: Vec<f64> = (0..40).map(|i| 0.02 * i as f64).collect();
+    let curves = IdentifyCurves::SliderCrank(vec![CrankPiece {
+        name: HOSTILE.into(),
+        t: t.clone(),
+        theta_measured: t.clone(),
+        theta_model: t.clone(),
+        omega_measured: vec![1.0; t.len()],
+        omega_model: vec![1.0; t.len()],
+    }]);
+    let page = identification_page(&r, Some(&curves)).unwrap();
+    check_page(&page, &["estimates", "fit", "notes", "figures"], 1);
+    check_params_block(&page, &r["parameters"]);
+    assert!(page.contains("m1 = ") && page.contains("kg"));
+    assert!(page.contains("id=\"fig-identify_compare\""));
+    assert!(!page.contains("<script>alert"));
+    let alone = render(&r, &[]).unwrap();
+    check_page(&alone, &["estimates", "fit", "notes", "figures"], 0);
+    assert!(alone.contains("sc identify --html"));
+
+    let r = fixture("axis_identify");
+    assert_eq!(ReportKind::of(&r).unwrap(), ReportKind::AxisIdentification);
+    let curves = IdentifyCurves::Axis(vec![AxisPiece {
+        name: "r.csv".into(),
+        t: t.clone(),
+        force_measured: t.clone(),
+        force_model: t.clone(),
+        residual: vec![0.0; t.len()],
+    }]);
+    let page = identification_page(&r, Some(&curves)).unwrap();
+    check_page(&page, &["estimates", "fit", "data", "figures"], 1);
+    check_params_block(&page, &r["parameters"]);
+    assert!(page.contains("f_c (N)") && page.contains("idim-ls"));
+}
+
+/// Put `HOSTILE` into every string of `v` (keys of known objects stay).
+fn poison(v: &mut Value) {
+    match v {
+        Value::String(s) => s.push_str(HOSTILE),
+        Value::Array(a) => a.iter_mut().for_each(poison),
+        Value::Object(o) => o.values_mut().for_each(poison),
+        _ => {}
+    }
+}
+
+#[test]
+fn html_escapes_every_text_of_every_kind() {
+    for name in ["diagnose", "axis_diagnose", "identify", "axis_identify"] {
+        let mut r = fixture(name);
+        let mechanism = r["mechanism"].clone();
+        poison(&mut r);
+        if !mechanism.is_null() {
+            r["mechanism"] = mechanism;
+        }
+        // Hostile keys too, where a report has free-form ones.
+        if let Some(o) = r["estimate"].as_object_mut() {
+            o.insert(HOSTILE.into(), Value::from(1.0));
+        }
+        if let Some(o) = r["findings"][0]["parameters"].as_object_mut() {
+            o.insert(HOSTILE.into(), Value::from(1.0));
+        }
+        let page = render(&r, &[]).unwrap();
+        assert_eq!(page.matches("<script").count(), 1, "{name}");
+        for bad in ["<img", "onerror=alert", "<script>alert"] {
+            assert!(!page.contains(bad), "{name}: {bad}");
+        }
+        assert!(
+            page.contains("&lt;script&gt;alert(&#39;x&#39;)&lt;/script&gt;"),
+            "{name}"
+        );
+        for s in svgs_of(&page) {
+            svg::check(s).unwrap();
+        }
+    }
+}
+
+#[test]
+fn html_refuses_what_is_not_a_report_and_unsafe_figures() {
+    for bad in [
+        serde_json::json!([1, 2]),
+        serde_json::json!({"a": 1}),
+        Value::Null,
+    ] {
+        assert!(render(&bad, &[]).is_err(), "{bad}");
+    }
+    let r = fixture("identify");
+    let evil = Svg {
+        stem: "identify_compare",
+        text: "<svg viewBox=\"0 0 1 1\"><script>alert(1)</script></svg>".into(),
+    };
+    let err = render(&r, &[evil]).unwrap_err();
+    assert!(err.contains("not safe"), "{err}");
+}
+
+#[test]
+fn html_csp_names_the_page_style_and_script() {
+    let page = render(&fixture("identify"), &[]).unwrap();
+    let policy = csp::policy(STYLE, SCRIPT);
+    assert!(page.contains(&markup::escape(&policy)));
+    assert!(policy.starts_with("default-src 'none'"));
+    assert!(page.contains(&format!("<style>{STYLE}</style>")));
+    assert!(page.contains(&format!("<script>{SCRIPT}</script>")));
+}

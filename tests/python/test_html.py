@@ -1,0 +1,341 @@
+"""The one-page HTML reports in a real browser: `sc diagnose --html` (slider-crank and axis),
+`sc identify --html`, and the wheel's `report_html`, opened from file:// in headless Chromium
+driven over the DevTools protocol (a websocket, the `websocket-client` package), at desktop
+width and at phone width (390 px).
+
+Each page must load without console errors, exceptions or script dialogs, request nothing but
+itself, show the verdict and every figure (non-zero boxes, inside the viewport at phone width,
+no horizontal overflow of the page), and its copy button must work. A full-page screenshot of
+each page at each width is saved in target/html-artefacts/ (or $SC_HTML_ARTEFACTS).
+
+Without Chromium (`chromium` on PATH, or $SC_CHROMIUM) the browser tests are skipped with a
+message; scripts/test-all.sh installs it with apt-get where it can (as root), so on CI they run.
+"""
+
+import base64
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+import slidercrank as sc
+
+REPO = Path(__file__).resolve().parents[2]
+ARTEFACTS = Path(os.environ.get("SC_HTML_ARTEFACTS", REPO / "target" / "html-artefacts"))
+WIDTHS = {"desktop": (1280, 900), "phone": (390, 844)}
+HOSTILE = "<script>alert('x')</script><img src=x onerror=alert(1)>"
+
+
+def find_sc():
+    """$SC_BIN, else the newest of target/release/sc and target/debug/sc (as test_cli.py)."""
+    if os.environ.get("SC_BIN"):
+        return Path(os.environ["SC_BIN"])
+    found = [REPO / "target" / d / "sc" for d in ("release", "debug")]
+    found = [p for p in found if p.is_file() and os.access(p, os.X_OK)]
+    return max(found, key=lambda p: p.stat().st_mtime) if found else None
+
+
+def find_chromium():
+    for name in (os.environ.get("SC_CHROMIUM"), "chromium", "chromium-browser", "google-chrome"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+# ---------------------------------------------------------------------------------------------
+# The pages
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def pages(tmp_path_factory):
+    """Render the pages once: {name: path}."""
+    exe = find_sc()
+    if exe is None:
+        pytest.skip("no sc binary (cargo build -p sc-cli builds target/debug/sc)")
+    out = tmp_path_factory.mktemp("html")
+    emps = REPO / "data" / "emps"
+    runs = {
+        "diagnose": ["diagnose", str(REPO / "data" / "paper_story.csv")],
+        "axis": [
+            "diagnose",
+            "--mechanism",
+            "axis",
+            str(emps / "emps_estimation.csv"),
+            "--validate",
+            str(emps / "emps_validation_pulses.csv"),
+            "--reference",
+            str(emps / "emps_reference.json"),
+        ],
+        "identify": ["identify", str(REPO / "data" / "paper_sec52.csv"), "--no-progress"],
+    }
+    found = {}
+    for name, args in runs.items():
+        html, js = out / f"{name}.html", out / f"{name}.json"
+        proc = subprocess.run(
+            [str(exe), *args, "--out", str(js), "--html", str(html)],
+            capture_output=True,
+            text=True,
+            timeout=1800,
+            cwd=out,
+        )
+        assert proc.returncode == 0, proc.stderr
+        assert f"html report written to {html}" in proc.stderr, proc.stderr
+        found[name] = html
+    # The wheel's page of the CLI's report, and of a hostile copy of it (every text poisoned).
+    report = json.loads((out / "diagnose.json").read_text())
+    found["wheel"] = out / "wheel.html"
+    found["wheel"].write_text(sc.report_html(report), encoding="utf-8")
+    found["hostile"] = out / "hostile.html"
+    found["hostile"].write_text(sc.report_html(poison(report)), encoding="utf-8")
+    return found
+
+
+def poison(v):
+    if isinstance(v, str):
+        return v + HOSTILE
+    if isinstance(v, list):
+        return [poison(x) for x in v]
+    if isinstance(v, dict):
+        return {k: poison(x) for k, x in v.items()}
+    return v
+
+
+def test_pages_are_self_contained(pages):
+    for name, path in pages.items():
+        text = path.read_text(encoding="utf-8")
+        assert text.startswith("<!DOCTYPE html>"), name
+        assert text.count("<script") == 1, name
+        assert "<img" not in text and "onerror=alert" not in text, name
+        bare = text.replace('xmlns="http://www.w3.org/2000/svg"', "")
+        assert "http://" not in bare and "https://" not in bare and "src=" not in bare, name
+    figures = {n: pages[n].read_text().count("<svg") for n in pages}
+    # The CLI pages carry the four figures of --plots (identify: one); the wheel's, the gain.
+    assert figures == {"diagnose": 4, "axis": 4, "identify": 1, "wheel": 1, "hostile": 1}
+
+
+def test_repr_html_is_the_page(pages):
+    report = json.loads(pages["diagnose"].with_suffix(".json").read_text())
+    assert sc.Result(report)._repr_html_() == sc.report_html(report)
+    assert sc.report_html(json.dumps(report)) == sc.report_html(report)
+    with pytest.raises(ValueError, match="not a diagnosis report"):
+        sc.report_html({"a": 1})
+    with pytest.raises(ValueError, match="not valid JSON"):
+        sc.report_html("{")
+
+
+# ---------------------------------------------------------------------------------------------
+# The browser
+# ---------------------------------------------------------------------------------------------
+
+
+class Browser:
+    """Headless Chromium with one page, driven over the DevTools protocol."""
+
+    def __init__(self, exe, profile):
+        websocket = pytest.importorskip("websocket", reason="pip install websocket-client")
+        args = [
+            exe,
+            "--headless",
+            "--remote-debugging-port=0",
+            "--remote-allow-origins=*",
+            f"--user-data-dir={profile}",
+            "--no-first-run",
+            "--no-default-browser-check",
+            "--disable-gpu",
+            "--disable-extensions",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--hide-scrollbars",
+            "about:blank",
+        ]
+        if os.geteuid() == 0:
+            args.insert(1, "--no-sandbox")  # Chromium refuses to run as root otherwise.
+        self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        port_file = Path(profile) / "DevToolsActivePort"
+        deadline = time.time() + 60
+        while not (port_file.is_file() and port_file.read_text().count("\n") >= 1):
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"chromium exited: {self.proc.stderr.read().decode()[-2000:]}")
+            if time.time() > deadline:
+                raise RuntimeError("chromium wrote no DevToolsActivePort in 60 s")
+            time.sleep(0.1)
+        port = int(port_file.read_text().splitlines()[0])
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=30) as r:
+            targets = json.load(r)
+        page = next(t for t in targets if t["type"] == "page")
+        self.ws = websocket.create_connection(
+            page["webSocketDebuggerUrl"], timeout=60, suppress_origin=True
+        )
+        self.next_id = 0
+        self.events = []
+        for domain in ("Page", "Runtime", "Network", "Log"):
+            self.call(f"{domain}.enable")
+
+    def call(self, method, **params):
+        self.next_id += 1
+        msg_id = self.next_id
+        self.ws.send(json.dumps({"id": msg_id, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == msg_id:
+                if "error" in msg:
+                    raise RuntimeError(f"{method}: {msg['error']}")
+                return msg.get("result", {})
+            if "method" in msg:
+                self.events.append(msg)
+
+    def wait_for(self, event, timeout=60):
+        deadline = time.time() + timeout
+        for e in self.events:
+            if e["method"] == event:
+                return e
+        while time.time() < deadline:
+            msg = json.loads(self.ws.recv())
+            if "method" in msg:
+                self.events.append(msg)
+                if msg["method"] == event:
+                    return msg
+        raise TimeoutError(event)
+
+    def evaluate(self, expression):
+        r = self.call("Runtime.evaluate", expression=expression, returnByValue=True,
+                      awaitPromise=True)
+        if "exceptionDetails" in r:
+            raise RuntimeError(r["exceptionDetails"])
+        return r["result"].get("value")
+
+    def close(self):
+        try:
+            self.ws.close()
+        finally:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    exe = find_chromium()
+    if exe is None:
+        message = (
+            "\n" + "!" * 78 + "\n"
+            "!! SKIPPING THE BROWSER TESTS OF THE HTML REPORT: no Chromium found (install the\n"
+            "!! `chromium` package, or set SC_CHROMIUM; scripts/test-all.sh installs it as root)\n"
+            + "!" * 78
+        )
+        print(message)
+        pytest.skip("no chromium: the HTML report was not checked in a browser")
+    profile = tempfile.mkdtemp(prefix="sc-chromium-")
+    b = Browser(exe, profile)
+    yield b
+    b.close()
+    shutil.rmtree(profile, ignore_errors=True)
+
+
+# What the page must show, measured in the page.
+MEASURE = """(() => {
+  const box = e => { const r = e.getBoundingClientRect();
+    const s = getComputedStyle(e);
+    return {left: r.left, right: r.right, width: r.width, height: r.height,
+            shown: s.display !== 'none' && s.visibility !== 'hidden' && s.opacity !== '0'}; };
+  const v = document.getElementById('verdict');
+  return {
+    verdict: v ? Object.assign(box(v), {text: v.textContent}) : null,
+    summary: (document.getElementById('summary') || {}).textContent || '',
+    svgs: Array.from(document.querySelectorAll('svg')).map(box),
+    scrollWidth: document.documentElement.scrollWidth,
+    bodyScrollWidth: document.body.scrollWidth,
+    innerWidth: window.innerWidth,
+    scripts: document.scripts.length,
+    images: document.images.length,
+    title: document.title,
+  };
+})()"""
+
+VERDICTS = {
+    "diagnose": "Effects found",
+    "wheel": "Effects found",
+    "hostile": "Verdict unknown",
+    "identify": "Identified by varpro",
+}
+
+
+@pytest.mark.parametrize("width", list(WIDTHS))
+@pytest.mark.parametrize("name", ["diagnose", "axis", "identify", "wheel", "hostile"])
+def test_page_in_the_browser(browser, pages, name, width):
+    w, h = WIDTHS[width]
+    path = pages[name]
+    url = path.resolve().as_uri()
+    browser.call(
+        "Emulation.setDeviceMetricsOverride",
+        width=w,
+        height=h,
+        deviceScaleFactor=1,
+        mobile=width == "phone",
+    )
+    browser.events.clear()
+    browser.call("Page.navigate", url=url)
+    browser.wait_for("Page.loadEventFired")
+    time.sleep(0.3)  # late console messages
+    m = browser.evaluate(MEASURE)
+
+    # Nothing went wrong and nothing was fetched.
+    errors = [
+        e for e in browser.events
+        if e["method"] == "Runtime.exceptionThrown"
+        or e["method"] == "Page.javascriptDialogOpening"
+        or (e["method"] == "Runtime.consoleAPICalled" and e["params"]["type"] in ("error", "assert"))
+        or (e["method"] == "Log.entryAdded" and e["params"]["entry"]["level"] == "error")
+    ]
+    assert not errors, json.dumps(errors, indent=1)[:4000]
+    requests = [
+        e["params"]["request"]["url"] for e in browser.events
+        if e["method"] == "Network.requestWillBeSent"
+    ]
+    others = [u for u in requests if u != url and not u.startswith("data:")]
+    assert not others, others
+    assert m["scripts"] == 1 and m["images"] == 0, m
+
+    # The verdict and every figure are visible; nothing overflows the page's width.
+    v = m["verdict"]
+    assert v and v["shown"] and v["width"] > 0 and v["height"] > 0, v
+    if name in VERDICTS:
+        assert v["text"].startswith(VERDICTS[name]), v["text"]
+    assert len(m["summary"]) > 40, m["summary"]
+    assert m["svgs"], "no figure"
+    for k, s in enumerate(m["svgs"]):
+        assert s["shown"] and s["width"] > 50 and s["height"] > 30, (k, s)
+        assert s["left"] >= -0.5 and s["right"] <= m["innerWidth"] + 0.5, (k, s, m["innerWidth"])
+    assert m["scrollWidth"] <= m["innerWidth"], m
+    assert m["bodyScrollWidth"] <= m["innerWidth"], m
+
+    # The copy button copies (the clipboard API, or the fallback) and says so.
+    said = browser.evaluate(
+        "(async () => { const b = document.querySelector('button.copy'); b.click();"
+        " await new Promise(r => setTimeout(r, 300)); return b.textContent; })()"
+    )
+    assert said == "Copied", said
+
+    # A full-page screenshot for a person to look at.
+    metrics = browser.call("Page.getLayoutMetrics")
+    size = metrics.get("cssContentSize") or metrics["contentSize"]
+    shot = browser.call(
+        "Page.captureScreenshot",
+        format="png",
+        captureBeyondViewport=True,
+        clip={"x": 0, "y": 0, "width": w, "height": min(size["height"], 16000), "scale": 1},
+    )
+    ARTEFACTS.mkdir(parents=True, exist_ok=True)
+    png = base64.b64decode(shot["data"])
+    assert png.startswith(b"\x89PNG")
+    (ARTEFACTS / f"{name}-{width}.png").write_bytes(png)
