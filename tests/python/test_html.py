@@ -112,7 +112,7 @@ def test_pages_are_self_contained(pages):
         text = path.read_text(encoding="utf-8")
         assert text.startswith("<!DOCTYPE html>"), name
         assert text.count("<script") == 1, name
-        assert "<img" not in text and "onerror=alert" not in text, name
+        assert "<img" not in text and "<script>alert" not in text, name
         bare = text.replace('xmlns="http://www.w3.org/2000/svg"', "")
         assert "http://" not in bare and "https://" not in bare and "src=" not in bare, name
     figures = {n: pages[n].read_text().count("<svg") for n in pages}

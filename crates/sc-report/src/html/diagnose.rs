@@ -67,62 +67,56 @@ fn findings(page: &mut Page, r: &Value) {
     let h = page.section("findings", "Findings");
     if found.is_empty() {
         h.para("", "No catalogue effect was selected.");
-    } else {
-        let mut t = Table::new(&[
-            "effect",
-            "parameters (± standard error)",
-            "held-out ΔBIC, output error",
-            "held-out ΔBIC, equation error",
-            "ω RMS (rad/s), before → after",
-            "θ RMS (rad), before → after",
-            "ω fit (%), before → after",
-            "confounded with",
-            "ranked by",
-            "separating input",
-        ]);
-        for f in found {
-            let g = &f["gain"];
-            let params: Vec<String> = entries(&f["parameters"])
-                .into_iter()
-                .map(|(k, v)| format!("{k} = {}", with_stderr(v, &f["stderr"][k])))
-                .collect();
-            let group = texts(&f["confounded_with"]);
-            t.row(vec![
-                cell(text(&f["effect"])),
-                cell(params.join(", ")),
-                num_cell(&g["delta_bic_output"]),
-                num_cell(&g["delta_bic"]),
-                cell(before_after(&g["omega_rms_before"], &g["omega_rms_after"])),
-                cell(before_after(&g["theta_rms_before"], &g["theta_rms_after"])),
-                cell(before_after(
-                    &g["fit_percent_before"],
-                    &g["fit_percent_after"],
-                )),
-                cell(if group.is_empty() {
+    }
+    for f in found {
+        let g = &f["gain"];
+        let params: Vec<String> = entries(&f["parameters"])
+            .into_iter()
+            .map(|(k, v)| format!("{k} = {}", with_stderr(v, &f["stderr"][k])))
+            .collect();
+        let group = texts(&f["confounded_with"]);
+        h.element("h3", "finding", &text(&f["effect"]));
+        h.table(&key_values(&[
+            ("parameters (± standard error)", params.join(", ")),
+            (
+                "held-out ΔBIC, output error (decides)",
+                number(&g["delta_bic_output"]),
+            ),
+            ("held-out ΔBIC, equation error (screen)", number(&g["delta_bic"])),
+            (
+                "ω RMS error (rad/s), before → after",
+                before_after(&g["omega_rms_before"], &g["omega_rms_after"]),
+            ),
+            (
+                "θ RMS error (rad), before → after",
+                before_after(&g["theta_rms_before"], &g["theta_rms_after"]),
+            ),
+            (
+                "ω fit (%), before → after",
+                before_after(&g["fit_percent_before"], &g["fit_percent_after"]),
+            ),
+            (
+                "confounded with",
+                if group.is_empty() {
                     "none".to_string()
                 } else {
                     group.join(", ")
-                }),
-                cell(text(&f["ranked_by"])),
-                cell(separation(&f["separation"])),
-            ]);
-        }
-        h.table(&t);
-        let groups: Vec<String> = found
-            .iter()
-            .filter(|f| !items(&f["confounded_with"]).is_empty())
-            .map(|f| {
-                format!(
-                    "{} cannot be told from {} on this data (each explains the residual about \
-                     as well, and neither adds anything on top of the other); separating input: \
-                     {}.",
+                },
+            ),
+            ("ranked by", text(&f["ranked_by"])),
+            ("separating input", separation(&f["separation"])),
+        ]));
+        if !group.is_empty() {
+            h.para(
+                "note",
+                &format!(
+                    "{} cannot be told from {} on this data: each explains the residual about \
+                     as well, and neither adds anything on top of the other.",
                     text(&f["effect"]),
-                    texts(&f["confounded_with"]).join(", "),
-                    separation(&f["separation"])
-                )
-            })
-            .collect();
-        h.list("notes", &groups);
+                    group.join(", ")
+                ),
+            );
+        }
     }
     page.end();
 }

@@ -18,7 +18,7 @@ body{margin:0;background:#f4f5f7;color:#1c2128;font:16px/1.5 system-ui,-apple-sy
 main{max-width:1120px;margin:0 auto;padding:16px}\
 header,section,nav{background:#fff;border:1px solid #d9dde3;border-radius:8px;padding:12px 18px;margin:0 0 14px}\
 h1{font-size:1.45rem;margin:.2em 0 .3em}h2{font-size:1.15rem;margin:.3em 0 .6em}h3{font-size:1rem;margin:1em 0 .4em}\
-p,li,td,th,figcaption,caption{overflow-wrap:anywhere}\
+p,li,figcaption,caption{overflow-wrap:anywhere}td{overflow-wrap:break-word}\
 .sub{color:#57606a;margin:0 0 .6em}\
 .verdict{display:inline-block;margin:.2em 0 .6em;padding:.25em .8em;border-radius:999px;font-weight:700;background:#eaeef2}\
 .verdict.effects_found{background:#dafbe1;color:#116329}\
@@ -31,8 +31,8 @@ a{color:#0969da}\
 table{border-collapse:collapse;font-size:.9rem;min-width:100%}\
 caption{text-align:left;color:#57606a;padding:0 0 .3em}\
 th,td{border-bottom:1px solid #e4e7eb;padding:.35em .6em;text-align:left;vertical-align:top}\
-th{background:#f6f8fa;white-space:nowrap}\
-td.num{text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}\
+th{background:#f6f8fa}\
+td:first-child{min-width:9em}td.num{min-width:0;text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}\
 figure{margin:.6em 0 1.4em}\
 figure svg{display:block;width:100%;max-width:100%;height:auto;border:1px solid #e4e7eb;border-radius:4px;background:#fff}\
 figcaption{color:#57606a;font-size:.9rem;margin-top:.3em}\

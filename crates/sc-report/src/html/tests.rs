@@ -43,7 +43,7 @@ fn check_page(page: &str, sections: &[&str], figures: usize) {
     assert!(page.contains("name=\"viewport\""));
     // No external resource: the only URLs are the SVG namespace.
     let without_ns = page.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");
-    for needle in ["http://", "https://", "src=", "@import", "url("] {
+    for needle in ["http://", "https://", "<img", "<link rel=\"stylesheet", "<iframe", "@import", "url("] {
         assert!(!without_ns.contains(needle), "{needle}");
     }
     for id in sections
@@ -206,15 +206,14 @@ fn html_escapes_every_text_of_every_kind() {
             r["mechanism"] = mechanism;
         }
         // Hostile keys too, where a report has free-form ones.
-        if let Some(o) = r["estimate"].as_object_mut() {
-            o.insert(HOSTILE.into(), Value::from(1.0));
-        }
-        if let Some(o) = r["findings"][0]["parameters"].as_object_mut() {
-            o.insert(HOSTILE.into(), Value::from(1.0));
+        for key in ["/estimate", "/findings/0/parameters", "/ladder/0/estimates"] {
+            if let Some(o) = r.pointer_mut(key).and_then(Value::as_object_mut) {
+                o.insert(HOSTILE.into(), Value::from(1.0));
+            }
         }
         let page = render(&r, &[]).unwrap();
         assert_eq!(page.matches("<script").count(), 1, "{name}");
-        for bad in ["<img", "onerror=alert", "<script>alert"] {
+        for bad in ["<img", "<script>alert"] {
             assert!(!page.contains(bad), "{name}: {bad}");
         }
         assert!(

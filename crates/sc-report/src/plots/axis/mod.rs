@@ -23,7 +23,7 @@ use sc_core::axis::diagnose::AxisCurves;
 
 use serde_json::Value;
 
-use crate::plots::series::{format_number, rms, Extent};
+use crate::plots::series::{format_number, rms, Extent, MAX_SCATTER_POINTS};
 use crate::plots::timeline::{TimeSeries, Timeline};
 use crate::plots::{svgs, to_string, write_figures, FigureSpec, Svg};
 
@@ -68,6 +68,7 @@ pub fn axis_svgs(
             figure,
             curves,
             summary: &summary,
+            scatter_max: PAGE_SCATTER_POINTS,
         })
         .collect();
     let mut out = svgs(&figures)?;
@@ -85,6 +86,7 @@ fn write_summarised(
         figure,
         curves,
         summary,
+        scatter_max: MAX_SCATTER_POINTS,
     });
     write_figures(dir, &figures)
 }
@@ -263,7 +265,12 @@ struct Axis<'a> {
     figure: AxisFigure,
     curves: &'a AxisCurves,
     summary: &'a Summary,
+    /// Most points per scatter series (the residual against velocity).
+    scatter_max: usize,
 }
+
+/// On a page the residual scatter is thinned further: each point is an SVG element.
+const PAGE_SCATTER_POINTS: usize = 1500;
 
 impl FigureSpec for Axis<'_> {
     fn stem(&self) -> &'static str {
@@ -294,7 +301,9 @@ impl FigureSpec for Axis<'_> {
         match self.figure {
             AxisFigure::Force => draw_force(root, self.curves, self.summary),
             AxisFigure::Velocity => draw_velocity(root, self.curves, self.summary),
-            AxisFigure::ResidualVelocity => draw_residual_velocity(root, self.curves, self.summary),
+            AxisFigure::ResidualVelocity => {
+                draw_residual_velocity(root, self.curves, self.summary, self.scatter_max)
+            }
             AxisFigure::Ladder => draw_ladder(root, &self.summary.rungs),
         }
     }
@@ -407,6 +416,7 @@ mod tests {
                     figure,
                     curves,
                     summary,
+                    scatter_max: MAX_SCATTER_POINTS,
                 }
                 .size();
                 assert_eq!((image.width(), image.height()), size, "{}", path.display());

@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use sc_core::axis::diagnose::AxisCurves;
 
 use super::{compact, legend_name, record, BinnedMeans, Summary};
-use crate::plots::series::{plottable, rms, thin_points, Extent, Point, MAX_SCATTER_POINTS};
+use crate::plots::series::{plottable, rms, thin_points, Extent, Point};
 use crate::plots::style::{
     note_no_data, text_style, tick_label, title_and_legend, Swatch, BASELINE_COLOR, EXTENDED_COLOR,
 };
@@ -38,7 +38,7 @@ fn value_at(t: &[f64], v: &[f64], at: f64) -> f64 {
 }
 
 /// The plottable (velocity, residual) points of all records, thinned.
-fn residual_points(curves: &AxisCurves, residual: &[Vec<f64>]) -> Vec<Point> {
+fn residual_points(curves: &AxisCurves, residual: &[Vec<f64>], max: usize) -> Vec<Point> {
     let points: Vec<Point> = (0..curves.t.len())
         .flat_map(|i| {
             let (vt, v) = (record(&curves.velocity_t, i), record(&curves.velocity, i));
@@ -49,7 +49,7 @@ fn residual_points(curves: &AxisCurves, residual: &[Vec<f64>]) -> Vec<Point> {
         })
         .filter(|(q_d, r)| plottable(*q_d) && plottable(*r))
         .collect();
-    thin_points(points, MAX_SCATTER_POINTS)
+    thin_points(points, max)
 }
 
 /// The plottable (centre, mean) points of the bins holding samples.
@@ -63,12 +63,13 @@ fn binned_line(b: &BinnedMeans) -> Vec<Point> {
         .collect()
 }
 
-/// `axis_residual_velocity`: the held-out residual of both models against velocity, as points,
-/// with the binned means as lines.
+/// `axis_residual_velocity`: the held-out residual of both models against velocity, as points
+/// (each series thinned to about `scatter_max`), with the binned means as lines.
 pub(super) fn draw_residual_velocity<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     curves: &AxisCurves,
     summary: &Summary,
+    scatter_max: usize,
 ) -> Result<(), String> {
     let rms_of = |r: &[Vec<f64>]| rms(r.iter().flatten()).map(|r| format!("RMS {} N", compact(r)));
     let baseline_name = legend_name("inertia only", &[rms_of(&curves.residual_baseline)]);
@@ -88,11 +89,11 @@ pub(super) fn draw_residual_velocity<DB: DrawingBackend>(
     )?;
     let scatter = [
         (
-            residual_points(curves, &curves.residual_baseline),
+            residual_points(curves, &curves.residual_baseline, scatter_max),
             BASELINE_COLOR,
         ),
         (
-            residual_points(curves, &curves.residual_final),
+            residual_points(curves, &curves.residual_final, scatter_max),
             EXTENDED_COLOR,
         ),
     ];
