@@ -693,6 +693,43 @@ fn output_cases(c: &Corpus) -> Vec<Case> {
             &["--plots good.csv", "input"],
         ),
         case(
+            "diagnose_html_is_the_trace",
+            &["diagnose", "good.csv", "--html", "good.csv"],
+            &["--html good.csv", "input"],
+        ),
+        case(
+            "identify_html_is_a_hard_link",
+            &["identify", "--no-progress", "good.csv", "--html=link.csv"],
+            &["--html link.csv", "input"],
+        ),
+        case(
+            "identify_html_is_the_params",
+            &["identify", "good.csv", "--params", "paper.json", "--html", "paper.json"],
+            &["--html paper.json", "input"],
+        ),
+        case(
+            "diagnose_html_is_the_out",
+            &["diagnose", "good.csv", "--out", "r.json", "--html", "./r.json"],
+            &["--html ./r.json and --out name the same file"],
+        ),
+        case(
+            "html_in_a_missing_directory",
+            &["identify", "good.csv", "--html", "no/such/dir/r.html"],
+            &["does not exist"],
+        ),
+        case(
+            "axis_html_is_the_record",
+            &[
+                "diagnose",
+                "--mechanism",
+                "axis",
+                "axis.csv",
+                "--html",
+                "axis.csv",
+            ],
+            &["--html axis.csv", "input"],
+        ),
+        case(
             "axis_out_is_the_record",
             &[
                 "identify",
