@@ -190,7 +190,10 @@ pub fn write_html(sink: Option<Sink>, page: Option<String>) -> Result<()> {
     if let (Some(sink), Some(page)) = (sink, page) {
         let name = sink.name();
         sink.write(|w| w.write_all(page.as_bytes()))?;
-        eprintln!("html report written to {name} ({} kB)", page.len().div_ceil(1000));
+        eprintln!(
+            "html report written to {name} ({} kB)",
+            page.len().div_ceil(1000)
+        );
     }
     Ok(())
 }

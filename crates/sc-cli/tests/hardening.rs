@@ -704,12 +704,21 @@ fn output_cases(c: &Corpus) -> Vec<Case> {
         ),
         case(
             "identify_html_is_the_params",
-            &["identify", "good.csv", "--params", "paper.json", "--html", "paper.json"],
+            &[
+                "identify",
+                "good.csv",
+                "--params",
+                "paper.json",
+                "--html",
+                "paper.json",
+            ],
             &["--html paper.json", "input"],
         ),
         case(
             "diagnose_html_is_the_out",
-            &["diagnose", "good.csv", "--out", "r.json", "--html", "./r.json"],
+            &[
+                "diagnose", "good.csv", "--out", "r.json", "--html", "./r.json",
+            ],
             &["--html ./r.json and --out name the same file"],
         ),
         case(

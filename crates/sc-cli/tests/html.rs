@@ -48,7 +48,11 @@ fn diagnose_html_beside_the_report() {
     assert_dir_holds(dir.path(), &["r.html", "r.json"]);
     let page = std::fs::read_to_string(&html).unwrap();
     check_page(&page, "sc diagnose: slider-crank", 4);
-    for text in ["Effects found", "crank_viscous_damping", "id=\"fig-compare\""] {
+    for text in [
+        "Effects found",
+        "crank_viscous_damping",
+        "id=\"fig-compare\"",
+    ] {
         assert!(page.contains(text), "{text}");
     }
 }
@@ -66,7 +70,10 @@ fn identify_html_of_both_kinds() {
     ]);
     assert!(run.status.success(), "{}", stderr(&run));
     let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
-    assert!(json["estimate"]["m1"].is_number(), "the JSON still goes to stdout");
+    assert!(
+        json["estimate"]["m1"].is_number(),
+        "the JSON still goes to stdout"
+    );
     let page = std::fs::read_to_string(&html).unwrap();
     check_page(&page, "sc identify: slider-crank", 1);
     assert!(page.contains("id=\"fig-identify_compare\"") && page.contains("m1 = "));

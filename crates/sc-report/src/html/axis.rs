@@ -6,8 +6,8 @@
 use serde_json::Value;
 
 use super::markup::{
-    cell, entries, items, key_values, num_cell, number, text, texts, with_stderr, Html, Table,
-    MISSING,
+    cell, entries, items, key_values, num_cell, number, text, texts, wide_cell, with_stderr, Html,
+    Table, MISSING,
 };
 use super::page::Page;
 use super::{data_names, elapsed, verdict_words};
@@ -85,7 +85,10 @@ fn findings(page: &mut Page, r: &Value) {
     } else {
         h.para(
             "",
-            &format!("Effects in the final model, in the order added: {}.", effects.join(", ")),
+            &format!(
+                "Effects in the final model, in the order added: {}.",
+                effects.join(", ")
+            ),
         );
     }
     h.table(&estimates_table(&last["estimates"], &last["stderr"], None));
@@ -124,10 +127,7 @@ fn findings(page: &mut Page, r: &Value) {
                 "held-out RMS force error with it (N)",
                 number(&k["heldout_rms_force_with"]),
             ),
-            (
-                "… without it (N)",
-                number(&k["heldout_rms_force_without"]),
-            ),
+            ("… without it (N)", number(&k["heldout_rms_force_without"])),
             (
                 "effects found without it",
                 texts(&k["effects_without"]).join(", "),
@@ -151,7 +151,10 @@ fn findings(page: &mut Page, r: &Value) {
                 "the held reading pays (rerun with --held-force)",
                 text(&f["held_pays"]),
             ),
-            ("effects of the held reading", texts(&f["effects_held"]).join(", ")),
+            (
+                "effects of the held reading",
+                texts(&f["effects_held"]).join(", "),
+            ),
             ("its verdict", text(&f["verdict_held"])),
         ]));
     }
@@ -202,7 +205,7 @@ fn ladder(page: &mut Page, r: &Value) {
             num_cell(&rung["estimation_rms_force"]),
             num_cell(&rung["delta_bic"]),
             num_cell(&rung["n_eff"]),
-            cell(est.join(", ")),
+            wide_cell(est.join(", ")),
         ]);
     }
     let h = page.section("ladder", "Ladder of models");
@@ -285,7 +288,12 @@ fn candidates(page: &mut Page, r: &Value) {
 
 /// The records, the preprocessing and the notes (shared with the axis identification).
 pub(super) fn records_table(records: &[&Value]) -> Table {
-    let mut t = Table::new(&["record", "role", "samples read", "samples after preprocessing"]);
+    let mut t = Table::new(&[
+        "record",
+        "role",
+        "samples read",
+        "samples after preprocessing",
+    ]);
     for r in records {
         t.row(vec![
             cell(text(&r["file"])),
@@ -312,7 +320,11 @@ pub(super) fn preprocessing_table(p: &Value) -> Table {
         ),
         (
             "samples in → out",
-            format!("{} → {}", number(&p["samples_in"]), number(&p["samples_out"])),
+            format!(
+                "{} → {}",
+                number(&p["samples_in"]),
+                number(&p["samples_out"])
+            ),
         ),
         ("derivative", text(&p["derivative"])),
         ("force alignment", text(&p["force_alignment"])),

@@ -6,8 +6,8 @@
 use serde_json::Value;
 
 use super::markup::{
-    before_after, cell, entries, items, key_values, num_cell, number, text, texts, with_stderr,
-    Cell, Table, MISSING,
+    before_after, cell, entries, items, key_values, num_cell, number, text, texts, wide_cell,
+    with_stderr, Cell, Table, MISSING,
 };
 use super::page::Page;
 use super::{data_names, elapsed, verdict_words};
@@ -82,7 +82,10 @@ fn findings(page: &mut Page, r: &Value) {
                 "held-out ΔBIC, output error (decides)",
                 number(&g["delta_bic_output"]),
             ),
-            ("held-out ΔBIC, equation error (screen)", number(&g["delta_bic"])),
+            (
+                "held-out ΔBIC, equation error (screen)",
+                number(&g["delta_bic"]),
+            ),
             (
                 "ω RMS error (rad/s), before → after",
                 before_after(&g["omega_rms_before"], &g["omega_rms_after"]),
@@ -125,9 +128,15 @@ fn models(page: &mut Page, r: &Value) {
     let (b, e) = (&r["baseline"], &r["extended"]);
     let row = |name: &str, pick: &dyn Fn(&Value) -> Cell| vec![cell(name), pick(b), pick(e)];
     let mut t = Table::new(&["held-out quantity", "baseline", "extended"]);
-    t.row(row("θ RMS error (rad)", &|s| num_cell(&s["holdout"]["theta_rms"])));
-    t.row(row("ω RMS error (rad/s)", &|s| num_cell(&s["holdout"]["omega_rms"])));
-    t.row(row("ω fit (%)", &|s| num_cell(&s["holdout"]["fit_percent"])));
+    t.row(row("θ RMS error (rad)", &|s| {
+        num_cell(&s["holdout"]["theta_rms"])
+    }));
+    t.row(row("ω RMS error (rad/s)", &|s| {
+        num_cell(&s["holdout"]["omega_rms"])
+    }));
+    t.row(row("ω fit (%)", &|s| {
+        num_cell(&s["holdout"]["fit_percent"])
+    }));
     t.row(row("equation error RMS (N m)", &|s| {
         num_cell(&s["residual_tests"]["equation_rms"])
     }));
@@ -150,7 +159,10 @@ fn models(page: &mut Page, r: &Value) {
         cell(format!("{white} (p = {})", number(&w["p_value"])))
     }));
     for (k, against) in items(&b["residual_tests"]["structure"]).iter().enumerate() {
-        let label = format!("mean residual against {} (F test p)", text(&against["against"]));
+        let label = format!(
+            "mean residual against {} (F test p)",
+            text(&against["against"])
+        );
         t.row(row(&label, &|s| {
             num_cell(&s["residual_tests"]["structure"][k]["p_value"])
         }));
@@ -176,7 +188,11 @@ fn candidates(page: &mut Page, r: &Value) {
     ]);
     for c in items(&r["candidates"]) {
         let effect = text(&c["effect"]);
-        let chosen = if selected.contains(&effect) { "yes" } else { "" };
+        let chosen = if selected.contains(&effect) {
+            "yes"
+        } else {
+            ""
+        };
         t.row(vec![
             cell(effect),
             cell(c["variant"].as_str().unwrap_or("")),
@@ -184,7 +200,7 @@ fn candidates(page: &mut Page, r: &Value) {
             num_cell(&c["delta_bic_output"]),
             num_cell(&c["omega_rms"]),
             cell(chosen),
-            cell(c["note"].as_str().unwrap_or("")),
+            wide_cell(c["note"].as_str().unwrap_or("")),
         ]);
     }
     let crit = &r["criterion"];

@@ -81,8 +81,14 @@ pub fn page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<String,
         ("fitness D / Σ E² (Eq. 37a)", number(&r["fitness"])),
         ("condition number", number(&r["condition_number"])),
         ("RMS equation error (N m)", number(&r["rms"]["equation"])),
-        ("RMS θ error, re-simulated (rad)", number(&r["rms"]["theta"])),
-        ("RMS ω error, re-simulated (rad/s)", number(&r["rms"]["omega"])),
+        (
+            "RMS θ error, re-simulated (rad)",
+            number(&r["rms"]["theta"]),
+        ),
+        (
+            "RMS ω error, re-simulated (rad/s)",
+            number(&r["rms"]["omega"]),
+        ),
         ("equation-error evaluations", number(&r["evaluations"])),
         ("seed", number(&r["seed"])),
         ("wall time", elapsed(&r["elapsed_s"])),
@@ -108,7 +114,10 @@ pub fn page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<String,
     }
     let h = page.section("fit", "Fit statistics");
     h.table(&key_values(&stats));
-    let names: Vec<&str> = entries(&r["correlation"]).into_iter().map(|(k, _)| k).collect();
+    let names: Vec<&str> = entries(&r["correlation"])
+        .into_iter()
+        .map(|(k, _)| k)
+        .collect();
     if !names.is_empty() {
         let mut head = vec![""];
         head.extend(&names);
@@ -160,10 +169,7 @@ pub fn page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<String,
 pub fn axis_page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<String, String> {
     let files = items(&r["files"]);
     let names = super::data_names(files.iter().map(|f| &f["file"]));
-    let mut page = Page::new(
-        "sc identify: axis",
-        &format!("Identification from {names}"),
-    );
+    let mut page = Page::new("sc identify: axis", &format!("Identification from {names}"));
     let estimates: Vec<String> = entries(&r["estimates"])
         .into_iter()
         .map(|(k, v)| format!("{k} = {}", with_stderr(v, &r["stderr"][k])))
@@ -194,7 +200,10 @@ pub fn axis_page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<St
     h.table(&key_values(&[
         ("method", text(&r["method"])),
         ("RMS force residual (N)", number(&r["rms_force"])),
-        ("samples fitted (moving, preprocessed)", number(&r["samples"])),
+        (
+            "samples fitted (moving, preprocessed)",
+            number(&r["samples"]),
+        ),
         ("at rest below (m/s), left out", number(&r["rest_velocity"])),
         ("wall time", elapsed(&r["elapsed_s"])),
     ]));

@@ -119,20 +119,17 @@ impl Html {
     }
 }
 
-/// A table cell: text, and whether it is a number (right-aligned, not wrapped).
+/// A table cell: text, and its class: `num` for a number (right-aligned, not wrapped), `wide`
+/// for a long text (kept readable on a narrow screen: the table scrolls instead).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cell {
     pub text: String,
-    pub numeric: bool,
+    pub class: &'static str,
 }
 
 impl Cell {
     fn class(&self) -> &'static str {
-        if self.numeric {
-            "num"
-        } else {
-            ""
-        }
+        self.class
     }
 }
 
@@ -140,7 +137,15 @@ impl Cell {
 pub fn cell(text: impl Into<String>) -> Cell {
     Cell {
         text: text.into(),
-        numeric: false,
+        class: "",
+    }
+}
+
+/// A cell of long text (a list of estimates, a note).
+pub fn wide_cell(text: impl Into<String>) -> Cell {
+    Cell {
+        text: text.into(),
+        class: "wide",
     }
 }
 
@@ -148,7 +153,7 @@ pub fn cell(text: impl Into<String>) -> Cell {
 pub fn num_cell(v: &Value) -> Cell {
     Cell {
         text: number(v),
-        numeric: true,
+        class: "num",
     }
 }
 

@@ -66,10 +66,12 @@ impl ReportKind {
         } else if has("method") && has("estimate") {
             Ok(ReportKind::Identification)
         } else {
-            Err("not a diagnosis report or an identification result: expected the keys of \
+            Err(
+                "not a diagnosis report or an identification result: expected the keys of \
                  `sc diagnose` (baseline, findings, ...), `sc diagnose --mechanism axis` \
                  (mechanism, ladder, ...) or `sc identify` (method, estimate or estimates, ...)"
-                .into())
+                    .into(),
+            )
         }
     }
 
@@ -166,7 +168,10 @@ fn to_json<R: Serialize>(report: &R) -> Result<Value, String> {
 }
 
 /// The page of a slider-crank diagnosis with all four figures of `--plots` (gain first).
-pub fn diagnosis_page(report: &sc_core::diagnose::Report, curves: &Curves) -> Result<String, String> {
+pub fn diagnosis_page(
+    report: &sc_core::diagnose::Report,
+    curves: &Curves,
+) -> Result<String, String> {
     let mut figures = slider_svgs(curves)?;
     figures.sort_by_key(|s| s.stem != "gain");
     render(&to_json(report)?, &figures)

@@ -6,8 +6,8 @@ use super::markup::escape;
 
 /// The elements a plotters figure is made of.
 const ELEMENTS: &[&str] = &[
-    "svg", "g", "rect", "circle", "ellipse", "line", "polyline", "polygon", "path", "text",
-    "defs", "clipPath", "title", "desc",
+    "svg", "g", "rect", "circle", "ellipse", "line", "polyline", "polygon", "path", "text", "defs",
+    "clipPath", "title", "desc",
 ];
 
 /// `svg` checked ([`check`]) with `role="img"` and `aria-label="label"` added to its root.
@@ -59,9 +59,7 @@ pub fn check(svg: &str) -> Result<(), String> {
             Some(b) => (b, true),
             None => (tag, false),
         };
-        let name_end = body
-            .find(|c: char| c.is_whitespace())
-            .unwrap_or(body.len());
+        let name_end = body.find(|c: char| c.is_whitespace()).unwrap_or(body.len());
         let name = &body[..name_end];
         if !ELEMENTS.contains(&name) {
             return Err(format!("the element <{name}> is not allowed in a figure"));
@@ -104,7 +102,9 @@ fn check_attributes(element: &str, mut attrs: &str) -> Result<(), String> {
             return Err(format!("<{element}>: a malformed attribute name `{name}`"));
         }
         if lower.starts_with("on") || lower.contains("href") {
-            return Err(format!("<{element}>: the attribute `{name}` is not allowed"));
+            return Err(format!(
+                "<{element}>: the attribute `{name}` is not allowed"
+            ));
         }
         let value = &attrs[eq + 1..];
         let quote = value

@@ -43,7 +43,15 @@ fn check_page(page: &str, sections: &[&str], figures: usize) {
     assert!(page.contains("name=\"viewport\""));
     // No external resource: the only URLs are the SVG namespace.
     let without_ns = page.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");
-    for needle in ["http://", "https://", "<img", "<link rel=\"stylesheet", "<iframe", "@import", "url("] {
+    for needle in [
+        "http://",
+        "https://",
+        "<img",
+        "<link rel=\"stylesheet",
+        "<iframe",
+        "@import",
+        "url(",
+    ] {
         assert!(!without_ns.contains(needle), "{needle}");
     }
     for id in sections

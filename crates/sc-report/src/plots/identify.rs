@@ -97,7 +97,11 @@ pub fn crank_curves(
 
 /// Preprocess every record as the identification did (`opts`) and predict its force with
 /// `params`. A record the preprocessing refuses is left out.
-pub fn axis_curves(params: &AxisParams, records: &[AxisRecord], opts: &IdimOptions) -> IdentifyCurves {
+pub fn axis_curves(
+    params: &AxisParams,
+    records: &[AxisRecord],
+    opts: &IdimOptions,
+) -> IdentifyCurves {
     let (cols, coef) = columns_of(params);
     let pieces = records
         .iter()
@@ -267,7 +271,15 @@ fn draw_axis<DB: DrawingBackend>(
     )];
     let (top, bottom) = body.split_vertically(body.dim_in_pixel().1 * 3 / 5);
     draw_time_panel(&top, &tl, &names, &force, x_desc, "force u (N)")?;
-    draw_time_panel_ticks(&bottom, &tl, &names, &residual, x_desc, "residual (N)", true)
+    draw_time_panel_ticks(
+        &bottom,
+        &tl,
+        &names,
+        &residual,
+        x_desc,
+        "residual (N)",
+        true,
+    )
 }
 
 #[cfg(test)]

@@ -34,9 +34,9 @@ mod series;
 mod style;
 mod timeline;
 
-pub use crank::{slider_svgs, write_plots};
 #[cfg(test)]
 pub(crate) use crank::fixtures as crank_fixtures;
+pub use crank::{slider_svgs, write_plots};
 
 /// A figure rendered to SVG text (plotters escapes every text it draws), for inlining in a page.
 #[derive(Debug, Clone, PartialEq)]

@@ -144,19 +144,21 @@ impl Summary {
         };
         let records = curves.t.len().max(curves.velocity_t.len());
         let names = (0..records)
-            .map(|i| match files.get(i).and_then(|info| text(&info["file"])) {
-                Some(file) => {
-                    let name = Path::new(&file)
-                        .file_name()
-                        .map_or_else(|| file.clone(), |n| n.to_string_lossy().into());
-                    if tail {
-                        format!("{name} (held-out tail)")
-                    } else {
-                        name
+            .map(
+                |i| match files.get(i).and_then(|info| text(&info["file"])) {
+                    Some(file) => {
+                        let name = Path::new(&file)
+                            .file_name()
+                            .map_or_else(|| file.clone(), |n| n.to_string_lossy().into());
+                        if tail {
+                            format!("{name} (held-out tail)")
+                        } else {
+                            name
+                        }
                     }
-                }
-                None => format!("record {}", i + 1),
-            })
+                    None => format!("record {}", i + 1),
+                },
+            )
             .collect();
         let ladder = list(&report["ladder"]);
         let rungs = if ladder.is_empty() {
