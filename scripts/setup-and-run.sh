@@ -13,9 +13,10 @@ SC=target/release/sc
 mkdir -p target/demo
 echo "== sc diagnose: the paper's story (a hidden crank damping, 20 ms, noisy encoder)"
 "$SC" diagnose data/paper_story.csv --out target/demo/paper_story_diagnosis.json \
-    --plots target/demo/plots
+    --plots target/demo/plots --html target/demo/paper_story_diagnosis.html
 echo "Truth (data/paper_story_truth.json): crank_viscous_damping c_d = 3.145e-4 N m s/rad"
-echo "Report: target/demo/paper_story_diagnosis.json; plots (PNG, SVG): target/demo/plots/"
+echo "Report: target/demo/paper_story_diagnosis.json; plots (PNG, SVG): target/demo/plots/;"
+echo "the report as one page: target/demo/paper_story_diagnosis.html"
 echo "== sc simulate: the paper's Sec. 5.2 run (RK4, dt = 1 ms)"
 "$SC" simulate --params data/paper_params.json --input const:0.4 --t-end 2 --dt 0.001 \
     --out target/demo/paper_sec52.csv
