@@ -27,6 +27,7 @@ __all__ = [
     "identify",
     "paper_params",
     "read_trace",
+    "report_html",
     "simulate",
 ]
 

@@ -129,8 +129,9 @@ struct BinnedMeans {
 }
 
 impl Summary {
-    /// What the figures take from a report, read from its JSON (docs/formats.md#axis-diagnosis-
-    /// report-json), so that a report given as JSON alone (the wheel's dict) draws the same.
+    /// What the figures take from a report, read from its JSON
+    /// (docs/formats.md#axis-diagnosis-report-json), so that a report given as JSON alone (the
+    /// wheel's dict) draws the same.
     fn of(curves: &AxisCurves, report: &Value) -> Summary {
         let list = |v: &Value| v.as_array().cloned().unwrap_or_default();
         let text = |v: &Value| v.as_str().map(str::to_string);
