@@ -95,7 +95,14 @@ impl Html {
 
     /// A table, scrolling horizontally inside its own box on a narrow screen.
     pub fn table(&mut self, table: &Table) -> &mut Html {
-        self.raw("<div class=\"scroll\"><table>");
+        if table.class.is_empty() {
+            self.raw("<div class=\"scroll\"><table>");
+        } else {
+            self.raw(&format!(
+                "<div class=\"scroll\"><table class=\"{}\">",
+                escape(table.class)
+            ));
+        }
         if let Some(caption) = &table.caption {
             self.element("caption", "", caption);
         }
@@ -157,9 +164,11 @@ pub fn num_cell(v: &Value) -> Cell {
     }
 }
 
-/// A table: header, rows of cells, an optional caption.
+/// A table: header, rows of cells, an optional caption, a class (`kv` for the two-column
+/// tables of [`key_values`], whose values wrap anywhere on a narrow screen).
 #[derive(Debug, Clone, Default)]
 pub struct Table {
+    pub class: &'static str,
     pub caption: Option<String>,
     pub head: Vec<String>,
     pub rows: Vec<Vec<Cell>>,
@@ -168,6 +177,7 @@ pub struct Table {
 impl Table {
     pub fn new(head: &[&str]) -> Table {
         Table {
+            class: "",
             caption: None,
             head: head.iter().map(|h| h.to_string()).collect(),
             rows: Vec::new(),
@@ -183,6 +193,7 @@ impl Table {
 /// A two-column table of (quantity, value) pairs.
 pub fn key_values(rows: &[(&str, String)]) -> Table {
     let mut t = Table::new(&["quantity", "value"]);
+    t.class = "kv";
     for (k, v) in rows {
         t.row(vec![cell(*k), cell(v.clone())]);
     }

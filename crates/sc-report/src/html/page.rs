@@ -32,7 +32,7 @@ table{border-collapse:collapse;font-size:.9rem;min-width:100%}\
 caption{text-align:left;color:#57606a;padding:0 0 .3em}\
 th,td{border-bottom:1px solid #e4e7eb;padding:.35em .6em;text-align:left;vertical-align:top}\
 th{background:#f6f8fa}\
-td:first-child{min-width:9em}td.wide{min-width:18em}td.num{min-width:0;text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}\
+td:first-child{min-width:9em}td.wide{min-width:18em}table.kv td{overflow-wrap:anywhere}td.num{min-width:0;text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}\
 figure{margin:.6em 0 1.4em}\
 figure svg{display:block;width:100%;max-width:100%;height:auto;border:1px solid #e4e7eb;border-radius:4px;background:#fff}\
 figcaption{color:#57606a;font-size:.9rem;margin-top:.3em}\
