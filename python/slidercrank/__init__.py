@@ -32,6 +32,7 @@ from slidercrank._api import (
     effects,
     identify,
     paper_params,
+    report_html,
     simulate,
 )
 from slidercrank._objects import DiagnoseReport, IdentifyResult, Params, Result, Trace, read_trace
@@ -89,5 +90,6 @@ __all__ = [
     "identify",
     "paper_params",
     "read_trace",
+    "report_html",
     "simulate",
 ]

@@ -17,6 +17,7 @@ __all__ = [
     "effects",
     "identify",
     "paper_params",
+    "report_html",
     "simulate",
 ]
 
@@ -619,3 +620,42 @@ def paper_params() -> ParamsDict:
     True
     """
     return _core.paper_params()
+
+
+def report_html(report: Union[Mapping[str, Any], str]) -> str:
+    """The one-page HTML report of a result: the page ``sc diagnose --html`` and
+    ``sc identify --html`` write.
+
+    Self-contained: inline CSS and SVG figures, one small script (the copy button of the
+    parameters JSON), no external request; every text of the report is escaped. Jupyter shows
+    it for an :class:`IdentifyResult` or a :class:`DiagnoseReport` (``_repr_html_``).
+
+    Parameters
+    ----------
+    report : Mapping or str
+        What :func:`diagnose`, :func:`diagnose_axis` or :func:`identify` returned, or its JSON
+        text (the ``--out`` file of the CLI).
+
+    Returns
+    -------
+    str
+        The HTML page. Its figures are those the result alone allows: for a diagnosis the
+        gain ladder (and for an axis the binned residual against velocity); the figures of
+        the records against the model need the run's curves, which only the CLI's ``--html``
+        has.
+
+    Raises
+    ------
+    ValueError
+        Not a diagnosis report or an identification result, or JSON text that does not parse.
+    TypeError
+        A value that JSON cannot hold.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> page = sc.report_html(sc.identify(sc.simulate(t_end=0.5), method="rls"))
+    >>> page.startswith("<!DOCTYPE html>"), "</html>" in page
+    (True, True)
+    """
+    return _core.report_html(report)
