@@ -3,7 +3,7 @@
 //! no failed check; and the replay of every saved input in `regressions/`.
 //!
 //! The long runs (10^6 per parser, 10^4 per numeric target) are made with the binary:
-//! `cargo run --release -p sc-fuzz -- all --runs N` (docs/guide-cli.md#fuzzing).
+//! `cargo run --release -p sc-fuzz -- all --runs N` (docs/guide-cli.md#fuzzing-sc-fuzz).
 
 use std::path::Path;
 use std::time::{Duration, Instant};

@@ -381,6 +381,16 @@ impl Input {
         let (name, body) = (name.trim(), body.trim());
         match name {
             "const" => parse_number(body)
+                .and_then(|x| {
+                    crate::trace::table::plausible(
+                        Some(x),
+                        body,
+                        "const",
+                        crate::trace::limits::PROFILE,
+                        "(A or N)",
+                    )
+                    .map(|_| x)
+                })
                 .map(Input::constant)
                 .map_err(|problem| spec_error(spec, SpecProblem::BadValue { key: None, problem })),
             "csv" if body.is_empty() => Err(spec_error(spec, SpecProblem::MissingFile)),

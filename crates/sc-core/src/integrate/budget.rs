@@ -6,7 +6,8 @@
 //! The cap is [`BASE_STEPS`] plus the steps per sample ([`steps_per_sample`], default
 //! [`DEFAULT_STEPS_PER_SAMPLE`]) times the samples, times the RK4 steps per sample where
 //! those are set. Every step counts, those cut short at an input discontinuity
-//! (breakpoint), an event or a kink included. A caller that needs more sets
+//! (breakpoint), an event or a kink included; the derivative evaluations are capped too
+//! ([`EVALUATIONS_PER_STEP`] per budgeted step), since locating events costs evaluations. A caller that needs more sets
 //! [`set_steps_per_sample`] (the CLI's `--max-steps-per-sample`).
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -39,6 +40,17 @@ pub fn max_steps(samples: usize, substeps: u32) -> u64 {
     BASE_STEPS.saturating_add(per.saturating_mul(samples as u64))
 }
 
+/// Derivative evaluations allowed per budgeted step: RK4 takes 4 a step and the adaptive
+/// method 7, and locating an event or a dead centre costs a few dozen more. A run whose every
+/// step needs an event search (a crank so fast that it passes a dead centre in every step)
+/// stops on this cap long before its step cap.
+pub const EVALUATIONS_PER_STEP: u64 = 64;
+
+/// The cap on derivative evaluations of a run with the step cap `max_steps`.
+pub fn max_evaluations(max_steps: u64) -> u64 {
+    max_steps.saturating_mul(EVALUATIONS_PER_STEP)
+}
+
 /// The error of a run that used up its budget at time `t` (s) of the span `t0..t_end`.
 /// Names the likely cause from what the steps stopped at.
 pub fn exceeded(stats: &Stats, budget: u64, t: f64, t0: f64, t_end: f64) -> SimError {
@@ -51,6 +63,12 @@ pub fn exceeded(stats: &Stats, budget: u64, t: f64, t0: f64, t_end: f64) -> SimE
              denser than the samples (e.g. a square wave's period far below the sample \
              period, or a `csv:` profile whose times are not in seconds)",
             stats.breakpoints
+        )
+    } else if stats.kinks * 4 >= stats.steps {
+        format!(
+            "the crank passed a dead centre {} times in {done:.3e} s, in nearly every step: a \
+             speed far beyond any mechanism's (an absurd current or parameter)",
+            stats.kinks
         )
     } else if stats.events * 4 >= stats.steps {
         format!(

@@ -278,7 +278,7 @@ fn drive<S: System<N>, St: Stepper<N>, const N: usize>(
             Control::Adaptive => 0.0,
         };
         while t < t_target {
-            if stats.steps >= max_steps {
+            if stats.steps >= max_steps || stats.evaluations >= budget::max_evaluations(max_steps) {
                 return Err(budget::exceeded(&stats, max_steps, t, t0, t_end));
             }
             if crate::cancel::requested() {
