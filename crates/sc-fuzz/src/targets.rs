@@ -280,18 +280,27 @@ fn check_input(input: &Input, t_end: f64) -> Result<(), String> {
     Ok(())
 }
 
-fn input_spec(data: &[u8], v: u64) -> Check {
-    let Ok(spec) = std::str::from_utf8(data) else {
-        return Ok(Verdict::Rejected(
+/// A mutant as a spec: UTF-8 (a spec is a command-line argument), and not `csv:` (which
+/// would read whatever path the mutant names; the `input_csv` target covers the tables).
+fn spec_text(data: &[u8]) -> Result<&str, Check> {
+    let spec = std::str::from_utf8(data).map_err(|_| {
+        Ok(Verdict::Rejected(
             "not UTF-8 (a spec is a command-line argument)".into(),
-        ));
-    };
-    // No files: a `csv:` spec would read whatever path the mutant names.
+        ))
+    })?;
     if spec.trim_start().starts_with("csv") {
-        return Ok(Verdict::Rejected(
+        return Err(Ok(Verdict::Rejected(
             "csv: specs name files (the input_csv target)".into(),
-        ));
+        )));
     }
+    Ok(spec)
+}
+
+fn input_spec(data: &[u8], v: u64) -> Check {
+    let spec = match spec_text(data) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
     let t_end = [0.2, 1.0, 5.0][(v % 3) as usize];
     match Input::parse(spec, t_end) {
         Err(e) => rejected(e),
@@ -308,16 +317,10 @@ fn input_csv(data: &[u8], _v: u64) -> Check {
 
 /// `sc simulate --input SPEC` with the paper's parameters, 0.2 s at 2 ms.
 fn simulate_spec(data: &[u8], v: u64) -> Check {
-    let Ok(spec) = std::str::from_utf8(data) else {
-        return Ok(Verdict::Rejected(
-            "not UTF-8 (a spec is a command-line argument)".into(),
-        ));
+    let spec = match spec_text(data) {
+        Ok(s) => s,
+        Err(c) => return c,
     };
-    if spec.trim_start().starts_with("csv") {
-        return Ok(Verdict::Rejected(
-            "csv: specs name files (the input_csv target)".into(),
-        ));
-    }
     let opts = SimOptions {
         t_end: 0.2,
         dt: 0.002,
