@@ -59,10 +59,10 @@ Examples
 --------
 >>> import slidercrank as sc
 >>> try:
-...     sc.simulate(input="const:1e300")         # a current that blows the state up
+...     sc.simulate(input="const:1e9")           # a current that blows the state up
 ... except sc.SimulationError as e:
-...     print("failed:", e)
-failed: the state became non-finite at t = 0.001 s
+...     print("failed:", str(e).split(" at ")[0])
+failed: the state became non-finite
 """
 
 __all__ = [

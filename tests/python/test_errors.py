@@ -98,9 +98,10 @@ def test_unknown_keyword_is_a_type_error():
 
 
 def test_exploding_run_raises_simulation_error(paper):
-    # (a kt of 1e300 is refused as implausible since issue 16; the input alone explodes it)
+    # (a kt of 1e300 or a current of 1e300 A is refused as implausible since issue 16; a
+    # current at the spec's bound, 1e9 A, still explodes the state)
     with pytest.raises(sc.SimulationError, match="non-finite"):
-        sc.simulate(paper, input="const:1e300")
+        sc.simulate(paper, input="const:1e9")
     assert issubclass(sc.SimulationError, RuntimeError)
     assert not issubclass(sc.SimulationError, ValueError)
 
