@@ -5,8 +5,10 @@
 //! columns); [`run`] feeds every mutant to the target under a watchdog and a panic catcher.
 //! A run records:
 //! - a **panic** (caught, the input saved, the run goes on);
-//! - a **hang**: a run longer than the time limit (the watchdog saves the input and stops
-//!   the process with exit code 3: a hang cannot be interrupted from inside);
+//! - a **hang**: a run longer than the time limit, in wall time and in the CPU time the
+//!   process used meanwhile, so that a run starved by other processes is not a hang (the
+//!   watchdog saves the input and stops the process with exit code 3: a hang cannot be
+//!   interrupted from inside);
 //! - a **finding**: a target's check failed (an accepted input gave non-finite or inconsistent
 //!   results, or an error message was empty or huge).
 //!
@@ -81,12 +83,46 @@ impl Summary {
 /// How many distinct rejection messages a [`Summary`] keeps.
 pub const SAMPLE_MESSAGES: usize = 40;
 
-/// The run in progress, for the watchdog: when it started and its input.
+/// The run in progress, for the watchdog: when it started (wall and process CPU time) and
+/// its input.
 struct Current {
     started: Instant,
+    cpu_started: Option<Duration>,
     input: Vec<u8>,
     busy: bool,
     done: bool,
+}
+
+/// CPU time used so far by this process, all threads (user + system), from
+/// `/proc/self/stat`; `None` where that file is unreadable (then the watchdog uses wall time).
+pub fn process_cpu_time() -> Option<Duration> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // The command name (field 2) is in parentheses and may hold spaces: split after it.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    // Fields 14 and 15 of the file (utime, stime) are the 12th and 13th after the name.
+    let ticks: u64 = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
+    // The kernel reports in USER_HZ, which is 100 on every Linux ABI.
+    Some(Duration::from_millis(ticks * 10))
+}
+
+/// Whether a run that started at `started` (process CPU time `cpu_started`) has hung.
+///
+/// A hang burns CPU: a run is hung once both its wall time and the CPU time the process used
+/// meanwhile exceed `limit`. A run starved of CPU by other processes is therefore not
+/// called hung. A run that burns no CPU (a deadlock) is hung after 20 × `limit` of wall time.
+pub fn hung(started: Instant, cpu_started: Option<Duration>, limit: Duration) -> bool {
+    let wall = started.elapsed();
+    if wall <= limit {
+        return false;
+    }
+    if wall > limit * 20 {
+        return true;
+    }
+    match (cpu_started, process_cpu_time()) {
+        (Some(c0), Some(c1)) => c1.saturating_sub(c0) > limit,
+        _ => true,
+    }
 }
 
 /// FNV-1a of `data`, for file names.
@@ -121,6 +157,7 @@ pub fn run(target: &Target, opts: &Options) -> Summary {
     let mut mutator = Mutator::new(opts.seed, target.mode);
     let current = Arc::new(Mutex::new(Current {
         started: Instant::now(),
+        cpu_started: None,
         input: Vec::new(),
         busy: false,
         done: false,
@@ -134,7 +171,7 @@ pub fn run(target: &Target, opts: &Options) -> Summary {
             if c.done {
                 return;
             }
-            if c.busy && c.started.elapsed() > limit {
+            if c.busy && hung(c.started, c.cpu_started, limit) {
                 let saved = crashes
                     .as_deref()
                     .and_then(|d| save(d, "hang", name, &c.input));
@@ -162,6 +199,7 @@ pub fn run(target: &Target, opts: &Options) -> Summary {
         {
             let mut c = current.lock().unwrap_or_else(|e| e.into_inner());
             c.started = Instant::now();
+            c.cpu_started = process_cpu_time();
             c.input.clone_from(&input);
             c.busy = true;
         }

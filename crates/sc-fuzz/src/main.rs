@@ -21,7 +21,7 @@ struct Cli {
     /// Mutator seed
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Longest a single run may take, s
+    /// Longest a single run may take, s (wall and process CPU time: a starved run is no hang)
     #[arg(long, default_value_t = 5.0)]
     limit_s: f64,
     /// Print the first distinct rejection messages
