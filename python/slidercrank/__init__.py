@@ -52,7 +52,8 @@ from slidercrank._types import (
 
 SimulationError.__doc__ = """A simulation that could not be completed.
 
-The state became non-finite, friction events chattered, or the adaptive step size underflowed.
+A fixed RK4 step could not resolve the motion (an exploding run), the state became non-finite,
+friction events chattered, the step budget ran out, or the adaptive step size underflowed.
 Invalid arguments raise ValueError instead. A subclass of RuntimeError.
 
 Examples
@@ -62,7 +63,7 @@ Examples
 ...     sc.simulate(input="const:1e9")           # a current that blows the state up
 ... except sc.SimulationError as e:
 ...     print("failed:", str(e).split(" at ")[0])
-failed: the state became non-finite
+failed: fixed-step RK4 cannot resolve the motion
 """
 
 __all__ = [

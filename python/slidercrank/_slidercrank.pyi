@@ -42,8 +42,9 @@ def _panic_for_test(message: str) -> None:
     interpreter usable. Not part of the API."""
 
 class SimulationError(RuntimeError):
-    """A simulation that could not be completed: the state became non-finite, friction events
-    chattered, or the adaptive step size underflowed. Invalid arguments raise ValueError."""
+    """A simulation that could not be completed: a fixed RK4 step could not resolve the motion
+    (an exploding run), the state became non-finite, friction events chattered, the step budget
+    ran out, or the adaptive step size underflowed. Invalid arguments raise ValueError."""
 
 def simulate(
     params: ParamsLike = None,

@@ -99,8 +99,9 @@ def test_unknown_keyword_is_a_type_error():
 
 def test_exploding_run_raises_simulation_error(paper):
     # (a kt of 1e300 or a current of 1e300 A is refused as implausible since issue 16; a
-    # current at the spec's bound, 1e9 A, still explodes the state)
-    with pytest.raises(sc.SimulationError, match="non-finite"):
+    # current at the spec's bound, 1e9 A, still explodes the state; RK4 refuses the first step
+    # that turns the crank over a radian)
+    with pytest.raises(sc.SimulationError, match="cannot resolve the motion.*rad in one step"):
         sc.simulate(paper, input="const:1e9")
     assert issubclass(sc.SimulationError, RuntimeError)
     assert not issubclass(sc.SimulationError, ValueError)

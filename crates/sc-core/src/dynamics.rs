@@ -335,6 +335,11 @@ impl Model {
 impl Mechanism for Model {
     type At = AngleTerms;
 
+    /// 1 rad (about 57 degrees) of crank angle per step.
+    fn max_step_travel(&self) -> Option<f64> {
+        Some(1.0)
+    }
+
     #[inline]
     fn at(&self, q: f64) -> AngleTerms {
         self.angle_terms(q)

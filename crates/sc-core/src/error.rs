@@ -115,6 +115,21 @@ pub enum SimError {
         /// Time reached, s.
         t: f64,
     },
+    /// A fixed RK4 step moved the state further than the step can resolve
+    /// ([`crate::integrate::System::unresolved`]): the run is unstable or far too coarse.
+    #[error(
+        "fixed-step RK4 cannot resolve the motion at t = {t} s: {cause}. The input drives the \
+         mechanism far faster than the step follows: check the input's size and the \
+         parameters, or shorten the step (--dt, --steps-per-sample) or use --method adaptive"
+    )]
+    Unresolved {
+        /// Start of the step, s.
+        t: f64,
+        /// The step, s.
+        h: f64,
+        /// What moved how far, in words.
+        cause: String,
+    },
     /// The run used up its step budget ([`crate::integrate::budget`]).
     #[error(
         "the simulation exceeded its budget of {budget} integrator steps at t = {t} s (of \

@@ -80,6 +80,14 @@ pub trait Mechanism {
         1.0
     }
 
+    /// The largest change of q one fixed integrator step may make and still resolve the
+    /// position-dependent terms (None: no such limit). The slider-crank's inertia, gravity and
+    /// lever are 2 pi-periodic in theta: a step turning more than 1 rad samples them too
+    /// coarsely for RK4's error to mean anything (an exploding run passes here first).
+    fn max_step_travel(&self) -> Option<f64> {
+        None
+    }
+
     /// q_dd while the mechanism slides in `direction` (+1, -1; 0 for sgn(0) = 0).
     #[inline]
     fn accel(&self, q: f64, qd: f64, drive: f64, direction: f64) -> f64 {

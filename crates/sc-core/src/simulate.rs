@@ -167,6 +167,19 @@ impl<M: Mechanism> System<3> for DriveSystem<'_, M> {
         self.model.kink(y[0])
     }
 
+    fn unresolved(&self, h: f64, y0: &SVector<f64, 3>, y1: &SVector<f64, 3>) -> Option<String> {
+        let max = self.model.max_step_travel()?;
+        let travel = (y1[0] - y0[0]).abs();
+        // A non-finite step is unresolved too.
+        (travel > max || !travel.is_finite()).then(|| {
+            format!(
+                "the crank turned {travel:.3e} rad in one step of {h:.3e} s (speed {:.3e} rad/s \
+                 at the step's start), more than the {max} rad a step can resolve",
+                y0[1]
+            )
+        })
+    }
+
     fn next_breakpoint(&self, t: f64) -> Option<f64> {
         self.input.next_breakpoint(t)
     }

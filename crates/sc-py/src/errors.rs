@@ -23,8 +23,10 @@ pyo3::create_exception!(
     slidercrank,
     SimulationError,
     PyRuntimeError,
-    "A simulation that could not be completed: the state became non-finite, friction events \
-     chattered, or the adaptive step size underflowed. Invalid arguments raise ValueError instead."
+    "A simulation that could not be completed: a fixed RK4 step could not resolve the motion \
+     (an exploding run), the state became non-finite, friction events chattered, the step \
+     budget ran out, or the adaptive step size underflowed. Invalid arguments raise ValueError \
+     instead."
 );
 
 /// An OS error with sc-core's message (which names the file).

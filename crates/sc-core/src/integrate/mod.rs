@@ -68,6 +68,13 @@ pub trait System<const N: usize> {
         1.0
     }
 
+    /// Why a fixed step of length `h` from `y0` to `y1` cannot resolve the motion, if it
+    /// cannot (checked on every fixed RK4 step; an adaptive step controls its own error).
+    /// Without this check, an unstable fixed-step run returns huge finite nonsense.
+    fn unresolved(&self, _h: f64, _y0: &SVector<f64, N>, _y1: &SVector<f64, N>) -> Option<String> {
+        None
+    }
+
     /// The first discontinuity of the forcing strictly after `t`, if any.
     fn next_breakpoint(&self, _t: f64) -> Option<f64> {
         None
@@ -302,6 +309,9 @@ fn drive<S: System<N>, St: Stepper<N>, const N: usize>(
                     };
                     let (y1, _) = stepper.step(sys, t, &y, h, t_cap, mode);
                     stats.evaluations += St::STAGES;
+                    if let Some(cause) = sys.unresolved(h, &y, &y1) {
+                        return Err(SimError::Unresolved { t, h, cause });
+                    }
                     (h, y1)
                 }
                 Control::Adaptive => {

@@ -201,3 +201,38 @@ fn dense_input_edges_exhaust_the_budget_quickly_and_are_named() {
     let input = Input::parse("square:amp=0.4,period=0.05", 0.2).unwrap();
     assert!(simulate(&Params::paper(), &input, &opts).is_ok());
 }
+
+#[test]
+fn a_fixed_step_that_turns_the_crank_over_a_radian_is_refused_not_returned_as_nonsense() {
+    use crate::{simulate, Input, Method, Params, SimError, SimOptions};
+    // 10 kA into the paper's motor: the crank spins up past 1000 rad/s, where a 1 ms step
+    // turns it over a radian; RK4 used to return theta ~ 1e111 rad without a word.
+    let input = Input::parse("sine:amp=1e4,freq=1", 2.0).unwrap();
+    let err = simulate(&Params::paper(), &input, &SimOptions::default()).unwrap_err();
+    let SimError::Unresolved { t, h, .. } = &err else {
+        panic!("{err}")
+    };
+    assert!(*t > 0.0 && *t < 2.0 && (*h - 1e-3).abs() < 1e-12, "{err}");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("rad in one step") && msg.contains("--method adaptive"),
+        "{msg}"
+    );
+    // Up to the refused step the run was resolved: the same run stopped just before it
+    // returns every sample with steps under a radian.
+    let opts = SimOptions {
+        t_end: (t / 1e-3).floor() * 1e-3,
+        ..SimOptions::default()
+    };
+    let tr = simulate(&Params::paper(), &input, &opts).unwrap().trace;
+    assert!(tr.theta.windows(2).all(|w| (w[1] - w[0]).abs() <= 1.0));
+    // Ten RK4 steps per sample follow the same motion further.
+    let fine = SimOptions {
+        method: Method::Rk4 {
+            steps_per_sample: 10,
+        },
+        t_end: opts.t_end + 0.01,
+        ..SimOptions::default()
+    };
+    assert!(simulate(&Params::paper(), &input, &fine).is_ok());
+}
