@@ -58,6 +58,9 @@ pub struct Summary {
     pub messages: Vec<String>,
     /// Longest single run.
     pub slowest: Duration,
+    /// Most process CPU time a single run used (all threads; zero where the clock is
+    /// unreadable): on a busy machine the wall time of a run says little.
+    pub slowest_cpu: Duration,
     /// Wall time of the whole run.
     pub elapsed: Duration,
 }
@@ -67,7 +70,7 @@ impl Summary {
     pub fn line(&self, target: &str) -> String {
         format!(
             "{target}: {} runs in {:.1} s ({:.0}/s): {} accepted, {} rejected, {} panics, \
-             {} failed checks; slowest run {:.3} s",
+             {} failed checks; slowest run {:.3} s wall, {:.3} s CPU",
             self.runs,
             self.elapsed.as_secs_f64(),
             self.runs as f64 / self.elapsed.as_secs_f64().max(1e-9),
@@ -75,7 +78,8 @@ impl Summary {
             self.rejected,
             self.panics.len(),
             self.findings.len(),
-            self.slowest.as_secs_f64()
+            self.slowest.as_secs_f64(),
+            self.slowest_cpu.as_secs_f64()
         )
     }
 }
@@ -203,9 +207,13 @@ pub fn run(target: &Target, opts: &Options) -> Summary {
             c.input.clone_from(&input);
             c.busy = true;
         }
+        let cpu0 = process_cpu_time();
         let t0 = Instant::now();
         let outcome = run_one(target, &input, v);
         s.slowest = s.slowest.max(t0.elapsed());
+        if let (Some(c0), Some(c1)) = (cpu0, process_cpu_time()) {
+            s.slowest_cpu = s.slowest_cpu.max(c1.saturating_sub(c0));
+        }
         current.lock().unwrap_or_else(|e| e.into_inner()).busy = false;
         s.runs += 1;
         match outcome {

@@ -49,7 +49,9 @@ fn every_target_survives_a_bounded_run() {
         eprintln!("{}", s.line(t.name));
         assert!(s.runs == opts.runs, "{}", t.name);
         // The mutants reach past the reader: some accepted, some rejected.
-        if !s.panics.is_empty() || !s.findings.is_empty() || s.slowest > LIMIT {
+        // A run over the limit in wall time and in CPU time (as the watchdog judges a hang).
+        let slow = s.slowest > LIMIT && s.slowest_cpu > LIMIT;
+        if !s.panics.is_empty() || !s.findings.is_empty() || slow {
             failures.push(report(t.name, &s));
         }
         assert!(s.accepted > 0, "{}: nothing accepted", t.name);

@@ -89,6 +89,11 @@ pub struct Gain {
     /// Held-out output-error delta BIC of the refined models, window states estimated (the
     /// criterion: below the threshold pays).
     pub delta_bic_output: f64,
+    /// When a structured residual remains (verdict `unexplained_residual`): the same evidence
+    /// on the effective sample size of that residual itself, whose structure counts as
+    /// correlated error ([`structured_evidence`]). A finding that no longer pays on it is
+    /// listed under [`Report::partial_findings`]. None otherwise.
+    pub delta_bic_output_structured: Option<f64>,
 }
 
 /// One selected effect.
@@ -163,6 +168,11 @@ pub struct Report {
     pub baseline: Section,
     /// Effects selected, in order.
     pub findings: Vec<Finding>,
+    /// With the verdict `unexplained_residual`: effects the selection added that no longer
+    /// pay once the structure left in the residual counts as correlated error
+    /// ([`Gain::delta_bic_output_structured`]). Each improves the fit, but it may as well be
+    /// the catalogue's nearest match to the disturbance outside it: not named as a cause.
+    pub partial_findings: Vec<Finding>,
     /// The extended model.
     pub extended: Section,
     /// The verdict.
@@ -265,6 +275,20 @@ pub fn summary(r: &Report) -> String {
              leaves on its own replica (unexplained residual).",
         ),
     }
+    if !r.partial_findings.is_empty() {
+        let names: Vec<&str> = r
+            .partial_findings
+            .iter()
+            .map(|f| f.effect.as_str())
+            .collect();
+        s.push_str(&format!(
+            " The selection also added {}, which improves the fit but no longer pays once the \
+             structure left in the residual counts as correlated error: it may be the \
+             catalogue's nearest match to what is outside it, and is not named as a cause \
+             (partial_findings).",
+            names.join(", ")
+        ));
+    }
     if r.verdict == Verdict::UnexplainedResidual && !r.findings.is_empty() {
         s.push_str(
             " A structured residual remains that these effects do not explain, beyond what the \
@@ -273,6 +297,17 @@ pub fn summary(r: &Report) -> String {
         );
     }
     s
+}
+
+/// A finding's held-out output-error evidence `delta_bic` (on `n_eff` effective samples, `dk`
+/// more parameters) moved onto `n_structured` effective samples: `n ln(SSE_new / SSE_old)` is
+/// rescaled by `n_structured / n_eff` and the penalty taken at `n_structured` (never more
+/// samples than `n_eff`). The replica's `n_eff` counts measurement noise only; with structure
+/// left in the residual, that structure is correlated error too, and its autocorrelation time
+/// is the likelihood's own.
+pub fn structured_evidence(delta_bic: f64, dk: f64, n_eff: f64, n_structured: f64) -> f64 {
+    let n_s = n_structured.clamp(1.0, n_eff.max(1.0));
+    (delta_bic - dk * n_eff.ln()) * n_s / n_eff + dk * n_s.ln()
 }
 
 /// Ratio of a residual's RMS to its replica's above which it counts as unexplained.
@@ -284,11 +319,19 @@ pub const UNEXPLAINED_RATIO: f64 = 1.5;
 /// with a wrong ripple order, came above 2.
 pub const UNEXPLAINED_OUTPUT_RATIO: f64 = 2.0;
 
-/// True when the held-out residual is structured beyond what the model leaves on its replica:
-/// the equation error's RMS above [`UNEXPLAINED_RATIO`] times the replica's, or the output
-/// error's mean square above [`UNEXPLAINED_OUTPUT_RATIO`] times the replicas' (the measured
-/// channels themselves: at 20 ms the equation error's derivatives hide what the angle shows).
+/// True when the held-out residual is structured beyond what the model leaves on its replica.
+///
+/// One criterion, the likelihood of what was measured: where the output-error test exists
+/// (models refined by output error), the output error's mean square above
+/// [`UNEXPLAINED_OUTPUT_RATIO`] times the replicas' decides alone. The equation error of a
+/// model fitted by output error carries the bias of differentiated noise, which is not
+/// structure (on the 156-case sweep two right models came out at 1.53 and 1.62 times their
+/// replica's equation-error RMS and 1.04 and 1.05 times its output error), and at 20 ms its
+/// derivatives hide what the angle shows. Without refinement, the equation error's RMS above
+/// [`UNEXPLAINED_RATIO`] times the replica's.
 pub fn unexplained(t: &ResidualTests) -> bool {
-    t.equation_rms > UNEXPLAINED_RATIO * t.replica_equation_rms
-        || t.output_ratio.is_some_and(|r| r > UNEXPLAINED_OUTPUT_RATIO)
+    match t.output_ratio {
+        Some(r) => r > UNEXPLAINED_OUTPUT_RATIO,
+        None => t.equation_rms > UNEXPLAINED_RATIO * t.replica_equation_rms,
+    }
 }

@@ -13,7 +13,7 @@ use super::report::{self, Criterion, Finding, Gain, Report, Verdict};
 use super::sections::{replica, section};
 use super::select::{Problem, CONFOUND_MARGIN, THRESHOLD};
 use super::separate::{likeness, propose};
-use super::stats::autocorrelation_time;
+use super::stats::{autocorrelation_time, effective_samples};
 use super::{DiagnoseError, DiagnoseOptions};
 use crate::effects::catalogue::catalogue;
 use crate::identify::data::linear_columns;
@@ -207,6 +207,7 @@ pub fn run(
                     delta_bic: s.delta_bic.0,
                     effective_samples: s.delta_bic.1,
                     delta_bic_output: s.delta_bic_output,
+                    delta_bic_output_structured: None,
                 },
                 confounded_with: s.confounded.iter().map(|c| c.id.to_string()).collect(),
                 ranked_by: s.ranked_by.into(),
@@ -226,8 +227,35 @@ pub fn run(
     let (ext_section, ext_preds) = section(&current.params, &held, held_ms(&current));
     // A structured residual that the extended model leaves is reported as such, with the
     // effects found still listed.
+    let mut findings = findings;
+    let mut partial_findings = Vec::new();
     let verdict = if !findings.is_empty() {
         if report::unexplained(&ext_section.residual_tests) {
+            // Re-judge each finding with the structure left counted as correlated error.
+            if opts.refine && !current.held.is_empty() {
+                let n_s = effective_samples(&current.held);
+                let dofs: Vec<f64> = steps.iter().map(|s| s.leader.dof() as f64).collect();
+                let (kept, partial): (Vec<_>, Vec<_>) = findings
+                    .into_iter()
+                    .zip(dofs)
+                    .map(|(mut f, dk)| {
+                        let d = report::structured_evidence(
+                            f.gain.delta_bic_output,
+                            dk,
+                            ctx.n_eff.1,
+                            n_s,
+                        );
+                        f.gain.delta_bic_output_structured = Some(d);
+                        f
+                    })
+                    .partition(|f| {
+                        f.gain
+                            .delta_bic_output_structured
+                            .is_some_and(|d| d < THRESHOLD)
+                    });
+                findings = kept;
+                partial_findings = partial;
+            }
             Verdict::UnexplainedResidual
         } else {
             Verdict::EffectsFound
@@ -259,6 +287,7 @@ pub fn run(
     let mut rep = Report {
         baseline: base_section,
         findings,
+        partial_findings,
         extended: ext_section,
         verdict,
         summary: String::new(),

@@ -229,6 +229,10 @@ pub struct Prepared {
     /// equation error ([`run_readings`]). None where nothing was differentiated or the trace
     /// is too short for the longer window.
     pub alternate: Option<Alternate>,
+    /// The differentiator's (half-window, order), samples, where one was used.
+    pub differentiator: Option<(usize, usize)>,
+    /// The encoder lattice the angle was found on (and centred for), if any.
+    pub lattice: Option<crate::encoder::Lattice>,
     /// What was done.
     pub notes: Vec<String>,
 }
@@ -256,6 +260,7 @@ pub fn prepare_for_fit(mut trace: Trace) -> Result<Prepared, DerivativeError> {
     if let Some(lat) = lattice {
         prepared.prepared.notes.push(lat.note());
     }
+    prepared.prepared.lattice = lattice;
     if let Some((m, order)) = prepared.filter {
         let m_alt = m + (m / 2).max(1);
         prepared.prepared.alternate = SgFilter::new(m_alt, order)
@@ -264,6 +269,21 @@ pub fn prepare_for_fit(mut trace: Trace) -> Result<Prepared, DerivativeError> {
             .map(|alt| (alt.prepared.fitted, (m, m_alt)));
     }
     Ok(prepared.prepared)
+}
+
+/// [`prepare_for_fit`] for a record measured like `like`: its angle on `like`'s lattice (if
+/// any) centred without a search, its derivatives by `like`'s differentiator, no alternate.
+/// The replica check's records ([`super::replica`]), processed as the data were.
+pub fn prepare_like(mut trace: Trace, like: &Prepared) -> Result<Prepared, DerivativeError> {
+    if let Some(lat) = like.lattice {
+        let half = std::f64::consts::PI / f64::from(lat.counts);
+        trace.theta.iter_mut().for_each(|t| *t += half);
+    }
+    let window = like
+        .differentiator
+        .and_then(|(m, order)| SgFilter::new(m, order).ok())
+        .map_or(WindowChoice::Auto, WindowChoice::Fixed);
+    Ok(prepare_with(trace, window)?.prepared)
 }
 
 /// A [`Prepared`] and the differentiator it used (half-window, order), if any.
@@ -287,6 +307,8 @@ fn prepare_with(trace: Trace, window: WindowChoice) -> Result<WithFilter, Deriva
                 fitted,
                 readings_differ: false,
                 alternate: None,
+                differentiator: None,
+                lattice: None,
                 notes: Vec::new(),
             },
             filter: None,
@@ -353,14 +375,17 @@ fn prepare_with(trace: Trace, window: WindowChoice) -> Result<WithFilter, Deriva
         alpha: None,
         ..completed.clone()
     };
+    let filter = (report.half_window > 0).then_some((report.half_window, report.order));
     Ok(WithFilter {
-        filter: (report.half_window > 0).then_some((report.half_window, report.order)),
+        filter,
         prepared: Prepared {
             measured,
             trace: completed,
             fitted: [zoh, foh],
             readings_differ: true,
             alternate: None,
+            differentiator: filter,
+            lattice: None,
             notes,
         },
     })
@@ -460,6 +485,9 @@ pub struct Outcome {
     /// The equation-error estimate's derivative sensitivity (the default fit alone, when the
     /// alternate data were given), folded into its standard errors.
     pub derivative_sensitivity: Option<DerivativeSensitivity>,
+    /// The equation-error estimate's replica check ([`super::replica`]; the default fit
+    /// alone, from [`run_prepared`]), folded into its standard errors.
+    pub replica_check: Option<super::replica::ReplicaCheck>,
 }
 
 /// Which reading of the current was used ([`run_readings`]).
@@ -489,7 +517,7 @@ pub fn run_prepared(
     let alternates = alternate_datas(choice, prepared, template);
     let completed: Vec<&Trace> = prepared.iter().map(|(_, p)| &p.trace).collect();
     let measured: Vec<&Trace> = prepared.iter().map(|(_, p)| &p.measured).collect();
-    run_readings(
+    let mut out = run_readings(
         choice,
         &datas,
         alternates.as_ref().map(|(d, w)| (d.as_slice(), *w)),
@@ -501,7 +529,20 @@ pub fn run_prepared(
         method,
         stages,
         observe,
-    )
+    )?;
+    if out.refine.is_none() && out.slider.is_none() {
+        let reading = out
+            .intersample
+            .as_ref()
+            .map_or(Intersample::Zoh, |i| i.used);
+        if let Some(check) =
+            super::replica::check(&out.fit, prepared, template, free, method, reading)
+        {
+            super::replica::widen(&mut out.fit, &check);
+            out.replica_check = Some(check);
+        }
+    }
+    Ok(out)
 }
 
 /// [`run`] for each reading of the current in `datas` (equation data built from
@@ -721,6 +762,7 @@ fn stages_after(
         slider,
         intersample: None,
         derivative_sensitivity: None,
+        replica_check: None,
     })
 }
 

@@ -13,6 +13,7 @@ pub mod job;
 pub mod lsq;
 pub mod polish;
 pub mod refine;
+pub mod replica;
 pub mod report;
 pub mod rga;
 pub mod rls;

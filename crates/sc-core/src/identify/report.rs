@@ -84,6 +84,11 @@ pub struct Report {
     /// folded into `stderr` (present for the default fit of differentiated traces).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub derivative_sensitivity: Option<DerivativeSensitivity>,
+    /// The equation-error estimate's replica check `{replicas, shift, spread}`, already folded
+    /// into `stderr` (present for the default fit of differentiated traces;
+    /// [`super::replica`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replica_check: Option<super::replica::ReplicaCheck>,
 }
 
 /// Re-simulate `params` on one trace's own input (its iq, held or linear between the samples
@@ -212,6 +217,7 @@ impl Report {
             slider: None,
             intersample: None,
             derivative_sensitivity: None,
+            replica_check: None,
         }
     }
 
@@ -232,6 +238,7 @@ impl Report {
         r.slider = outcome.slider.clone();
         r.intersample = outcome.intersample.clone();
         r.derivative_sensitivity = outcome.derivative_sensitivity.clone();
+        r.replica_check = outcome.replica_check.clone();
         r
     }
 

@@ -1,0 +1,170 @@
+//! The replica check of an equation-error estimate: how the estimator behaves on records made
+//! by the estimated model itself and measured like the data.
+//!
+//! The equation error's derivatives come from the measured angle. Differentiated noise sits
+//! in the regressors as well as in the acceleration (errors in the variables), an encoder's
+//! counts make that noise slow and structured at low speed, and Coulomb friction switches at
+//! each reversal inside the differentiator's window. Each biases the estimate by an amount no
+//! single fit's standard errors see. A replica sees it: the estimated model is simulated on
+//! each record's own input from its first state (RK4, [`super::report::resimulate`]),
+//! measured like the data (the encoder's lattice where the angle lies on one, with the noise
+//! on top; else Gaussian noise of the level estimated from the signals; omega only where it
+//! was measured), and identified the same way. Over [`REPLICAS`] noise draws:
+//! - the mean shift of the replicas' estimates from the estimate they were made with is the
+//!   estimator's bias at this estimate, under this measurement;
+//! - their spread is its scatter, correlated errors included.
+//!
+//! Both are folded into the standard errors ([`widen`]): the standard error becomes
+//! `max(sqrt(se^2 + shift^2), spread)`. A parametric bootstrap of the bias (Efron &
+//! Tibshirani 1993, ch. 10), made once at the estimate.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::fit::{identify, Fit};
+use super::job::{equation_datas, prepare_like, Intersample, IntersampleChoice, Prepared};
+use super::report::resimulate;
+use super::{FreeSet, Method};
+use crate::derivative::estimate_noise;
+use crate::measure::Measurement;
+use crate::params::Params;
+use crate::trace::Trace;
+
+/// Noise draws of the replica check.
+pub const REPLICAS: u64 = 4;
+
+/// What the replicas showed, per free parameter by name, in its unit.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplicaCheck {
+    /// Replicas identified.
+    pub replicas: usize,
+    /// Mean replica estimate minus the estimate (the estimator's bias here).
+    pub shift: BTreeMap<String, f64>,
+    /// Standard deviation of the replica estimates.
+    pub spread: BTreeMap<String, f64>,
+}
+
+/// The measurement of a record as the data show it: its lattice, else its noise levels
+/// (draw 0; the replicas set their own seeds).
+fn measurement_of(p: &Prepared) -> Measurement {
+    let (lat, measured) = (p.lattice, &p.measured);
+    Measurement {
+        counts_per_rev: lat.map(|l| l.counts),
+        theta_noise: lat.map_or_else(|| estimate_noise(&measured.theta), |l| l.noise),
+        omega_noise: measured.omega.as_deref().map_or(0.0, estimate_noise),
+        drop_omega: measured.omega.is_none(),
+        drop_alpha: true,
+        drop_slider: true,
+        seed: 0,
+    }
+}
+
+/// One replica of `p` made by `params`, measured by `measurement`, prepared for the fit as the
+/// data were (counts centred, the same differentiator).
+fn replica_of(
+    params: &Params,
+    p: &Prepared,
+    reading: Intersample,
+    measurement: Measurement,
+) -> Option<Prepared> {
+    let (theta, omega) = resimulate(params, &p.trace, reading)?;
+    let m = theta.len();
+    let truth = Trace {
+        t: p.trace.t[..m].to_vec(),
+        theta,
+        omega: Some(omega),
+        alpha: None,
+        iq: p.trace.iq[..m].to_vec(),
+        x_b: None,
+        v_b: None,
+    };
+    prepare_like(measurement.apply(&truth), p).ok()
+}
+
+/// The replica check of `fit` (the equation-error estimate of `prepared` with the current
+/// read as `reading`). None when nothing was differentiated (no record has an alternate
+/// differentiator: its derivatives were measured) or a replica cannot be made or fitted.
+pub fn check(
+    fit: &Fit,
+    prepared: &[(&str, &Prepared)],
+    template: &Params,
+    free: &FreeSet,
+    method: &Method,
+    reading: Intersample,
+) -> Option<ReplicaCheck> {
+    if prepared.iter().all(|(_, p)| p.alternate.is_none()) {
+        return None;
+    }
+    let choice = match reading {
+        Intersample::Zoh => IntersampleChoice::Zoh,
+        Intersample::Foh => IntersampleChoice::Foh,
+    };
+    let k = fit.estimate.len();
+    let measurements: Vec<Measurement> = prepared.iter().map(|(_, p)| measurement_of(p)).collect();
+    let mut estimates: Vec<Vec<f64>> = Vec::new();
+    for draw in 1..=REPLICAS {
+        let reps: Vec<Prepared> = prepared
+            .iter()
+            .zip(&measurements)
+            .enumerate()
+            .map(|(i, ((_, p), m))| {
+                let seed = 7919 * draw + i as u64;
+                replica_of(&fit.params, p, reading, Measurement { seed, ..*m })
+            })
+            .collect::<Option<_>>()?;
+        let named: Vec<(&str, &Prepared)> = prepared
+            .iter()
+            .zip(&reps)
+            .map(|((name, _), r)| (*name, r))
+            .collect();
+        let datas = equation_datas(choice, &named, template).ok()?;
+        let (_, data) = datas.into_iter().next()?;
+        let f = identify(&data, free, method, |_| true).ok()?;
+        if f.estimate.len() != k || f.estimate.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        estimates.push(f.estimate);
+    }
+    let r = estimates.len() as f64;
+    let mut shift = BTreeMap::new();
+    let mut spread = BTreeMap::new();
+    for (j, p) in fit.free.iter().enumerate() {
+        let mean = estimates.iter().map(|e| e[j]).sum::<f64>() / r;
+        let var = estimates.iter().map(|e| (e[j] - mean).powi(2)).sum::<f64>() / (r - 1.0);
+        shift.insert(p.name().to_string(), mean - fit.estimate[j]);
+        spread.insert(p.name().to_string(), var.sqrt());
+    }
+    Some(ReplicaCheck {
+        replicas: estimates.len(),
+        shift,
+        spread,
+    })
+}
+
+/// Fold `check` into `fit`'s standard errors: `max(sqrt(se^2 + shift^2), spread)`, with a
+/// warning where the bias exceeds the standard error the fit alone gave.
+pub fn widen(fit: &mut Fit, check: &ReplicaCheck) {
+    let mut worst: Option<(usize, f64)> = None;
+    for (j, p) in fit.free.iter().enumerate() {
+        let (Some(&d), Some(&s)) = (check.shift.get(p.name()), check.spread.get(p.name())) else {
+            continue;
+        };
+        let se = fit.uncertainty.stderr[j];
+        let z = d.abs() / se;
+        if z > 1.0 && worst.is_none_or(|w| z > w.1) {
+            worst = Some((j, z));
+        }
+        fit.uncertainty.stderr[j] = se.hypot(d).max(s);
+    }
+    if let Some((j, z)) = worst {
+        let name = fit.free[j].name();
+        fit.warnings.push(format!(
+            "replica check: on {} records made by the estimated model and measured like the \
+             data, the equation error's estimates are biased by up to {z:.1} standard errors \
+             ({name} by {:+.3e}); the standard errors include this bias, and --refine \
+             compares with the measurements instead",
+            check.replicas, check.shift[name]
+        ));
+    }
+}
