@@ -1,5 +1,6 @@
 """slidercrank.identify: the same computation and result as `sc identify`."""
 
+import inspect
 import json
 import os
 import subprocess
@@ -191,6 +192,35 @@ def test_options_that_do_not_apply_warn():
         sc.identify(SEC52, method="rls", grid=5)
     with pytest.warns(UserWarning, match="`c_d` is not free"):
         sc.identify(SEC52, method="rls", bounds={"c_d": (0.0, 1.0)})
+
+
+def test_warnings_point_at_the_calling_line():
+    """The warning names the user's line, not the wrapper's internals: warnings filters by
+    module and the printed location work as for a pure-Python function."""
+    import warnings
+
+    from slidercrank.fleet import identify_many
+
+    run = sc.simulate(t_end=0.5)
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        line = inspect.currentframe().f_lineno + 1
+        sc.identify(run, method="rls", grid=5, bounds={"c_d": (0.0, 1.0)})
+        identify_many([run], method="rls", pop=10)  # through the fleet's layer too
+    assert [str(w.message).split(";")[0] for w in seen] == [
+        '`grid` does not apply to method "rls"',
+        "bounds of `c_d`: `c_d` is not free",
+        '`pop` does not apply to method "rls"',
+    ]
+    for w in seen:
+        assert w.category is UserWarning
+        assert w.filename == __file__, (w.filename, str(w.message))
+    assert [w.lineno for w in seen] == [line, line, line + 1]
+    # A filter on this module's warnings catches them (the module is the caller's).
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", category=UserWarning, module="test_identify")
+        with pytest.raises(UserWarning, match="grid"):
+            sc.identify(run, method="rls", grid=5)
 
 
 def test_identification_releases_the_gil():

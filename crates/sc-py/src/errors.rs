@@ -10,12 +10,14 @@
 //!
 //! Wrong Python types are rejected with `TypeError` by the argument conversions themselves.
 
+use std::ffi::CString;
 use std::io;
 
 use pyo3::exceptions::{
-    PyFileNotFoundError, PyOSError, PyPermissionError, PyRuntimeError, PyValueError,
+    PyFileNotFoundError, PyOSError, PyPermissionError, PyRuntimeError, PyUserWarning, PyValueError,
 };
-use pyo3::PyErr;
+use pyo3::prelude::*;
+use pyo3::types::PyString;
 use sc_core::identify::IdentifyError;
 use sc_core::{InputError, ParamError, SimError, TraceError};
 
@@ -76,4 +78,51 @@ pub fn identify_error(e: IdentifyError) -> PyErr {
         IdentifyError::Params(p) => param_error(p),
         _ => PyValueError::new_err(e.to_string()),
     }
+}
+
+/// Emit `message` as a `UserWarning` attributed to the caller's line: the first Python frame
+/// outside the `slidercrank` package (the wrappers of `_api.py`, `fleet.py`, ... are skipped),
+/// so that `warnings` filters and the printed location name the user's code, as a warning
+/// raised by a pure-Python function with the right `stacklevel` would.
+pub fn warn_user(py: Python<'_>, message: &str) -> PyResult<()> {
+    let message = CString::new(message).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    PyErr::warn(
+        py,
+        &py.get_type::<PyUserWarning>(),
+        &message,
+        caller_stacklevel(py)?,
+    )
+}
+
+/// The `stacklevel` of `warnings.warn` that names the first frame outside the package: 1 is
+/// the innermost Python frame (the one that called into the compiled core; a native call
+/// adds no frame), 2 its caller, and so on.
+fn caller_stacklevel(py: Python<'_>) -> PyResult<i32> {
+    let in_package = |frame: &Bound<'_, PyAny>| -> PyResult<bool> {
+        let globals = frame.getattr("f_globals")?;
+        let name = globals.get_item("__name__").ok();
+        Ok(
+            match name.as_ref().and_then(|n| n.cast::<PyString>().ok()) {
+                Some(n) => {
+                    let n = n.to_cow()?;
+                    n == "slidercrank" || n.starts_with("slidercrank.")
+                }
+                None => false,
+            },
+        )
+    };
+    let mut frame = match py.import("sys")?.call_method1("_getframe", (0,)) {
+        Ok(f) => f,
+        Err(_) => return Ok(1), // no Python frame at all (called from an embedding)
+    };
+    let mut level = 1;
+    while in_package(&frame)? {
+        let back = frame.getattr("f_back")?;
+        if back.is_none() {
+            break;
+        }
+        frame = back;
+        level += 1;
+    }
+    Ok(level)
 }

@@ -4,12 +4,11 @@
 //! result object ([`Report::of_outcome`]), returned as a dict.
 
 use std::f64::consts::TAU;
-use std::ffi::CString;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use numpy::PyReadonlyArray1;
-use pyo3::exceptions::{PyTypeError, PyUserWarning, PyValueError};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyMapping, PyString, PyTuple};
 use sc_core::identify::job::{self, IntersampleChoice, Stages};
@@ -466,8 +465,7 @@ pub fn identify<'py>(
     }
     let sources = sources_from_py(traces, counts_per_rev)?;
     for w in &warnings {
-        let message = CString::new(w.as_str()).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        PyErr::warn(py, &py.get_type::<PyUserWarning>(), &message, 1)?;
+        crate::errors::warn_user(py, w)?;
     }
     let read = ReadOptions {
         counts_per_rev,
