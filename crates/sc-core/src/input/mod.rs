@@ -427,6 +427,75 @@ impl Input {
         parse_csv(name, data)
     }
 
+    /// A `csv:` table given as arrays instead of a file (a trace's `t` and `iq`, from Python):
+    /// `iq[i]` on `[t[i], t[i+1])`, 0 before `t[0]`, the last value holds, exactly as
+    /// [`Input::read_csv`] reads the same numbers from a file. The same checks: as many values
+    /// of `iq` as of `t`, at least one sample, every value finite and plausible (the limits of
+    /// a `csv:` table) and `t` strictly increasing. `name` stands for the table in messages
+    /// and in the spec ([`fmt::Display`]: `csv:NAME`).
+    ///
+    /// ```
+    /// use sc_core::Input;
+    /// let input = Input::from_samples("trace", vec![0.0, 0.5, 1.0], vec![0.1, 0.4, 0.2])?;
+    /// assert_eq!(input.iq(0.7), 0.4);
+    /// assert_eq!(input.next_breakpoint(0.0), Some(0.5));
+    /// let err = Input::from_samples("trace", vec![0.0, 0.0], vec![0.1, 0.2]).unwrap_err();
+    /// assert!(err.to_string().contains("sample 1: time 0 is not greater than the previous 0"));
+    /// # Ok::<(), sc_core::InputError>(())
+    /// ```
+    pub fn from_samples(name: &str, t: Vec<f64>, iq: Vec<f64>) -> Result<Input, InputError> {
+        if t.len() != iq.len() {
+            return Err(file_error(
+                name,
+                &format!(
+                    "`t` has {} samples and `iq` {}: they must have one value each per sample",
+                    t.len(),
+                    iq.len()
+                ),
+            ));
+        }
+        if t.is_empty() {
+            return Err(file_error(
+                name,
+                "no samples (expected at least one value of `t` and `iq`)",
+            ));
+        }
+        for (column, values) in [("t", &t), ("iq", &iq)] {
+            let spec = &SCHEMA.columns[usize::from(column == "iq")];
+            for (i, &v) in values.iter().enumerate() {
+                let problem = if v.is_finite() {
+                    table::plausible(Some(v), &format!("{v:e}"), column, spec.max_abs, spec.unit)
+                        .err()
+                } else {
+                    Some(ValueProblem::NotFinite(v.to_string()))
+                };
+                if let Some(problem) = problem {
+                    return Err(file_error(
+                        name,
+                        &format!("sample {i} (`{column}`): {problem}"),
+                    ));
+                }
+            }
+        }
+        if let Some(i) = t.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(file_error(
+                name,
+                &format!(
+                    "sample {}: time {} is not greater than the previous {} (t must be \
+                     strictly increasing)",
+                    i + 1,
+                    t[i + 1],
+                    t[i]
+                ),
+            ));
+        }
+        Ok(Input::Csv {
+            file: name.into(),
+            t,
+            iq,
+        })
+    }
+
     /// The profile as a digital drive applies it: sampled at `times` (s) and held until the
     /// next sample (zero-order hold), which is how a trace's iq column is read (docs/formats.md#trace-csv:
     /// right-continuous). A trace generated from a continuous profile and diagnosed against

@@ -621,3 +621,57 @@ fn absurd_spec_numbers_are_refused_and_long_specs_are_quoted_short() {
     assert!(err.len() < 400, "{} bytes: {err}", err.len());
     assert!(err.contains("(2300 characters)"), "{err}");
 }
+
+#[test]
+fn samples_read_as_the_same_csv_table() {
+    let t = vec![0.0, 0.1, 0.25, 1.0 / 3.0, 2.0];
+    let iq = vec![0.4, -0.2, 1e-3, 0.1 + 0.2, 0.0];
+    let mut text = String::from("t,theta,iq\n");
+    for (a, b) in t.iter().zip(&iq) {
+        text.push_str(&format!("{a},0,{b}\n"));
+    }
+    let from_file = parse_csv("run.csv", text.as_bytes()).unwrap();
+    let from_samples = Input::from_samples("run.csv", t.clone(), iq.clone()).unwrap();
+    assert_eq!(from_samples, from_file);
+    // Piecewise constant, 0 before the first sample, the last value holds; every row a
+    // breakpoint.
+    assert_eq!(from_samples.iq(-1.0), 0.0);
+    assert_eq!(from_samples.iq(0.1), -0.2);
+    assert_eq!(from_samples.iq(0.3), 1e-3);
+    assert_eq!(from_samples.iq(5.0), 0.0);
+    assert_eq!(
+        from_samples.breakpoints(0.0, 2.0),
+        vec![0.1, 0.25, 1.0 / 3.0]
+    );
+    assert_eq!(from_samples.to_string(), "csv:run.csv");
+    let one = Input::from_samples("one", vec![0.5], vec![0.3]).unwrap();
+    assert_eq!((one.iq(0.4), one.iq(0.5)), (0.0, 0.3));
+}
+
+#[test]
+fn samples_are_checked_as_a_csv_table_is() {
+    let bad = |t: Vec<f64>, iq: Vec<f64>| Input::from_samples("tr", t, iq).unwrap_err().to_string();
+    let e = bad(vec![0.0, 1.0], vec![0.4]);
+    assert!(e.starts_with("tr: `t` has 2 samples and `iq` 1"), "{e}");
+    let e = bad(vec![], vec![]);
+    assert!(e.contains("no samples"), "{e}");
+    let e = bad(vec![0.0, f64::NAN], vec![0.0, 0.0]);
+    assert!(e.contains("sample 1 (`t`): `NaN` is not finite"), "{e}");
+    let e = bad(vec![0.0, 1.0], vec![0.0, f64::INFINITY]);
+    assert!(e.contains("sample 1 (`iq`): `inf` is not finite"), "{e}");
+    let e = bad(vec![0.0, 1.0], vec![2e9, 0.0]);
+    assert!(
+        e.contains("sample 0 (`iq`)") && e.contains("implausibly large"),
+        "{e}"
+    );
+    let e = bad(vec![0.0, 1e-310], vec![0.0, 0.0]);
+    assert!(e.contains("subnormal"), "{e}");
+    let e = bad(vec![0.0, 0.2, 0.1], vec![0.0, 0.0, 0.0]);
+    assert!(
+        e.contains("sample 2: time 0.1 is not greater than the previous 0.2"),
+        "{e}"
+    );
+    // The same limits as a file's cells.
+    let file = csv_err("t,iq\n0,2e9\n");
+    assert!(file.contains("implausibly large"), "{file}");
+}
