@@ -24,7 +24,7 @@ __all__ = [
 
 def simulate(
     params: ParamsLike = None,
-    input: str = "const:0.4",
+    input: Union[str, Mapping[str, Any]] = "const:0.4",
     t_end: float = 2.0,
     dt: float = 0.001,
     method: Literal["rk4", "adaptive"] = "rk4",
@@ -59,12 +59,17 @@ def simulate(
         ``kind``), e.g. a :class:`Params` or an identification's ``parameters``; the same
         object as JSON text; or the path of a JSON file (an ``sc identify`` result file works
         too). Unknown and missing keys are errors.
-    input : str, optional
+    input : str, Trace or dict, optional
         The current profile iq(t), A, as an ``sc --input`` spec: ``const:0.4``,
         ``step:t0=0.5,a0=0,a1=0.4``, ``steps:t=0;1.3,v=0.2;0.4``,
         ``sine:offset=0.3,amp=0.2,freq=1,phase=0``, ``square:amp=0.4,period=1``,
         ``chirp:amp=0.4,f0=0.2,f1=8``, ``multisine:amp=0.5,freqs=0.5;1;2``, or ``csv:FILE``
-        (columns ``t`` and ``iq``; a trace CSV works).
+        (columns ``t`` and ``iq``; a trace CSV works). Or a :class:`Trace` (or a dict of
+        arrays with ``t`` and ``iq``) in place of the trace CSV: its ``t`` and ``iq`` are the
+        profile, read as ``csv:`` reads them (``iq[i]`` from ``t[i]`` on, 0 before ``t[0]``,
+        the last value holds; the other channels are not used), so a measured trace's current
+        is replayed, and ``simulate(p, input=tr)`` equals ``simulate(p, input="csv:run.csv")``
+        after ``tr.to_csv("run.csv")``.
     t_end : float, optional
         End time, s (> 0).
     dt : float, optional
@@ -120,7 +125,9 @@ def simulate(
     ------
     ValueError
         Invalid parameters, input spec or option; the message names the field (``invalid
-        parameter `mechanism.l` = 0.01: must be greater than r``).
+        parameter `mechanism.l` = 0.01: must be greater than r``). A trace as ``input``
+        without ``t`` or ``iq``, or with values a ``csv:`` table refuses (non-finite,
+        implausibly large, ``t`` not strictly increasing).
     TypeError
         An argument of the wrong type (``params=42``, ``t_end="2"``) or an unknown keyword.
     OSError
@@ -146,6 +153,9 @@ def simulate(
     >>> run = sc.simulate(p, input="step:t0=0.05,a1=0.4", t_end=0.1, method="adaptive")
     >>> len(run), run.stats["breakpoints"]
     (101, 1)
+    >>> again = sc.simulate(p, input=run, t_end=0.1, method="adaptive")   # replay its iq
+    >>> bool(abs(again.theta[-1] - run.theta[-1]) < 1e-9)
+    True
     """
     d = cast(
         Dict[str, Any],

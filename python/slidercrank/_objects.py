@@ -287,9 +287,10 @@ class Trace(Mapping[str, Any]):
     The channels are ``t`` (s), ``theta`` (rad), ``iq`` (A) and the optional ``omega``
     (rad/s), ``alpha`` (rad/s^2), ``x_b`` (m) and ``v_b`` (m/s), as attributes (None when
     absent) and as keys. :func:`slidercrank.simulate` and :func:`read_trace` return a
-    ``Trace``; :func:`slidercrank.identify`, :func:`slidercrank.diagnose`,
-    :func:`slidercrank.fleet.identify_many` and the :mod:`slidercrank.plot` helpers take one
-    wherever they take a path or a dict of arrays.
+    ``Trace``; :func:`slidercrank.identify`, :func:`slidercrank.diagnose` (also
+    ``validate=``), :func:`slidercrank.fleet.identify_many` and the :mod:`slidercrank.plot`
+    helpers take one wherever they take a path or a dict of arrays, and
+    ``simulate(input=trace)`` replays its ``iq`` as ``input="csv:FILE"`` replays its CSV.
 
     A ``Trace`` is a mapping with the keys of the dict that ``simulate`` used to return: the
     present channels in the CSV's column order, then ``stats`` when it has statistics. As for
@@ -317,7 +318,8 @@ class Trace(Mapping[str, Any]):
     v_b : array_like, optional
         Slider velocity, m/s.
     notes : sequence of str, optional
-        What made or read the trace (:func:`read_trace` fills it in).
+        What made or read the trace (:func:`read_trace` fills it in). Identify and diagnose
+        report them as they report the reader's notes of a trace file.
     stats : dict, optional
         The integrator's statistics (:class:`slidercrank.SimulationStats`; ``simulate`` fills
         it in).

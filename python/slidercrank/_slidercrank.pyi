@@ -47,7 +47,7 @@ class SimulationError(RuntimeError):
 
 def simulate(
     params: ParamsLike = None,
-    input: str = "const:0.4",
+    input: Union[str, Mapping[str, Any]] = "const:0.4",
     t_end: float = 2.0,
     dt: float = 0.001,
     method: Literal["rk4", "adaptive"] = "rk4",

@@ -227,6 +227,39 @@ def test_diagnose_report_is_a_typed_dict_like_object():
     assert repr(r).startswith("DiagnoseReport(verdict='effects_found', effects=[")
 
 
+def test_a_trace_is_an_input_profile_as_its_csv_is(tmp_path):
+    """simulate(input=trace) replays the trace's iq exactly as `csv:` reads its CSV."""
+    chirp = sc.simulate(input="chirp:amp=0.6,f0=0.2,f1=3", t_end=1.0, dt=0.002, hold=True)
+    path = tmp_path / "chirp.csv"
+    chirp.to_csv(path)
+    for kwargs in (dict(), dict(method="adaptive", rtol=1e-9), dict(dt=0.0005, hold=True)):
+        from_file = sc.simulate(input=f"csv:{path}", t_end=1.0, **kwargs)
+        for given in (chirp, sc.read_trace(path), {"t": chirp.t, "iq": chirp.iq}):
+            run = sc.simulate(input=given, t_end=1.0, **kwargs)
+            assert run == from_file and run.stats == from_file.stats, kwargs
+    # Held at the trace's own samples, the replay is the run that made it.
+    again = sc.simulate(input=chirp, t_end=1.0, dt=0.002)
+    assert np.array_equal(again.theta, chirp.theta) and np.array_equal(again.iq, chirp.iq)
+    # 0 before the first sample, the last value holds (a trace that starts at 0.5 s).
+    late = sc.Trace(t=[0.5, 0.6], theta=[0.0, 0.0], iq=[0.4, -0.4])
+    run = sc.simulate(input=late, t_end=1.0, dt=0.1)
+    assert list(run.iq) == [0.0] * 5 + [0.4] + [-0.4] * 5
+    assert run.stats["breakpoints"] == 2
+    # What a csv: table refuses, and what is not a trace.
+    with pytest.raises(ValueError, match="needs `t` and `iq`"):
+        sc.simulate(input={"t": chirp.t, "theta": chirp.theta})
+    with pytest.raises(ValueError, match="not greater than the previous"):
+        sc.simulate(input={"t": [0.0, 0.2, 0.1], "iq": [0.0, 0.1, 0.2]})
+    with pytest.raises(ValueError, match="`iq`.*not finite"):
+        sc.simulate(input={"t": [0.0, 0.1], "iq": [0.0, np.nan]})
+    with pytest.raises(ValueError, match="implausibly large"):
+        sc.simulate(input={"t": [0.0, 0.1], "iq": [0.0, 2e9]})
+    with pytest.raises(ValueError, match="`t` has 2 samples and `iq` 1"):
+        sc.simulate(input={"t": [0.0, 0.1], "iq": [0.0]})
+    with pytest.raises(TypeError, match="input must be an input spec .* or a trace"):
+        sc.simulate(input=[0.4, 0.4])
+
+
 def test_a_trace_goes_wherever_a_path_or_a_dict_goes(tmp_path):
     fx = {"crank_viscous_damping": {"c_d": 3e-4}}
     run = sc.simulate(effects=fx, t_end=2.0, dt=0.02, noise_omega=0.01, seed=1)
@@ -236,6 +269,26 @@ def test_a_trace_goes_wherever_a_path_or_a_dict_goes(tmp_path):
     as_dict = {k: run[k] for k in run.channels}
     fits = [sc.identify(x, method="rls", with_damping=True) for x in (run, read, path, as_dict)]
     assert all(f.estimate == fits[0].estimate for f in fits)
+    # A Trace read from a file carries the reader's notes as the file does.
+    noted = tmp_path / "noted.csv"
+    lines = run.to_csv().splitlines()
+    noted.write_text("# logged by hand\n" + "\n".join(lines) + "\n")
+    by_path = sc.identify(noted, method="rls")
+    by_trace = sc.identify(sc.read_trace(noted), method="rls")
+    assert by_path.inputs[0]["notes"] == by_trace.inputs[0]["notes"] == ["skipped 1 comment line"]
+    assert by_trace.inputs[0]["file"] == "trace" and by_trace.estimate == by_path.estimate
+    # The input profile (simulate(input=...)) and the plots take one too.
+    assert sc.simulate(input=read, t_end=2.0, dt=0.02) == sc.simulate(
+        input=f"csv:{path}", t_end=2.0, dt=0.02
+    )
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from slidercrank import plot
+
+    fig = plot.compare(read, [("simulated", run)])
+    assert [len(ax.lines) for ax in fig.axes] == [2, 2]
     both = sc.identify([run, path], method="rls")
     assert [i["file"] for i in both.inputs] == ["traces[0]", str(path)]
     reports = [

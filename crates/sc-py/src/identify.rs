@@ -124,7 +124,8 @@ pub(crate) fn channel(value: &Bound<'_, PyAny>, name: &str, key: &str) -> PyResu
 
 /// A trace from a dict of arrays (e.g. a `simulate()` result), checked with
 /// [`Trace::validate`]. `stats` is skipped; other unknown keys are ignored with a note, as the
-/// CSV reader ignores unknown columns.
+/// CSV reader ignores unknown columns. A mapping with a `notes` attribute that is a list of
+/// str (a `Trace`: what `read_trace` did) brings those notes first, as its file would.
 fn trace_from_mapping(
     map: &Bound<'_, PyMapping>,
     name: &str,
@@ -165,7 +166,10 @@ fn trace_from_mapping(
         v_b,
     };
     trace.validate(name, MIN_SAMPLES).map_err(trace_error)?;
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = match map.getattr("notes") {
+        Ok(n) if !n.is_none() => n.extract().unwrap_or_default(),
+        _ => Vec::new(),
+    };
     if !ignored.is_empty() {
         notes.push(format!(
             "ignored key{} {} (not a trace channel)",

@@ -2,13 +2,52 @@
 
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyMapping, PyString};
 use sc_core::dynamics::SliderFrictionReading;
 use sc_core::measure::Measurement;
 use sc_core::{Input, Method, Params, SimError, SimOptions, Simulation};
 
-use crate::convert::{params_from_py, to_py_json, trace_to_dict};
+use crate::convert::{params_from_py, to_py_json, trace_to_dict, type_name};
 use crate::errors::{input_error, sim_error};
+use crate::identify::channel;
+
+/// The `input` argument: an `--input` spec, or a trace whose `t` and `iq` are the profile.
+pub enum InputArg {
+    /// A spec (`const:0.4`, `csv:FILE`, ...), parsed without the GIL.
+    Spec(String),
+    /// A profile read from a mapping's `t` and `iq` (a `Trace`, a dict of arrays).
+    Samples(Input),
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for InputArg {
+    type Error = PyErr;
+
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        if let Ok(s) = obj.cast::<PyString>() {
+            return Ok(InputArg::Spec(s.to_cow()?.into_owned()));
+        }
+        if let Ok(map) = obj.cast::<PyMapping>() {
+            let column = |key: &str| -> PyResult<Vec<f64>> {
+                match map.get_item(key) {
+                    Ok(v) if !v.is_none() => channel(&v, "input", key),
+                    _ => Err(PyValueError::new_err(format!(
+                        "input: a trace used as the input profile needs `t` and `iq` (it has \
+                         no `{key}`)"
+                    ))),
+                }
+            };
+            let (t, iq) = (column("t")?, column("iq")?);
+            return Input::from_samples("input", t, iq)
+                .map(InputArg::Samples)
+                .map_err(input_error);
+        }
+        Err(PyTypeError::new_err(format!(
+            "input must be an input spec (a str such as \"const:0.4\" or \"csv:FILE\") or a \
+             trace whose t and iq are the profile (a Trace or a dict of arrays), not {}",
+            type_name(&obj.to_owned())
+        )))
+    }
+}
 
 /// The integrator named by `method`.
 fn method_from_args(
@@ -58,7 +97,7 @@ fn fb_reading_from_arg(fb_reading: &str) -> PyResult<SliderFrictionReading> {
 #[pyfunction]
 #[pyo3(signature = (
     params = None,
-    input = "const:0.4".to_string(),
+    input = InputArg::Spec("const:0.4".to_string()),
     t_end = 2.0,
     dt = 0.001,
     method = "rk4".to_string(),
@@ -86,7 +125,7 @@ text_signature = "(params=None, input='const:0.4', t_end=2.0, dt=0.001, method='
 pub fn simulate<'py>(
     py: Python<'py>,
     params: Option<&Bound<'py, PyAny>>,
-    input: String,
+    input: InputArg,
     t_end: f64,
     dt: f64,
     method: String,
@@ -157,10 +196,14 @@ pub fn simulate<'py>(
         friction: fb_reading_from_arg(&fb_reading)?,
         torque0: 0.0,
     };
-    // Parsing (a csv: input reads a file) and integrating run without the GIL.
+    // Parsing (a csv: input reads a file) and integrating run without the GIL (a trace given
+    // as the input was read into a table when the argument was converted).
     // (PyErr is created lazily, so errors can be built while detached.)
     let sim: Simulation = crate::interrupt::detach(py, move || {
-        let mut input = Input::parse(&input, opts.t_end).map_err(input_error)?;
+        let mut input = match input {
+            InputArg::Spec(spec) => Input::parse(&spec, opts.t_end).map_err(input_error)?,
+            InputArg::Samples(samples) => samples,
+        };
         if hold {
             input = input.held(&opts.sample_times().map_err(sim_error)?);
         }
