@@ -4,9 +4,9 @@
 //! The page is rendered from the result's JSON (the object `--out` writes, or the dict the
 //! wheel returns), so the CLI and Python draw the same page; [`ReportKind::of`] tells the four
 //! kinds apart by their keys. Figures are inline SVG: the caller passes those it has curves
-//! for ([`diagnosis_page`] and [`axis_diagnosis_page`] draw all four of `--plots`); those the
-//! JSON alone allows (the gain ladder, and for an axis the binned residual) are drawn when the
-//! caller has none, and a note says what is missing.
+//! for ([`render_with_curves`], which [`diagnosis_page`] and [`axis_diagnosis_page`] call, draws
+//! all four of `--plots`); those the JSON alone allows (the gain ladder, and for an axis the
+//! binned residual) are drawn when the caller has none, and a note says what is missing.
 //!
 //! Self-contained and safe: inline CSS, inline SVG and one small inline script (the copy
 //! button), no external request; every text of the report (summaries, notes, file names) is
@@ -113,14 +113,15 @@ pub fn render(report: &Value, figures: &[Svg]) -> Result<String, String> {
 
 /// The figures the JSON of `report` allows, and a note on the others.
 fn from_json_alone(kind: ReportKind, report: &Value) -> Result<(Vec<Svg>, Option<String>), String> {
-    let command = if kind.is_diagnosis() {
-        "sc diagnose --html"
-    } else {
-        "sc identify --html"
+    let (command, function) = match kind {
+        ReportKind::Diagnosis => ("sc diagnose --html", "slidercrank.diagnose"),
+        ReportKind::AxisDiagnosis => ("sc diagnose --html", "slidercrank.diagnose_axis"),
+        _ => ("sc identify --html", "slidercrank.identify"),
     };
     let note = format!(
         "This page was rendered from the result JSON alone, which carries no curves: the \
-         figures of the measured records against the model are drawn by `{command}`."
+         figures of the measured records against the model are drawn by `{command}`, and by \
+         `slidercrank.report_html` of the result that `{function}` returned."
     );
     let figures = match kind {
         ReportKind::Diagnosis => slider_svgs(&gain_curves(report))?
@@ -167,14 +168,49 @@ fn to_json<R: Serialize>(report: &R) -> Result<Value, String> {
     serde_json::to_value(report).map_err(|e| format!("the report does not serialise: {e}"))
 }
 
+/// The curves behind a page's figures, as the run that made the report left them (the JSON
+/// carries none): what `--plots` draws.
+#[derive(Debug, Clone, Copy)]
+pub enum PageCurves<'a> {
+    /// A slider-crank diagnosis's curves: all four figures (gain first).
+    Diagnosis(&'a Curves),
+    /// An axis diagnosis's curves: all four figures (ladder first).
+    AxisDiagnosis(&'a AxisCurves),
+    /// An identification's (either kind's) compare figure.
+    Identification(&'a IdentifyCurves),
+}
+
+/// The page of `report` (the result's JSON, any [`ReportKind`]) with every figure of
+/// `curves`: the page of `--html`. The CLI and the wheel's `report_html` of a result they
+/// have the curves of both render through here, so for the same run they write the same page.
+pub fn render_with_curves(report: &Value, curves: PageCurves<'_>) -> Result<String, String> {
+    let kind = ReportKind::of(report)?;
+    let figures = match (kind, curves) {
+        (ReportKind::Diagnosis, PageCurves::Diagnosis(c)) => {
+            let mut figures = slider_svgs(c)?;
+            figures.sort_by_key(|s| s.stem != "gain");
+            figures
+        }
+        (ReportKind::AxisDiagnosis, PageCurves::AxisDiagnosis(c)) => axis_svgs(c, report, false)?,
+        (
+            ReportKind::Identification | ReportKind::AxisIdentification,
+            PageCurves::Identification(c),
+        ) => vec![identify_svg(c)?],
+        (kind, _) => {
+            return Err(format!(
+                "the figures' curves are not those of this report (a {kind:?} report)"
+            ))
+        }
+    };
+    render(report, &figures)
+}
+
 /// The page of a slider-crank diagnosis with all four figures of `--plots` (gain first).
 pub fn diagnosis_page(
     report: &sc_core::diagnose::Report,
     curves: &Curves,
 ) -> Result<String, String> {
-    let mut figures = slider_svgs(curves)?;
-    figures.sort_by_key(|s| s.stem != "gain");
-    render(&to_json(report)?, &figures)
+    render_with_curves(&to_json(report)?, PageCurves::Diagnosis(curves))
 }
 
 /// The page of an axis diagnosis with all four figures of `--plots` (ladder first).
@@ -182,9 +218,7 @@ pub fn axis_diagnosis_page(
     report: &sc_core::axis::diagnose::report::AxisReport,
     curves: &AxisCurves,
 ) -> Result<String, String> {
-    let json = to_json(report)?;
-    let figures = axis_svgs(curves, &json, false)?;
-    render(&json, &figures)
+    render_with_curves(&to_json(report)?, PageCurves::AxisDiagnosis(curves))
 }
 
 /// The page of an identification (either kind's result, serialisable to its JSON) with the
@@ -193,11 +227,11 @@ pub fn identification_page<R: Serialize>(
     report: &R,
     curves: Option<&IdentifyCurves>,
 ) -> Result<String, String> {
-    let figures = match curves {
-        Some(c) => vec![identify_svg(c)?],
-        None => Vec::new(),
-    };
-    render(&to_json(report)?, &figures)
+    let json = to_json(report)?;
+    match curves {
+        Some(c) => render_with_curves(&json, PageCurves::Identification(c)),
+        None => render(&json, &[]),
+    }
 }
 
 /// The names of the input files, for a subtitle: file names (without directories), those of

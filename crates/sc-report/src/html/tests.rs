@@ -128,6 +128,45 @@ fn html_diagnosis_page_with_curves_has_four_figures() {
 }
 
 #[test]
+fn html_render_with_curves_draws_every_figure_and_checks_the_kind() {
+    let r = fixture("diagnose");
+    let curves = crate::plots::crank_fixtures::sample_curves();
+    let mut figures = slider_svgs(&curves).unwrap();
+    figures.sort_by_key(|s| s.stem != "gain");
+    let page = render_with_curves(&r, PageCurves::Diagnosis(&curves)).unwrap();
+    assert_eq!(page, render(&r, &figures).unwrap());
+    check_page(
+        &page,
+        &["findings", "models", "figures", "candidates", "data"],
+        4,
+    );
+    for stem in ["gain", "compare", "residual_time", "residual_angle"] {
+        assert!(page.contains(&format!("id=\"fig-{stem}\"")), "{stem}");
+    }
+    let axis = AxisCurves::default();
+    let err = render_with_curves(&r, PageCurves::AxisDiagnosis(&axis)).unwrap_err();
+    assert!(err.contains("not those of this report"), "{err}");
+    let fit = fixture("identify");
+    let err = render_with_curves(&fit, PageCurves::Diagnosis(&curves)).unwrap_err();
+    assert!(err.contains("not those of this report"), "{err}");
+    let pieces = IdentifyCurves::SliderCrank(vec![CrankPiece {
+        name: "run.csv".into(),
+        t: vec![0.0, 0.1, 0.2],
+        theta_measured: vec![0.0, 0.1, 0.3],
+        theta_model: vec![0.0, 0.1, 0.3],
+        omega_measured: vec![1.0, 1.5, 2.0],
+        omega_model: vec![1.0, 1.5, 2.0],
+    }]);
+    let page = render_with_curves(&fit, PageCurves::Identification(&pieces)).unwrap();
+    assert!(page.contains("id=\"fig-identify_compare\"") && !page.contains("carries no curves"));
+    assert_eq!(
+        page,
+        identification_page(&fit, Some(&pieces)).unwrap(),
+        "the CLI's page"
+    );
+}
+
+#[test]
 fn html_axis_diagnosis_page_has_every_section() {
     let r = fixture("axis_diagnose");
     assert_eq!(ReportKind::of(&r).unwrap(), ReportKind::AxisDiagnosis);
