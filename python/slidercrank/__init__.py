@@ -9,7 +9,8 @@ objects that fit together:
 - :func:`identify` takes traces (a :class:`Trace`, a CSV path, a dict of arrays, or a list of
   them) and returns an :class:`IdentifyResult`, whose ``.parameters`` is a :class:`Params`;
 - :func:`diagnose` takes the same traces and returns a :class:`DiagnoseReport`, whose
-  ``.parameters`` is the extended model;
+  ``.parameters`` is the extended model; :func:`diagnose_axis` diagnoses a direct-drive axis
+  and returns an :class:`AxisDiagnoseReport`;
 - a :class:`Params` goes wherever ``params=`` goes, and every object is a mapping, so it goes
   wherever the plain dict went. :mod:`slidercrank.plot` draws them, :mod:`slidercrank.fleet`
   identifies many mechanisms at once.
@@ -35,7 +36,15 @@ from slidercrank._api import (
     report_html,
     simulate,
 )
-from slidercrank._objects import DiagnoseReport, IdentifyResult, Params, Result, Trace, read_trace
+from slidercrank._objects import (
+    AxisDiagnoseReport,
+    DiagnoseReport,
+    IdentifyResult,
+    Params,
+    Result,
+    Trace,
+    read_trace,
+)
 from slidercrank._slidercrank import SimulationError, __version__
 from slidercrank._types import (
     FloatArray,
@@ -66,6 +75,7 @@ failed: the state became non-finite
 """
 
 __all__ = [
+    "AxisDiagnoseReport",
     "DiagnoseReport",
     "FloatArray",
     "Generation",

@@ -7,7 +7,7 @@ import os
 from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, cast
 
 from slidercrank import _slidercrank as _core
-from slidercrank._objects import DiagnoseReport, IdentifyResult, Trace
+from slidercrank._objects import AxisDiagnoseReport, DiagnoseReport, IdentifyResult, Result, Trace
 from slidercrank._types import AxisRecordsLike, ParamsDict, ParamsLike, TracesLike
 
 __all__ = [
@@ -323,29 +323,28 @@ def identify(
     >>> sc.simulate(fit.parameters, t_end=0.1).stats["steps"]      # the fit runs as it is
     100
     """
-    return IdentifyResult(
-        _core.identify(
-            traces,
-            params,
-            method=method,
-            free=free,
-            with_damping=with_damping,
-            bounds=bounds,
-            seed=seed,
-            pop=pop,
-            gens=gens,
-            crossover=crossover,
-            mutation=mutation,
-            d=d,
-            grid=grid,
-            p0=p0,
-            forgetting=forgetting,
-            counts_per_rev=counts_per_rev,
-            refine=refine,
-            slider=slider,
-            intersample=intersample,
-        )
+    result, figures = _core.identify(
+        traces,
+        params,
+        method=method,
+        free=free,
+        with_damping=with_damping,
+        bounds=bounds,
+        seed=seed,
+        pop=pop,
+        gens=gens,
+        crossover=crossover,
+        mutation=mutation,
+        d=d,
+        grid=grid,
+        p0=p0,
+        forgetting=forgetting,
+        counts_per_rev=counts_per_rev,
+        refine=refine,
+        slider=slider,
+        intersample=intersample,
     )
+    return IdentifyResult._with_figures(result, figures)
 
 
 def diagnose(
@@ -433,20 +432,19 @@ def diagnose(
     >>> abs(r.findings[0]["parameters"]["c_d"] - 3e-4) < 3e-5
     True
     """
-    return DiagnoseReport(
-        _core.diagnose(
-            traces,
-            params,
-            validate=validate,
-            holdout=holdout,
-            effects=effects,
-            free=free,
-            seed=seed,
-            max_effects=max_effects,
-            refine=refine,
-            counts_per_rev=counts_per_rev,
-        )
+    report, figures = _core.diagnose(
+        traces,
+        params,
+        validate=validate,
+        holdout=holdout,
+        effects=effects,
+        free=free,
+        seed=seed,
+        max_effects=max_effects,
+        refine=refine,
+        counts_per_rev=counts_per_rev,
     )
+    return DiagnoseReport._with_figures(report, figures)
 
 
 def diagnose_axis(
@@ -460,7 +458,7 @@ def diagnose_axis(
     cutoff: Optional[float] = None,
     decimate: Optional[int] = None,
     held_force: bool = False,
-) -> Dict[str, Any]:
+) -> AxisDiagnoseReport:
     """Diagnose a direct-drive axis (``u = m q_dd + effects``) on measured records.
 
     The computation of ``sc diagnose --mechanism axis`` with the same defaults and the same
@@ -500,10 +498,16 @@ def diagnose_axis(
 
     Returns
     -------
-    dict
-        The axis report of docs/formats.md#axis-diagnosis-report-json: ``effects`` (the
-        identifiers selected), ``verdict``, the ladder, the reference comparison, the
-        localisation, and notes.
+    AxisDiagnoseReport
+        A dict with the keys of the ``sc diagnose --mechanism axis`` JSON
+        (docs/formats.md#axis-diagnosis-report-json) and typed attributes: ``verdict``,
+        ``effects`` (the identifiers selected, in the order added), ``ladder`` (each model from
+        inertia only to the final one, with its held-out RMS force error in N and velocity
+        error in m/s), ``parameters`` (the final axis model, usable as ``reference=``),
+        ``candidates``, ``reference`` (the comparison with ``reference=``, else None),
+        ``residual`` (what remains, with the localisation test), ``known_force``,
+        ``force_timing``, ``data``, ``notes`` (the readers' notes first), ``summary``,
+        ``elapsed_s``.
 
     Raises
     ------
@@ -524,10 +528,12 @@ def diagnose_axis(
     >>> qd = np.gradient(q, t)
     >>> u = 2.0 * qdd + 8.0 * qd                             # m = 2 kg, viscous 8 N s/m
     >>> r = sc.diagnose_axis({"t": t, "q": q, "force": u}, effects=["viscous_friction"])
-    >>> r["effects"]
-    ['viscous_friction']
+    >>> r.effects, r["effects"] is r.effects
+    (['viscous_friction'], True)
+    >>> round(r.parameters["effects"]["viscous_friction"]["f_v"], 3)   # N s/m
+    8.0
     """
-    return _core.diagnose_axis(
+    report, figures = _core.diagnose_axis(
         records,
         validate,
         reference,
@@ -539,6 +545,7 @@ def diagnose_axis(
         decimate,
         held_force,
     )
+    return AxisDiagnoseReport._with_figures(report, figures)
 
 
 def effects() -> List[Dict[str, Any]]:
@@ -638,7 +645,8 @@ def report_html(report: Union[Mapping[str, Any], str]) -> str:
 
     Self-contained: inline CSS and SVG figures, one small script (the copy button of the
     parameters JSON), no external request; every text of the report is escaped. Jupyter shows
-    it for an :class:`IdentifyResult` or a :class:`DiagnoseReport` (``_repr_html_``).
+    it for an :class:`IdentifyResult`, a :class:`DiagnoseReport` or an
+    :class:`AxisDiagnoseReport` (``_repr_html_``).
 
     Parameters
     ----------
@@ -649,10 +657,13 @@ def report_html(report: Union[Mapping[str, Any], str]) -> str:
     Returns
     -------
     str
-        The HTML page. Its figures are those the result alone allows: for a diagnosis the
-        gain ladder (and for an axis the binned residual against velocity); the figures of
-        the records against the model need the run's curves, which only the CLI's ``--html``
-        has.
+        The HTML page. For a result that :func:`diagnose`, :func:`diagnose_axis` or
+        :func:`identify` returned in this process, the page of the CLI's ``--html`` for the
+        same inputs, every figure included: the records against the model (and the
+        residuals), drawn from the curves of the run, which the result keeps beside its JSON.
+        For a result without them (JSON text, a plain dict, :meth:`Result.from_json`, an
+        unpickled result) the figures the JSON allows: for a diagnosis the gain ladder (and
+        for an axis the binned residual against velocity), with a note saying so.
 
     Raises
     ------
@@ -664,8 +675,14 @@ def report_html(report: Union[Mapping[str, Any], str]) -> str:
     Examples
     --------
     >>> import slidercrank as sc
-    >>> page = sc.report_html(sc.identify(sc.simulate(t_end=0.5), method="rls"))
+    >>> fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+    >>> page = sc.report_html(fit)
     >>> page.startswith("<!DOCTYPE html>"), "</html>" in page
     (True, True)
+    >>> "fig-identify_compare" in page                  # the trace against the estimate
+    True
+    >>> "fig-identify_compare" in sc.report_html(fit.to_json())   # JSON alone: no curves
+    False
     """
-    return _core.report_html(report)
+    figures = report._figures if isinstance(report, Result) else None
+    return _core.report_html(report, figures)

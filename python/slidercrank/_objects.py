@@ -4,9 +4,9 @@ returns:
 - :class:`Params`: validated parameters, a read-only mapping with the JSON keys;
 - :class:`Trace`: a trace's channels (numpy float64 arrays), what :func:`slidercrank.simulate`
   and :func:`read_trace` return and what identify, diagnose, fleet and plot take;
-- :class:`IdentifyResult` and :class:`DiagnoseReport` (both :class:`Result`, a ``dict``): what
-  :func:`slidercrank.identify` and :func:`slidercrank.diagnose` return, the CLI's JSON object
-  with typed attributes.
+- :class:`IdentifyResult`, :class:`DiagnoseReport` and :class:`AxisDiagnoseReport` (each a
+  :class:`Result`, a ``dict``): what :func:`slidercrank.identify`, :func:`slidercrank.diagnose`
+  and :func:`slidercrank.diagnose_axis` return, the CLI's JSON object with typed attributes.
 
 All are mappings, so each goes wherever a dict of the same keys went, and all pickle.
 """
@@ -39,6 +39,7 @@ from slidercrank import _slidercrank
 from slidercrank._slidercrank import check_params
 from slidercrank._slidercrank import read_trace as _read_trace
 from slidercrank._types import (
+    AxisDiagnoseReportDict,
     DiagnoseReportDict,
     FloatArray,
     Generation,
@@ -48,7 +49,15 @@ from slidercrank._types import (
     SimulationStats,
 )
 
-__all__ = ["DiagnoseReport", "IdentifyResult", "Params", "Result", "Trace", "read_trace"]
+__all__ = [
+    "AxisDiagnoseReport",
+    "DiagnoseReport",
+    "IdentifyResult",
+    "Params",
+    "Result",
+    "Trace",
+    "read_trace",
+]
 
 PathType = Union[str, "os.PathLike[str]"]
 
@@ -720,13 +729,18 @@ def _short(value: Any) -> str:
 
 
 class Result(Dict[str, Any]):
-    """The base of :class:`IdentifyResult` and :class:`DiagnoseReport`: the JSON object the CLI
-    writes, as a ``dict`` with the same keys and values, plus conversions.
+    """The base of :class:`IdentifyResult`, :class:`DiagnoseReport` and
+    :class:`AxisDiagnoseReport`: the JSON object the CLI writes, as a ``dict`` with the same
+    keys and values, plus conversions.
 
     A ``Result`` is a ``dict`` (every dict operation, ``json.dumps`` and pickling work as
     before), with :meth:`to_dict`, :meth:`to_json`, :meth:`from_json`, :attr:`parameters` and
-    a short ``repr`` (print ``r.to_dict()`` for everything). In Jupyter it renders as HTML
-    when the compiled core has a renderer.
+    a short ``repr`` (print ``r.to_dict()`` for everything). In Jupyter it renders as the
+    page of :func:`slidercrank.report_html`. A result made by :func:`slidercrank.identify`,
+    :func:`slidercrank.diagnose` or :func:`slidercrank.diagnose_axis` keeps the curves of its
+    run (which the JSON does not hold) for the page's figures, in this process: a copy keeps
+    them, while a result read back with :meth:`from_json`, unpickled or built from a dict has
+    the figures its JSON allows.
 
     Parameters
     ----------
@@ -743,6 +757,18 @@ class Result(Dict[str, Any]):
 
     #: Keys shown by ``repr`` (subclasses choose theirs).
     _SHOWN: ClassVar[Sequence[str]] = ()
+
+    #: The curves behind the page's figures (the compiled core's opaque ``Figures``), kept by
+    #: the function that made the result in this process; None for a result read back from
+    #: JSON, unpickled or built from a dict (its page then has the figures the JSON allows).
+    _figures: Any = None
+
+    @classmethod
+    def _with_figures(cls: Type[R], data: Mapping[str, Any], figures: Any) -> R:
+        """A result of ``data`` that keeps ``figures`` for its page."""
+        result = cls(data)
+        result._figures = figures
+        return result
 
     def to_dict(self) -> Dict[str, Any]:
         """A plain, deep copy.
@@ -825,9 +851,21 @@ class Result(Dict[str, Any]):
         return Params(self["extended"]["parameters"])
 
     def _repr_html_(self) -> Optional[str]:
-        """HTML for Jupyter, when the compiled core has the renderer ``report_html``."""
+        """HTML for Jupyter: the page of :func:`slidercrank.report_html`, when the compiled
+        core has its renderer."""
         render = getattr(_slidercrank, "report_html", None)
-        return None if render is None else render(self)
+        return None if render is None else render(self, self._figures)  # type: ignore[no-any-return]
+
+    # The curves of the figures stay in this process: a copy shares them (they are immutable),
+    # a pickle carries the JSON object alone (as a fleet's results come back from Dask).
+    def __copy__(self: R) -> R:
+        return type(self)._with_figures(self, self._figures)
+
+    def __deepcopy__(self: R, memo: Dict[int, Any]) -> R:
+        return type(self)._with_figures(copy.deepcopy(dict(self), memo), self._figures)
+
+    def __reduce__(self) -> Any:
+        return (type(self), (dict(self),))
 
     def __repr__(self) -> str:
         shown = [k for k in self._SHOWN if k in self]
@@ -1065,4 +1103,132 @@ class DiagnoseReport(Result):
         return (
             f"DiagnoseReport(verdict={self.verdict!r}, effects={self.effects!r}, "
             f"... {len(self) - 1} more keys)"
+        )
+
+
+class AxisDiagnoseReport(Result):
+    """The result of :func:`slidercrank.diagnose_axis`: the report that
+    ``sc diagnose --mechanism axis`` writes (docs/formats.md#axis-diagnosis-report-json), as a
+    ``dict`` with typed attributes.
+
+    ``report["verdict"]`` and ``report.verdict`` are the same. :attr:`parameters` is the final
+    model, an axis parameter object (a plain dict: :class:`Params` holds slider-cranks), which
+    ``diagnose_axis(reference=...)`` takes; :attr:`effects` lists the effects found. Nested
+    objects are plain dicts and lists with the documented keys; every non-finite number is
+    None. Force figures are in N (N m for a rotary axis).
+
+    Parameters
+    ----------
+    data : Mapping, optional
+        The JSON object (as the compiled core or ``json.load`` gives it).
+
+    See Also
+    --------
+    slidercrank.diagnose_axis : makes one.
+    DiagnoseReport : the slider-crank's.
+
+    Examples
+    --------
+    >>> import numpy as np, slidercrank as sc
+    >>> t = np.arange(4000) * 1e-3                            # 4 s at 1 kHz
+    >>> q = 0.05 * np.sin(2 * np.pi * 0.5 * t)                # position, m
+    >>> u = 2.0 * np.gradient(np.gradient(q, t), t) + 8.0 * np.gradient(q, t)
+    >>> r = sc.diagnose_axis({"t": t, "q": q, "force": u}, effects=["viscous_friction"])
+    >>> r.mechanism, r.effects, r.effects == r["effects"]
+    ('axis', ['viscous_friction'], True)
+    >>> round(r.parameters["mechanism"]["m"], 1)             # the mass, kg
+    2.0
+    """
+
+    #: The keys of every axis report (as ``typing.TypedDict`` names them).
+    __required_keys__: ClassVar[FrozenSet[str]] = AxisDiagnoseReportDict.__required_keys__
+    #: The keys present only when their stage ran (``known_force``, ``force_timing``).
+    __optional_keys__: ClassVar[FrozenSet[str]] = AxisDiagnoseReportDict.__optional_keys__
+
+    @property
+    def mechanism(self) -> str:
+        """Always ``axis``."""
+        return self["mechanism"]  # type: ignore[no-any-return]
+
+    @property
+    def verdict(self) -> str:
+        """``effects_found``, ``no_significant_effect`` or ``unexplained_residual`` (structure
+        remains that no catalogue effect explains; the effects found are still listed)."""
+        return self["verdict"]  # type: ignore[no-any-return]
+
+    @property
+    def summary(self) -> str:
+        """The paragraph that ``sc diagnose --mechanism axis`` prints."""
+        return self["summary"]  # type: ignore[no-any-return]
+
+    @property
+    def effects(self) -> List[str]:
+        """The identifiers of the effects found, in the order added."""
+        return self["effects"]  # type: ignore[no-any-return]
+
+    @property
+    def ladder(self) -> List[Dict[str, Any]]:
+        """The rungs, inertia only first: ``rung``, ``effects``, ``added``, ``parameters``,
+        ``estimates``, ``stderr``, held-out RMS force (N) and velocity (m/s) errors,
+        ``delta_bic`` against the rung above, ``n_eff``."""
+        return self["ladder"]  # type: ignore[no-any-return]
+
+    @property
+    def parameters(self) -> Dict[str, Any]:  # type: ignore[override]
+        """The final model: an axis parameter object (docs/formats.md#axis-params-json) as a
+        plain dict, the same as ``report["parameters"]``; ``diagnose_axis(reference=...)``
+        takes it."""
+        return self["parameters"]  # type: ignore[no-any-return]
+
+    @property
+    def candidates(self) -> List[Dict[str, Any]]:
+        """Every trial: ``step``, ``effect``, ``delta_bic``, ``heldout_rms_force`` (N)."""
+        return self["candidates"]  # type: ignore[no-any-return]
+
+    @property
+    def reference(self) -> Optional[Dict[str, Any]]:
+        """The reference model's structure fitted, value by value against the reference
+        (``parameters`` by name with ``value``, ``stderr``, ``published``,
+        ``difference_percent``); None without ``reference=``."""
+        return self.get("reference")
+
+    @property
+    def residual(self) -> Dict[str, Any]:
+        """What remains: RMS force errors in and out of sample (N), their ``ratio``,
+        ``whiteness``, ``versus_velocity`` and the ``localized`` test."""
+        return self["residual"]  # type: ignore[no-any-return]
+
+    @property
+    def known_force(self) -> Optional[Dict[str, Any]]:
+        """With ``known_force=``: whether the known force explains the residual; else None."""
+        return self.get("known_force")
+
+    @property
+    def force_timing(self) -> Optional[Dict[str, Any]]:
+        """The force read as held over each sample, compared (``held_pays``: rerun with
+        ``held_force=True``); None when not compared."""
+        return self.get("force_timing")
+
+    @property
+    def data(self) -> Dict[str, Any]:
+        """The records (``estimation``, ``validation``), ``held_out``, ``preprocessing``,
+        ``known_force``, ``rest_velocity`` (m/s)."""
+        return self["data"]  # type: ignore[no-any-return]
+
+    @property
+    def notes(self) -> List[str]:
+        """Remarks (the readers' notes first, each with its file)."""
+        return self["notes"]  # type: ignore[no-any-return]
+
+    @property
+    def elapsed_s(self) -> float:
+        """Wall time, s."""
+        return self["elapsed_s"]  # type: ignore[no-any-return]
+
+    def __repr__(self) -> str:
+        if "verdict" not in self or "effects" not in self:
+            return super().__repr__()
+        return (
+            f"AxisDiagnoseReport(verdict={self.verdict!r}, effects={self.effects!r}, "
+            f"... {len(self) - 2} more keys)"
         )

@@ -2,13 +2,15 @@
 
 Use :mod:`slidercrank`: its functions (python/slidercrank/_api.py) have the same arguments,
 carry the documentation, and turn these plain dicts into :class:`slidercrank.Trace`,
-:class:`slidercrank.IdentifyResult` and :class:`slidercrank.DiagnoseReport`.
+:class:`slidercrank.IdentifyResult`, :class:`slidercrank.DiagnoseReport` and
+:class:`slidercrank.AxisDiagnoseReport`.
 """
 
 import os
-from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, final
 
 from slidercrank._types import (
+    AxisDiagnoseReportDict,
     AxisRecordsLike,
     DiagnoseReportDict,
     IdentifyResultDict,
@@ -19,6 +21,7 @@ from slidercrank._types import (
 )
 
 __all__ = [
+    "Figures",
     "SimulationError",
     "_panic_for_test",
     "__version__",
@@ -40,6 +43,13 @@ def _panic_for_test(message: str) -> None:
     """Panic inside Rust with ``message``: a test hook showing that a Rust panic in any call
     surfaces as a Python exception (``pyo3_runtime.PanicException``) and leaves the
     interpreter usable. Not part of the API."""
+
+@final
+class Figures:
+    """The curves behind the figures of a result's HTML page, which the JSON does not hold:
+    what ``identify``, ``diagnose`` and ``diagnose_axis`` return beside the result, and
+    :func:`slidercrank.report_html` draws (the result objects keep it as ``_figures``).
+    Opaque and immutable; it does not pickle. Not part of the API."""
 
 class SimulationError(RuntimeError):
     """A simulation that could not be completed: the state became non-finite, friction events
@@ -93,10 +103,10 @@ def identify(
     refine: bool = False,
     slider: bool = True,
     intersample: Literal["zoh", "foh", "auto"] = "auto",
-) -> IdentifyResultDict:
+) -> Tuple[IdentifyResultDict, Figures]:
     """The core of :func:`slidercrank.identify` (documented there): the ``sc identify`` JSON
-    object as a plain dict. ``seed`` is None unless given (a given seed warns for a method
-    without one)."""
+    object as a plain dict, and the curves of its page's figure. ``seed`` is None unless given
+    (a given seed warns for a method without one)."""
 
 def diagnose(
     traces: TracesLike,
@@ -109,9 +119,9 @@ def diagnose(
     max_effects: int = 3,
     refine: bool = True,
     counts_per_rev: Optional[float] = None,
-) -> DiagnoseReportDict:
+) -> Tuple[DiagnoseReportDict, Figures]:
     """The core of :func:`slidercrank.diagnose` (documented there): the ``sc diagnose`` report as
-    a plain dict."""
+    a plain dict, and the curves of its page's figures."""
 
 def diagnose_axis(
     records: AxisRecordsLike,
@@ -124,8 +134,10 @@ def diagnose_axis(
     cutoff: Optional[float] = None,
     decimate: Optional[int] = None,
     held_force: bool = False,
-) -> Dict[str, Any]:
-    """The core of :func:`slidercrank.diagnose_axis` (documented there): the axis report."""
+) -> Tuple[AxisDiagnoseReportDict, Figures]:
+    """The core of :func:`slidercrank.diagnose_axis` (documented there): the
+    ``sc diagnose --mechanism axis`` report as a plain dict, and the curves of its page's
+    figures."""
 
 def effects() -> List[Dict[str, Any]]:
     """The catalogue of effects, as ``sc effects --json`` prints it; see
@@ -143,14 +155,15 @@ def read_trace(
     and ``notes`` (a list of str); :func:`slidercrank.read_trace` makes it a
     :class:`slidercrank.Trace`."""
 
-def report_html(report: Union[Mapping[str, Any], str]) -> str:
+def report_html(report: Union[Mapping[str, Any], str], figures: Optional[Figures] = None) -> str:
     """The one-page HTML report of a result: the page ``sc diagnose --html`` and ``sc identify
     --html`` write, from the dict :func:`slidercrank.diagnose`, :func:`slidercrank.diagnose_axis`
     or :func:`slidercrank.identify` returned (or its JSON text). Self-contained: inline CSS and
     SVG figures, one small script (the copy button of the parameters JSON), no external
     request; every text of the report is escaped.
 
-    The figures are those the result alone allows: for a diagnosis the gain ladder (and for an
-    axis the binned residual against velocity); the figures of the records against the model
-    need the run's curves, which only the CLI's ``--html`` has. Raises ValueError for an
-    object that is not such a result, TypeError for a value that JSON cannot hold."""
+    With ``figures`` (the curves the core returned beside the result) the page has every figure
+    of the CLI's; without, the figures the JSON alone allows (for a diagnosis the gain ladder,
+    for an axis also the binned residual against velocity), with a note. Raises ValueError for
+    an object that is not such a result (or figures of another kind of result), TypeError for
+    a value that JSON cannot hold."""

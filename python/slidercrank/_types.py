@@ -5,7 +5,8 @@ name what an argument accepts; the ``TypedDict`` classes name the keys of the pl
 the compiled core returns (a :class:`slidercrank.Trace` of :func:`slidercrank.simulate` has the
 keys of :class:`SimulationResult`, an :class:`slidercrank.IdentifyResult` those of
 :class:`IdentifyResultDict`, a :class:`slidercrank.DiagnoseReport` those of
-:class:`DiagnoseReportDict`).
+:class:`DiagnoseReportDict`, an :class:`slidercrank.AxisDiagnoseReport` those of
+:class:`AxisDiagnoseReportDict`).
 """
 
 import os
@@ -15,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "AxisDiagnoseReportDict",
     "FloatArray",
     "Generation",
     "DiagnoseReportDict",
@@ -288,6 +290,52 @@ class DiagnoseReportDict(TypedDict):
     """The selection criterion in words, with its thresholds."""
     data: List[Dict[str, Any]]
     """Each piece of data: name, role (estimation/holdout), samples, span, notes."""
+    notes: List[str]
+    """Remarks."""
+    elapsed_s: float
+    """Wall time, s."""
+
+
+class _AxisDiagnoseOptionalKeys(TypedDict, total=False):
+    known_force: Dict[str, Any]
+    """With ``known_force=``: ``column``, ``heldout_rms_force_with`` and
+    ``heldout_rms_force_without`` (N), ``effects_without``, ``verdict_without``."""
+    force_timing: Dict[str, Any]
+    """Unless ``held_force=True`` or a known force: the force read as held over each sample,
+    compared (``heldout_rms_force_as_recorded``, ``heldout_rms_force_held`` N, ``delta_bic``,
+    ``held_pays``, ``effects_held``, ``verdict_held``)."""
+
+
+class AxisDiagnoseReportDict(_AxisDiagnoseOptionalKeys):
+    """The keys of an axis diagnosis (:class:`slidercrank.AxisDiagnoseReport` is a dict with
+    them): the report that ``sc diagnose --mechanism axis`` writes as JSON, with the same keys
+    and values (docs/formats.md#axis-diagnosis-report-json). Force figures are in N (N m for a
+    rotary axis); every non-finite number is None. The compiled core returns this plain
+    dict."""
+
+    mechanism: Literal["axis"]
+    """Always ``axis``."""
+    verdict: Literal["effects_found", "no_significant_effect", "unexplained_residual"]
+    """The verdict."""
+    summary: str
+    """The paragraph that ``sc diagnose --mechanism axis`` prints."""
+    effects: List[str]
+    """The effects found, in the order added."""
+    ladder: List[Dict[str, Any]]
+    """The rungs, inertia only first."""
+    parameters: Dict[str, Any]
+    """The final model, an axis parameter object (usable as ``reference=``)."""
+    candidates: List[Dict[str, Any]]
+    """Every trial with its held-out delta BIC."""
+    reference: Optional[Dict[str, Any]]
+    """The reference model's structure fitted, against its values (None without
+    ``reference=``)."""
+    residual: Dict[str, Any]
+    """What remains: RMS force errors, whiteness, the residual against velocity and the
+    localisation test."""
+    data: Dict[str, Any]
+    """The records, what is held out, the preprocessing, the known-force column and the rest
+    threshold."""
     notes: List[str]
     """Remarks."""
     elapsed_s: float

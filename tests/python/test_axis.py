@@ -1,6 +1,7 @@
 """diagnose_axis: the computation of `sc diagnose --mechanism axis` from Python."""
 
 import json
+import pickle
 import subprocess
 
 import numpy as np
@@ -21,6 +22,7 @@ def test_emps_report_matches_the_cli(emps, tmp_path):
         reference=emps / "emps_reference.json",
     )
     r = sc.diagnose_axis(str(emps / "emps_estimation.csv"), **args)
+    assert type(r) is sc.AxisDiagnoseReport and isinstance(r, dict)
     assert r["mechanism"] == "axis"
     assert r["verdict"] == "unexplained_residual"
     added = [rung["added"] for rung in r["ladder"] if rung["added"]]
@@ -47,10 +49,62 @@ def test_emps_report_matches_the_cli(emps, tmp_path):
         check=True, capture_output=True,
     )
     cli = json.loads(out.read_text())
+    # The same report, the readers' notes (naming the columns read) included.
+    assert any(n.startswith(str(emps / "emps_estimation.csv") + ": ") for n in r["notes"])
     for d in (cli, r):
         d.pop("elapsed_s")
-        d.pop("notes")  # the CLI's notes name the columns it read
     assert cli == r
+
+
+def test_the_report_is_a_typed_dict_like_object(emps, tmp_path):
+    r = sc.diagnose_axis(
+        str(emps / "emps_estimation.csv"),
+        validate=str(emps / "emps_validation_pulses.csv"),
+        reference=emps / "emps_reference.json",
+    )
+    assert type(r) is sc.AxisDiagnoseReport and isinstance(r, sc.Result)
+    props = {k for k, v in vars(sc.AxisDiagnoseReport).items() if isinstance(v, property)}
+    assert set(r) <= props, set(r) - props
+    for key in r:
+        assert getattr(r, key) is r[key], key
+    assert set(sc.AxisDiagnoseReport.__required_keys__) <= set(r)
+    assert set(r) - set(sc.AxisDiagnoseReport.__required_keys__) <= set(
+        sc.AxisDiagnoseReport.__optional_keys__
+    )
+    assert r.known_force is None and r.force_timing["held_pays"] is True
+    assert r.verdict == "unexplained_residual"
+    assert r.effects == ["viscous_friction", "coulomb_friction", "asymmetric_friction"]
+    assert r.reference["parameters"]["m"]["published"] > 0
+    # parameters: the final axis model, a plain dict that goes back in as a reference.
+    assert r.parameters is r["parameters"] and r.parameters["kind"] == "axis"
+    again = sc.diagnose_axis(
+        str(emps / "emps_estimation.csv"), reference=r.parameters, effects=["viscous_friction"]
+    )
+    compared = again.reference["parameters"]
+    assert compared["m"]["published"] == r.parameters["mechanism"]["m"]
+    assert abs(compared["m"]["difference_percent"]) < 0.1  # the same data: the same mass
+    # JSON and pickle round trips give an equal report of the same class.
+    assert sc.AxisDiagnoseReport.from_json(r.to_json()) == r
+    f = tmp_path / "axis.json"
+    f.write_text(r.to_json(indent=2))
+    assert sc.AxisDiagnoseReport.from_json(f) == r
+    back = pickle.loads(pickle.dumps(r))
+    assert type(back) is sc.AxisDiagnoseReport and back == r
+    assert r.to_dict() == r and type(r.to_dict()) is dict
+    assert repr(r).startswith(
+        "AxisDiagnoseReport(verdict='unexplained_residual', effects=['viscous_friction', "
+    )
+    # Jupyter: the page, with the four figures of the CLI's (the run's curves are kept).
+    page = r._repr_html_()
+    assert page == sc.report_html(r) and page.startswith("<!DOCTYPE html>")
+    assert page.count("<svg") == 4 and "carries no curves" not in page
+    for stem in ("axis_ladder", "axis_force", "axis_velocity", "axis_residual_velocity"):
+        assert f'id="fig-{stem}"' in page, stem
+    # Read back from JSON there are no curves: the figures the JSON allows, and a note.
+    alone = sc.report_html(sc.AxisDiagnoseReport.from_json(r.to_json()))
+    assert alone.count("<svg") == 2 and "carries no curves" in alone
+    with pytest.raises(ValueError, match="slider_crank"):
+        sc.Params(r)  # an axis model is no slider-crank Params
 
 
 def test_dict_records_and_known_force():
@@ -66,8 +120,10 @@ def test_dict_records_and_known_force():
         q[k] = q[k - 1] + 1e-3 * v
     rec = {"t": t, "q": q, "force": u, "extra": np.zeros_like(t)}
     r = sc.diagnose_axis(rec, known_force="extra")
+    assert type(r) is sc.AxisDiagnoseReport
     assert r["effects"][:2] == ["viscous_friction", "coulomb_friction"]
-    assert r["known_force"]["column"] == "extra"
+    assert r.known_force["column"] == "extra" and r.known_force is r["known_force"]
+    assert r.force_timing is None  # not compared with a known force
     assert abs(r["parameters"]["mechanism"]["m"] - m) < 0.05 * m
 
 

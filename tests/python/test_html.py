@@ -54,7 +54,7 @@ def find_chromium():
 
 
 @pytest.fixture(scope="module")
-def pages(tmp_path_factory):
+def pages(tmp_path_factory, wheel):
     """Render the pages once: {name: path}."""
     exe = find_sc()
     if exe is None:
@@ -88,13 +88,34 @@ def pages(tmp_path_factory):
         assert proc.returncode == 0, proc.stderr
         assert f"html report written to {html}" in proc.stderr, proc.stderr
         found[name] = html
-    # The wheel's page of the CLI's report, and of a hostile copy of it (every text poisoned).
+    # The wheel's pages of its own results for the same inputs (with the curves of the run),
+    # of the CLI's report read back (JSON alone), and of a hostile copy of it (every text
+    # poisoned).
+    for name, result in wheel.items():
+        found[f"wheel_{name}"] = out / f"wheel_{name}.html"
+        found[f"wheel_{name}"].write_text(sc.report_html(result), encoding="utf-8")
     report = json.loads((out / "diagnose.json").read_text())
-    found["wheel"] = out / "wheel.html"
-    found["wheel"].write_text(sc.report_html(report), encoding="utf-8")
+    found["wheel_json"] = out / "wheel_json.html"
+    found["wheel_json"].write_text(sc.report_html(report), encoding="utf-8")
     found["hostile"] = out / "hostile.html"
     found["hostile"].write_text(sc.report_html(poison(report)), encoding="utf-8")
     return found
+
+
+@pytest.fixture(scope="module")
+def wheel():
+    """What the wheel returns for the inputs of the CLI runs of `pages` (the same path
+    strings, so the same names on the page), computed once."""
+    emps = REPO / "data" / "emps"
+    return {
+        "diagnose": sc.diagnose(str(REPO / "data" / "paper_story.csv")),
+        "axis": sc.diagnose_axis(
+            str(emps / "emps_estimation.csv"),
+            validate=str(emps / "emps_validation_pulses.csv"),
+            reference=emps / "emps_reference.json",
+        ),
+        "identify": sc.identify(str(REPO / "data" / "paper_sec52.csv")),
+    }
 
 
 def poison(v):
@@ -116,14 +137,50 @@ def test_pages_are_self_contained(pages):
         bare = text.replace('xmlns="http://www.w3.org/2000/svg"', "")
         assert "http://" not in bare and "https://" not in bare, name
     figures = {n: pages[n].read_text().count("<svg") for n in pages}
-    # The CLI pages carry the four figures of --plots (identify: one); the wheel's, the gain.
-    assert figures == {"diagnose": 4, "axis": 4, "identify": 1, "wheel": 1, "hostile": 1}
+    # The pages of a run carry the four figures of --plots (identify: one), the CLI's and the
+    # wheel's alike; the page of the JSON alone, the gain ladder.
+    assert figures == {
+        "diagnose": 4, "axis": 4, "identify": 1,
+        "wheel_diagnose": 4, "wheel_axis": 4, "wheel_identify": 1,
+        "wheel_json": 1, "hostile": 1,
+    }
+
+
+FIGURES = {
+    "diagnose": ["gain", "compare", "residual_time", "residual_angle"],
+    "axis": ["axis_ladder", "axis_force", "axis_velocity", "axis_residual_velocity"],
+    "identify": ["identify_compare"],
+}
+
+
+@pytest.mark.parametrize("name", list(FIGURES))
+def test_the_wheel_writes_the_cli_page(pages, wheel, name):
+    """report_html of the wheel's result is the page of `sc ... --html` for the same inputs,
+    byte for byte once the wall time (the one number that differs) is the CLI's."""
+    cli_page = pages[name].read_text(encoding="utf-8")
+    wheel_page = pages[f"wheel_{name}"].read_text(encoding="utf-8")
+    for page in (cli_page, wheel_page):
+        ids = [f'id="fig-{stem}"' for stem in FIGURES[name]]
+        assert all(i in page for i in ids), name
+        assert [page.index(i) for i in ids] == sorted(page.index(i) for i in ids)  # in order
+        assert "carries no curves" not in page
+    cli = json.loads(pages[name].with_suffix(".json").read_text())
+    result = wheel[name]
+    assert {k: v for k, v in result.items() if k != "elapsed_s"} == {
+        k: v for k, v in cli.items() if k != "elapsed_s"
+    }
+    result["elapsed_s"] = cli["elapsed_s"]
+    assert sc.report_html(result) == cli_page
+    assert result._repr_html_() == cli_page
 
 
 def test_repr_html_is_the_page(pages):
     report = json.loads(pages["diagnose"].with_suffix(".json").read_text())
     assert sc.Result(report)._repr_html_() == sc.report_html(report)
     assert sc.report_html(json.dumps(report)) == sc.report_html(report)
+    alone = sc.report_html(report)
+    assert 'id="fig-gain"' in alone and 'id="fig-compare"' not in alone
+    assert "carries no curves" in alone and "slidercrank.report_html" in alone
     with pytest.raises(ValueError, match="not a diagnosis report"):
         sc.report_html({"a": 1})
     with pytest.raises(ValueError, match="not valid JSON"):
@@ -264,14 +321,17 @@ MEASURE = """(() => {
 
 VERDICTS = {
     "diagnose": "Effects found",
-    "wheel": "Effects found",
+    "wheel_diagnose": "Effects found",
+    "wheel_json": "Effects found",
     "hostile": "Verdict unknown",
     "identify": "Identified by varpro",
 }
 
 
 @pytest.mark.parametrize("width", list(WIDTHS))
-@pytest.mark.parametrize("name", ["diagnose", "axis", "identify", "wheel", "hostile"])
+@pytest.mark.parametrize(
+    "name", ["diagnose", "axis", "identify", "wheel_diagnose", "wheel_json", "hostile"]
+)
 def test_page_in_the_browser(browser, pages, name, width):
     w, h = WIDTHS[width]
     path = pages[name]

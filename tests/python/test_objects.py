@@ -1,6 +1,7 @@
 """Params, Trace, read_trace, effects: validated value objects that work wherever dicts do,
 and pickle."""
 
+import copy
 import io
 import json
 import pickle
@@ -206,10 +207,13 @@ def test_identify_result_is_a_typed_dict_like_object(tmp_path, monkeypatch):
     assert fit._repr_html_() is None
     seen = []
     monkeypatch.setattr(
-        sc._objects._slidercrank, "report_html", lambda rep: seen.append(rep) or "<b>x</b>",
+        sc._objects._slidercrank,
+        "report_html",
+        lambda rep, figures: seen.append((rep, figures)) or "<b>x</b>",
         raising=False,
     )
-    assert fit._repr_html_() == "<b>x</b>" and seen == [fit]
+    assert fit._repr_html_() == "<b>x</b>" and seen == [(fit, fit._figures)]
+    assert fit._figures is not None  # the curves of its page's figure, kept from the run
 
 
 def test_diagnose_report_is_a_typed_dict_like_object():
@@ -225,6 +229,32 @@ def test_diagnose_report_is_a_typed_dict_like_object():
     assert pickle.loads(pickle.dumps(r)) == r
     assert sc.DiagnoseReport.from_json(r.to_json()) == r
     assert repr(r).startswith("DiagnoseReport(verdict='effects_found', effects=[")
+
+
+def test_a_result_keeps_its_figures_in_copies_not_in_pickles_or_json():
+    fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+    kept = fit._figures
+    assert type(kept).__name__ == "Figures"
+    for other in (copy.copy(fit), copy.deepcopy(fit)):
+        assert type(other) is sc.IdentifyResult and other == fit
+        assert other._figures is kept  # immutable: shared
+    assert copy.deepcopy(fit)["estimate"] is not fit["estimate"]
+    for other in (
+        pickle.loads(pickle.dumps(fit)),
+        sc.IdentifyResult.from_json(fit.to_json()),
+        sc.IdentifyResult(fit),
+    ):
+        assert type(other) is sc.IdentifyResult and other == fit
+        assert other._figures is None
+    page = sc.report_html(fit)
+    assert 'id="fig-identify_compare"' in page and "carries no curves" not in page
+    alone = sc.report_html(pickle.loads(pickle.dumps(fit)))
+    assert "<svg" not in alone and "carries no curves" in alone
+    # The figures belong to their kind of result.
+    r = sc.diagnose(str(REPO / "data" / "paper_story.csv"), refine=False)
+    wrong = sc.IdentifyResult._with_figures(fit, r._figures)
+    with pytest.raises(ValueError, match="not those of this report"):
+        sc.report_html(wrong)
 
 
 def test_a_trace_is_an_input_profile_as_its_csv_is(tmp_path):
@@ -277,6 +307,8 @@ def test_a_trace_goes_wherever_a_path_or_a_dict_goes(tmp_path):
     by_trace = sc.identify(sc.read_trace(noted), method="rls")
     assert by_path.inputs[0]["notes"] == by_trace.inputs[0]["notes"] == ["skipped 1 comment line"]
     assert by_trace.inputs[0]["file"] == "trace" and by_trace.estimate == by_path.estimate
+    r = sc.diagnose(sc.read_trace(noted), effects="crank_viscous_damping", refine=False)
+    assert r.notes[0] == "trace: skipped 1 comment line"
     # The input profile (simulate(input=...)) and the plots take one too.
     assert sc.simulate(input=read, t_end=2.0, dt=0.02) == sc.simulate(
         input=f"csv:{path}", t_end=2.0, dt=0.02

@@ -1,5 +1,6 @@
 //! `diagnose_axis`: the computation of `sc diagnose --mechanism axis`
-//! (crates/sc-cli/src/diagnose_axis.rs) with the same defaults, returning the report as a dict.
+//! (crates/sc-cli/src/diagnose_axis.rs) with the same defaults, returning the report as a dict
+//! and the curves of its figures ([`Figures`]).
 
 use std::path::PathBuf;
 
@@ -13,6 +14,7 @@ use sc_core::trace::{AxisTrace, ReadOptions};
 
 use crate::convert::{mapping_json, string_items, to_py_json, type_name};
 use crate::errors::{param_error, trace_error};
+use crate::html::Figures;
 use crate::identify::{channel, names_option};
 
 /// A record as given: a file, or arrays already read.
@@ -96,14 +98,18 @@ fn sources(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Source>> {
     Ok(vec![one(obj, what.into())?])
 }
 
-fn read(sources: Vec<Source>) -> PyResult<Vec<(String, AxisTrace)>> {
+/// Read every record; the readers' notes, each with its record's name, go to `notes` (the
+/// CLI's `read_all`).
+fn read(sources: Vec<Source>, notes: &mut Vec<String>) -> PyResult<Vec<(String, AxisTrace)>> {
     sources
         .into_iter()
         .map(|s| match s {
             Source::File(path) => {
-                let (tr, _) = AxisTrace::read_csv_file(&path, &ReadOptions::default())
+                let name = path.display().to_string();
+                let (tr, more) = AxisTrace::read_csv_file(&path, &ReadOptions::default())
                     .map_err(trace_error)?;
-                Ok((path.display().to_string(), tr))
+                notes.extend(more.into_iter().map(|n| format!("{name}: {n}")));
+                Ok((name, tr))
             }
             Source::Memory(name, tr) => Ok((name, tr)),
         })
@@ -164,7 +170,7 @@ pub fn diagnose_axis<'py>(
     cutoff: Option<f64>,
     decimate: Option<usize>,
     held_force: bool,
-) -> PyResult<Bound<'py, PyAny>> {
+) -> PyResult<(Bound<'py, PyAny>, Figures)> {
     if max_effects == 0 {
         return Err(PyValueError::new_err("max_effects must be at least 1"));
     }
@@ -190,12 +196,16 @@ pub fn diagnose_axis<'py>(
         None => Vec::new(),
     };
     let report = crate::interrupt::detach(py, move || -> PyResult<_> {
-        let est = read(est)?;
-        let val = read(val)?;
+        let mut notes = Vec::new();
+        let est = read(est, &mut notes)?;
+        let val = read(val, &mut notes)?;
         let (e, v) = (as_records(&est), as_records(&val));
-        let (report, _) = run(&e, (!v.is_empty()).then_some(v.as_slice()), &opts)
+        let (mut report, curves) = run(&e, (!v.is_empty()).then_some(v.as_slice()), &opts)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(report)
+        notes.append(&mut report.notes);
+        report.notes = notes;
+        Ok((report, curves))
     })?;
-    to_py_json(py, &report)
+    let (report, curves) = report;
+    Ok((to_py_json(py, &report)?, Figures::axis_diagnosis(curves)))
 }

@@ -1,5 +1,6 @@
 //! `diagnose`: the computation of `sc diagnose` (crates/sc-cli/src/diagnose.rs) with the same
-//! defaults ([`DiagnoseOptions::new`], the masses free), returning the report JSON as a dict.
+//! defaults ([`DiagnoseOptions::new`], the masses free), returning the report JSON as a dict
+//! and the curves of its figures ([`Figures`]).
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -10,6 +11,7 @@ use sc_core::ReadOptions;
 
 use crate::convert::{params_from_py, to_py_json};
 use crate::errors::{identify_error, param_error};
+use crate::html::Figures;
 use crate::identify::{names_option, read_sources, sources_from_py, uint_option};
 
 fn diagnose_error(e: DiagnoseError) -> PyErr {
@@ -50,7 +52,7 @@ pub fn diagnose<'py>(
     max_effects: usize,
     refine: bool,
     counts_per_rev: Option<f64>,
-) -> PyResult<Bound<'py, PyAny>> {
+) -> PyResult<(Bound<'py, PyAny>, Figures)> {
     let names = names_option(free, "free", "parameter names")?
         .unwrap_or_else(|| vec!["m1".into(), "m2".into(), "m3".into()]);
     let names: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
@@ -85,13 +87,24 @@ pub fn diagnose<'py>(
     };
     // Reading and the whole diagnosis run without the GIL.
     let report = crate::interrupt::detach(py, move || -> PyResult<_> {
-        let strip = |v: Vec<(String, sc_core::Trace, Vec<String>)>| {
-            v.into_iter().map(|(n, t, _)| (n, t)).collect::<Vec<_>>()
+        let mut notes = Vec::new();
+        // The readers' notes, each with its trace's name, before the diagnosis's own (the
+        // CLI's `read_all`).
+        let mut named = |v: Vec<(String, sc_core::Trace, Vec<String>)>| {
+            v.into_iter()
+                .map(|(name, trace, more)| {
+                    notes.extend(more.into_iter().map(|n| format!("{name}: {n}")));
+                    (name, trace)
+                })
+                .collect::<Vec<_>>()
         };
-        let est = strip(read_sources(est, &read)?);
-        let val = strip(read_sources(val, &read)?);
-        let (report, _) = run(&est, &val, &params, &opts).map_err(diagnose_error)?;
-        Ok(report)
+        let est = named(read_sources(est, &read)?);
+        let val = named(read_sources(val, &read)?);
+        let (mut report, curves) = run(&est, &val, &params, &opts).map_err(diagnose_error)?;
+        notes.append(&mut report.notes);
+        report.notes = notes;
+        Ok((report, curves))
     })?;
-    to_py_json(py, &report)
+    let (report, curves) = report;
+    Ok((to_py_json(py, &report)?, Figures::diagnosis(curves)))
 }

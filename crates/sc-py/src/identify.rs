@@ -1,7 +1,8 @@
 //! `identify`: the computation of `sc identify` (crates/sc-cli/src/identify.rs), with the same
 //! defaults per method and free set (sc-core's [`settings`]), the same bounds, and the same job
 //! ([`job::prepare`] for the derivatives, [`job::run`] for the fit and its later stages) and
-//! result object ([`Report::of_outcome`]), returned as a dict.
+//! result object ([`Report::of_outcome`]), returned as a dict with the curves of its page's
+//! figure ([`Figures`]).
 
 use std::f64::consts::TAU;
 use std::path::PathBuf;
@@ -11,7 +12,7 @@ use numpy::PyReadonlyArray1;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyMapping, PyString, PyTuple};
-use sc_core::identify::job::{self, IntersampleChoice, Stages};
+use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
 use sc_core::identify::{FreeSet, Method, Param};
@@ -19,6 +20,7 @@ use sc_core::{ReadOptions, Trace};
 
 use crate::convert::{params_from_py, string_items, to_py_json, type_name};
 use crate::errors::{identify_error, trace_error};
+use crate::html::Figures;
 
 /// The channels of a trace dict, in the order of the trace CSV.
 const CHANNELS: [&str; 7] = ["t", "theta", "omega", "alpha", "iq", "x_b", "v_b"];
@@ -435,7 +437,7 @@ pub fn identify<'py>(
     refine: bool,
     slider: bool,
     intersample: String,
-) -> PyResult<Bound<'py, PyAny>> {
+) -> PyResult<(Bound<'py, PyAny>, Figures)> {
     let mut warnings = Vec::new();
     let choice = IntersampleChoice::parse(&intersample).map_err(identify_error)?;
     let name = MethodName::parse(&method).map_err(identify_error)?;
@@ -481,7 +483,7 @@ pub fn identify<'py>(
     };
     // Reading, derivative estimation, identification and re-simulation run without the GIL,
     // interruptible by Ctrl-C (KeyboardInterrupt) at the next integrator step or generation.
-    let report: Report = crate::interrupt::detach(py, move || -> PyResult<Report> {
+    let report = crate::interrupt::detach(py, move || -> PyResult<(Report, Figures)> {
         let loaded = load(sources, &read)?;
         let prepared: Vec<(&str, &job::Prepared)> = loaded
             .iter()
@@ -502,9 +504,20 @@ pub fn identify<'py>(
                 notes: l.notes.clone(),
             })
             .collect();
-        Ok(Report::of_outcome(
-            &outcome, &traces, inputs, seed, elapsed_s,
-        ))
+        let report = Report::of_outcome(&outcome, &traces, inputs, seed, elapsed_s);
+        // The page's compare figure re-simulates the estimate on the traces as fitted, with
+        // the reading of iq used (the CLI's `crank_curves`), when it is drawn.
+        let reading = outcome
+            .intersample
+            .as_ref()
+            .map_or(Intersample::Zoh, |i| i.used);
+        let fitted = loaded
+            .into_iter()
+            .map(|l| (l.name, l.prepared.trace))
+            .collect();
+        let figures = Figures::identification(outcome.fit.params, fitted, reading);
+        Ok((report, figures))
     })?;
-    to_py_json(py, &report)
+    let (report, figures) = report;
+    Ok((to_py_json(py, &report)?, figures))
 }

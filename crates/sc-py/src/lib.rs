@@ -11,7 +11,9 @@
 //! - [`diagnose`]: `diagnose` (the computation of `sc diagnose`);
 //! - [`axis`]: `diagnose_axis` (the computation of `sc diagnose --mechanism axis`);
 //! - [`catalog`]: `effects`, `check_params`, `read_trace`;
-//! - [`html`]: `report_html` (the page of `sc diagnose --html`, from a result).
+//! - [`html`]: `report_html` (the page of `sc diagnose --html`, from a result) and `Figures`
+//!   (the curves a result's page draws, which `identify`, `diagnose` and `diagnose_axis`
+//!   return beside the result).
 
 use pyo3::prelude::*;
 
@@ -42,6 +44,7 @@ fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(catalog::check_params, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::read_trace, m)?)?;
     m.add_function(wrap_pyfunction!(html::report_html, m)?)?;
+    m.add_class::<html::Figures>()?;
     m.add_function(wrap_pyfunction!(panic_for_test, m)?)?;
     Ok(())
 }
