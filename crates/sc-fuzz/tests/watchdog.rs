@@ -17,7 +17,11 @@ fn process_cpu_time_counts_the_work_of_this_process() {
         }
         c1 = process_cpu_time().unwrap();
     }
-    assert!(c1 >= c0 + Duration::from_millis(50), "{c0:?} -> {c1:?} in {:?}", t0.elapsed());
+    assert!(
+        c1 >= c0 + Duration::from_millis(50),
+        "{c0:?} -> {c1:?} in {:?}",
+        t0.elapsed()
+    );
 }
 
 /// One test for both halves, alone in its own test binary: the CPU clock is the whole
