@@ -20,7 +20,14 @@ fn check_page(page: &str, title: &str, figures: usize) {
     assert!(page.starts_with("<!DOCTYPE html>"), "{}", &page[..100]);
     assert!(page.contains(&format!("<title>{title}</title>")), "{title}");
     assert!(page.contains("id=\"verdict\""));
-    assert_eq!(page.matches("<svg").count(), figures);
+    // Each figure twice: the wide layout and the narrow one that a phone shows.
+    assert_eq!(page.matches("<figure id=\"fig-").count(), figures);
+    assert_eq!(page.matches("<svg").count(), 2 * figures);
+    assert_eq!(
+        page.matches("<svg role=\"img\" aria-label=").count(),
+        2 * figures
+    );
+    assert_eq!(page.matches(" class=\"narrow\" ").count(), figures);
     assert_eq!(page.matches("<script").count(), 1);
     let bare = page.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");
     assert!(!bare.contains("http://") && !bare.contains("https://"));

@@ -10,7 +10,10 @@ use super::svg;
 use crate::plots::Svg;
 
 /// The page's only style sheet. Narrow screens: tables scroll inside their own box, figures
-/// scale to the width (`max-width: 100%`), long words (paths) wrap.
+/// scale to the width (`max-width: 100%`), long words (paths) wrap. A figure with a narrow
+/// layout ([`Svg::narrow`]) shows it below 1030 px, where the wide one (1000 to 1200 px, its
+/// smallest text 11.3 px) would scale its text below 9 px; the narrow one (400 px) reads at
+/// 9 px and more from a 375 px phone up, and grows to at most 640 px.
 pub const STYLE: &str = "\
 *,*::before,*::after{box-sizing:border-box}\
 html{-webkit-text-size-adjust:100%;text-size-adjust:100%}\
@@ -35,6 +38,8 @@ th{background:#f6f8fa}\
 td:first-child{min-width:9em}td.wide{min-width:18em}table.kv td{overflow-wrap:anywhere}td.num{min-width:0;text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}\
 figure{margin:.6em 0 1.4em}\
 figure svg{display:block;width:100%;max-width:100%;height:auto;border:1px solid #e4e7eb;border-radius:4px;background:#fff}\
+figure svg.narrow{display:none;max-width:640px;margin:0 auto}\
+@media (max-width:1030px){figure svg.wide{display:none}figure svg.narrow{display:block}}\
 figcaption{color:#57606a;font-size:.9rem;margin-top:.3em}\
 .note{color:#57606a;font-size:.92rem}\
 .notes li{margin:.2em 0}\
@@ -113,12 +118,17 @@ impl Page {
         self.section("figures", "Figures");
         for f in figures {
             let (title, caption) = describe(f.stem);
-            let svg = svg::checked(&f.text, title)
-                .map_err(|e| format!("the figure {} is not safe to inline: {e}", f.stem))?;
+            let unsafe_figure = |e| format!("the figure {} is not safe to inline: {e}", f.stem);
+            let wide_class = f.narrow.as_ref().map(|_| "wide");
+            let svg = svg::checked(&f.text, title, wide_class).map_err(unsafe_figure)?;
+            let narrow = match &f.narrow {
+                Some(text) => svg::checked(text, title, Some("narrow")).map_err(unsafe_figure)?,
+                None => String::new(),
+            };
             let h = self.html();
             h.raw(&format!("<figure id=\"fig-{}\">", escape(f.stem)));
             h.element("h3", "", title);
-            h.raw(&svg);
+            h.raw(&svg).raw(&narrow);
             h.element("figcaption", "", caption).raw("</figure>");
         }
         if let Some(note) = missing {

@@ -10,15 +10,17 @@ const ELEMENTS: &[&str] = &[
     "clipPath", "title", "desc",
 ];
 
-/// `svg` checked ([`check`]) with `role="img"` and `aria-label="label"` added to its root.
-pub fn checked(svg: &str, label: &str) -> Result<String, String> {
+/// `svg` checked ([`check`]) with `role="img"` and `aria-label="label"` added to its root,
+/// and `class="class"` when given.
+pub fn checked(svg: &str, label: &str, class: Option<&str>) -> Result<String, String> {
     check(svg)?;
     let svg = svg.trim();
     let rest = svg
         .strip_prefix("<svg")
         .ok_or_else(|| "the figure does not start with <svg".to_string())?;
+    let class = class.map_or(String::new(), |c| format!(" class=\"{}\"", escape(c)));
     Ok(format!(
-        "<svg role=\"img\" aria-label=\"{}\"{rest}",
+        "<svg role=\"img\" aria-label=\"{}\"{class}{rest}",
         escape(label)
     ))
 }
@@ -130,8 +132,11 @@ mod tests {
     #[test]
     fn html_svg_gate_accepts_plotters_output_and_labels_it() {
         let svg = "<svg width=\"10\" height=\"5\" viewBox=\"0 0 10 5\" xmlns=\"http://www.w3.org/2000/svg\">\n<rect x=\"0\" y=\"0\" width=\"10\" height=\"5\" fill=\"#FFFFFF\"/>\n<text x=\"1\" y=\"2\">a &lt;b&gt;</text>\n</svg>\n";
-        let out = checked(svg, "a \"figure\"").unwrap();
+        let out = checked(svg, "a \"figure\"", None).unwrap();
         assert!(out.starts_with("<svg role=\"img\" aria-label=\"a &quot;figure&quot;\" width="));
+        check(&out).unwrap();
+        let out = checked(svg, "f", Some("narrow")).unwrap();
+        assert!(out.starts_with("<svg role=\"img\" aria-label=\"f\" class=\"narrow\" width="));
         check(&out).unwrap();
     }
 

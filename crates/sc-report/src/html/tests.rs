@@ -60,8 +60,20 @@ fn check_page(page: &str, sections: &[&str], figures: usize) {
     {
         assert!(page.contains(&format!("id=\"{id}\"")), "section {id}");
     }
+    // Each figure in both layouts: the wide one, then the narrow one of NARROW_WIDTH px.
+    assert_eq!(
+        page.matches("<figure id=\"fig-").count(),
+        figures,
+        "figures"
+    );
     let svgs = svgs_of(page);
-    assert_eq!(svgs.len(), figures, "figures");
+    assert_eq!(svgs.len(), 2 * figures, "two layouts per figure");
+    for pair in svgs.chunks(2) {
+        assert!(pair[0].contains("class=\"wide\""), "{}", &pair[0][..200]);
+        assert!(pair[1].contains("class=\"narrow\""), "{}", &pair[1][..200]);
+        let width = crate::plots::NARROW_WIDTH;
+        assert!(pair[1].contains(&format!("viewBox=\"0 0 {width} ")));
+    }
     for s in svgs {
         svg::check(s).unwrap();
         assert!(s.contains("viewBox=") && s.contains("role=\"img\""));
@@ -286,6 +298,7 @@ fn html_refuses_what_is_not_a_report_and_unsafe_figures() {
     let evil = Svg {
         stem: "identify_compare",
         text: "<svg viewBox=\"0 0 1 1\"><script>alert(1)</script></svg>".into(),
+        narrow: None,
     };
     let err = render(&r, &[evil]).unwrap_err();
     assert!(err.contains("not safe"), "{err}");
@@ -299,4 +312,53 @@ fn html_csp_names_the_page_style_and_script() {
     assert!(policy.starts_with("default-src 'none'"));
     assert!(page.contains(&format!("<style>{STYLE}</style>")));
     assert!(page.contains(&format!("<script>{SCRIPT}</script>")));
+}
+
+/// The `font-size` values of an SVG's text, px in its own units, and its viewBox width.
+fn font_sizes(svg: &str) -> (Vec<f64>, f64) {
+    let sizes = svg
+        .split("font-size=\"")
+        .skip(1)
+        .map(|rest| rest[..rest.find('"').unwrap()].parse::<f64>().unwrap())
+        .collect();
+    let vb = &svg[svg.find("viewBox=\"0 0 ").unwrap() + 13..];
+    let width = vb[..vb.find(' ').unwrap()].parse().unwrap();
+    (sizes, width)
+}
+
+/// Every figure's text reads at 9 CSS px or more wherever the page shows it: the narrow layout
+/// from a 375 px phone on (shown about 331 px wide: the page's paddings and borders), the wide
+/// one from 1031 px on (shown 1031 - 72 px wide at least), where the style sheet switches.
+/// (tests/python/test_html.py measures the same in Chromium.)
+#[test]
+fn html_figure_text_reads_at_phone_and_desktop_widths() {
+    let crank = crate::plots::crank_fixtures::sample_curves();
+    let mut figures = slider_svgs(&crank).unwrap();
+    figures.extend(axis_svgs(&AxisCurves::default(), &fixture("axis_diagnose"), true).unwrap());
+    let pieces = IdentifyCurves::SliderCrank(vec![CrankPiece {
+        name: "a rather long file name of a trace.csv".into(),
+        t: vec![0.0, 0.1, 0.2],
+        theta_measured: vec![0.0, 0.1, 0.3],
+        theta_model: vec![0.0, 0.1, 0.3],
+        omega_measured: vec![1.0, 1.5, 2.0],
+        omega_model: vec![1.0, 1.5, 2.0],
+    }]);
+    figures.push(identify_svg(&pieces).unwrap());
+    assert!(page::STYLE.contains("@media (max-width:1030px)"));
+    for f in &figures {
+        let narrow = f.narrow.as_deref().expect("a narrow layout");
+        for (svg, shown, layout) in [(narrow, 331.0, "narrow"), (f.text.as_str(), 959.0, "wide")] {
+            let (sizes, width) = font_sizes(svg);
+            assert!(!sizes.is_empty(), "{} {layout}: no text", f.stem);
+            let smallest = sizes.iter().copied().fold(f64::INFINITY, f64::min);
+            let css = smallest * shown / width;
+            assert!(
+                css >= 9.0,
+                "{} {layout}: {smallest} px of {width} show at {css:.2} px",
+                f.stem
+            );
+        }
+        let (_, width) = font_sizes(narrow);
+        assert_eq!(width, f64::from(crate::plots::NARROW_WIDTH), "{}", f.stem);
+    }
 }

@@ -143,6 +143,10 @@ impl FigureSpec for Compare<'_> {
         (1200, 800)
     }
 
+    fn narrow_size(&self) -> (u32, u32) {
+        (super::NARROW_WIDTH, 560)
+    }
+
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         match self.0 {
             IdentifyCurves::SliderCrank(p) => draw_crank(root, p),

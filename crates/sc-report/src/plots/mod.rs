@@ -15,7 +15,9 @@
 //! The machinery (font, atomic writing through [`write_figures`] and [`FigureSpec`], title and
 //! legend strip, time panels, thinning, ranges) is shared with the axis figures in
 //! [`axis`], and with the compare figures of an identification in [`identify`]. For a page,
-//! [`svgs`] renders figures to SVG text instead of files.
+//! [`svgs`] renders figures to SVG text instead of files, each twice: at its size and in a
+//! narrow layout for a phone ([`NARROW_WIDTH`] px wide; the drawing code asks [`narrow`] and
+//! leaves out the title, wraps the legend, draws fewer ticks and shorter axis labels).
 //!
 //! [`Curves`]: sc_core::diagnose::Curves
 
@@ -45,6 +47,20 @@ pub struct Svg {
     pub stem: &'static str,
     /// The SVG document, `<svg ...>...</svg>`, with a `viewBox` of its size in px.
     pub text: String,
+    /// The same figure laid out for a narrow screen ([`NARROW_WIDTH`] px wide, no title, the
+    /// legend wrapped, fewer ticks), which a page shows instead on a phone: scaled to a phone's
+    /// width, the wide figure's text would be a third of its size.
+    pub narrow: Option<String>,
+}
+
+/// The width of a figure's narrow layout, px: at 375 CSS px a page shows it about 330 px
+/// wide, so its smallest text (14 px in plotters' units, 11.3 px in the SVG) reads at 9 px
+/// or more. Drawing code lays out a canvas this narrow for a phone ([`narrow`]).
+pub const NARROW_WIDTH: u32 = 400;
+
+/// Whether `area` belongs to a figure's narrow layout (see [`Svg::narrow`]).
+pub(crate) fn narrow<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>) -> bool {
+    area.dim_in_pixel().0 <= NARROW_WIDTH
 }
 
 /// The family name the bundled font is registered under (plotters' default family).
@@ -59,6 +75,8 @@ pub(crate) trait FigureSpec {
     fn stem(&self) -> &'static str;
     /// Image size in px.
     fn size(&self) -> (u32, u32);
+    /// Image size of the narrow layout for a page on a phone, px: [`NARROW_WIDTH`] wide.
+    fn narrow_size(&self) -> (u32, u32);
     /// Draw the figure on `root`.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
 }
@@ -83,7 +101,7 @@ pub(crate) fn write_figures<F: FigureSpec>(
     Ok(written)
 }
 
-/// Render `figures` to SVG text, in order.
+/// Render `figures` to SVG text for a page, in order, each in both layouts.
 pub(crate) fn svgs<F: FigureSpec>(figures: &[F]) -> Result<Vec<Svg>, String> {
     register_bundled_font()?;
     figures
@@ -92,9 +110,41 @@ pub(crate) fn svgs<F: FigureSpec>(figures: &[F]) -> Result<Vec<Svg>, String> {
             Ok(Svg {
                 stem: f.stem(),
                 text: svg_text(f)?,
+                narrow: Some(svg_text(&Narrow(f))?),
             })
         })
         .collect()
+}
+
+/// Write `figures` in their narrow layout into `dir`, as PNG and SVG (for a look at them).
+#[cfg(test)]
+pub(crate) fn write_narrow_figures<F: FigureSpec>(
+    dir: &Path,
+    figures: &[F],
+) -> Result<Vec<PathBuf>, String> {
+    let narrow: Vec<Narrow<'_, F>> = figures.iter().map(Narrow).collect();
+    write_figures(dir, &narrow)
+}
+
+/// A figure drawn at its narrow size.
+struct Narrow<'a, F>(&'a F);
+
+impl<F: FigureSpec> FigureSpec for Narrow<'_, F> {
+    fn stem(&self) -> &'static str {
+        self.0.stem()
+    }
+
+    fn size(&self) -> (u32, u32) {
+        self.0.narrow_size()
+    }
+
+    fn narrow_size(&self) -> (u32, u32) {
+        self.0.narrow_size()
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        self.0.draw(root)
+    }
 }
 
 /// Register the bundled font with plotters, once per process.

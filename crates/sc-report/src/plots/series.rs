@@ -8,8 +8,13 @@ use std::ops::Range;
 const PLOTTABLE_LIMIT: f64 = 1e300;
 /// A line run longer than this is thinned (keeping each bucket's minimum and maximum).
 pub(super) const MAX_LINE_POINTS: usize = 4000;
+/// [`MAX_LINE_POINTS`] of a narrow layout: a phone-width panel is about 300 px wide, and a
+/// bucket's lowest and highest point per pixel column is all it can show.
+pub(super) const NARROW_LINE_POINTS: usize = 800;
 /// A scatter series longer than this is thinned by a regular stride.
 pub(crate) const MAX_SCATTER_POINTS: usize = 10_000;
+/// [`MAX_SCATTER_POINTS`] of a narrow layout.
+pub(crate) const NARROW_SCATTER_POINTS: usize = 600;
 
 /// A point in data coordinates.
 pub(crate) type Point = (f64, f64);

@@ -9,7 +9,7 @@ use plotters::data::float::FloatPrettyPrinter;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{to_string, FONT};
+use super::{narrow, to_string, FONT};
 
 /// Height of the legend strip under each title, px.
 const LEGEND_HEIGHT: u32 = 30;
@@ -32,40 +32,120 @@ pub(crate) fn text_style(size: f64) -> TextStyle<'static> {
 }
 
 /// Draw the title and a one-row legend under it (outside the plotting areas, so it never hides
-/// data); return the area left for the charts.
+/// data); return the area left for the charts. In a narrow layout ([`narrow`]) the page's
+/// heading titles the figure, so there is no title, and the legend takes as many rows as its
+/// entries need (an entry wider than the figure is cut to fit).
 pub(crate) fn title_and_legend<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
     entries: &[(&str, Swatch)],
 ) -> Result<DrawingArea<DB, Shift>, String> {
+    if narrow(root) {
+        let rows = legend_rows(root, entries)?;
+        let height = u32::try_from(rows.len()).unwrap_or(1) * NARROW_LEGEND_ROW + 8;
+        let (legend, body) = root.split_vertically(height);
+        for (k, row) in rows.iter().enumerate() {
+            let y = 4 + NARROW_LEGEND_ROW as i32 * k as i32 + NARROW_LEGEND_ROW as i32 / 2;
+            draw_legend_row(&legend, row, y)?;
+        }
+        return Ok(body);
+    }
     let body = root.titled(title, text_style(24.0)).map_err(to_string)?;
     let (legend, body) = body.split_vertically(LEGEND_HEIGHT);
-    draw_legend(&legend, entries)?;
+    let row = legend_entries(&legend, entries, None)?;
+    draw_legend_row(&legend, &row, legend.dim_in_pixel().1 as i32 / 2)?;
     Ok(body)
 }
 
-/// One centred row of swatches and names.
-fn draw_legend<DB: DrawingBackend>(
+/// Height of a legend row in a narrow layout, px.
+const NARROW_LEGEND_ROW: u32 = 26;
+/// Length of a legend swatch and the gaps after it and between entries, px.
+const SWATCH: i32 = 30;
+const SWATCH_GAP: i32 = 6;
+const ENTRY_GAP: i32 = 28;
+
+/// A legend entry as drawn: its name (cut to fit), swatch and the name's width in px.
+struct Entry {
+    name: String,
+    swatch: Swatch,
+    width: i32,
+}
+
+fn legend_style() -> TextStyle<'static> {
+    text_style(16.0).pos(Pos::new(HPos::Left, VPos::Center))
+}
+
+/// The entries measured; with `max_width`, each name cut to fit that width with its swatch.
+fn legend_entries<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[(&str, Swatch)],
-) -> Result<(), String> {
-    const SWATCH: i32 = 30;
-    const SPACING: i32 = 28;
-    let style = text_style(16.0).pos(Pos::new(HPos::Left, VPos::Center));
-    let mut widths = Vec::with_capacity(entries.len());
-    for (name, _) in entries {
-        let (w, _) = area.estimate_text_size(name, &style).map_err(to_string)?;
-        widths.push(i32::try_from(w).unwrap_or(i32::MAX / 4));
+    max_width: Option<i32>,
+) -> Result<Vec<Entry>, String> {
+    let style = legend_style();
+    let mut out = Vec::with_capacity(entries.len());
+    for (name, swatch) in entries {
+        let name = match max_width {
+            Some(room) => {
+                fit_text(area, name, &style, room - SWATCH - SWATCH_GAP)?.unwrap_or_default()
+            }
+            None => name.to_string(),
+        };
+        let (w, _) = area.estimate_text_size(&name, &style).map_err(to_string)?;
+        out.push(Entry {
+            name,
+            swatch: *swatch,
+            width: i32::try_from(w).unwrap_or(i32::MAX / 4),
+        });
     }
-    let total: i32 = widths.iter().map(|w| SWATCH + 6 + w + SPACING).sum::<i32>() - SPACING;
-    let (width, height) = area.dim_in_pixel();
-    let mut x = ((width as i32 - total) / 2).max(4);
-    let y = height as i32 / 2;
-    for ((name, swatch), w) in entries.iter().zip(widths) {
-        draw_swatch(area, *swatch, x, y, SWATCH)?;
-        area.draw_text(name, &style, (x + SWATCH + 6, y))
+    Ok(out)
+}
+
+/// The entries packed into rows that fit the width of `area`, in order.
+fn legend_rows<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(&str, Swatch)],
+) -> Result<Vec<Vec<Entry>>, String> {
+    let room = area.dim_in_pixel().0 as i32 - 8;
+    let mut rows: Vec<Vec<Entry>> = Vec::new();
+    let mut used = 0;
+    for entry in legend_entries(area, entries, Some(room))? {
+        let w = SWATCH + SWATCH_GAP + entry.width;
+        match rows.last_mut() {
+            Some(row) if used + ENTRY_GAP + w <= room => {
+                used += ENTRY_GAP + w;
+                row.push(entry);
+            }
+            _ => {
+                used = w;
+                rows.push(vec![entry]);
+            }
+        }
+    }
+    if rows.is_empty() {
+        rows.push(Vec::new());
+    }
+    Ok(rows)
+}
+
+/// One centred row of swatches and names at height `y` of `area`.
+fn draw_legend_row<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    row: &[Entry],
+    y: i32,
+) -> Result<(), String> {
+    let style = legend_style();
+    let total: i32 = row
+        .iter()
+        .map(|e| SWATCH + SWATCH_GAP + e.width + ENTRY_GAP)
+        .sum::<i32>()
+        - ENTRY_GAP;
+    let width = area.dim_in_pixel().0 as i32;
+    let mut x = ((width - total) / 2).max(4);
+    for e in row {
+        draw_swatch(area, e.swatch, x, y, SWATCH)?;
+        area.draw_text(&e.name, &style, (x + SWATCH + SWATCH_GAP, y))
             .map_err(to_string)?;
-        x += SWATCH + 6 + w + SPACING;
+        x += SWATCH + SWATCH_GAP + e.width + ENTRY_GAP;
     }
     Ok(())
 }

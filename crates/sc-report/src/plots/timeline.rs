@@ -12,9 +12,10 @@ use sc_core::diagnose::HoldoutCurves;
 
 use super::series::{
     clip_to_band, finite_runs, focus, plottable, thin_line, Extent, Point, MAX_LINE_POINTS,
+    NARROW_LINE_POINTS,
 };
 use super::style::{fit_text, note_no_data, text_style, tick_label};
-use super::to_string;
+use super::{narrow, to_string};
 
 const SEPARATOR_COLOR: RGBColor = RGBColor(150, 150, 150);
 
@@ -104,6 +105,15 @@ impl Timeline {
             "time (s)".to_string()
         }
     }
+
+    /// [`Timeline::x_desc`] for an area: shorter in a narrow layout.
+    pub(crate) fn x_desc_for<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> String {
+        if narrow(area) && self.placed.iter().flatten().count() > 1 {
+            "time (s), pieces end to end".to_string()
+        } else {
+            self.x_desc()
+        }
+    }
 }
 
 /// One panel of curves against time: mesh, piece separators and names (one per piece of the
@@ -142,6 +152,7 @@ pub(crate) fn draw_time_panel_ticks<DB: DrawingBackend>(
     };
     let y = focus(y_of(true), y_of(false));
     let y_range = y.padded(0.05);
+    let narrow = narrow(area);
     let mut chart = ChartBuilder::on(area)
         .margin(12)
         .margin_top(26) // room for the piece names
@@ -151,12 +162,20 @@ pub(crate) fn draw_time_panel_ticks<DB: DrawingBackend>(
         .map_err(to_string)?;
     let span = y_range.end - y_range.start;
     let snapped = |v: &f64| tick_label(*v, span);
+    let (x_desc, y_desc) = if narrow {
+        axis_descs(area, &chart, x_desc, y_desc)?
+    } else {
+        (x_desc.to_string(), y_desc.to_string())
+    };
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(x_desc)
         .y_desc(y_desc)
         .label_style(text_style(15.0))
         .axis_desc_style(text_style(17.0))
         .light_line_style(RGBColor(235, 235, 235));
+    if narrow {
+        mesh.x_labels(NARROW_X_LABELS).y_labels(NARROW_Y_LABELS);
+    }
     if clean_zero {
         mesh.y_label_formatter(&snapped);
     }
@@ -178,7 +197,14 @@ pub(crate) fn draw_time_panel_ticks<DB: DrawingBackend>(
                 chart.draw_series([dot]).map_err(to_string)?;
                 continue;
             }
-            let run = thin_line(run, MAX_LINE_POINTS);
+            let run = thin_line(
+                run,
+                if narrow {
+                    NARROW_LINE_POINTS
+                } else {
+                    MAX_LINE_POINTS
+                },
+            );
             chart
                 .draw_series(LineSeries::new(run, s.style))
                 .map_err(to_string)?;
@@ -188,6 +214,29 @@ pub(crate) fn draw_time_panel_ticks<DB: DrawingBackend>(
         note_no_data(&chart.plotting_area().strip_coord_spec())?;
     }
     Ok(())
+}
+
+/// Tick labels along each axis of a narrow layout (plotters' default is 10), so that they do
+/// not crowd a phone-width panel.
+pub(crate) const NARROW_X_LABELS: usize = 4;
+pub(crate) const NARROW_Y_LABELS: usize = 5;
+
+/// The axis descriptions of a narrow chart on `area`, each cut to the length of its axis.
+pub(crate) fn axis_descs<DB: DrawingBackend, X: Ranged, Y: Ranged>(
+    area: &DrawingArea<DB, Shift>,
+    chart: &ChartContext<DB, Cartesian2d<X, Y>>,
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<(String, String), String> {
+    let (xs, ys) = chart.plotting_area().get_pixel_range();
+    let style = text_style(17.0);
+    let fit = |text: &str, room: i32| -> Result<String, String> {
+        Ok(fit_text(area, text, &style, room)?.unwrap_or_default())
+    };
+    Ok((
+        fit(x_desc, xs.end - xs.start)?,
+        fit(y_desc, ys.end - ys.start)?,
+    ))
 }
 
 /// The plottable runs of `series`, placed on the timeline.

@@ -41,7 +41,7 @@ pub(super) fn draw_force<DB: DrawingBackend>(
     let timeline = timeline_of(&curves.t, n);
     let names = summary.record_names(n);
     let names: Vec<&str> = names.iter().map(String::as_str).collect();
-    let x_desc = timeline.x_desc();
+    let x_desc = timeline.x_desc_for(&body);
     let (top, bottom) = body.split_vertically(body.dim_in_pixel().1 * 3 / 5);
     let t = &curves.t;
     let predicted = [
@@ -83,7 +83,11 @@ pub(super) fn draw_force<DB: DrawingBackend>(
         &names,
         &residual,
         &x_desc,
-        "final model residual (N)",
+        if crate::plots::narrow(&body) {
+            "residual (N)"
+        } else {
+            "final model residual (N)"
+        },
         true,
     )
 }

@@ -13,8 +13,8 @@ use crate::plots::style::{
     fit_text, note_no_data, text_style, title_and_legend, widest_text, Swatch, BASELINE_COLOR,
     EXTENDED_COLOR,
 };
-use crate::plots::timeline::FixedTicks;
-use crate::plots::to_string;
+use crate::plots::timeline::{FixedTicks, NARROW_X_LABELS};
+use crate::plots::{narrow, to_string};
 
 /// The rungs between the inertia-only one and the final one.
 const INTERMEDIATE_COLOR: RGBColor = RGBColor(150, 195, 225);
@@ -85,16 +85,23 @@ pub(super) fn draw_ladder<DB: DrawingBackend>(
         ],
     )?;
     let n = rungs.len();
-    let (width, _) = body.dim_in_pixel();
-    // The row labels, cut to fit a quarter of the width.
-    let max_label_area = width / 4;
+    let (width, height) = body.dim_in_pixel();
+    let narrow = narrow(root);
+    // The row labels, cut to fit a quarter of the width (of a narrow layout, two fifths).
+    let max_label_area = if narrow { width * 2 / 5 } else { width / 4 };
     let mut labels = Vec::with_capacity(n);
     for rung in rungs {
         let room = i32::try_from(max_label_area).unwrap_or(i32::MAX) - 20;
         let label = fit_text(&body, &rung.label, &text_style(15.0), room)?;
         labels.push(label.unwrap_or_default());
     }
-    let (left, right) = body.split_horizontally(width * 3 / 5);
+    // Force on the left, velocity on the right; in a narrow layout, one above the other,
+    // each with the row labels.
+    let (left, right) = if narrow {
+        body.split_vertically(height / 2)
+    } else {
+        body.split_horizontally(width * 3 / 5)
+    };
     let y_range = -0.5..(n.max(1) as f64 - 0.5);
     let y_ticks: Vec<f64> = (0..n).map(|i| i as f64).collect();
     // Row `i` (rung order) sits at y = n - 1 - i, so the first rung is on top.
@@ -120,16 +127,21 @@ pub(super) fn draw_ladder<DB: DrawingBackend>(
             FixedTicks::new(y_range.clone(), y_ticks.clone()),
         )
         .map_err(to_string)?;
-    chart
-        .configure_mesh()
-        .disable_y_mesh()
-        .x_desc("held-out RMS force error (N)")
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_y_mesh()
+        .x_desc(if narrow {
+            "RMS force error (N)"
+        } else {
+            "held-out RMS force error (N)"
+        })
         .y_label_formatter(&row_label)
         .label_style(text_style(15.0))
         .axis_desc_style(text_style(17.0))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(to_string)?;
+        .light_line_style(RGBColor(235, 235, 235));
+    if narrow {
+        mesh.x_labels(NARROW_X_LABELS);
+    }
+    mesh.draw().map_err(to_string)?;
     if n == 0 {
         note_no_data(&chart.plotting_area().strip_coord_spec())?;
     }
@@ -201,22 +213,40 @@ pub(super) fn draw_ladder<DB: DrawingBackend>(
         let hi_pad = ((extent.span() + lo_pad) * share / (1.0 - share)).max(0.1);
         (extent.lo - lo_pad)..(extent.hi + hi_pad)
     };
+    let label_area = if narrow {
+        (label_width + 20).clamp(60, max_label_area.max(60))
+    } else {
+        10
+    };
+    let ticks = log_ticks(&x_range);
+    // A narrow axis keeps every other tick when there are many.
+    let ticks = if narrow && ticks.len() > 5 {
+        ticks.into_iter().step_by(2).collect()
+    } else {
+        ticks
+    };
     let mut chart = ChartBuilder::on(&right)
         .margin(12)
         .margin_right(30)
         .x_label_area_size(50)
-        .y_label_area_size(10)
+        .y_label_area_size(label_area)
         .build_cartesian_2d(
-            FixedTicks::new(x_range.clone(), log_ticks(&x_range)),
+            FixedTicks::new(x_range.clone(), ticks),
             FixedTicks::new(y_range, y_ticks),
         )
         .map_err(to_string)?;
+    let no_label = |_: &f64| String::new();
+    let y_label: &dyn Fn(&f64) -> String = if narrow { &row_label } else { &no_label };
     chart
         .configure_mesh()
         .disable_y_mesh()
-        .x_desc("held-out RMS velocity error (m/s, log scale)")
+        .x_desc(if narrow {
+            "velocity error (m/s, log)"
+        } else {
+            "held-out RMS velocity error (m/s, log scale)"
+        })
         .x_label_formatter(&|v| log_tick_label(*v))
-        .y_label_formatter(&|_| String::new())
+        .y_label_formatter(y_label)
         .label_style(text_style(15.0))
         .axis_desc_style(text_style(17.0))
         .light_line_style(RGBColor(235, 235, 235))

@@ -300,6 +300,22 @@ impl FigureSpec for Axis<'_> {
         }
     }
 
+    /// The narrow ladder stacks its two charts, so it grows twice as fast with the rungs.
+    fn narrow_size(&self) -> (u32, u32) {
+        let w = crate::plots::NARROW_WIDTH;
+        match self.figure {
+            AxisFigure::Force | AxisFigure::Velocity => (w, 580),
+            AxisFigure::ResidualVelocity => (w, 420),
+            AxisFigure::Ladder => {
+                let rows = u32::try_from(self.summary.rungs.len()).unwrap_or(u32::MAX);
+                (
+                    w,
+                    rows.saturating_mul(60).saturating_add(220).clamp(400, 4000),
+                )
+            }
+        }
+    }
+
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         match self.figure {
             AxisFigure::Force => draw_force(root, self.curves, self.summary),
@@ -512,5 +528,14 @@ mod tests {
         let (curves, summary) = hostile();
         let hostile = write_summarised(&dir.join("hostile"), &curves, &summary);
         assert_eq!(hostile.unwrap().len(), 8);
+        let (curves, summary) = sample();
+        let figures = AxisFigure::ALL.map(|figure| Axis {
+            figure,
+            curves: &curves,
+            summary: &summary,
+            scatter_max: PAGE_SCATTER_POINTS,
+        });
+        let narrow = crate::plots::write_narrow_figures(&dir.join("narrow"), &figures);
+        assert_eq!(narrow.unwrap().len(), 8);
     }
 }

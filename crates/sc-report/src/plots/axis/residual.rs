@@ -9,11 +9,12 @@ use plotters::prelude::*;
 use sc_core::axis::diagnose::AxisCurves;
 
 use super::{compact, legend_name, record, BinnedMeans, Summary};
-use crate::plots::series::{plottable, rms, thin_points, Extent, Point};
+use crate::plots::series::{plottable, rms, thin_points, Extent, Point, NARROW_SCATTER_POINTS};
 use crate::plots::style::{
     note_no_data, text_style, tick_label, title_and_legend, Swatch, BASELINE_COLOR, EXTENDED_COLOR,
 };
-use crate::plots::to_string;
+use crate::plots::timeline::{NARROW_X_LABELS, NARROW_Y_LABELS};
+use crate::plots::{narrow, to_string};
 
 /// The binned means are drawn darker than the points they summarise.
 const BASELINE_MEAN_COLOR: RGBColor = RGBColor(120, 10, 10);
@@ -87,6 +88,12 @@ pub(super) fn draw_residual_velocity<DB: DrawingBackend>(
             ("binned mean, final", Swatch::Line(FINAL_MEAN_COLOR)),
         ],
     )?;
+    let narrow = narrow(root);
+    let scatter_max = if narrow {
+        scatter_max.min(NARROW_SCATTER_POINTS)
+    } else {
+        scatter_max
+    };
     let scatter = [
         (
             residual_points(curves, &curves.residual_baseline, scatter_max),
@@ -113,17 +120,20 @@ pub(super) fn draw_residual_velocity<DB: DrawingBackend>(
         .build_cartesian_2d(x_range.clone(), y_range.clone())
         .map_err(to_string)?;
     let (x_span, y_span) = (x_range.end - x_range.start, y_range.end - y_range.start);
-    chart
-        .configure_mesh()
-        .x_desc("velocity q_d (m/s)")
+    let x_label = |v: &f64| tick_label(*v, x_span);
+    let y_label = |v: &f64| tick_label(*v, y_span);
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc("velocity q_d (m/s)")
         .y_desc("held-out force residual (N)")
-        .x_label_formatter(&|v| tick_label(*v, x_span))
-        .y_label_formatter(&|v| tick_label(*v, y_span))
+        .x_label_formatter(&x_label)
+        .y_label_formatter(&y_label)
         .label_style(text_style(15.0))
         .axis_desc_style(text_style(17.0))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(to_string)?;
+        .light_line_style(RGBColor(235, 235, 235));
+    if narrow {
+        mesh.x_labels(NARROW_X_LABELS).y_labels(NARROW_Y_LABELS);
+    }
+    mesh.draw().map_err(to_string)?;
     if x.is_empty() {
         return note_no_data(&chart.plotting_area().strip_coord_spec());
     }

@@ -47,7 +47,7 @@ pub(super) fn draw_velocity<DB: DrawingBackend>(
     let timeline = timeline_of(&curves.velocity_t, n);
     let names = summary.record_names(n);
     let names: Vec<&str> = names.iter().map(String::as_str).collect();
-    let x_desc = timeline.x_desc();
+    let x_desc = timeline.x_desc_for(&body);
     let (top, bottom) = body.split_vertically(body.dim_in_pixel().1 * 3 / 5);
     let t = &curves.velocity_t;
     let velocity = [
@@ -76,7 +76,11 @@ pub(super) fn draw_velocity<DB: DrawingBackend>(
         &names,
         &error,
         &x_desc,
-        "simulated − preprocessed (m/s)",
+        if crate::plots::narrow(&body) {
+            "difference (m/s)"
+        } else {
+            "simulated − preprocessed (m/s)"
+        },
         true,
     )
 }

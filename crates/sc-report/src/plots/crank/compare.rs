@@ -32,7 +32,7 @@ pub(super) fn draw_compare<DB: DrawingBackend>(
     let omega = compare_series(&curves.holdout, |p| {
         [&p.omega_measured, &p.omega_baseline, &p.omega_extended]
     });
-    let x_desc = timeline.x_desc();
+    let x_desc = timeline.x_desc_for(&body);
     let names = piece_names(&curves.holdout);
     draw_time_panel(&top, &timeline, &names, &theta, &x_desc, "theta (rad)")?;
     draw_time_panel(&bottom, &timeline, &names, &omega, &x_desc, "omega (rad/s)")

@@ -7,9 +7,11 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use sc_core::diagnose::{CandidateBar, Curves};
 
 use crate::plots::series::{format_number, signed_log, truncate_chars, Extent};
-use crate::plots::style::{note_no_data, text_style, title_and_legend, widest_text, Swatch};
-use crate::plots::timeline::FixedTicks;
-use crate::plots::to_string;
+use crate::plots::style::{
+    fit_text, note_no_data, text_style, title_and_legend, widest_text, Swatch,
+};
+use crate::plots::timeline::{FixedTicks, NARROW_X_LABELS};
+use crate::plots::{narrow, to_string};
 
 const SELECTED_COLOR: RGBColor = RGBColor(44, 160, 44);
 const UNSELECTED_COLOR: RGBColor = RGBColor(170, 170, 170);
@@ -32,7 +34,20 @@ pub(super) fn draw_gain<DB: DrawingBackend>(
     )?;
     let bars = &curves.candidates;
     let n = bars.len();
-    let labels: Vec<String> = bars.iter().map(|b| truncate_chars(&b.label, 40)).collect();
+    let narrow = narrow(root);
+    let max_label_width = body.dim_in_pixel().0 * 2 / 5;
+    let mut labels = Vec::with_capacity(n);
+    for b in bars {
+        let label = truncate_chars(&b.label, 40);
+        // (Only a narrow layout's label area is too small for 40 characters.)
+        let label = if narrow {
+            let room = i32::try_from(max_label_width).unwrap_or(i32::MAX) - 20;
+            fit_text(&body, &label, &text_style(15.0), room)?.unwrap_or_default()
+        } else {
+            label
+        };
+        labels.push(label);
+    }
     // The signed log keeps every finite value (even 1e308) in range.
     let threshold = curves
         .threshold
@@ -48,14 +63,30 @@ pub(super) fn draw_gain<DB: DrawingBackend>(
     let y_range = -0.5..(n.max(1) as f64 - 0.5);
     let y_ticks: Vec<f64> = (0..n).map(|i| i as f64).collect();
     let label_width = widest_text(&body, &labels, &text_style(15.0))?;
-    let max_label_width = body.dim_in_pixel().0 * 2 / 5;
+    let label_area = (label_width + 20).clamp(60, max_label_width.max(60));
+    // Room for the value printed at the end of each bar: a fixed share of the span, or in a
+    // narrow layout (where that share is a few pixels) the widest value's width on each side.
+    let x_range = if narrow {
+        let values: Vec<String> = bars.iter().map(|b| value_text(b.delta_bic)).collect();
+        let room = f64::from(widest_text(&body, &values, &text_style(14.0))? + 14);
+        let plot = f64::from(body.dim_in_pixel().0.saturating_sub(label_area + 32));
+        let bare = x.padded(0.0); // (a window around a lone value)
+        let span = bare.end - bare.start;
+        let pad = if plot > 2.0 * room + 40.0 {
+            room * span / (plot - 2.0 * room)
+        } else {
+            span
+        };
+        (bare.start - pad)..(bare.end + pad)
+    } else {
+        x.padded(0.18)
+    };
     let mut chart = ChartBuilder::on(&body)
         .margin(12)
         .margin_right(20)
         .x_label_area_size(50)
-        .y_label_area_size((label_width + 20).clamp(60, max_label_width.max(60)))
-        // Room for the value printed at the end of each bar.
-        .build_cartesian_2d(x.padded(0.18), FixedTicks::new(y_range, y_ticks))
+        .y_label_area_size(label_area)
+        .build_cartesian_2d(x_range, FixedTicks::new(y_range, y_ticks))
         .map_err(to_string)?;
     let row_label = |v: &f64| -> String {
         let row = v.round();
@@ -64,16 +95,22 @@ pub(super) fn draw_gain<DB: DrawingBackend>(
         }
         labels[n - 1 - row as usize].clone()
     };
-    chart
-        .configure_mesh()
-        .disable_y_mesh()
-        .x_desc("held-out ΔBIC vs baseline, drawn as sign(x)·log10(1+|x|); negative pays")
+    let x_desc = if narrow {
+        "held-out ΔBIC (signed log)"
+    } else {
+        "held-out ΔBIC vs baseline, drawn as sign(x)·log10(1+|x|); negative pays"
+    };
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_y_mesh()
+        .x_desc(x_desc)
         .y_label_formatter(&row_label)
         .label_style(text_style(15.0))
         .axis_desc_style(text_style(17.0))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(to_string)?;
+        .light_line_style(RGBColor(235, 235, 235));
+    if narrow {
+        mesh.x_labels(NARROW_X_LABELS);
+    }
+    mesh.draw().map_err(to_string)?;
     if n == 0 {
         return note_no_data(&chart.plotting_area().strip_coord_spec());
     }
@@ -139,9 +176,14 @@ fn draw_bar<DB: DrawingBackend>(
         (HPos::Left, 6)
     };
     let style = text_style(14.0).pos(Pos::new(anchor, VPos::Center));
-    let text = format_number(bar.delta_bic);
+    let text = value_text(bar.delta_bic);
     chart
         .draw_series([EmptyElement::at((x, y)) + Text::new(text, (dx, 0), style)])
         .map(|_| ())
         .map_err(to_string)
+}
+
+/// The value printed past a finite bar's end.
+fn value_text(delta_bic: f64) -> String {
+    format_number(delta_bic)
 }

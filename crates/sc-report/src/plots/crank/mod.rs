@@ -60,6 +60,22 @@ impl Figure {
         }
     }
 
+    /// Image size of the narrow layout, px (the gain chart grows with the candidates).
+    fn narrow_size(self, curves: &Curves) -> (u32, u32) {
+        let w = super::NARROW_WIDTH;
+        match self {
+            Figure::Compare => (w, 560),
+            Figure::ResidualTime | Figure::ResidualAngle => (w, 340),
+            Figure::Gain => {
+                let rows = u32::try_from(curves.candidates.len()).unwrap_or(u32::MAX);
+                (
+                    w,
+                    rows.saturating_mul(24).saturating_add(130).clamp(320, 4000),
+                )
+            }
+        }
+    }
+
     /// Image size in px. The gain chart grows taller when there are many candidates.
     fn size(self, curves: &Curves) -> (u32, u32) {
         match self {
@@ -89,6 +105,10 @@ impl FigureSpec for SliderFigure<'_> {
 
     fn size(&self) -> (u32, u32) {
         self.figure.size(self.curves)
+    }
+
+    fn narrow_size(&self) -> (u32, u32) {
+        self.figure.narrow_size(self.curves)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
@@ -230,6 +250,17 @@ mod tests {
         );
         assert_eq!(
             write_plots(&dir.join("hostile"), &hostile_curves())
+                .unwrap()
+                .len(),
+            8
+        );
+        let curves = sample_curves();
+        let figures = Figure::ALL.map(|figure| SliderFigure {
+            figure,
+            curves: &curves,
+        });
+        assert_eq!(
+            crate::plots::write_narrow_figures(&dir.join("narrow"), &figures)
                 .unwrap()
                 .len(),
             8

@@ -10,12 +10,13 @@ use sc_core::diagnose::{Curves, HoldoutCurves};
 use super::piece_names;
 use crate::plots::series::{
     format_number, plottable, rms, thin_points, Extent, Point, MAX_SCATTER_POINTS,
+    NARROW_SCATTER_POINTS,
 };
 use crate::plots::style::{
     angle_label, note_no_data, text_style, title_and_legend, Swatch, BASELINE_COLOR, EXTENDED_COLOR,
 };
-use crate::plots::timeline::{draw_time_panel, FixedTicks, TimeSeries, Timeline};
-use crate::plots::to_string;
+use crate::plots::timeline::{draw_time_panel, FixedTicks, TimeSeries, Timeline, NARROW_Y_LABELS};
+use crate::plots::{narrow, to_string};
 
 /// `residual_time`: baseline and extended residual against time, pieces end to end.
 pub(super) fn draw_residual_time<DB: DrawingBackend>(
@@ -45,7 +46,7 @@ pub(super) fn draw_residual_time<DB: DrawingBackend>(
         series(BASELINE_COLOR, |p| &p.residual_baseline),
         series(EXTENDED_COLOR, |p| &p.residual_extended),
     ];
-    let x_desc = timeline.x_desc();
+    let x_desc = timeline.x_desc_for(&body);
     draw_time_panel(
         &body,
         &timeline,
@@ -78,7 +79,12 @@ pub(super) fn draw_residual_angle<DB: DrawingBackend>(
             .filter(|(a, r)| plottable(**a) && plottable(**r))
             .map(|(a, r)| (a.rem_euclid(TAU), *r))
             .collect();
-        thin_points(points, MAX_SCATTER_POINTS)
+        let most = if narrow(root) {
+            NARROW_SCATTER_POINTS
+        } else {
+            MAX_SCATTER_POINTS
+        };
+        thin_points(points, most)
     };
     let baseline = scatter(|p| &p.residual_baseline);
     let extended = scatter(|p| &p.residual_extended);
@@ -90,16 +96,17 @@ pub(super) fn draw_residual_angle<DB: DrawingBackend>(
         .y_label_area_size(80)
         .build_cartesian_2d(FixedTicks::new(0.0..TAU, ticks), y.padded(0.05))
         .map_err(to_string)?;
-    chart
-        .configure_mesh()
-        .x_desc("crank angle theta mod 2π (rad)")
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc("crank angle theta mod 2π (rad)")
         .y_desc("residual torque (N m)")
         .x_label_formatter(&|v| angle_label(*v))
         .label_style(text_style(15.0))
         .axis_desc_style(text_style(17.0))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(to_string)?;
+        .light_line_style(RGBColor(235, 235, 235));
+    if narrow(root) {
+        mesh.y_labels(NARROW_Y_LABELS);
+    }
+    mesh.draw().map_err(to_string)?;
     for (points, color) in [(&baseline, BASELINE_COLOR), (&extended, EXTENDED_COLOR)] {
         let style = color.mix(0.45).filled();
         chart
