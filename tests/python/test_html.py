@@ -1,12 +1,15 @@
 """The one-page HTML reports in a real browser: `sc diagnose --html` (slider-crank and axis),
 `sc identify --html`, and the wheel's `report_html`, opened from file:// in headless Chromium
 driven over the DevTools protocol (a websocket, the `websocket-client` package), at desktop
-width and at phone width (390 px).
+width (1280 px), at tablet width (1024 px) and at phone width (375 px).
 
 Each page must load without console errors, exceptions or script dialogs, request nothing but
-itself, show the verdict and every figure (non-zero boxes, inside the viewport at phone width,
-no horizontal overflow of the page), and its copy button must work. A full-page screenshot of
-each page at each width is saved in target/html-artefacts/ (or $SC_HTML_ARTEFACTS).
+itself, show the verdict and every figure (one of its two layouts: the narrow one below
+1030 px; non-zero boxes, inside the viewport, no horizontal overflow of the page), every text
+of every figure must read at 9 CSS px or more (the font size as rendered, measured with
+getScreenCTM, and the text's box from getBoundingClientRect), and its copy button must work.
+A full-page screenshot of each page at each width is saved in target/html-artefacts/ (or
+$SC_HTML_ARTEFACTS).
 
 Without Chromium (`chromium` on PATH, or $SC_CHROMIUM) the browser tests are skipped with a
 message; scripts/test-all.sh installs it with apt-get where it can (as root), so on CI they run.
@@ -28,7 +31,9 @@ import slidercrank as sc
 
 REPO = Path(__file__).resolve().parents[2]
 ARTEFACTS = Path(os.environ.get("SC_HTML_ARTEFACTS", REPO / "target" / "html-artefacts"))
-WIDTHS = {"desktop": (1280, 900), "phone": (390, 844)}
+WIDTHS = {"desktop": (1280, 900), "tablet": (1024, 768), "phone": (375, 812)}
+#: The smallest figure text a page may show, CSS px.
+MIN_TEXT_PX = 9.0
 HOSTILE = "<script>alert('x')</script><img src=x onerror=alert(1)>"
 
 
@@ -136,7 +141,11 @@ def test_pages_are_self_contained(pages):
         assert "<img" not in text and "<script>alert" not in text, name
         bare = text.replace('xmlns="http://www.w3.org/2000/svg"', "")
         assert "http://" not in bare and "https://" not in bare, name
-    figures = {n: pages[n].read_text().count("<svg") for n in pages}
+    figures = {n: pages[n].read_text().count('<figure id="fig-') for n in pages}
+    for name, path in pages.items():  # each figure in both layouts
+        text = path.read_text()
+        assert text.count("<svg") == 2 * figures[name], name
+        assert text.count(' class="narrow" ') == figures[name], name
     # The pages of a run carry the four figures of --plots (identify: one), the CLI's and the
     # wheel's alike; the page of the JSON alone, the gain ladder.
     assert figures == {
@@ -306,10 +315,30 @@ MEASURE = """(() => {
     return {left: r.left, right: r.right, width: r.width, height: r.height,
             shown: s.display !== 'none' && s.visibility !== 'hidden' && s.opacity !== '0'}; };
   const v = document.getElementById('verdict');
+  const texts = [];
+  for (const t of document.querySelectorAll('figure svg text')) {
+    if (!t.textContent.trim() || !t.getClientRects().length) continue;  // empty, or hidden
+    const r = t.getBoundingClientRect(), m = t.getScreenCTM();
+    const rotated = Math.abs(m.b) > Math.abs(m.a);
+    texts.push({
+      text: t.textContent.trim().slice(0, 40),
+      figure: t.closest('figure').id,
+      // The font size as drawn: the SVG's font-size times the SVG's scale on the screen.
+      px: parseFloat(getComputedStyle(t).fontSize) * Math.hypot(m.a, m.b),
+      // The height of the text's line box (its width when the text runs upwards).
+      line: rotated ? r.width : r.height,
+    });
+  }
   return {
     verdict: v ? Object.assign(box(v), {text: v.textContent}) : null,
     summary: (document.getElementById('summary') || {}).textContent || '',
     svgs: Array.from(document.querySelectorAll('svg')).map(box),
+    figures: Array.from(document.querySelectorAll('figure[id^="fig-"]')).map(f => ({
+      id: f.id,
+      svgs: Array.from(f.querySelectorAll('svg')).map(
+        s => Object.assign(box(s), {cls: s.getAttribute('class')})),
+    })),
+    texts: texts,
     scrollWidth: document.documentElement.scrollWidth,
     bodyScrollWidth: document.body.scrollWidth,
     innerWidth: window.innerWidth,
@@ -372,12 +401,25 @@ def test_page_in_the_browser(browser, pages, name, width):
     if name in VERDICTS:
         assert v["text"].startswith(VERDICTS[name]), v["text"]
     assert len(m["summary"]) > 40, m["summary"]
-    assert m["svgs"], "no figure"
-    for k, s in enumerate(m["svgs"]):
-        assert s["shown"] and s["width"] > 50 and s["height"] > 30, (k, s)
-        assert s["left"] >= -0.5 and s["right"] <= m["innerWidth"] + 0.5, (k, s, m["innerWidth"])
+    assert m["figures"], "no figure"
+    # Each figure shows one of its layouts: the narrow one below 1030 px, else the wide one.
+    layout = "wide" if w > 1030 else "narrow"
+    for f in m["figures"]:
+        assert [s["cls"] for s in f["svgs"]] == ["wide", "narrow"], f
+        shown = [s for s in f["svgs"] if s["shown"] and s["width"] > 0]
+        assert [s["cls"] for s in shown] == [layout], (f["id"], f["svgs"])
+        s = shown[0]
+        assert s["width"] > 50 and s["height"] > 30, (f["id"], s)
+        assert s["left"] >= -0.5 and s["right"] <= m["innerWidth"] + 0.5, (f["id"], s, m["innerWidth"])
+    assert len(m["svgs"]) == 2 * len(m["figures"]), "an <svg> outside the figures"
     assert m["scrollWidth"] <= m["innerWidth"], m
     assert m["bodyScrollWidth"] <= m["innerWidth"], m
+
+    # Every text of every figure reads: at least MIN_TEXT_PX as rendered, on any screen.
+    assert len(m["texts"]) >= 10 * len(m["figures"]), len(m["texts"])
+    assert {t["figure"] for t in m["texts"]} == {f["id"] for f in m["figures"]}
+    small = [t for t in m["texts"] if t["px"] < MIN_TEXT_PX or t["line"] < MIN_TEXT_PX]
+    assert not small, (width, sorted(small, key=lambda t: t["px"])[:5])
 
     # The copy button copies (the clipboard API, or the fallback) and says so.
     said = browser.evaluate(
