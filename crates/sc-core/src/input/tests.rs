@@ -634,14 +634,14 @@ fn samples_read_as_the_same_csv_table() {
     let from_samples = Input::from_samples("run.csv", t.clone(), iq.clone()).unwrap();
     assert_eq!(from_samples, from_file);
     // Piecewise constant, 0 before the first sample, the last value holds; every row a
-    // breakpoint.
+    // breakpoint (those in (0, 2]: the first row is at 0, the last at 2).
     assert_eq!(from_samples.iq(-1.0), 0.0);
     assert_eq!(from_samples.iq(0.1), -0.2);
     assert_eq!(from_samples.iq(0.3), 1e-3);
     assert_eq!(from_samples.iq(5.0), 0.0);
     assert_eq!(
         from_samples.breakpoints(0.0, 2.0),
-        vec![0.1, 0.25, 1.0 / 3.0]
+        vec![0.1, 0.25, 1.0 / 3.0, 2.0]
     );
     assert_eq!(from_samples.to_string(), "csv:run.csv");
     let one = Input::from_samples("one", vec![0.5], vec![0.3]).unwrap();
