@@ -97,12 +97,12 @@ def test_the_report_is_a_typed_dict_like_object(emps, tmp_path):
     # Jupyter: the page, with the four figures of the CLI's (the run's curves are kept).
     page = r._repr_html_()
     assert page == sc.report_html(r) and page.startswith("<!DOCTYPE html>")
-    assert page.count("<svg") == 4 and "carries no curves" not in page
+    assert page.count('<figure id="fig-') == 4 and "carries no curves" not in page
     for stem in ("axis_ladder", "axis_force", "axis_velocity", "axis_residual_velocity"):
         assert f'id="fig-{stem}"' in page, stem
     # Read back from JSON there are no curves: the figures the JSON allows, and a note.
     alone = sc.report_html(sc.AxisDiagnoseReport.from_json(r.to_json()))
-    assert alone.count("<svg") == 2 and "carries no curves" in alone
+    assert alone.count('<figure id="fig-') == 2 and "carries no curves" in alone
     with pytest.raises(ValueError, match="slider_crank"):
         sc.Params(r)  # an axis model is no slider-crank Params
 
