@@ -7,7 +7,7 @@ import os
 from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, cast
 
 from slidercrank import _slidercrank as _core
-from slidercrank._objects import DiagnoseReport, IdentifyResult, Trace
+from slidercrank._objects import AxisDiagnoseReport, DiagnoseReport, IdentifyResult, Result, Trace
 from slidercrank._types import AxisRecordsLike, ParamsDict, ParamsLike, TracesLike
 
 __all__ = [
@@ -24,7 +24,7 @@ __all__ = [
 
 def simulate(
     params: ParamsLike = None,
-    input: str = "const:0.4",
+    input: Union[str, Mapping[str, Any]] = "const:0.4",
     t_end: float = 2.0,
     dt: float = 0.001,
     method: Literal["rk4", "adaptive"] = "rk4",
@@ -59,12 +59,17 @@ def simulate(
         ``kind``), e.g. a :class:`Params` or an identification's ``parameters``; the same
         object as JSON text; or the path of a JSON file (an ``sc identify`` result file works
         too). Unknown and missing keys are errors.
-    input : str, optional
+    input : str, Trace or dict, optional
         The current profile iq(t), A, as an ``sc --input`` spec: ``const:0.4``,
         ``step:t0=0.5,a0=0,a1=0.4``, ``steps:t=0;1.3,v=0.2;0.4``,
         ``sine:offset=0.3,amp=0.2,freq=1,phase=0``, ``square:amp=0.4,period=1``,
         ``chirp:amp=0.4,f0=0.2,f1=8``, ``multisine:amp=0.5,freqs=0.5;1;2``, or ``csv:FILE``
-        (columns ``t`` and ``iq``; a trace CSV works).
+        (columns ``t`` and ``iq``; a trace CSV works). Or a :class:`Trace` (or a dict of
+        arrays with ``t`` and ``iq``) in place of the trace CSV: its ``t`` and ``iq`` are the
+        profile, read as ``csv:`` reads them (``iq[i]`` from ``t[i]`` on, 0 before ``t[0]``,
+        the last value holds; the other channels are not used), so a measured trace's current
+        is replayed, and ``simulate(p, input=tr)`` equals ``simulate(p, input="csv:run.csv")``
+        after ``tr.to_csv("run.csv")``.
     t_end : float, optional
         End time, s (> 0).
     dt : float, optional
@@ -120,7 +125,9 @@ def simulate(
     ------
     ValueError
         Invalid parameters, input spec or option; the message names the field (``invalid
-        parameter `mechanism.l` = 0.01: must be greater than r``).
+        parameter `mechanism.l` = 0.01: must be greater than r``). A trace as ``input``
+        without ``t`` or ``iq``, or with values a ``csv:`` table refuses (non-finite,
+        implausibly large, ``t`` not strictly increasing).
     TypeError
         An argument of the wrong type (``params=42``, ``t_end="2"``) or an unknown keyword.
     OSError
@@ -146,6 +153,9 @@ def simulate(
     >>> run = sc.simulate(p, input="step:t0=0.05,a1=0.4", t_end=0.1, method="adaptive")
     >>> len(run), run.stats["breakpoints"]
     (101, 1)
+    >>> again = sc.simulate(p, input=run, t_end=0.1, method="adaptive")   # replay its iq
+    >>> bool(abs(again.theta[-1] - run.theta[-1]) < 1e-9)
+    True
     """
     d = cast(
         Dict[str, Any],
@@ -313,29 +323,28 @@ def identify(
     >>> sc.simulate(fit.parameters, t_end=0.1).stats["steps"]      # the fit runs as it is
     100
     """
-    return IdentifyResult(
-        _core.identify(
-            traces,
-            params,
-            method=method,
-            free=free,
-            with_damping=with_damping,
-            bounds=bounds,
-            seed=seed,
-            pop=pop,
-            gens=gens,
-            crossover=crossover,
-            mutation=mutation,
-            d=d,
-            grid=grid,
-            p0=p0,
-            forgetting=forgetting,
-            counts_per_rev=counts_per_rev,
-            refine=refine,
-            slider=slider,
-            intersample=intersample,
-        )
+    result, figures = _core.identify(
+        traces,
+        params,
+        method=method,
+        free=free,
+        with_damping=with_damping,
+        bounds=bounds,
+        seed=seed,
+        pop=pop,
+        gens=gens,
+        crossover=crossover,
+        mutation=mutation,
+        d=d,
+        grid=grid,
+        p0=p0,
+        forgetting=forgetting,
+        counts_per_rev=counts_per_rev,
+        refine=refine,
+        slider=slider,
+        intersample=intersample,
     )
+    return IdentifyResult._with_figures(result, figures)
 
 
 def diagnose(
@@ -423,20 +432,19 @@ def diagnose(
     >>> abs(r.findings[0]["parameters"]["c_d"] - 3e-4) < 3e-5
     True
     """
-    return DiagnoseReport(
-        _core.diagnose(
-            traces,
-            params,
-            validate=validate,
-            holdout=holdout,
-            effects=effects,
-            free=free,
-            seed=seed,
-            max_effects=max_effects,
-            refine=refine,
-            counts_per_rev=counts_per_rev,
-        )
+    report, figures = _core.diagnose(
+        traces,
+        params,
+        validate=validate,
+        holdout=holdout,
+        effects=effects,
+        free=free,
+        seed=seed,
+        max_effects=max_effects,
+        refine=refine,
+        counts_per_rev=counts_per_rev,
     )
+    return DiagnoseReport._with_figures(report, figures)
 
 
 def diagnose_axis(
@@ -450,7 +458,7 @@ def diagnose_axis(
     cutoff: Optional[float] = None,
     decimate: Optional[int] = None,
     held_force: bool = False,
-) -> Dict[str, Any]:
+) -> AxisDiagnoseReport:
     """Diagnose a direct-drive axis (``u = m q_dd + effects``) on measured records.
 
     The computation of ``sc diagnose --mechanism axis`` with the same defaults and the same
@@ -490,10 +498,16 @@ def diagnose_axis(
 
     Returns
     -------
-    dict
-        The axis report of docs/formats.md#axis-diagnosis-report-json: ``effects`` (the
-        identifiers selected), ``verdict``, the ladder, the reference comparison, the
-        localisation, and notes.
+    AxisDiagnoseReport
+        A dict with the keys of the ``sc diagnose --mechanism axis`` JSON
+        (docs/formats.md#axis-diagnosis-report-json) and typed attributes: ``verdict``,
+        ``effects`` (the identifiers selected, in the order added), ``ladder`` (each model from
+        inertia only to the final one, with its held-out RMS force error in N and velocity
+        error in m/s), ``parameters`` (the final axis model, usable as ``reference=``),
+        ``candidates``, ``reference`` (the comparison with ``reference=``, else None),
+        ``residual`` (what remains, with the localisation test), ``known_force``,
+        ``force_timing``, ``data``, ``notes`` (the readers' notes first), ``summary``,
+        ``elapsed_s``.
 
     Raises
     ------
@@ -514,10 +528,12 @@ def diagnose_axis(
     >>> qd = np.gradient(q, t)
     >>> u = 2.0 * qdd + 8.0 * qd                             # m = 2 kg, viscous 8 N s/m
     >>> r = sc.diagnose_axis({"t": t, "q": q, "force": u}, effects=["viscous_friction"])
-    >>> r["effects"]
-    ['viscous_friction']
+    >>> r.effects, r["effects"] is r.effects
+    (['viscous_friction'], True)
+    >>> round(r.parameters["effects"]["viscous_friction"]["f_v"], 3)   # N s/m
+    8.0
     """
-    return _core.diagnose_axis(
+    report, figures = _core.diagnose_axis(
         records,
         validate,
         reference,
@@ -529,6 +545,7 @@ def diagnose_axis(
         decimate,
         held_force,
     )
+    return AxisDiagnoseReport._with_figures(report, figures)
 
 
 def effects() -> List[Dict[str, Any]]:
@@ -628,7 +645,8 @@ def report_html(report: Union[Mapping[str, Any], str]) -> str:
 
     Self-contained: inline CSS and SVG figures, one small script (the copy button of the
     parameters JSON), no external request; every text of the report is escaped. Jupyter shows
-    it for an :class:`IdentifyResult` or a :class:`DiagnoseReport` (``_repr_html_``).
+    it for an :class:`IdentifyResult`, a :class:`DiagnoseReport` or an
+    :class:`AxisDiagnoseReport` (``_repr_html_``).
 
     Parameters
     ----------
@@ -639,10 +657,13 @@ def report_html(report: Union[Mapping[str, Any], str]) -> str:
     Returns
     -------
     str
-        The HTML page. Its figures are those the result alone allows: for a diagnosis the
-        gain ladder (and for an axis the binned residual against velocity); the figures of
-        the records against the model need the run's curves, which only the CLI's ``--html``
-        has.
+        The HTML page. For a result that :func:`diagnose`, :func:`diagnose_axis` or
+        :func:`identify` returned in this process, the page of the CLI's ``--html`` for the
+        same inputs, every figure included: the records against the model (and the
+        residuals), drawn from the curves of the run, which the result keeps beside its JSON.
+        For a result without them (JSON text, a plain dict, :meth:`Result.from_json`, an
+        unpickled result) the figures the JSON allows: for a diagnosis the gain ladder (and
+        for an axis the binned residual against velocity), with a note saying so.
 
     Raises
     ------
@@ -654,8 +675,14 @@ def report_html(report: Union[Mapping[str, Any], str]) -> str:
     Examples
     --------
     >>> import slidercrank as sc
-    >>> page = sc.report_html(sc.identify(sc.simulate(t_end=0.5), method="rls"))
+    >>> fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+    >>> page = sc.report_html(fit)
     >>> page.startswith("<!DOCTYPE html>"), "</html>" in page
     (True, True)
+    >>> "fig-identify_compare" in page                  # the trace against the estimate
+    True
+    >>> "fig-identify_compare" in sc.report_html(fit.to_json())   # JSON alone: no curves
+    False
     """
-    return _core.report_html(report)
+    figures = report._figures if isinstance(report, Result) else None
+    return _core.report_html(report, figures)

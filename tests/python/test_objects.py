@@ -1,6 +1,7 @@
 """Params, Trace, read_trace, effects: validated value objects that work wherever dicts do,
 and pickle."""
 
+import copy
 import io
 import json
 import pickle
@@ -206,10 +207,13 @@ def test_identify_result_is_a_typed_dict_like_object(tmp_path, monkeypatch):
     assert fit._repr_html_() is None
     seen = []
     monkeypatch.setattr(
-        sc._objects._slidercrank, "report_html", lambda rep: seen.append(rep) or "<b>x</b>",
+        sc._objects._slidercrank,
+        "report_html",
+        lambda rep, figures: seen.append((rep, figures)) or "<b>x</b>",
         raising=False,
     )
-    assert fit._repr_html_() == "<b>x</b>" and seen == [fit]
+    assert fit._repr_html_() == "<b>x</b>" and seen == [(fit, fit._figures)]
+    assert fit._figures is not None  # the curves of its page's figure, kept from the run
 
 
 def test_diagnose_report_is_a_typed_dict_like_object():
@@ -227,6 +231,65 @@ def test_diagnose_report_is_a_typed_dict_like_object():
     assert repr(r).startswith("DiagnoseReport(verdict='effects_found', effects=[")
 
 
+def test_a_result_keeps_its_figures_in_copies_not_in_pickles_or_json():
+    fit = sc.identify(sc.simulate(t_end=0.5), method="rls")
+    kept = fit._figures
+    assert type(kept).__name__ == "Figures"
+    for other in (copy.copy(fit), copy.deepcopy(fit)):
+        assert type(other) is sc.IdentifyResult and other == fit
+        assert other._figures is kept  # immutable: shared
+    assert copy.deepcopy(fit)["estimate"] is not fit["estimate"]
+    for other in (
+        pickle.loads(pickle.dumps(fit)),
+        sc.IdentifyResult.from_json(fit.to_json()),
+        sc.IdentifyResult(fit),
+    ):
+        assert type(other) is sc.IdentifyResult and other == fit
+        assert other._figures is None
+    page = sc.report_html(fit)
+    assert 'id="fig-identify_compare"' in page and "carries no curves" not in page
+    alone = sc.report_html(pickle.loads(pickle.dumps(fit)))
+    assert "<svg" not in alone and "carries no curves" in alone
+    # The figures belong to their kind of result.
+    r = sc.diagnose(str(REPO / "data" / "paper_story.csv"), refine=False)
+    wrong = sc.IdentifyResult._with_figures(fit, r._figures)
+    with pytest.raises(ValueError, match="not those of this report"):
+        sc.report_html(wrong)
+
+
+def test_a_trace_is_an_input_profile_as_its_csv_is(tmp_path):
+    """simulate(input=trace) replays the trace's iq exactly as `csv:` reads its CSV."""
+    chirp = sc.simulate(input="chirp:amp=0.6,f0=0.2,f1=3", t_end=1.0, dt=0.002, hold=True)
+    path = tmp_path / "chirp.csv"
+    chirp.to_csv(path)
+    for kwargs in (dict(), dict(method="adaptive", rtol=1e-9), dict(dt=0.0005, hold=True)):
+        from_file = sc.simulate(input=f"csv:{path}", t_end=1.0, **kwargs)
+        for given in (chirp, sc.read_trace(path), {"t": chirp.t, "iq": chirp.iq}):
+            run = sc.simulate(input=given, t_end=1.0, **kwargs)
+            assert run == from_file and run.stats == from_file.stats, kwargs
+    # Held at the trace's own samples, the replay is the run that made it.
+    again = sc.simulate(input=chirp, t_end=1.0, dt=0.002)
+    assert np.array_equal(again.theta, chirp.theta) and np.array_equal(again.iq, chirp.iq)
+    # 0 before the first sample, the last value holds (a trace that starts at 0.5 s).
+    late = sc.Trace(t=[0.5, 0.6], theta=[0.0, 0.0], iq=[0.4, -0.4])
+    run = sc.simulate(input=late, t_end=1.0, dt=0.1)
+    assert list(run.iq) == [0.0] * 5 + [0.4] + [-0.4] * 5
+    assert run.stats["breakpoints"] == 2
+    # What a csv: table refuses, and what is not a trace.
+    with pytest.raises(ValueError, match="needs `t` and `iq`"):
+        sc.simulate(input={"t": chirp.t, "theta": chirp.theta})
+    with pytest.raises(ValueError, match="not greater than the previous"):
+        sc.simulate(input={"t": [0.0, 0.2, 0.1], "iq": [0.0, 0.1, 0.2]})
+    with pytest.raises(ValueError, match="`iq`.*not finite"):
+        sc.simulate(input={"t": [0.0, 0.1], "iq": [0.0, np.nan]})
+    with pytest.raises(ValueError, match="implausibly large"):
+        sc.simulate(input={"t": [0.0, 0.1], "iq": [0.0, 2e9]})
+    with pytest.raises(ValueError, match="`t` has 2 samples and `iq` 1"):
+        sc.simulate(input={"t": [0.0, 0.1], "iq": [0.0]})
+    with pytest.raises(TypeError, match="input must be an input spec .* or a trace"):
+        sc.simulate(input=[0.4, 0.4])
+
+
 def test_a_trace_goes_wherever_a_path_or_a_dict_goes(tmp_path):
     fx = {"crank_viscous_damping": {"c_d": 3e-4}}
     run = sc.simulate(effects=fx, t_end=2.0, dt=0.02, noise_omega=0.01, seed=1)
@@ -236,6 +299,28 @@ def test_a_trace_goes_wherever_a_path_or_a_dict_goes(tmp_path):
     as_dict = {k: run[k] for k in run.channels}
     fits = [sc.identify(x, method="rls", with_damping=True) for x in (run, read, path, as_dict)]
     assert all(f.estimate == fits[0].estimate for f in fits)
+    # A Trace read from a file carries the reader's notes as the file does.
+    noted = tmp_path / "noted.csv"
+    lines = run.to_csv().splitlines()
+    noted.write_text("# logged by hand\n" + "\n".join(lines) + "\n")
+    by_path = sc.identify(noted, method="rls")
+    by_trace = sc.identify(sc.read_trace(noted), method="rls")
+    assert by_path.inputs[0]["notes"] == by_trace.inputs[0]["notes"] == ["skipped 1 comment line"]
+    assert by_trace.inputs[0]["file"] == "trace" and by_trace.estimate == by_path.estimate
+    r = sc.diagnose(sc.read_trace(noted), effects="crank_viscous_damping", refine=False)
+    assert r.notes[0] == "trace: skipped 1 comment line"
+    # The input profile (simulate(input=...)) and the plots take one too.
+    assert sc.simulate(input=read, t_end=2.0, dt=0.02) == sc.simulate(
+        input=f"csv:{path}", t_end=2.0, dt=0.02
+    )
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from slidercrank import plot
+
+    fig = plot.compare(read, [("simulated", run)])
+    assert [len(ax.lines) for ax in fig.axes] == [2, 2]
     both = sc.identify([run, path], method="rls")
     assert [i["file"] for i in both.inputs] == ["traces[0]", str(path)]
     reports = [

@@ -1,18 +1,18 @@
 //! `identify`: the computation of `sc identify` (crates/sc-cli/src/identify.rs), with the same
 //! defaults per method and free set (sc-core's [`settings`]), the same bounds, and the same job
 //! ([`job::prepare`] for the derivatives, [`job::run`] for the fit and its later stages) and
-//! result object ([`Report::of_outcome`]), returned as a dict.
+//! result object ([`Report::of_outcome`]), returned as a dict with the curves of its page's
+//! figure ([`Figures`]).
 
 use std::f64::consts::TAU;
-use std::ffi::CString;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use numpy::PyReadonlyArray1;
-use pyo3::exceptions::{PyTypeError, PyUserWarning, PyValueError};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyMapping, PyString, PyTuple};
-use sc_core::identify::job::{self, IntersampleChoice, Stages};
+use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::settings::{self, MethodName, MethodSettings};
 use sc_core::identify::{FreeSet, Method, Param};
@@ -20,6 +20,7 @@ use sc_core::{ReadOptions, Trace};
 
 use crate::convert::{params_from_py, string_items, to_py_json, type_name};
 use crate::errors::{identify_error, trace_error};
+use crate::html::Figures;
 
 /// The channels of a trace dict, in the order of the trace CSV.
 const CHANNELS: [&str; 7] = ["t", "theta", "omega", "alpha", "iq", "x_b", "v_b"];
@@ -125,7 +126,8 @@ pub(crate) fn channel(value: &Bound<'_, PyAny>, name: &str, key: &str) -> PyResu
 
 /// A trace from a dict of arrays (e.g. a `simulate()` result), checked with
 /// [`Trace::validate`]. `stats` is skipped; other unknown keys are ignored with a note, as the
-/// CSV reader ignores unknown columns.
+/// CSV reader ignores unknown columns. A mapping with a `notes` attribute that is a list of
+/// str (a `Trace`: what `read_trace` did) brings those notes first, as its file would.
 fn trace_from_mapping(
     map: &Bound<'_, PyMapping>,
     name: &str,
@@ -166,7 +168,10 @@ fn trace_from_mapping(
         v_b,
     };
     trace.validate(name, MIN_SAMPLES).map_err(trace_error)?;
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = match map.getattr("notes") {
+        Ok(n) if !n.is_none() => n.extract().unwrap_or_default(),
+        _ => Vec::new(),
+    };
     if !ignored.is_empty() {
         notes.push(format!(
             "ignored key{} {} (not a trace channel)",
@@ -432,7 +437,7 @@ pub fn identify<'py>(
     refine: bool,
     slider: bool,
     intersample: String,
-) -> PyResult<Bound<'py, PyAny>> {
+) -> PyResult<(Bound<'py, PyAny>, Figures)> {
     let mut warnings = Vec::new();
     let choice = IntersampleChoice::parse(&intersample).map_err(identify_error)?;
     let name = MethodName::parse(&method).map_err(identify_error)?;
@@ -466,8 +471,7 @@ pub fn identify<'py>(
     }
     let sources = sources_from_py(traces, counts_per_rev)?;
     for w in &warnings {
-        let message = CString::new(w.as_str()).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        PyErr::warn(py, &py.get_type::<PyUserWarning>(), &message, 1)?;
+        crate::errors::warn_user(py, w)?;
     }
     let read = ReadOptions {
         counts_per_rev,
@@ -479,7 +483,7 @@ pub fn identify<'py>(
     };
     // Reading, derivative estimation, identification and re-simulation run without the GIL,
     // interruptible by Ctrl-C (KeyboardInterrupt) at the next integrator step or generation.
-    let report: Report = crate::interrupt::detach(py, move || -> PyResult<Report> {
+    let report = crate::interrupt::detach(py, move || -> PyResult<(Report, Figures)> {
         let loaded = load(sources, &read)?;
         let prepared: Vec<(&str, &job::Prepared)> = loaded
             .iter()
@@ -500,9 +504,20 @@ pub fn identify<'py>(
                 notes: l.notes.clone(),
             })
             .collect();
-        Ok(Report::of_outcome(
-            &outcome, &traces, inputs, seed, elapsed_s,
-        ))
+        let report = Report::of_outcome(&outcome, &traces, inputs, seed, elapsed_s);
+        // The page's compare figure re-simulates the estimate on the traces as fitted, with
+        // the reading of iq used (the CLI's `crank_curves`), when it is drawn.
+        let reading = outcome
+            .intersample
+            .as_ref()
+            .map_or(Intersample::Zoh, |i| i.used);
+        let fitted = loaded
+            .into_iter()
+            .map(|l| (l.name, l.prepared.trace))
+            .collect();
+        let figures = Figures::identification(outcome.fit.params, fitted, reading);
+        Ok((report, figures))
     })?;
-    to_py_json(py, &report)
+    let (report, figures) = report;
+    Ok((to_py_json(py, &report)?, figures))
 }
