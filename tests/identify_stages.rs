@@ -553,3 +553,91 @@ fn derivative_sensitivity_widens_the_equation_errors_error_bars() {
         .iter()
         .any(|w| w.contains("derivative sensitivity")));
 }
+
+#[test]
+fn the_replica_check_sees_the_bias_of_counts_and_widens_the_error_bars() {
+    use sc_core::measure::Measurement;
+    use sc_workspace_tests::dae_trace;
+    // The truth from the two-coordinate formulation (not the reduced model that identifies
+    // it), a square wave of current at 1 ms, the angle on a 4096-count encoder, omega not
+    // measured: the equation error differentiates slow, structured quantisation noise.
+    let truth = Params::paper();
+    let input = Input::parse("square:amp=0.5,period=1", 2.0).unwrap();
+    let clean = dae_trace(&truth, &input, 2.0, 1e-3, 1e-10);
+    let raw = Measurement {
+        counts_per_rev: Some(4096),
+        drop_omega: true,
+        drop_alpha: true,
+        drop_slider: true,
+        ..Measurement::default()
+    }
+    .apply(&clean);
+    let prepared = job::prepare_for_fit(raw).unwrap();
+    assert!(prepared.lattice.is_some_and(|l| l.counts == 4096));
+    let named = [("counts", &prepared)];
+    let (free, method) = (FreeSet::paper(false), Method::Varpro(Default::default()));
+    let choice = IntersampleChoice::Auto;
+    let out = job::run_prepared(
+        choice,
+        &named,
+        &truth,
+        &free,
+        &method,
+        Stages::default(),
+        |_| true,
+    )
+    .unwrap();
+    // The same job without the replica check (the derivative sensitivity kept).
+    let datas = job::equation_datas(choice, &named, &truth).unwrap();
+    let alt = job::alternate_datas(choice, &named, &truth).unwrap();
+    let plain = job::run_readings(
+        choice,
+        &datas,
+        Some((&alt.0, alt.1)),
+        job::Traces {
+            completed: &[&prepared.trace],
+            measured: &[&prepared.measured],
+        },
+        &free,
+        &method,
+        Stages::default(),
+        |_| true,
+    )
+    .unwrap();
+    assert!(plain.replica_check.is_none());
+    assert_eq!(plain.fit.estimate, out.fit.estimate);
+    let check = out.replica_check.as_ref().expect("differentiated: checked");
+    // An exact lattice without noise draws nothing at random: one replica.
+    assert_eq!(check.replicas, 1);
+    let t = values_of(&truth);
+    let mut z_plain = 0.0f64;
+    let mut z_out = 0.0f64;
+    for (j, p) in out.fit.free.iter().enumerate() {
+        let (se0, se1) = (
+            plain.fit.uncertainty.stderr[j],
+            out.fit.uncertainty.stderr[j],
+        );
+        let (d, s) = (check.shift[p.name()], check.spread[p.name()]);
+        assert!(
+            (se1 - se0.hypot(d).max(s)).abs() <= 1e-12 * se1,
+            "{}",
+            p.name()
+        );
+        let err = out.fit.estimate[j] - t[p.index()];
+        // The replica predicts the bias: the same sign, within a factor of two.
+        assert!(
+            d * err > 0.0 && (d / err) > 0.5 && (d / err) < 2.0,
+            "{}",
+            p.name()
+        );
+        z_plain = z_plain.max((err / se0).abs());
+        z_out = z_out.max((err / se1).abs());
+        println!(
+            "{}: error {err:+.3e}, replica shift {d:+.3e} (spread {s:.1e}), se {se0:.2e} -> {se1:.2e}",
+            p.name()
+        );
+    }
+    println!("worst: {z_plain:.1} standard errors without the replica check, {z_out:.1} with");
+    assert!(z_out <= 3.0, "{z_out}");
+    assert!(z_out < z_plain);
+}

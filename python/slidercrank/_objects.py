@@ -1057,6 +1057,13 @@ class DiagnoseReport(Result):
         return self["findings"]  # type: ignore[no-any-return]
 
     @property
+    def partial_findings(self) -> List[Dict[str, Any]]:
+        """With the verdict ``unexplained_residual``: effects (shaped like ``findings``) that
+        improve the fit but no longer pay once the structure left in the residual counts as
+        correlated error; not named as causes. Empty otherwise."""
+        return self.get("partial_findings", [])  # type: ignore[no-any-return]
+
+    @property
     def baseline(self) -> Dict[str, Any]:
         """The baseline model: ``parameters``, ``holdout`` {theta_rms rad, omega_rms rad/s,
         fit_percent}, ``residual_tests``."""

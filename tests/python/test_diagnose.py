@@ -33,6 +33,9 @@ def test_paper_story_names_the_damping(story):
     assert f["gain"]["omega_rms_after"] < 0.2 * f["gain"]["omega_rms_before"]
     assert story["extended"]["parameters"]["effects"]["crank_viscous_damping"]["c_d"] > 0
     assert "crank_viscous_damping" in story["summary"]
+    # Nothing structured is left, so nothing is demoted to a partial explanation.
+    assert story.partial_findings == [] and story["partial_findings"] == []
+    assert f["gain"]["delta_bic_output_structured"] is None
 
 
 def test_same_report_as_the_cli(story, tmp_path):

@@ -335,3 +335,50 @@ pub fn unexplained(t: &ResidualTests) -> bool {
         None => t.equation_rms > UNEXPLAINED_RATIO * t.replica_equation_rms,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tests_with(equation_ratio: f64, output_ratio: Option<f64>) -> ResidualTests {
+        let noise: Vec<f64> = (0..64)
+            .map(|k| ((k * 37 % 11) as f64 - 5.0) * 1e-3)
+            .collect();
+        ResidualTests {
+            equation_rms: equation_ratio * 1e-3,
+            effective_samples: 64.0,
+            whiteness: super::super::stats::whiteness(&noise, 8),
+            structure: Vec::new(),
+            replica_equation_rms: 1e-3,
+            output_ratio,
+        }
+    }
+
+    #[test]
+    fn the_output_error_test_alone_decides_where_it_exists() {
+        // A right model refined by output error: its equation error carries the bias of
+        // differentiated noise (1.6 x its replica's) but its output error is the replicas'.
+        assert!(!unexplained(&tests_with(1.6, Some(1.05))));
+        // Structure in the measured channels, whatever the equation error says.
+        assert!(unexplained(&tests_with(1.0, Some(2.5))));
+        // Without refinement the equation error decides.
+        assert!(unexplained(&tests_with(1.6, None)));
+        assert!(!unexplained(&tests_with(1.2, None)));
+    }
+
+    #[test]
+    fn structured_evidence_rescales_the_likelihood_term_and_the_penalty() {
+        let (n, dk) = (400.0f64, 2.0);
+        // n ln(SSE ratio) = -100, so the evidence is -100 + 2 ln 400.
+        let d = -100.0 + dk * n.ln();
+        // The same effective size: unchanged.
+        assert!((structured_evidence(d, dk, n, n) - d).abs() < 1e-12);
+        // A residual correlated over ten samples: a tenth of the likelihood term, the
+        // penalty at 40 samples.
+        let ten = structured_evidence(d, dk, n, 40.0);
+        assert!((ten - (-10.0 + dk * 40.0f64.ln())).abs() < 1e-12);
+        assert!(ten > super::super::select::THRESHOLD);
+        // Never more samples than the replica's count.
+        assert!((structured_evidence(d, dk, n, 4000.0) - d).abs() < 1e-12);
+    }
+}

@@ -9,7 +9,8 @@
 //! each record's own input from its first state (RK4, [`super::report::resimulate`]),
 //! measured like the data (the encoder's lattice where the angle lies on one, with the noise
 //! on top; else Gaussian noise of the level estimated from the signals; omega only where it
-//! was measured), and identified the same way. Over [`REPLICAS`] noise draws:
+//! was measured), and identified the same way. Over [`REPLICAS`] noise draws (one where the
+//! measurement is deterministic):
 //! - the mean shift of the replicas' estimates from the estimate they were made with is the
 //!   estimator's bias at this estimate, under this measurement;
 //! - their spread is its scatter, correlated errors included.
@@ -31,7 +32,8 @@ use crate::measure::Measurement;
 use crate::params::Params;
 use crate::trace::Trace;
 
-/// Noise draws of the replica check.
+/// Noise draws of the replica check (one where the measurement draws nothing at random: an
+/// exact encoder lattice without noise, omega not measured or noise-free).
 pub const REPLICAS: u64 = 4;
 
 /// What the replicas showed, per free parameter by name, in its unit.
@@ -102,8 +104,12 @@ pub fn check(
     };
     let k = fit.estimate.len();
     let measurements: Vec<Measurement> = prepared.iter().map(|(_, p)| measurement_of(p)).collect();
+    let random = measurements
+        .iter()
+        .any(|m| m.theta_noise > 0.0 || (!m.drop_omega && m.omega_noise > 0.0));
+    let draws = if random { REPLICAS } else { 1 };
     let mut estimates: Vec<Vec<f64>> = Vec::new();
-    for draw in 1..=REPLICAS {
+    for draw in 1..=draws {
         let reps: Vec<Prepared> = prepared
             .iter()
             .zip(&measurements)
@@ -131,7 +137,7 @@ pub fn check(
     let mut spread = BTreeMap::new();
     for (j, p) in fit.free.iter().enumerate() {
         let mean = estimates.iter().map(|e| e[j]).sum::<f64>() / r;
-        let var = estimates.iter().map(|e| (e[j] - mean).powi(2)).sum::<f64>() / (r - 1.0);
+        let var = estimates.iter().map(|e| (e[j] - mean).powi(2)).sum::<f64>() / (r - 1.0).max(1.0);
         shift.insert(p.name().to_string(), mean - fit.estimate[j]);
         spread.insert(p.name().to_string(), var.sqrt());
     }
