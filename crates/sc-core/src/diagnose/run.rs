@@ -225,8 +225,8 @@ pub fn run(
     };
     let (base_section, base_preds) = section(&baseline.params, &held, held_ms(&baseline));
     let (ext_section, ext_preds) = section(&current.params, &held, held_ms(&current));
-    // A structured residual that the extended model leaves is reported as such, with the
-    // effects found still listed.
+    // A structured residual that the extended model leaves is reported as such; the effects
+    // found stay listed, those that no longer pay on that residual as partial findings.
     let mut findings = findings;
     let mut partial_findings = Vec::new();
     let verdict = if !findings.is_empty() {
