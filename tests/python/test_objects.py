@@ -272,7 +272,9 @@ def test_a_trace_is_an_input_profile_as_its_csv_is(tmp_path):
     assert np.array_equal(again.theta, chirp.theta) and np.array_equal(again.iq, chirp.iq)
     # 0 before the first sample, the last value holds (a trace that starts at 0.5 s).
     late = sc.Trace(t=[0.5, 0.6], theta=[0.0, 0.0], iq=[0.4, -0.4])
-    run = sc.simulate(input=late, t_end=1.0, dt=0.1)
+    # (samples every 0.1 s, RK4 in 5 ms steps: a 0.1 s step would turn the crank over a
+    # radian, which RK4 refuses)
+    run = sc.simulate(input=late, t_end=1.0, dt=0.1, steps_per_sample=20)
     assert list(run.iq) == [0.0] * 5 + [0.4] + [-0.4] * 5
     assert run.stats["breakpoints"] == 2
     # What a csv: table refuses, and what is not a trace.
