@@ -55,6 +55,12 @@ pub struct Lattice {
 }
 
 impl Lattice {
+    /// Read `theta`, counts on this lattice, as the middle of each count: half a count added.
+    pub fn centre(&self, theta: &mut [f64]) {
+        let half = PI / f64::from(self.counts);
+        theta.iter_mut().for_each(|t| *t += half);
+    }
+
     /// The note of a trace read as the middle of each count ([`centre_counts`]).
     pub fn note(&self) -> String {
         let under = match self.noise > 0.0 {
@@ -143,8 +149,7 @@ pub fn lattice(theta: &[f64]) -> Option<Lattice> {
 /// lattice.
 pub fn centre_counts(theta: &mut [f64]) -> Option<Lattice> {
     let lat = lattice(theta)?;
-    let half = PI / f64::from(lat.counts);
-    theta.iter_mut().for_each(|t| *t += half);
+    lat.centre(theta);
     Some(lat)
 }
 

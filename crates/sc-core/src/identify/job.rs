@@ -276,8 +276,7 @@ pub fn prepare_for_fit(mut trace: Trace) -> Result<Prepared, DerivativeError> {
 /// The replica check's records ([`super::replica`]), processed as the data were.
 pub fn prepare_like(mut trace: Trace, like: &Prepared) -> Result<Prepared, DerivativeError> {
     if let Some(lat) = like.lattice {
-        let half = std::f64::consts::PI / f64::from(lat.counts);
-        trace.theta.iter_mut().for_each(|t| *t += half);
+        lat.centre(&mut trace.theta);
     }
     let window = like
         .differentiator
