@@ -555,7 +555,7 @@ fn derivative_sensitivity_widens_the_equation_errors_error_bars() {
 }
 
 #[test]
-fn the_replica_check_sees_the_bias_of_counts_and_widens_the_error_bars() {
+fn the_replica_check_sees_the_bias_of_counts_corrects_it_and_keeps_error_bars_that_hold() {
     use sc_core::measure::Measurement;
     use sc_workspace_tests::dae_trace;
     // The truth from the two-coordinate formulation (not the reduced model that identifies
@@ -605,7 +605,6 @@ fn the_replica_check_sees_the_bias_of_counts_and_widens_the_error_bars() {
     )
     .unwrap();
     assert!(plain.replica_check.is_none());
-    assert_eq!(plain.fit.estimate, out.fit.estimate);
     let check = out.replica_check.as_ref().expect("differentiated: checked");
     // An exact lattice without noise draws nothing at random: one replica.
     assert_eq!(check.replicas, 1);
@@ -618,26 +617,106 @@ fn the_replica_check_sees_the_bias_of_counts_and_widens_the_error_bars() {
             out.fit.uncertainty.stderr[j],
         );
         let (d, s) = (check.shift[p.name()], check.spread[p.name()]);
+        assert_eq!(check.uncorrected[p.name()], plain.fit.estimate[j]);
+        // The correction: the estimate minus the shift, half the shift kept in the stderr.
+        assert!((out.fit.estimate[j] - (plain.fit.estimate[j] - d)).abs() <= 1e-15);
         assert!(
-            (se1 - se0.hypot(d).max(s)).abs() <= 1e-12 * se1,
+            (se1 - se0.hypot(0.5 * d).max(s)).abs() <= 1e-12 * se1,
             "{}",
             p.name()
         );
-        let err = out.fit.estimate[j] - t[p.index()];
-        // The replica predicts the bias: the same sign, within a factor of two.
+        let err0 = plain.fit.estimate[j] - t[p.index()];
+        let err1 = out.fit.estimate[j] - t[p.index()];
+        // The replica predicts the bias: the same sign, within a factor of two, so the
+        // correction takes the estimate closer to the truth.
         assert!(
-            d * err > 0.0 && (d / err) > 0.5 && (d / err) < 2.0,
+            d * err0 > 0.0 && (d / err0) > 0.5 && (d / err0) < 2.0,
             "{}",
             p.name()
         );
-        z_plain = z_plain.max((err / se0).abs());
-        z_out = z_out.max((err / se1).abs());
+        assert!(err1.abs() < err0.abs(), "{}", p.name());
+        z_plain = z_plain.max((err0 / se0).abs());
+        z_out = z_out.max((err1 / se1).abs());
         println!(
-            "{}: error {err:+.3e}, replica shift {d:+.3e} (spread {s:.1e}), se {se0:.2e} -> {se1:.2e}",
+            "{}: error {err0:+.3e} -> {err1:+.3e}, replica shift {d:+.3e} (spread {s:.1e}), \
+             se {se0:.2e} -> {se1:.2e}",
             p.name()
         );
     }
     println!("worst: {z_plain:.1} standard errors without the replica check, {z_out:.1} with");
-    assert!(z_out <= 3.0, "{z_out}");
+    assert!(z_out <= 2.0, "{z_out}");
     assert!(z_out < z_plain);
+    // The equation error is re-evaluated at the corrected estimate.
+    assert!(out.fit.sse.is_finite() && out.fit.sse != plain.fit.sse);
+}
+
+/// The issue's Table 2 setting: 101 samples at 20 ms of a constant current, the angle on a
+/// 4096-count encoder, omega measured with noise, C_d free. The data cannot fix six
+/// parameters: the report must say which it does not determine (no estimate presented as
+/// identified when it is not), and every one it calls identified must hold within 3 of its
+/// standard errors.
+#[test]
+fn the_table_2_setting_names_what_its_data_cannot_determine() {
+    use sc_core::effects::CrankViscousDamping;
+    use sc_core::identify::report::Report;
+    use sc_core::measure::Measurement;
+    use sc_workspace_tests::dae_trace;
+    let mut truth = Params::paper();
+    truth.effects.crank_viscous_damping = Some(CrankViscousDamping { c_d: 3.145e-4 });
+    let input = Input::parse("const:0.4", 2.0).unwrap();
+    let clean = dae_trace(&truth, &input, 2.0, 0.02, 1e-10);
+    assert_eq!(clean.len(), 101);
+    let raw = Measurement {
+        counts_per_rev: Some(4096),
+        omega_noise: 0.01,
+        drop_alpha: true,
+        drop_slider: true,
+        seed: 3,
+        ..Measurement::default()
+    }
+    .apply(&clean);
+    let prepared = job::prepare_for_fit(raw).unwrap();
+    let named = [("table2", &prepared)];
+    let out = job::run_prepared(
+        IntersampleChoice::Auto,
+        &named,
+        &truth,
+        &FreeSet::paper(true),
+        &Method::Varpro(Default::default()),
+        Stages::default(),
+        |_| true,
+    )
+    .unwrap();
+    let report = Report::of_outcome(&out, &[&prepared.trace], Vec::new(), None, 0.0);
+    let id = &report.identifiability;
+    let t = values_of(&truth);
+    for (j, p) in out.fit.free.iter().enumerate() {
+        let (est, se) = (out.fit.estimate[j], out.fit.uncertainty.stderr[j]);
+        let z = (est - t[p.index()]) / se;
+        println!(
+            "{}: {est:.4e} +- {se:.2e} (truth {:.4e}, {z:+.1} se): {}",
+            p.name(),
+            t[p.index()],
+            id.verdict[p.name()]
+        );
+        if id.verdict[p.name()] == "identified" {
+            assert!(
+                z.abs() <= 3.0,
+                "{} called identified, {z:.1} se off",
+                p.name()
+            );
+        }
+    }
+    let missing = id.not_identified();
+    assert!(!missing.is_empty(), "six parameters from 101 const samples");
+    let w = report
+        .warnings
+        .iter()
+        .find(|w| w.starts_with("not identifiable from these data"))
+        .expect("a warning names them");
+    assert!(missing.iter().all(|n| w.contains(n)), "{w}");
+    let dir = id.free_direction.as_ref().expect("a finite covariance");
+    let norm: f64 = dir.values().map(|x| x * x).sum();
+    assert!((norm - 1.0).abs() < 1e-9);
+    println!("{w}");
 }

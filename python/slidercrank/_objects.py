@@ -938,6 +938,13 @@ class IdentifyResult(Result):
         return self.get("condition_number")
 
     @property
+    def identifiability(self) -> Dict[str, Any]:
+        """Which estimates the data determine: ``verdict`` by name (``identified`` or
+        ``not_identifiable``) and, when some are not, the ``free_direction`` the data leave
+        free with its relative standard error."""
+        return self["identifiability"]  # type: ignore[no-any-return]
+
+    @property
     def fitness(self) -> Optional[float]:
         """D / sum E_i^2 (Eq. 37a); None where infinite (an exact fit)."""
         return self.get("fitness")
@@ -1004,6 +1011,13 @@ class IdentifyResult(Result):
     def derivative_sensitivity(self) -> Optional[Dict[str, Any]]:
         """How the estimates move with a longer differentiation window, or None."""
         return self.get("derivative_sensitivity")
+
+    @property
+    def replica_check(self) -> Optional[Dict[str, Any]]:
+        """The replica check of the equation-error estimate, or None: ``replicas``, and by
+        name ``shift`` (the estimator's bias at the estimate), ``spread`` and ``uncorrected``
+        (the estimate before the bias correction; ``estimate`` is it minus ``shift``)."""
+        return self.get("replica_check")
 
 
 class DiagnoseReport(Result):

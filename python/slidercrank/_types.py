@@ -224,6 +224,12 @@ class _IdentifyOptionalKeys(TypedDict, total=False):
     when the trace was differentiated): ``half_windows`` (the Savitzky-Golay half-window
     used and one half as long again, samples) and ``shift`` (by name, how far each estimate
     moves with the longer window). ``stderr`` already includes each shift in quadrature."""
+    replica_check: Dict[str, Any]
+    """The replica check of the equation-error fit (same conditions): ``replicas`` (noise
+    draws), and by name ``shift`` (mean replica estimate minus the uncorrected estimate: the
+    estimator's bias there), ``spread`` (the replicas' standard deviation) and
+    ``uncorrected`` (the estimate before the correction). ``estimate`` is ``uncorrected``
+    minus ``shift``, and ``stderr`` is ``max(sqrt(se^2 + (shift/2)^2), spread)``."""
 
 
 class IdentifyResultDict(_IdentifyOptionalKeys):
@@ -245,6 +251,12 @@ class IdentifyResultDict(_IdentifyOptionalKeys):
     """Their correlations, by name pair."""
     condition_number: Optional[float]
     """Condition number of the relatively scaled problem (None where infinite)."""
+    identifiability: Dict[str, Any]
+    """Which estimates the data determine: ``verdict`` (by name, ``identified`` when the
+    standard error is below 50 % of the estimate, else ``not_identifiable``) and, when some
+    are not, ``free_direction`` (the combination of relative changes the data leave free, a
+    unit vector by name), ``free_direction_rel_stderr`` and ``across_rel_stderr`` (the worst
+    relative standard error of any combination across it)."""
     fitness: Optional[float]
     """D / sum E_i^2 (Eq. 37a); None where infinite (an exact fit). JSON has no inf or nan,
     so every non-finite number of the result is None, as in the CLI's file."""

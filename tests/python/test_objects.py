@@ -178,6 +178,23 @@ def test_params_json_round_trip():
     assert sc.Params(fit) == fit.parameters  # an identify result reads as its parameters
 
 
+def test_a_differentiated_fit_carries_its_replica_check_and_the_corrected_estimate():
+    # A square wave read on a 4096-count encoder, omega not measured: the equation error
+    # differentiates the counts, and the replica check corrects its bias.
+    trace = sc.simulate(
+        input="square:amp=0.5,period=1", t_end=2.0, counts_per_rev=4096, drop=["omega", "alpha"]
+    )
+    fit = sc.identify(trace)
+    check = fit.replica_check
+    assert check is not None and check is fit["replica_check"]
+    assert check["replicas"] == 1  # an exact lattice without noise: deterministic
+    for name, est in fit.estimate.items():
+        assert est == pytest.approx(check["uncorrected"][name] - check["shift"][name], rel=1e-12)
+        assert fit.stderr[name] >= check["spread"][name]
+        assert fit.stderr[name] >= 0.5 * abs(check["shift"][name])
+    assert sc.identify(sc.simulate(t_end=0.5)).replica_check is None  # omega, alpha measured
+
+
 def test_identify_result_is_a_typed_dict_like_object(tmp_path, monkeypatch):
     fit = sc.identify(sc.simulate(t_end=0.5), method="rls", refine=True)
     assert type(fit) is sc.IdentifyResult and isinstance(fit, dict)

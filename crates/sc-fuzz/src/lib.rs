@@ -12,8 +12,11 @@
 //! - a **finding**: a target's check failed (an accepted input gave non-finite or inconsistent
 //!   results, or an error message was empty or huge).
 //!
-//! Saved inputs go to the crash directory as `<kind>-<target>-<hash>.bin`; copied into
-//! `crates/sc-fuzz/regressions/<target>/`, they are replayed by the crate's tests.
+//! Saved inputs go to the crash directory as `<kind>-<target>-<hash>.v<variant>.bin`, the
+//! variant being the option set the target derived from it (counts, time scale, refine …);
+//! copied into `crates/sc-fuzz/regressions/<target>/`, they are replayed by the crate's tests
+//! with variants 0..4 and the one in the name. `sc-fuzz TARGET --replay FILE --variants N`
+//! replays one by hand.
 
 pub mod mutate;
 pub mod seeds;
@@ -88,11 +91,12 @@ impl Summary {
 pub const SAMPLE_MESSAGES: usize = 40;
 
 /// The run in progress, for the watchdog: when it started (wall and process CPU time) and
-/// its input.
+/// its input and option variant.
 struct Current {
     started: Instant,
     cpu_started: Option<Duration>,
     input: Vec<u8>,
+    variant: u64,
     busy: bool,
     done: bool,
 }
@@ -136,10 +140,11 @@ fn hash(data: &[u8]) -> u64 {
     })
 }
 
-/// Save `input` as `<kind>-<target>-<hash>.bin` in `dir`; returns the path.
-pub fn save(dir: &Path, kind: &str, target: &str, input: &[u8]) -> Option<PathBuf> {
+/// Save `input` (run with variant `v`) as `<kind>-<target>-<hash>.v<v>.bin` in `dir`; returns
+/// the path.
+pub fn save(dir: &Path, kind: &str, target: &str, input: &[u8], v: u64) -> Option<PathBuf> {
     std::fs::create_dir_all(dir).ok()?;
-    let path = dir.join(format!("{kind}-{target}-{:016x}.bin", hash(input)));
+    let path = dir.join(format!("{kind}-{target}-{:016x}.v{v}.bin", hash(input)));
     std::fs::write(&path, input).ok()?;
     Some(path)
 }
@@ -163,6 +168,7 @@ pub fn run(target: &Target, opts: &Options) -> Summary {
         started: Instant::now(),
         cpu_started: None,
         input: Vec::new(),
+        variant: 0,
         busy: false,
         done: false,
     }));
@@ -178,7 +184,7 @@ pub fn run(target: &Target, opts: &Options) -> Summary {
             if c.busy && hung(c.started, c.cpu_started, limit) {
                 let saved = crashes
                     .as_deref()
-                    .and_then(|d| save(d, "hang", name, &c.input));
+                    .and_then(|d| save(d, "hang", name, &c.input, c.variant));
                 eprintln!(
                     "HANG: {name}: a run took longer than {limit:?}; input saved to {saved:?}:\n{}",
                     String::from_utf8_lossy(&c.input[..c.input.len().min(400)])
@@ -205,6 +211,7 @@ pub fn run(target: &Target, opts: &Options) -> Summary {
             c.started = Instant::now();
             c.cpu_started = process_cpu_time();
             c.input.clone_from(&input);
+            c.variant = v;
             c.busy = true;
         }
         let cpu0 = process_cpu_time();
@@ -226,13 +233,13 @@ pub fn run(target: &Target, opts: &Options) -> Summary {
             }
             Ok(Err(what)) => {
                 if let Some(d) = &opts.crashes {
-                    save(d, "finding", target.name, &input);
+                    save(d, "finding", target.name, &input, v);
                 }
                 s.findings.push((what, input));
             }
             Err(message) => {
                 if let Some(d) = &opts.crashes {
-                    save(d, "panic", target.name, &input);
+                    save(d, "panic", target.name, &input, v);
                 }
                 s.panics.push((message, input));
             }

@@ -30,6 +30,13 @@ struct Cli {
     /// Directory for the inputs that panic, hang or fail a check
     #[arg(long, default_value = "target/fuzz-crashes")]
     crashes: PathBuf,
+    /// Replay this saved input through the target instead of fuzzing: each of the first
+    /// `--variants` option variants in turn, printing its outcome and wall time
+    #[arg(long)]
+    replay: Option<PathBuf>,
+    /// Option variants to replay (0, 1, … N-1); 2310 covers every residue the targets read
+    #[arg(long, default_value_t = 4)]
+    variants: u64,
 }
 
 fn main() -> ExitCode {
@@ -47,6 +54,9 @@ fn main() -> ExitCode {
         );
         return ExitCode::FAILURE;
     };
+    if let Some(path) = &cli.replay {
+        return replay(&chosen, path, cli.variants);
+    }
     let mut bad = false;
     for t in chosen {
         let opts = sc_fuzz::Options {
@@ -77,6 +87,46 @@ fn main() -> ExitCode {
                 "  {what}\n    input: {:?}",
                 String::from_utf8_lossy(&input[..input.len().min(200)])
             );
+        }
+    }
+    if bad {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+/// Replay one saved input through `chosen` targets, variant by variant; exit 1 on a panic
+/// or a failed check.
+fn replay(chosen: &[&targets::Target], path: &std::path::Path, variants: u64) -> ExitCode {
+    let input = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            return ExitCode::FAILURE;
+        }
+    };
+    let mut bad = false;
+    for t in chosen {
+        for v in 0..variants {
+            let t0 = std::time::Instant::now();
+            let outcome = sc_fuzz::run_one(t, &input, v);
+            let took = t0.elapsed();
+            let what = match outcome {
+                Ok(Ok(targets::Verdict::Accepted)) => "accepted".to_string(),
+                Ok(Ok(targets::Verdict::Rejected(m))) => {
+                    format!("rejected: {}", m.chars().take(120).collect::<String>())
+                }
+                Ok(Err(m)) => {
+                    bad = true;
+                    format!("FAILED CHECK: {m}")
+                }
+                Err(m) => {
+                    bad = true;
+                    format!("PANIC: {m}")
+                }
+            };
+            println!("{} v={v}: {:.3} s {what}", t.name, took.as_secs_f64());
         }
     }
     if bad {

@@ -60,6 +60,19 @@ fn every_target_survives_a_bounded_run() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
+/// The option variants a saved input is replayed with: 0..4, and the `N` of a `.vN.` in its
+/// name (the variant the fuzzer found it with; e.g. `v10` reads theta as encoder counts).
+fn variants(path: &Path) -> Vec<u64> {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let mut vs: Vec<u64> = (0..4).collect();
+    vs.extend(
+        name.split('.')
+            .filter_map(|part| part.strip_prefix('v')?.parse::<u64>().ok())
+            .filter(|v| *v >= 4),
+    );
+    vs
+}
+
 /// Every saved input under `regressions/<target>/` (crashes, hangs and failed checks found
 /// by earlier runs, and the issue's own cases) now runs within the limit with no panic and
 /// no failed check.
@@ -76,7 +89,7 @@ fn saved_inputs_stay_fixed() {
         for e in entries {
             let path = e.unwrap().path();
             let input = std::fs::read(&path).unwrap();
-            for v in 0..4 {
+            for v in variants(&path) {
                 let started = Instant::now();
                 let outcome = sc_fuzz::run_one(t, &input, v);
                 let took = started.elapsed();

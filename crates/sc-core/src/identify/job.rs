@@ -537,8 +537,10 @@ pub fn run_prepared(
         if let Some(check) =
             super::replica::check(&out.fit, prepared, template, free, method, reading)
         {
-            super::replica::widen(&mut out.fit, &check);
-            out.replica_check = Some(check);
+            if let Some((_, data)) = datas.iter().find(|(r, _)| *r == reading) {
+                super::replica::correct(&mut out.fit, &check, data, free);
+                out.replica_check = Some(check);
+            }
         }
     }
     Ok(out)

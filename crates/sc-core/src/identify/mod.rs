@@ -9,6 +9,7 @@
 pub mod data;
 pub mod expansion;
 pub mod fit;
+pub mod identifiability;
 pub mod job;
 pub mod lsq;
 pub mod polish;

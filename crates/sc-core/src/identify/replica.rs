@@ -15,18 +15,23 @@
 //!   estimator's bias at this estimate, under this measurement;
 //! - their spread is its scatter, correlated errors included.
 //!
-//! Both are folded into the standard errors ([`widen`]): the standard error becomes
-//! `max(sqrt(se^2 + shift^2), spread)`. A parametric bootstrap of the bias (Efron &
-//! Tibshirani 1993, ch. 10), made once at the estimate.
+//! The estimate is corrected by the shift and the standard errors carry what remains
+//! ([`correct`]): each estimate becomes `estimate - shift` (kept inside its bounds) and its
+//! standard error `max(sqrt(se^2 + (shift/2)^2), spread)`. A parametric bootstrap of the
+//! bias (Efron & Tibshirani 1993, ch. 10), made once at the estimate: the bias at the
+//! estimate stands in for the bias at the truth, and half the shift is kept as the
+//! uncertainty of that stand-in. On the identification sweep (BENCHMARKS.md) the correction
+//! took the median worst error at 1 ms from 5.3 % to 1.5 % at the same coverage.
 
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use super::data::EquationData;
 use super::fit::{identify, Fit};
 use super::job::{equation_datas, prepare_like, Intersample, IntersampleChoice, Prepared};
 use super::report::resimulate;
-use super::{FreeSet, Method};
+use super::{values_of, with_values, FreeSet, Method};
 use crate::derivative::estimate_noise;
 use crate::measure::Measurement;
 use crate::params::Params;
@@ -45,6 +50,9 @@ pub struct ReplicaCheck {
     pub shift: BTreeMap<String, f64>,
     /// Standard deviation of the replica estimates.
     pub spread: BTreeMap<String, f64>,
+    /// The equation-error estimate before the correction (`estimate` is this minus `shift`,
+    /// kept inside the bounds).
+    pub uncorrected: BTreeMap<String, f64>,
 }
 
 /// The measurement of a record as the data show it: its lattice, else its noise levels
@@ -135,23 +143,32 @@ pub fn check(
     let r = estimates.len() as f64;
     let mut shift = BTreeMap::new();
     let mut spread = BTreeMap::new();
+    let mut uncorrected = BTreeMap::new();
     for (j, p) in fit.free.iter().enumerate() {
         let mean = estimates.iter().map(|e| e[j]).sum::<f64>() / r;
         let var = estimates.iter().map(|e| (e[j] - mean).powi(2)).sum::<f64>() / (r - 1.0).max(1.0);
         shift.insert(p.name().to_string(), mean - fit.estimate[j]);
         spread.insert(p.name().to_string(), var.sqrt());
+        uncorrected.insert(p.name().to_string(), fit.estimate[j]);
     }
     Some(ReplicaCheck {
         replicas: estimates.len(),
         shift,
         spread,
+        uncorrected,
     })
 }
 
-/// Fold `check` into `fit`'s standard errors: `max(sqrt(se^2 + shift^2), spread)`, with a
-/// warning where the bias exceeds the standard error the fit alone gave.
-pub fn widen(fit: &mut Fit, check: &ReplicaCheck) {
+/// Correct `fit` by `check` (module documentation): each estimate minus its shift, inside
+/// `free`'s bounds; each standard error `max(sqrt(se^2 + (shift/2)^2), spread)`; the
+/// parameters, the equation error (on `data`) and the fitness at the corrected estimate; a
+/// warning where the bias exceeded the standard error the fit alone gave, and one where a
+/// bound stopped the correction.
+pub fn correct(fit: &mut Fit, check: &ReplicaCheck, data: &EquationData, free: &FreeSet) {
+    let (lower, upper) = free.polish_bounds();
+    let mut values = values_of(&fit.params);
     let mut worst: Option<(usize, f64)> = None;
+    let mut clamped = Vec::new();
     for (j, p) in fit.free.iter().enumerate() {
         let (Some(&d), Some(&s)) = (check.shift.get(p.name()), check.spread.get(p.name())) else {
             continue;
@@ -161,16 +178,38 @@ pub fn widen(fit: &mut Fit, check: &ReplicaCheck) {
         if z > 1.0 && worst.is_none_or(|w| z > w.1) {
             worst = Some((j, z));
         }
-        fit.uncertainty.stderr[j] = se.hypot(d).max(s);
+        let wanted = fit.estimate[j] - d;
+        let x = wanted.clamp(lower[j], upper[j]);
+        if x != wanted {
+            clamped.push(p.name());
+        }
+        fit.estimate[j] = x;
+        values[p.index()] = x;
+        fit.uncertainty.stderr[j] = se.hypot(0.5 * d).max(s);
     }
+    let keep_damping = fit.params.effects.crank_viscous_damping.is_some();
+    let sse = data.sse(&values);
+    if sse.is_finite() && sse > 0.0 {
+        fit.fitness *= fit.sse / sse;
+        fit.sse = sse;
+        fit.rms = (sse / fit.samples as f64).sqrt();
+    }
+    fit.params = with_values(&fit.params, &values, keep_damping);
     if let Some((j, z)) = worst {
         let name = fit.free[j].name();
         fit.warnings.push(format!(
             "replica check: on {} records made by the estimated model and measured like the \
              data, the equation error's estimates are biased by up to {z:.1} standard errors \
-             ({name} by {:+.3e}); the standard errors include this bias, and --refine \
-             compares with the measurements instead",
+             ({name} by {:+.3e}); the estimates are corrected by this bias (the uncorrected \
+             ones are in replica_check.uncorrected) and the standard errors keep half of it, \
+             and --refine compares with the measurements instead",
             check.replicas, check.shift[name]
+        ));
+    }
+    if !clamped.is_empty() {
+        fit.warnings.push(format!(
+            "replica check: the bias correction of {} stopped at a bound",
+            clamped.join(", ")
         ));
     }
 }

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::fit::{Fit, History};
+use super::identifiability::Identifiability;
 use super::job::{DerivativeSensitivity, Intersample, IntersampleReport, Outcome, RefineSummary};
 use super::slider::SliderGain;
 use crate::integrate::Method as Integrator;
@@ -53,6 +54,9 @@ pub struct Report {
     pub correlation: BTreeMap<String, BTreeMap<String, f64>>,
     /// Condition number of the relatively scaled problem.
     pub condition_number: f64,
+    /// Which estimates the data determine, and the combination they leave free
+    /// ([`super::identifiability`]).
+    pub identifiability: Identifiability,
     /// D / sum E_i^2 (Eq. 37a).
     pub fitness: f64,
     /// RMS errors.
@@ -84,9 +88,9 @@ pub struct Report {
     /// folded into `stderr` (present for the default fit of differentiated traces).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub derivative_sensitivity: Option<DerivativeSensitivity>,
-    /// The equation-error estimate's replica check `{replicas, shift, spread}`, already folded
-    /// into `stderr` (present for the default fit of differentiated traces;
-    /// [`super::replica`]).
+    /// The equation-error estimate's replica check `{replicas, shift, spread, uncorrected}`:
+    /// `estimate` is already corrected by the shift and `stderr` widened (present for the
+    /// default fit of differentiated traces; [`super::replica`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub replica_check: Option<super::replica::ReplicaCheck>,
 }
@@ -193,6 +197,23 @@ impl Report {
             .map(|(i, a)| (a.clone(), by_name(&fit.uncertainty.correlation[i])))
             .collect();
         let (theta, omega) = resimulation_rms(&fit.params, traces, reading);
+        let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
+        let identifiability = Identifiability::assess(
+            &name_refs,
+            &fit.estimate,
+            &fit.uncertainty.stderr,
+            &fit.uncertainty.correlation,
+            &fit.free
+                .iter()
+                .zip(&fit.estimate)
+                .map(|(p, v)| {
+                    let (lo, hi) = p.paper_bounds();
+                    v.abs().max(0.01 * (hi - lo))
+                })
+                .collect::<Vec<f64>>(),
+        );
+        let mut warnings = fit.warnings.clone();
+        warnings.extend(identifiability.warning());
         Report {
             method: fit.method.to_string(),
             parameters: fit.params.clone(),
@@ -200,6 +221,7 @@ impl Report {
             stderr: by_name(&fit.uncertainty.stderr),
             correlation,
             condition_number: fit.uncertainty.condition,
+            identifiability,
             fitness: fit.fitness,
             rms: Rms {
                 equation: fit.rms,
@@ -212,7 +234,7 @@ impl Report {
             elapsed_s,
             evaluations: fit.evaluations,
             inputs,
-            warnings: fit.warnings.clone(),
+            warnings,
             refine: None,
             slider: None,
             intersample: None,

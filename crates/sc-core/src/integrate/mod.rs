@@ -365,6 +365,7 @@ fn drive<S: System<N>, St: Stepper<N>, const N: usize>(
                             trials += 1;
                             sys.guard(t + tau, &yt, mode)
                         },
+                        t,
                         h,
                         g0.max(0.0),
                         g1,
@@ -379,6 +380,7 @@ fn drive<S: System<N>, St: Stepper<N>, const N: usize>(
                             trials += 1;
                             sys.kink(&yt) * k0.signum()
                         },
+                        t,
                         h,
                         k0.abs(),
                         k1 * k0.signum(),
@@ -448,13 +450,16 @@ fn initial_step(times: &[f64]) -> f64 {
 
 /// Find the smallest tau in (0, h] where f crosses below zero, given f(0) = f0 >= 0 and
 /// f(h) = f1 < 0 (Illinois variant of regula falsi). Returns a tau with f(tau) <= 0, within
-/// round-off of the crossing.
-fn locate(mut f: impl FnMut(f64) -> f64, h: f64, f0: f64, f1: f64) -> f64 {
+/// round-off of the crossing *time* `t + tau`: the search stops once the bracket is below
+/// the spacing of f64 at `t + tau`, since no finer tau changes the instant the integrator
+/// records (a search to the round-off of tau itself costs up to 200 trials for an event at
+/// the step's start, the usual case after a stick-slip switch).
+fn locate(mut f: impl FnMut(f64) -> f64, t: f64, h: f64, f0: f64, f1: f64) -> f64 {
     let (mut a, mut fa) = (0.0, f0);
     let (mut b, mut fb) = (h, f1);
     let mut side = 0i8;
     for _ in 0..200 {
-        if b - a <= 4.0 * f64::EPSILON * b.max(f64::MIN_POSITIVE) {
+        if b - a <= 4.0 * f64::EPSILON * (t.abs() + b).max(f64::MIN_POSITIVE) {
             break;
         }
         let mut c = if fa - fb > 0.0 {

@@ -236,3 +236,47 @@ fn a_fixed_step_that_turns_the_crank_over_a_radian_is_refused_not_returned_as_no
     };
     assert!(simulate(&Params::paper(), &input, &fine).is_ok());
 }
+
+/// The event search stops at the round-off of the event's time t + tau, not of tau: a
+/// crossing right at the step's start (the usual case just after a stick-slip switch) took
+/// 200 trials when the search went to the round-off of tau itself; a crossing inside the
+/// step is still found to the spacing of f64 at t + tau.
+#[test]
+fn an_event_is_located_to_the_round_off_of_its_time_in_few_trials() {
+    let (t, h) = (0.75, 1e-3);
+    let mut trials = 0;
+    let at_start = super::locate(
+        |tau| {
+            trials += 1;
+            -tau
+        },
+        t,
+        h,
+        0.0,
+        -h,
+    );
+    assert!(
+        at_start > 0.0 && at_start <= 8.0 * f64::EPSILON * t,
+        "{at_start}"
+    );
+    assert!(trials <= 64, "{trials} trials");
+    let root = 0.3141592653589793e-3;
+    let mut trials = 0;
+    let inside = super::locate(
+        |tau| {
+            trials += 1;
+            (root - tau) * (1.0 + 1e3 * tau)
+        },
+        t,
+        h,
+        root,
+        (root - h) * (1.0 + 1.0),
+    );
+    assert!((root - inside) * (1.0 + 1e3 * inside) <= 0.0, "f(tau) <= 0");
+    assert!(
+        (inside - root).abs() <= 8.0 * f64::EPSILON * t,
+        "{}",
+        inside - root
+    );
+    assert!(trials <= 64, "{trials} trials");
+}
