@@ -182,7 +182,10 @@ def test_a_differentiated_fit_carries_its_replica_check_and_the_corrected_estima
     # A square wave read on a 4096-count encoder, omega not measured: the equation error
     # differentiates the counts, and the replica check corrects its bias.
     trace = sc.simulate(
-        input="square:amp=0.5,period=1", t_end=2.0, counts_per_rev=4096, drop=["omega", "alpha"]
+        input="square:amp=0.5,period=1",
+        t_end=2.0,
+        counts_per_rev=4096,
+        drop=["omega", "alpha", "slider"],
     )
     fit = sc.identify(trace)
     check = fit.replica_check

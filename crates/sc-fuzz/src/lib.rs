@@ -41,6 +41,8 @@ pub struct Options {
     pub limit: Duration,
     /// Where crashing, hanging and failing inputs are saved (none: not saved).
     pub crashes: Option<PathBuf>,
+    /// Print a progress line to stderr every this many runs (0: never).
+    pub progress: u64,
 }
 
 /// What a fuzz run found.
@@ -199,6 +201,15 @@ pub fn run(target: &Target, opts: &Options) -> Summary {
     let mut s = Summary::default();
     let started = Instant::now();
     for k in 0..opts.runs {
+        if opts.progress > 0 && k > 0 && k % opts.progress == 0 {
+            eprintln!(
+                "{}: {k} runs in {:.0} s (slowest {:.2} s wall, {:.2} s CPU)",
+                target.name,
+                started.elapsed().as_secs_f64(),
+                s.slowest.as_secs_f64(),
+                s.slowest_cpu.as_secs_f64()
+            );
+        }
         let seed = &seeds[mutator.below(seeds.len())];
         let input = if k < seeds.len() as u64 {
             seeds[k as usize].clone()

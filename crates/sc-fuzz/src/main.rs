@@ -34,6 +34,9 @@ struct Cli {
     /// `--variants` option variants in turn, printing its outcome and wall time
     #[arg(long)]
     replay: Option<PathBuf>,
+    /// Print a progress line to stderr every N runs (0: never)
+    #[arg(long, default_value_t = 0)]
+    progress: u64,
     /// Option variants to replay (0, 1, … N-1); 2310 covers every residue the targets read
     #[arg(long, default_value_t = 4)]
     variants: u64,
@@ -64,6 +67,7 @@ fn main() -> ExitCode {
             seed: cli.seed,
             limit: Duration::from_secs_f64(cli.limit_s),
             crashes: Some(cli.crashes.clone()),
+            progress: cli.progress,
         };
         let s = sc_fuzz::run(t, &opts);
         println!("{}", s.line(t.name));

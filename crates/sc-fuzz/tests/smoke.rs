@@ -44,6 +44,7 @@ fn every_target_survives_a_bounded_run() {
             seed: 1,
             limit: LIMIT,
             crashes: None,
+            progress: 0,
         };
         let s = sc_fuzz::run(t, &opts);
         eprintln!("{}", s.line(t.name));
