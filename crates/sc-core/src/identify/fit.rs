@@ -251,6 +251,9 @@ fn projected_or_err(
     })
 }
 
+/// The text every bound warning of [`bound_warnings`] contains.
+pub(crate) const BOUND_WARNING: &str = "is at or beyond its search bound";
+
 /// A warning for each free parameter of `values` at or beyond its search bound.
 pub(crate) fn bound_warnings(free: &FreeSet, values: &Values) -> Vec<String> {
     free.free
@@ -258,12 +261,7 @@ pub(crate) fn bound_warnings(free: &FreeSet, values: &Values) -> Vec<String> {
         .filter_map(|p| {
             let (lo, hi) = free.bounds[p.index()];
             let v = values[p.index()];
-            (v <= lo || v >= hi).then(|| {
-                format!(
-                    "{} = {v} is at or beyond its search bound [{lo}, {hi}]",
-                    p.name()
-                )
-            })
+            (v <= lo || v >= hi).then(|| format!("{} = {v} {BOUND_WARNING} [{lo}, {hi}]", p.name()))
         })
         .collect()
 }

@@ -17,7 +17,9 @@
 //!
 //! The estimate is corrected by the shift and the standard errors carry what remains
 //! ([`correct`]): each estimate becomes `estimate - shift` (kept inside its bounds) and its
-//! standard error `max(sqrt(se^2 + (shift/2)^2), spread)`. A parametric bootstrap of the
+//! standard error `max(sqrt(se^2 + (shift/2)^2), spread)`; where the shift is as large as
+//! the estimate itself, the estimator is too far from linear for the correction, and the
+//! estimate stays with the whole shift in its standard error. A parametric bootstrap of the
 //! bias (Efron & Tibshirani 1993, ch. 10), made once at the estimate: the bias at the
 //! estimate stands in for the bias at the truth, and half the shift is kept as the
 //! uncertainty of that stand-in. On the identification sweep (BENCHMARKS.md) the correction
@@ -28,7 +30,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::data::EquationData;
-use super::fit::{identify, Fit};
+use super::fit::{bound_warnings, identify, Fit, BOUND_WARNING};
 use super::job::{equation_datas, prepare_like, Intersample, IntersampleChoice, Prepared};
 use super::report::resimulate;
 use super::{values_of, with_values, FreeSet, Method};
@@ -169,6 +171,7 @@ pub fn correct(fit: &mut Fit, check: &ReplicaCheck, data: &EquationData, free: &
     let mut values = values_of(&fit.params);
     let mut worst: Option<(usize, f64)> = None;
     let mut clamped = Vec::new();
+    let mut uncorrected = Vec::new();
     for (j, p) in fit.free.iter().enumerate() {
         let (Some(&d), Some(&s)) = (check.shift.get(p.name()), check.spread.get(p.name())) else {
             continue;
@@ -177,6 +180,14 @@ pub fn correct(fit: &mut Fit, check: &ReplicaCheck, data: &EquationData, free: &
         let z = d.abs() / se;
         if z > 1.0 && worst.is_none_or(|w| z > w.1) {
             worst = Some((j, z));
+        }
+        if d.abs() >= fit.estimate[j].abs() {
+            // A bias as large as the estimate itself: the estimator is far from linear here
+            // and the bias at the estimate says little about the bias at the truth. No
+            // correction; the whole shift stays in the standard error.
+            uncorrected.push(p.name());
+            fit.uncertainty.stderr[j] = se.hypot(d).max(s);
+            continue;
         }
         let wanted = fit.estimate[j] - d;
         let x = wanted.clamp(lower[j], upper[j]);
@@ -195,6 +206,9 @@ pub fn correct(fit: &mut Fit, check: &ReplicaCheck, data: &EquationData, free: &
         fit.rms = (sse / fit.samples as f64).sqrt();
     }
     fit.params = with_values(&fit.params, &values, keep_damping);
+    // The bound warnings describe the final estimate.
+    fit.warnings.retain(|w| !w.contains(BOUND_WARNING));
+    fit.warnings.extend(bound_warnings(free, &values));
     if let Some((j, z)) = worst {
         let name = fit.free[j].name();
         fit.warnings.push(format!(
@@ -210,6 +224,13 @@ pub fn correct(fit: &mut Fit, check: &ReplicaCheck, data: &EquationData, free: &
         fit.warnings.push(format!(
             "replica check: the bias correction of {} stopped at a bound",
             clamped.join(", ")
+        ));
+    }
+    if !uncorrected.is_empty() {
+        fit.warnings.push(format!(
+            "replica check: {} not corrected, the bias being as large as the estimate (the \
+             standard error carries all of it)",
+            uncorrected.join(", ")
         ));
     }
 }

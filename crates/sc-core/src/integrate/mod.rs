@@ -449,17 +449,24 @@ fn initial_step(times: &[f64]) -> f64 {
 }
 
 /// Find the smallest tau in (0, h] where f crosses below zero, given f(0) = f0 >= 0 and
-/// f(h) = f1 < 0 (Illinois variant of regula falsi). Returns a tau with f(tau) <= 0, within
-/// round-off of the crossing *time* `t + tau`: the search stops once the bracket is below
-/// the spacing of f64 at `t + tau`, since no finer tau changes the instant the integrator
-/// records (a search to the round-off of tau itself costs up to 200 trials for an event at
-/// the step's start, the usual case after a stick-slip switch).
+/// f(h) = f1 < 0: regula falsi with the Anderson-Björck scaling of the end that stays (it
+/// keeps the superlinear convergence where plain regula falsi stalls, and converges faster
+/// than the Illinois halving). Returns a tau with f(tau) <= 0. The search stops once the
+/// bracket is below the larger of the spacing of f64 at the event's time `t + tau` (no finer
+/// tau changes the instant the integrator records; a search to the round-off of tau itself
+/// costs up to 200 trials for an event at the step's start, the usual case after a
+/// stick-slip switch) and [`EVENT_TIME_TOLERANCE`] of the step.
 fn locate(mut f: impl FnMut(f64) -> f64, t: f64, h: f64, f0: f64, f1: f64) -> f64 {
     let (mut a, mut fa) = (0.0, f0);
     let (mut b, mut fb) = (h, f1);
     let mut side = 0i8;
+    let floor = EVENT_TIME_TOLERANCE * h;
     for _ in 0..200 {
-        if b - a <= 4.0 * f64::EPSILON * (t.abs() + b).max(f64::MIN_POSITIVE) {
+        if b - a
+            <= (4.0 * f64::EPSILON * (t.abs() + b))
+                .max(floor)
+                .max(f64::MIN_POSITIVE)
+        {
             break;
         }
         let mut c = if fa - fb > 0.0 {
@@ -471,24 +478,40 @@ fn locate(mut f: impl FnMut(f64) -> f64, t: f64, h: f64, f0: f64, f1: f64) -> f6
             c = 0.5 * (a + b);
         }
         let fc = f(c);
+        // Anderson-Björck: when the same end moves twice in a row, scale the value kept at
+        // the other end by 1 - fc / f(old end), or by 1/2 where that is not positive.
+        let scale = |f_old: f64| {
+            let m = 1.0 - fc / f_old;
+            if m > 0.0 {
+                m
+            } else {
+                0.5
+            }
+        };
         if fc <= 0.0 {
+            if side == -1 {
+                fa *= scale(fb);
+            }
             b = c;
             fb = fc;
-            if side == -1 {
-                fa *= 0.5;
-            }
             side = -1;
         } else {
+            if side == 1 {
+                fb *= scale(fa);
+            }
             a = c;
             fa = fc;
-            if side == 1 {
-                fb *= 0.5;
-            }
             side = 1;
         }
     }
     b
 }
+
+/// Events and kinks are located to this fraction of the step (or to the round-off of their
+/// time, if coarser): a located time off by δ moves the state by about δ² times the
+/// acceleration for a velocity zero, and by δ times the jump in the derivative otherwise,
+/// far below RK4's own error at any step this fraction allows.
+pub const EVENT_TIME_TOLERANCE: f64 = 1e-12;
 
 #[cfg(test)]
 mod tests;

@@ -237,10 +237,10 @@ fn a_fixed_step_that_turns_the_crank_over_a_radian_is_refused_not_returned_as_no
     assert!(simulate(&Params::paper(), &input, &fine).is_ok());
 }
 
-/// The event search stops at the round-off of the event's time t + tau, not of tau: a
-/// crossing right at the step's start (the usual case just after a stick-slip switch) took
-/// 200 trials when the search went to the round-off of tau itself; a crossing inside the
-/// step is still found to the spacing of f64 at t + tau.
+/// The event search stops at the round-off of the event's time t + tau (or 1e-12 of the
+/// step, if coarser), not of tau: a crossing right at the step's start (the usual case just
+/// after a stick-slip switch) took 200 trials when the search went to the round-off of tau
+/// itself; a crossing inside the step is still found to a few ulps of t + tau.
 #[test]
 fn an_event_is_located_to_the_round_off_of_its_time_in_few_trials() {
     let (t, h) = (0.75, 1e-3);
