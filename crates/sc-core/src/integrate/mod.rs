@@ -402,11 +402,10 @@ fn drive<S: System<N>, St: Stepper<N>, const N: usize>(
                     }
                     y = ys;
                     mode = ms;
-                    same_instant = if tau <= 16.0 * f64::EPSILON * t.abs().max(1.0) {
-                        same_instant + 1
-                    } else {
-                        0
-                    };
+                    // Within the search's own resolution of the step's start.
+                    let instant = (16.0 * f64::EPSILON * t.abs().max(1.0))
+                        .max(2.0 * EVENT_TIME_TOLERANCE * h);
+                    same_instant = if tau <= instant { same_instant + 1 } else { 0 };
                     if same_instant > 16 {
                         return Err(SimError::Chattering { t });
                     }

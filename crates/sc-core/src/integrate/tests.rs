@@ -280,3 +280,40 @@ fn an_event_is_located_to_the_round_off_of_its_time_in_few_trials() {
     );
     assert!(trials <= 64, "{trials} trials");
 }
+
+/// x' = -1 with an event at x = 0 whose switch keeps the mode and leaves x at 0: the guard
+/// is negative again at once, a Zeno loop at one instant. The driver must stop with
+/// `Chattering` (not spin until its step budget), at every sample period: the event search
+/// resolves the step's start only to 1e-12 of the step, so "the same instant" is judged at
+/// that resolution too.
+struct Zeno;
+impl System<1> for Zeno {
+    type Mode = ();
+    fn initial_mode(&self, _: f64, _: &SVector<f64, 1>) {}
+    fn derivative(&self, _: f64, _: &SVector<f64, 1>, _: ()) -> SVector<f64, 1> {
+        SVector::from([-1.0])
+    }
+    fn guard(&self, _: f64, y: &SVector<f64, 1>, _: ()) -> f64 {
+        y[0]
+    }
+    fn switch(&self, _: f64, _: &SVector<f64, 1>, _: ()) -> (SVector<f64, 1>, ()) {
+        (SVector::from([0.0]), ())
+    }
+}
+
+#[test]
+fn an_event_that_retriggers_at_once_is_chattering_at_any_step() {
+    for dt in [1e-3, 0.02, 0.1] {
+        let t: Vec<f64> = (0..=20).map(|k| k as f64 * dt).collect();
+        let out = integrate(&Zeno, &t, SVector::from([0.5 * dt * 20.0]), Method::RK4);
+        match out {
+            Err(SimError::Chattering { t: at }) => {
+                assert!(
+                    (at - 10.0 * dt).abs() <= 1e-9 * dt.max(1.0),
+                    "dt {dt}: at {at}"
+                )
+            }
+            other => panic!("dt {dt}: {other:?}"),
+        }
+    }
+}
