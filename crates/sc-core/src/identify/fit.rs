@@ -222,11 +222,13 @@ pub(crate) fn scales(free: &FreeSet, x: &[f64]) -> Vec<f64> {
     free.free
         .iter()
         .zip(x)
-        .map(|(p, v)| {
-            let (lo, hi) = free.bounds[p.index()];
-            v.abs().max(0.01 * (hi - lo).abs())
-        })
+        .map(|(p, v)| scale(*v, free.bounds[p.index()]))
         .collect()
+}
+
+/// A parameter's typical size: |value|, but at least 1 % of its domain `(lo, hi)`.
+pub(crate) fn scale(value: f64, (lo, hi): (f64, f64)) -> f64 {
+    value.abs().max(0.01 * (hi - lo).abs())
 }
 
 /// Write genes into a copy of the base values.

@@ -53,7 +53,8 @@ pub struct ReplicaCheck {
     /// Standard deviation of the replica estimates.
     pub spread: BTreeMap<String, f64>,
     /// The equation-error estimate before the correction (`estimate` is this minus `shift`,
-    /// kept inside the bounds).
+    /// kept inside the bounds, except where the shift is as large as the estimate: there the
+    /// estimate stays as it was).
     pub uncorrected: BTreeMap<String, f64>,
 }
 

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::fit::{Fit, History};
+use super::fit::{scale, Fit, History};
 use super::identifiability::Identifiability;
 use super::job::{DerivativeSensitivity, Intersample, IntersampleReport, Outcome, RefineSummary};
 use super::slider::SliderGain;
@@ -206,10 +206,7 @@ impl Report {
             &fit.free
                 .iter()
                 .zip(&fit.estimate)
-                .map(|(p, v)| {
-                    let (lo, hi) = p.paper_bounds();
-                    v.abs().max(0.01 * (hi - lo))
-                })
+                .map(|(p, v)| scale(*v, p.paper_bounds()))
                 .collect::<Vec<f64>>(),
         );
         let mut warnings = fit.warnings.clone();
