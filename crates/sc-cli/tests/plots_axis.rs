@@ -79,10 +79,10 @@ fn emps_axis_plots_are_written_and_replaced() {
         let bytes = std::fs::read(&path).unwrap();
         assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "{stem}");
         assert!(bytes.len() > 20_000, "{stem}: {} bytes", bytes.len());
-        let image = image::load_from_memory(&bytes).unwrap().to_rgb8();
-        assert_eq!(image.dimensions(), size, "{stem}");
-        let ink = image.pixels().filter(|p| p.0 != [255, 255, 255]).count();
-        let share = ink as f64 / image.pixels().len() as f64;
+        let image = sc_report::plots::read_png(&bytes).unwrap();
+        assert_eq!((image.width, image.height), size, "{stem}");
+        let ink = image.rgb().filter(|p| *p != [255, 255, 255]).count();
+        let share = ink as f64 / image.rgb().count() as f64;
         assert!(share > 0.02, "{stem}: {share}");
     }
 
@@ -151,6 +151,6 @@ fn emps_axis_plots_are_written_and_replaced() {
     assert!(after.contains("+ viscous_friction"));
     assert!(!after.contains("+ coulomb_friction"));
     let png = std::fs::read(plots.join("axis_ladder.png")).unwrap();
-    let image = image::load_from_memory(&png).unwrap();
-    assert_eq!((image.width(), image.height()), (1200, 480));
+    let image = sc_report::plots::read_png(&png).unwrap();
+    assert_eq!((image.width, image.height), (1200, 480));
 }

@@ -32,6 +32,7 @@ use plotters::style::FontStyle;
 pub mod axis;
 mod crank;
 pub mod identify;
+mod raster;
 mod series;
 mod style;
 mod timeline;
@@ -39,6 +40,7 @@ mod timeline;
 #[cfg(test)]
 pub(crate) use crank::fixtures as crank_fixtures;
 pub use crank::{slider_svgs, write_plots};
+pub use raster::{read_png, RgbImage};
 
 /// A figure rendered to SVG text (plotters escapes every text it draws), for inlining in a page.
 #[derive(Debug, Clone, PartialEq)]
@@ -209,10 +211,16 @@ fn write_atomically<F: FigureSpec>(
 }
 
 fn render_png<F: FigureSpec>(path: &Path, figure: &F) -> Result<(), String> {
-    let root = BitMapBackend::new(path, figure.size()).into_drawing_area();
-    root.fill(&WHITE).map_err(to_string)?;
-    figure.draw(&root)?;
-    root.present().map_err(to_string)
+    let (width, height) = figure.size();
+    let mut pixels = vec![0; width as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(to_string)?;
+        figure.draw(&root)?;
+        root.present().map_err(to_string)?;
+    }
+    let bytes = raster::encode_rgb(width, height, &pixels)?;
+    fs::write(path, bytes).map_err(to_string)
 }
 
 fn render_svg<F: FigureSpec>(path: &Path, figure: &F) -> Result<(), String> {

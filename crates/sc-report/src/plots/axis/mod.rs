@@ -430,7 +430,7 @@ mod tests {
         {
             let bytes = fs::read(path).unwrap();
             if path.extension().unwrap() == "png" {
-                let image = image::load_from_memory(&bytes).unwrap();
+                let image = crate::plots::read_png(&bytes).unwrap();
                 let size = Axis {
                     figure,
                     curves,
@@ -438,7 +438,7 @@ mod tests {
                     scatter_max: MAX_SCATTER_POINTS,
                 }
                 .size();
-                assert_eq!((image.width(), image.height()), size, "{}", path.display());
+                assert_eq!((image.width, image.height), size, "{}", path.display());
             } else {
                 let text = String::from_utf8(bytes).unwrap();
                 assert!(text.contains("<svg"), "{}", path.display());

@@ -166,14 +166,9 @@ mod tests {
                     "{}",
                     path.display()
                 );
-                let image = image::load_from_memory(&bytes).unwrap();
+                let image = crate::plots::read_png(&bytes).unwrap();
                 let (w, h) = figure.size(curves);
-                assert_eq!(
-                    (image.width(), image.height()),
-                    (w, h),
-                    "{}",
-                    path.display()
-                );
+                assert_eq!((image.width, image.height), (w, h), "{}", path.display());
             } else {
                 let text = String::from_utf8(bytes).unwrap();
                 assert!(text.contains("<svg"), "{}", path.display());
