@@ -413,7 +413,7 @@ fn torque_bursts_at_20_ms_are_unexplained_by_the_measured_channels() {
     };
     let r = run(m.apply(&clean));
     assert_eq!(r.verdict, Verdict::UnexplainedResidual, "{}", r.summary);
-    let section = if r.findings.is_empty() {
+    let section = if r.findings.is_empty() && r.partial_findings.is_empty() {
         &r.baseline
     } else {
         &r.extended

@@ -1072,9 +1072,10 @@ class DiagnoseReport(Result):
 
     @property
     def partial_findings(self) -> List[Dict[str, Any]]:
-        """With the verdict ``unexplained_residual``: effects (shaped like ``findings``) that
-        improve the fit but no longer pay once the structure left in the residual counts as
-        correlated error; not named as causes. Empty otherwise."""
+        """With the verdict ``unexplained_residual``: the effects (shaped like ``findings``) the
+        selection added. Each improves the fit, but with a structured residual left each may
+        be the catalogue's nearest match to something outside it, so none is named as a cause
+        (``findings`` is then empty). Empty with any other verdict."""
         return self.get("partial_findings", [])  # type: ignore[no-any-return]
 
     @property

@@ -291,8 +291,8 @@ class DiagnoseReportDict(TypedDict):
     """One per selected effect: ``effect``, ``parameters``, ``stderr``, ``gain``,
     ``confounded_with``, ``ranked_by``, ``separation``."""
     partial_findings: List[Dict[str, Any]]
-    """Shaped like ``findings``: effects that no longer pay once the structure left in an
-    ``unexplained_residual`` counts as correlated error (not named as causes)."""
+    """Shaped like ``findings``: with the verdict ``unexplained_residual``, the effects the
+    selection added (not named as causes; ``findings`` is then empty)."""
     extended: Dict[str, Any]
     """As ``baseline``, for the extended model (``parameters`` usable as ``params=``)."""
     verdict: Literal["effects_found", "no_significant_effect", "unexplained_residual"]

@@ -188,7 +188,9 @@ def gain(report: Mapping[str, Any], ax: Optional[Any] = None) -> Any:
         plt.subplots(figsize=(8, 0.3 * max(len(cands), 4) + 1)) if ax is None else (ax.figure, ax)
     )
     shown = np.sign(values) * np.log10(1.0 + np.abs(values))
-    found = {f["effect"] for f in report.get("findings", [])}
+    found = {
+        f["effect"] for f in report.get("findings", []) + report.get("partial_findings", [])
+    }
     colors = ["tab:green" if c["effect"] in found else "0.6" for c in cands]
     ax.barh(range(len(cands)), shown, color=colors)
     ax.set_yticks(range(len(cands)))

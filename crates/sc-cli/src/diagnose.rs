@@ -38,7 +38,9 @@ Report JSON (--out FILE, or standard output), stable top-level keys:
   baseline    {parameters, holdout: {theta_rms, omega_rms, fit_percent}, residual_tests}
   findings    [{effect, parameters, stderr, gain: {omega_rms_before, omega_rms_after,
               fit_percent_before, fit_percent_after, delta_bic, ...}, confounded_with,
-              ranked_by, separation}]
+              ranked_by, separation}]; empty with unexplained_residual
+  partial_findings  with unexplained_residual: the effects added (shaped like findings), not
+              named as causes (each may be the catalogue's nearest match to what is outside it)
   extended    {parameters, holdout, residual_tests}; `sc simulate --params` accepts the file's
               extended.parameters object
   verdict     effects_found | no_significant_effect | unexplained_residual

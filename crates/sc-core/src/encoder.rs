@@ -2,7 +2,9 @@
 //! or under additive noise (a quantised angle with electrical noise on top), and the centring
 //! of each count (docs/formats.md#measurement-effects).
 
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
+
+use rayon::prelude::*;
 
 /// The encoder resolution of a measured angle, if it lies on a lattice: the smallest whole
 /// number of counts per revolution N such that every step between samples is a whole number
@@ -96,12 +98,77 @@ const LATTICE_SAMPLES: usize = 20_000;
 
 /// The mean resultant length |mean(exp(i f theta))| of the angle at spatial frequency `f`
 /// (cycles per radian times 2 pi: f = N for a lattice of N counts).
+///
+/// The phase f theta is reduced to one cycle before its sine and cosine: f theta reaches 10^8
+/// rad at fine lattices, where the sine's own exact reduction costs several times the sine.
 fn resultant(theta: &[f64], f: f64) -> f64 {
+    let cycles_per_rad = f / TAU;
     let (s, c) = theta.iter().fold((0.0, 0.0), |(s, c), t| {
-        let (a, b) = (f * t).sin_cos();
+        let x = t * cycles_per_rad;
+        // x less its integer part (a cast: `round` is a library call without SSE4.1).
+        let (a, b) = (TAU * (x - (x as i64) as f64)).sin_cos();
         (s + a, c + b)
     });
     (s * s + c * c).sqrt() / theta.len() as f64
+}
+
+/// [`resultant`] at every integer frequency of `counts` at once, from one sine and cosine per
+/// sample: exp(i N theta) is the product of the powers exp(i 2^k theta) over the bits of N,
+/// each power the square of the one before. k squarings leave a relative error of about
+/// 2^k times the unit round-off, a phase error of N ulps like that of the product N theta
+/// itself, far below what a mean resultant needs.
+fn integer_resultants(theta: &[f64], counts: &[u32]) -> Vec<f64> {
+    let bits = counts
+        .iter()
+        .map(|n| u32::BITS - n.leading_zeros())
+        .max()
+        .unwrap_or(0) as usize;
+    // The set bits of each count, as indices into the power table.
+    let set_bits: Vec<Vec<usize>> = counts
+        .iter()
+        .map(|n| (0..bits).filter(|k| n >> k & 1 == 1).collect())
+        .collect();
+    // Fixed chunks, summed in order below: the same result for any thread count.
+    let sums = theta
+        .par_chunks(512)
+        .map(|part| {
+            let mut sums = vec![(0.0f64, 0.0f64); counts.len()];
+            let mut powers = vec![(0.0f64, 0.0f64); bits];
+            for t in part {
+                // exp(i t), its angle reduced to one turn first.
+                let turns = t / TAU;
+                let (s, c) = (TAU * (turns - (turns as i64) as f64)).sin_cos();
+                let mut p = (c, s);
+                for slot in powers.iter_mut() {
+                    *slot = p;
+                    p = (p.0 * p.0 - p.1 * p.1, 2.0 * p.0 * p.1);
+                }
+                for (sum, ks) in sums.iter_mut().zip(&set_bits) {
+                    let Some((&first, rest)) = ks.split_first() else {
+                        continue;
+                    };
+                    let z = rest.iter().fold(powers[first], |z, &k| {
+                        let q = powers[k];
+                        (z.0 * q.0 - z.1 * q.1, z.0 * q.1 + z.1 * q.0)
+                    });
+                    sum.0 += z.0;
+                    sum.1 += z.1;
+                }
+            }
+            sums
+        })
+        .collect::<Vec<_>>();
+    let mut total = vec![(0.0f64, 0.0f64); counts.len()];
+    for part in sums {
+        for (t, p) in total.iter_mut().zip(part) {
+            t.0 += p.0;
+            t.1 += p.1;
+        }
+    }
+    total
+        .into_iter()
+        .map(|(c, s)| (c * c + s * s).sqrt() / theta.len() as f64)
+        .collect()
 }
 
 /// The encoder lattice of an angle measured with noise on top of its counts, among the
@@ -118,14 +185,19 @@ pub fn noisy_lattice(theta: &[f64]) -> Option<Lattice> {
     let stride = theta.len().div_ceil(LATTICE_SAMPLES);
     let th: Vec<f64> = theta.iter().step_by(stride).copied().collect();
     let floor = 8.0 / (th.len() as f64).sqrt();
-    common_counts()
-        .into_iter()
-        .filter_map(|n| {
+    let counts = common_counts();
+    let heights = integer_resultants(&th, &counts);
+    counts
+        .into_par_iter()
+        .zip(heights)
+        .filter_map(|(n, r)| {
             let f = f64::from(n);
-            let r = resultant(&th, f);
-            let beside = resultant(&th, 0.71 * f).max(resultant(&th, 1.37 * f));
-            (r >= 0.2_f64.max(floor) && r > 4.0 * beside).then_some((n, r))
+            // The peak test only where the height test passes (most lattices fail it).
+            let peak = || r > 4.0 * resultant(&th, 0.71 * f).max(resultant(&th, 1.37 * f));
+            (r >= 0.2_f64.max(floor) && peak()).then_some((n, r))
         })
+        .collect::<Vec<_>>()
+        .into_iter()
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(n, r)| Lattice {
             counts: n,
@@ -206,6 +278,28 @@ mod tests {
 
     /// Under noise smaller than a count, the lattice is still found, with the noise's level;
     /// an angle off any lattice, noisy or at rest for long, has none.
+    /// The resultants from the power table equal the direct ones (a sine per sample and
+    /// frequency) at every lattice tried, on and off a lattice.
+    #[test]
+    fn the_power_table_gives_the_direct_resultants() {
+        let tr = truth();
+        for m in [
+            Measurement {
+                counts_per_rev: Some(4096),
+                theta_noise: 2e-4,
+                ..Measurement::default()
+            },
+            Measurement::default(),
+        ] {
+            let th = m.apply(&tr).theta;
+            let counts = common_counts();
+            for (n, r) in counts.iter().zip(integer_resultants(&th, &counts)) {
+                let direct = resultant(&th, f64::from(*n));
+                assert!((r - direct).abs() < 1e-8, "{n}: {r} {direct}");
+            }
+        }
+    }
+
     #[test]
     fn a_lattice_is_found_under_noise() {
         let tr = truth();

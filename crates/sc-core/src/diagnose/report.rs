@@ -89,10 +89,11 @@ pub struct Gain {
     /// Held-out output-error delta BIC of the refined models, window states estimated (the
     /// criterion: below the threshold pays).
     pub delta_bic_output: f64,
-    /// When a structured residual remains (verdict `unexplained_residual`): the same evidence
-    /// on the effective sample size of that residual itself, whose structure counts as
-    /// correlated error ([`structured_evidence`]). A finding that no longer pays on it is
-    /// listed under [`Report::partial_findings`]. None otherwise.
+    /// When a structured residual remains (verdict `unexplained_residual`, the finding then
+    /// listed under [`Report::partial_findings`]): the same evidence on the effective sample
+    /// size of that residual itself, whose structure counts as correlated error
+    /// ([`structured_evidence`]); how much of the gain survives that structure. None
+    /// otherwise.
     pub delta_bic_output_structured: Option<f64>,
 }
 
@@ -168,10 +169,11 @@ pub struct Report {
     pub baseline: Section,
     /// Effects selected, in order.
     pub findings: Vec<Finding>,
-    /// With the verdict `unexplained_residual`: effects the selection added that no longer
-    /// pay once the structure left in the residual counts as correlated error
-    /// ([`Gain::delta_bic_output_structured`]). Each improves the fit, but it may as well be
-    /// the catalogue's nearest match to the disturbance outside it: not named as a cause.
+    /// With the verdict `unexplained_residual`: the effects the selection added (then
+    /// `findings` is empty). Each improves the fit, but with a structured residual left,
+    /// something outside the catalogue is at work, and each may as well be the catalogue's
+    /// nearest match to it: none is named as a cause. Their evidence on that residual is
+    /// [`Gain::delta_bic_output_structured`]. Empty with any other verdict.
     pub partial_findings: Vec<Finding>,
     /// The extended model.
     pub extended: Section,
@@ -282,19 +284,11 @@ pub fn summary(r: &Report) -> String {
             .map(|f| f.effect.as_str())
             .collect();
         s.push_str(&format!(
-            " The selection also added {}, which improves the fit but no longer pays once the \
-             structure left in the residual counts as correlated error: it may be the \
-             catalogue's nearest match to what is outside it, and is not named as a cause \
-             (partial_findings).",
+            " The selection added {}, which improves the fit; with a structured residual left, \
+             something outside the catalogue is at work, and what was added may be the \
+             catalogue's nearest match to it: not named as a cause (partial_findings).",
             names.join(", ")
         ));
-    }
-    if r.verdict == Verdict::UnexplainedResidual && !r.findings.is_empty() {
-        s.push_str(
-            " A structured residual remains that these effects do not explain, beyond what the \
-             extended model leaves on its own replica: unexplained residual (the effects above \
-             are what the catalogue could name; something outside it is at work too).",
-        );
     }
     s
 }

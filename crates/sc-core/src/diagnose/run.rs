@@ -225,37 +225,27 @@ pub fn run(
     };
     let (base_section, base_preds) = section(&baseline.params, &held, held_ms(&baseline));
     let (ext_section, ext_preds) = section(&current.params, &held, held_ms(&current));
-    // A structured residual that the extended model leaves is reported as such; the effects
-    // found stay listed, those that no longer pay on that residual as partial findings.
+    // A structured residual that the extended model leaves is reported as such, and then no
+    // effect is named as a cause: each one the selection added improves the fit, but with
+    // something outside the catalogue at work it may as well be the catalogue's nearest match
+    // to it. They are listed as partial findings, each with its evidence re-judged on that
+    // residual (its structure counted as correlated error).
     let mut findings = findings;
     let mut partial_findings = Vec::new();
     let verdict = if !findings.is_empty() {
         if report::unexplained(&ext_section.residual_tests) {
-            // Re-judge each finding with the structure left counted as correlated error.
             if opts.refine && !current.held.is_empty() {
                 let n_s = effective_samples(&current.held);
-                let dofs: Vec<f64> = steps.iter().map(|s| s.leader.dof() as f64).collect();
-                let (kept, partial): (Vec<_>, Vec<_>) = findings
-                    .into_iter()
-                    .zip(dofs)
-                    .map(|(mut f, dk)| {
-                        let d = report::structured_evidence(
-                            f.gain.delta_bic_output,
-                            dk,
-                            ctx.n_eff.1,
-                            n_s,
-                        );
-                        f.gain.delta_bic_output_structured = Some(d);
-                        f
-                    })
-                    .partition(|f| {
-                        f.gain
-                            .delta_bic_output_structured
-                            .is_some_and(|d| d < THRESHOLD)
-                    });
-                findings = kept;
-                partial_findings = partial;
+                for (f, step) in findings.iter_mut().zip(&steps) {
+                    f.gain.delta_bic_output_structured = Some(report::structured_evidence(
+                        f.gain.delta_bic_output,
+                        step.leader.dof() as f64,
+                        ctx.n_eff.1,
+                        n_s,
+                    ));
+                }
             }
+            partial_findings = std::mem::take(&mut findings);
             Verdict::UnexplainedResidual
         } else {
             Verdict::EffectsFound

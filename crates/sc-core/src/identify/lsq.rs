@@ -45,6 +45,63 @@ pub fn svd(
     Ok(out)
 }
 
+/// What a least-squares step needs of a tall matrix `m` (n rows, k columns) and a right-hand
+/// side `r` (n values): the singular values, V^T and U^T r, without U itself.
+#[derive(Debug, Clone)]
+pub struct TallSvd {
+    /// The k singular values (unordered, as [`svd`]).
+    pub singular_values: DVector<f64>,
+    /// V^T (k x k).
+    pub v_t: DMatrix<f64>,
+    /// U^T r (k values), if `r` was given.
+    pub ut_r: Option<DVector<f64>>,
+}
+
+/// [`TallSvd`] of `m` and `r`, checked as [`svd`]. Where `m` has at least twice as many rows
+/// as columns it is reduced first, m = Q R (Householder), and the k x k factor R is
+/// decomposed instead (its singular values and V are m's, and U^T r = U_R^T Q^T r), as
+/// LAPACK's drivers do: the SVD's rotations then run on k-long rows, not n-long ones.
+pub fn tall_svd(
+    m: DMatrix<f64>,
+    r: Option<&[f64]>,
+    what: &'static str,
+) -> Result<TallSvd, NumericError> {
+    let (n, k) = m.shape();
+    let rhs = r.map(DVector::from_column_slice);
+    if n < 2 * k {
+        let out = svd(m, rhs.is_some(), true, what)?;
+        let ut_r = match (&rhs, &out.u) {
+            (Some(r), Some(u)) => Some(u.tr_mul(r)),
+            _ => None,
+        };
+        let v_t = out.v_t.ok_or(NumericError::NonFinite { what })?;
+        return Ok(TallSvd {
+            singular_values: out.singular_values,
+            v_t,
+            ut_r,
+        });
+    }
+    if !all_finite(m.iter()) || !rhs.as_ref().is_none_or(|r| all_finite(r.iter())) {
+        return Err(NumericError::NonFinite { what });
+    }
+    let qr = m.qr();
+    let qt_r = rhs.map(|mut r| {
+        qr.q_tr_mul(&mut r);
+        r.rows(0, k).into_owned()
+    });
+    let out = svd(qr.r(), qt_r.is_some(), true, what)?;
+    let ut_r = match (&qt_r, &out.u) {
+        (Some(r), Some(u)) => Some(u.tr_mul(r)),
+        _ => None,
+    };
+    let v_t = out.v_t.ok_or(NumericError::NonFinite { what })?;
+    Ok(TallSvd {
+        singular_values: out.singular_values,
+        v_t,
+        ut_r,
+    })
+}
+
 /// The pseudo-inverse of `m`, singular values at most `eps` treated as zero; checked.
 pub fn pseudo_inverse(
     m: DMatrix<f64>,
@@ -148,6 +205,55 @@ pub fn solve_linear(data: &EquationData, v: &Values, linear: &[Param]) -> Option
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The least-squares solution V diag(1/s) U^T r and the fitted share sum (U^T r)^2 of the
+    /// reduced decomposition equal those of the full SVD, for tall and for short matrices;
+    /// the singular values agree; non-finite input is refused.
+    #[test]
+    fn the_tall_svd_gives_the_full_svds_solution() {
+        for (n, k) in [(40, 3), (5, 3), (200, 6)] {
+            let m = DMatrix::from_fn(n, k, |i, j| {
+                ((i * 7 + j * 13) as f64 * 0.37).sin() + if i == j { 2.0 } else { 0.0 }
+            });
+            let r: Vec<f64> = (0..n).map(|i| (i as f64 * 0.91).cos()).collect();
+            let full = svd(m.clone(), true, true, "test").unwrap();
+            let tall = tall_svd(m.clone(), Some(&r), "test").unwrap();
+            let solve = |s: &DVector<f64>, vt: &DMatrix<f64>, ur: &DVector<f64>| {
+                vt.transpose() * DVector::from_fn(k, |i, _| ur[i] / s[i])
+            };
+            let ur_full = full
+                .u
+                .as_ref()
+                .unwrap()
+                .tr_mul(&DVector::from_column_slice(&r));
+            let ur_tall = tall.ut_r.as_ref().unwrap();
+            let x_full = solve(&full.singular_values, full.v_t.as_ref().unwrap(), &ur_full);
+            let x_tall = solve(&tall.singular_values, &tall.v_t, ur_tall);
+            assert!(
+                (&x_full - &x_tall).norm() <= 1e-12 * x_full.norm(),
+                "{n}x{k}"
+            );
+            assert!(
+                (ur_full.norm_squared() - ur_tall.norm_squared()).abs()
+                    <= 1e-12 * ur_full.norm_squared()
+            );
+            let sorted = |v: &DVector<f64>| {
+                let mut s: Vec<f64> = v.iter().copied().collect();
+                s.sort_by(f64::total_cmp);
+                s
+            };
+            for (a, b) in sorted(&full.singular_values)
+                .iter()
+                .zip(sorted(&tall.singular_values))
+            {
+                assert!((a - b).abs() <= 1e-12 * a.abs(), "{n}x{k}: {a} {b}");
+            }
+            assert!(tall_svd(m.clone(), None, "test").unwrap().ut_r.is_none());
+            let mut bad = m;
+            bad[(0, 0)] = f64::NAN;
+            assert!(tall_svd(bad, Some(&r), "test").is_err());
+        }
+    }
 
     fn normal(gram: &[f64], xty: &[f64], yty: f64) -> Normal {
         let n = xty.len();

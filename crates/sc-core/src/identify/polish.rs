@@ -137,17 +137,15 @@ where
             break;
         }
         // (Checked: finite input and an iteration cap, or no step.)
-        let Ok(svd) = super::lsq::svd(scaled, true, true, "the polish's step") else {
+        let Ok(svd) = super::lsq::tall_svd(scaled, Some(&r), "the polish's step") else {
             break;
         };
-        let (Some(u), Some(vt)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
+        let (vt, Some(ur)) = (&svd.v_t, svd.ut_r.as_ref()) else {
             break;
         };
         let sigma = &svd.singular_values;
         let smax = sigma.iter().fold(0.0f64, |a, v| a.max(*v));
         let cut = 1e-12 * smax;
-        // u_i^T r for each singular direction.
-        let ur = u.tr_mul(&DVector::from_column_slice(&r));
         if converging {
             // The decrease an undamped Gauss-Newton step predicts, sum (u_i^T r)^2, and that
             // step's size; near a zero-residual optimum the step predicts removing the whole

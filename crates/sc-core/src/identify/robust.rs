@@ -85,8 +85,8 @@ impl ScaledInverse {
             })
             .collect();
         let scaled = DMatrix::from_fn(jac.nrows(), k, |i, j| jac[(i, j)] / norms[j]);
-        let svd = super::lsq::svd(scaled.clone(), false, true, "the standard errors").ok()?;
-        let vt = svd.v_t.as_ref()?;
+        let svd = super::lsq::tall_svd(scaled.clone(), None, "the standard errors").ok()?;
+        let vt = &svd.v_t;
         let s = &svd.singular_values;
         let smax = s.iter().fold(0.0f64, |a, v| a.max(*v));
         let mut bread_inverse = DMatrix::<f64>::zeros(k, k);

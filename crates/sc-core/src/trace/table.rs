@@ -263,7 +263,6 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
         .has_headers(false)
         .flexible(true)
         .comment(Some(b'#'))
-        .trim(csv::Trim::All)
         .from_reader(data);
     let mut lines = LineCounter::new(data);
     let mut record = csv::StringRecord::new();
@@ -277,12 +276,15 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
             Ok(false) => return Err(TableError::Empty),
             Err(e) => return Err(csv_error(&e, &mut lines, None)),
         }
-        if record.iter().all(str::is_empty) {
+        if fields(&record).all(str::is_empty) {
             blank_records += 1;
             continue;
         }
         let line = lines.line_at(record.position().map_or(start, |p| p.byte()));
-        break (record.iter().map(str::to_string).collect::<Vec<_>>(), line);
+        break (
+            fields(&record).map(str::to_string).collect::<Vec<_>>(),
+            line,
+        );
     };
     let (mut columns, mut others) = match_header(data, schema, &header, header_line)?;
 
@@ -296,14 +298,13 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
             Ok(false) => break,
             Err(e) => return Err(csv_error(&e, &mut lines, Some(&header))),
         }
-        if record.iter().all(str::is_empty) {
+        if fields(&record).all(str::is_empty) {
             blank_records += 1;
             continue;
         }
         let line = lines.line_at(record.position().map_or(start, |p| p.byte()));
         if record.len() > header.len() {
-            let extra = record
-                .iter()
+            let extra = fields(&record)
                 .enumerate()
                 .skip(header.len())
                 .find(|(_, f)| !f.is_empty());
@@ -322,7 +323,7 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
         read_row(schema, &record, line, &header, &mut columns)?;
         check_time(&columns, rows, line)?;
         for other in others.iter_mut() {
-            let cell = record.get(other.index);
+            let cell = field(&record, other.index);
             other.nonempty |= cell.is_some_and(|f| !f.is_empty());
             if let (true, Ok(values)) = (schema.parse_others, &mut other.values) {
                 match cell.ok_or(ValueProblem::Missing).and_then(|c| {
@@ -499,6 +500,17 @@ fn missing_hint(
     hint
 }
 
+/// Field `i` of `record`, trimmed of white space (trimming here, not in the csv reader, saves
+/// the reader's copy of every record).
+fn field(record: &csv::StringRecord, i: usize) -> Option<&str> {
+    record.get(i).map(str::trim)
+}
+
+/// The fields of `record`, each trimmed as [`field`] does.
+fn fields(record: &csv::StringRecord) -> impl Iterator<Item = &str> {
+    record.iter().map(str::trim)
+}
+
 /// Read one data row's schema cells into `columns`, in schema order.
 fn read_row(
     schema: &Schema,
@@ -509,11 +521,11 @@ fn read_row(
 ) -> Result<(), TableError> {
     for (spec, col) in schema.columns.iter().zip(columns.iter_mut()) {
         let Some(col) = col else { continue };
-        let cell = record.get(col.index).ok_or(ValueProblem::Missing);
+        let cell = field(record, col.index).ok_or(ValueProblem::Missing);
         let value = cell
             .and_then(|text| cell_value(text, spec.required))
             .and_then(|v| {
-                let text = record.get(col.index).unwrap_or("");
+                let text = field(record, col.index).unwrap_or("");
                 let name = header.get(col.index).map_or(spec.name(), String::as_str);
                 plausible(v, text, name, spec.max_abs, spec.unit)
             })

@@ -64,18 +64,39 @@ fn separation(s: &Value) -> String {
 
 fn findings(page: &mut Page, r: &Value) {
     let found = items(&r["findings"]);
+    let partial = items(&r["partial_findings"]);
     let h = page.section("findings", "Findings");
-    if found.is_empty() {
+    if found.is_empty() && partial.is_empty() {
         h.para("", "No catalogue effect was selected.");
     }
-    for f in found {
+    if !partial.is_empty() {
+        h.para(
+            "note",
+            "No effect is named as a cause: a structured residual remains (verdict \
+             unexplained_residual), so something outside the catalogue is at work. The \
+             selection added the partial findings below; each improves the fit, but may be the \
+             catalogue's nearest match to what is outside it.",
+        );
+    }
+    let tagged = found
+        .iter()
+        .map(|f| (f, false))
+        .chain(partial.iter().map(|f| (f, true)));
+    for (f, is_partial) in tagged {
         let g = &f["gain"];
         let params: Vec<String> = entries(&f["parameters"])
             .into_iter()
             .map(|(k, v)| format!("{k} = {}", with_stderr(v, &f["stderr"][k])))
             .collect();
         let group = texts(&f["confounded_with"]);
-        h.element("h3", "finding", &text(&f["effect"]));
+        match is_partial {
+            false => h.element("h3", "finding", &text(&f["effect"])),
+            true => h.element(
+                "h3",
+                "finding partial",
+                &format!("{} (partial finding)", text(&f["effect"])),
+            ),
+        };
         h.table(&key_values(&[
             ("parameters (± standard error)", params.join(", ")),
             (
@@ -175,6 +196,7 @@ fn models(page: &mut Page, r: &Value) {
 fn candidates(page: &mut Page, r: &Value) {
     let selected: Vec<String> = items(&r["findings"])
         .iter()
+        .chain(items(&r["partial_findings"]).iter())
         .map(|f| text(&f["effect"]))
         .collect();
     let mut t = Table::new(&[

@@ -135,10 +135,12 @@ fn from_json_alone(kind: ReportKind, report: &Value) -> Result<(Vec<Svg>, Option
 }
 
 /// The gain chart's bars from a diagnosis report's `candidates` (a selected effect is one of
-/// its `findings`) and the threshold from its `criterion`.
+/// its `findings` or `partial_findings`, in the extended model either way) and the threshold
+/// from its `criterion`.
 fn gain_curves(report: &Value) -> Curves {
     let selected: Vec<&str> = markup::items(&report["findings"])
         .iter()
+        .chain(markup::items(&report["partial_findings"]).iter())
         .filter_map(|f| f["effect"].as_str())
         .collect();
     let candidates = markup::items(&report["candidates"])

@@ -120,6 +120,37 @@ fn html_diagnosis_page_has_every_section() {
     }
 }
 
+/// An `unexplained_residual` report names no cause: its page shows the effects added as
+/// partial findings, says why, and draws them as selected in the gain chart.
+#[test]
+fn html_diagnosis_page_shows_partial_findings_under_an_unexplained_residual() {
+    let mut r = fixture("diagnose");
+    let found = r["findings"].take();
+    r["partial_findings"] = found;
+    r["findings"] = Value::Array(Vec::new());
+    r["verdict"] = Value::from("unexplained_residual");
+    let page = render(&r, &[]).unwrap();
+    check_page(
+        &page,
+        &["findings", "models", "figures", "candidates", "data"],
+        1,
+    );
+    for text in [
+        "No effect is named as a cause",
+        "crank_viscous_damping (partial finding)",
+        "motor_coulomb_friction, torque_constant_error",
+    ] {
+        assert!(page.contains(text), "{text}");
+    }
+    assert!(!page.contains("No catalogue effect was selected."));
+    let bars = gain_curves(&r).candidates;
+    let damping = bars
+        .iter()
+        .find(|b| b.label == "crank_viscous_damping")
+        .unwrap();
+    assert!(damping.selected);
+}
+
 #[test]
 fn html_diagnosis_page_with_curves_has_four_figures() {
     let r = fixture("diagnose");
