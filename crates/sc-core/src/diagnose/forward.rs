@@ -48,6 +48,10 @@ use crate::params::Params;
 /// candidate is judged (each costs one fit of the window states).
 pub const SHORTLIST: usize = 3;
 
+/// Most further variants of a shortlisted effect refined in one step (those the equation
+/// error cannot tell from its best variant, within [`CONFOUND_MARGIN`]).
+pub const MAX_RIVAL_VARIANTS: usize = 2;
+
 /// The equation-error screen's bar: a candidate whose held-out equation-error delta BIC is
 /// at or above this is not judged at all without refinement (with it, the score test's
 /// predicted delta BIC must pay, below [`THRESHOLD`]). It is lenient on purpose: the output
@@ -520,6 +524,41 @@ pub fn forward(
             }
         };
         dedupe_ids(&mut order, &remaining);
+        // Variants of a shortlisted effect (ripple orders) that the equation error cannot
+        // tell from its best variant, within the margin, are refined too: the output error
+        // decides between them (a const-current record showed the true order 3 at -92 beside
+        // order 2 at -99, and only order 2 was refined).
+        if predicted.is_some() {
+            let (remaining, screened, by_eq) = (&remaining, &screened, &by_eq);
+            let rivals: Vec<usize> = order
+                .iter()
+                .filter(|i| remaining[**i].k.is_some())
+                .flat_map(|&i| {
+                    let id = remaining[i].id;
+                    let best = by_eq
+                        .iter()
+                        .filter(|j| remaining[**j].id == id)
+                        .map(|j| screened[*j].1)
+                        .fold(f64::INFINITY, f64::min);
+                    by_eq
+                        .iter()
+                        .copied()
+                        .filter(move |j| {
+                            *j != i
+                                && remaining[*j].id == id
+                                && screened[*j].1 < THRESHOLD
+                                && screened[*j].1 < best + CONFOUND_MARGIN
+                        })
+                        .take(MAX_RIVAL_VARIANTS)
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            for j in rivals {
+                if !order.contains(&j) {
+                    order.push(j);
+                }
+            }
+        }
         // 2. Decide.
         let fitted: Vec<Option<Fitted>> = order
             .par_iter()
@@ -595,6 +634,9 @@ pub fn forward(
         for &k in &paying[1..] {
             let (f, _, _) = decided[k].as_ref().expect("paying");
             let cand = &remaining[order[k]];
+            if cand.id == best_cand.id {
+                continue; // another variant of the best (a ripple order): not a rival effect
+            }
             let alike = oe(k) - oe(best_k) < CONFOUND_MARGIN
                 || likeness(ctx.problem.est, &base_idx, best_cand, cand, t_c) >= ALIKE;
             if !alike {

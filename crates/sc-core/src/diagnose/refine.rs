@@ -231,6 +231,7 @@ fn refine_for(
         xtol: 1e-8,
         fd_step: 1e-6,
         gtol: 1e-6,
+        geodesic: true,
     };
     let shot = fit_joint(make, &x0, (&lower, &upper), channels, &opts)?;
     // Covariance over the knobs and the states together; the knobs' block is their

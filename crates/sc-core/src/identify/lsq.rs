@@ -55,6 +55,40 @@ pub struct TallSvd {
     pub v_t: DMatrix<f64>,
     /// U^T r (k values), if `r` was given.
     pub ut_r: Option<DVector<f64>>,
+    /// What applies U^T to another vector (when `r` was given).
+    left: Option<Left>,
+}
+
+/// U, or its factors Q (Householder) and U_R.
+#[derive(Debug, Clone)]
+enum Left {
+    Full(DMatrix<f64>),
+    /// Q's factors, U_R, and n.
+    Reduced(
+        Box<nalgebra::linalg::QR<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+        DMatrix<f64>,
+        usize,
+    ),
+}
+
+impl TallSvd {
+    /// U^T y for another right-hand side `y` (n values); None if the decomposition was made
+    /// without one, or `y` has the wrong length.
+    pub fn ut(&self, y: &[f64]) -> Option<DVector<f64>> {
+        let y = DVector::from_column_slice(y);
+        match self.left.as_ref()? {
+            Left::Full(u) => (u.nrows() == y.len()).then(|| u.tr_mul(&y)),
+            Left::Reduced(qr, u_r, n) => {
+                let k = u_r.nrows();
+                let mut y = y;
+                if y.len() != *n {
+                    return None;
+                }
+                qr.q_tr_mul(&mut y);
+                Some(u_r.tr_mul(&y.rows(0, k).into_owned()))
+            }
+        }
+    }
 }
 
 /// [`TallSvd`] of `m` and `r`, checked as [`svd`]. Where `m` has at least twice as many rows
@@ -79,6 +113,7 @@ pub fn tall_svd(
             singular_values: out.singular_values,
             v_t,
             ut_r,
+            left: out.u.map(Left::Full),
         });
     }
     if !all_finite(m.iter()) || !rhs.as_ref().is_none_or(|r| all_finite(r.iter())) {
@@ -99,6 +134,7 @@ pub fn tall_svd(
         singular_values: out.singular_values,
         v_t,
         ut_r,
+        left: out.u.map(|u| Left::Reduced(Box::new(qr), u, n)),
     })
 }
 
@@ -248,6 +284,20 @@ mod tests {
             {
                 assert!((a - b).abs() <= 1e-12 * a.abs(), "{n}x{k}: {a} {b}");
             }
+            let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.23).sin()).collect();
+            let uy_full = full
+                .u
+                .as_ref()
+                .unwrap()
+                .tr_mul(&DVector::from_column_slice(&y));
+            let uy_tall = tall.ut(&y).unwrap();
+            let x_full = solve(&full.singular_values, full.v_t.as_ref().unwrap(), &uy_full);
+            let x_tall = solve(&tall.singular_values, &tall.v_t, &uy_tall);
+            assert!(
+                (&x_full - &x_tall).norm() <= 1e-12 * x_full.norm(),
+                "{n}x{k}"
+            );
+            assert!(tall.ut(&y[1..]).is_none());
             assert!(tall_svd(m.clone(), None, "test").unwrap().ut_r.is_none());
             let mut bad = m;
             bad[(0, 0)] = f64::NAN;

@@ -283,6 +283,7 @@ pub const REFINE_LM: LmOptions = LmOptions {
     xtol: 1e-9,
     fd_step: 1e-6,
     gtol: 1e-9,
+    geodesic: false,
 };
 
 /// Refine `fit` on `traces` by output error over the free parameters of `free`, with every

@@ -64,6 +64,7 @@ const STATE_LM: LmOptions = LmOptions {
     xtol: 1e-10,
     fd_step: 1e-6,
     gtol: 1e-9,
+    geodesic: false,
 };
 
 /// Fit one window's state for fixed `params`, from its measured start. None when it cannot be

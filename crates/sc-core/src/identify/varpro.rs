@@ -185,6 +185,7 @@ const REDUCED_LM: LmOptions = LmOptions {
     xtol: 1e-10,
     fd_step: 1e-7,
     gtol: 1e-12,
+    geodesic: false,
 };
 
 /// Samples the coarse grid ranks its points on, at most (a thinned copy of longer data:

@@ -162,6 +162,7 @@ fn joint_fit_reaches_the_truth_on_a_square_wave() {
             xtol: 1e-12,
             fd_step: 1e-6,
             gtol: 0.0,
+            geodesic: false,
         };
         let shot = fit_joint(make, &x0, (&[0.0; 3], &[5.0; 3]), &chans, &opts).unwrap();
         let m = truth.mechanism;
