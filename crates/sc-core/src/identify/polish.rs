@@ -184,18 +184,22 @@ where
             converging = false;
             mu = mu.min(1e-3);
         }
-        let mut accepted = false;
-        for _ in 0..30 {
-            // Damped step in scaled coordinates: -V diag(s / (s^2 + mu)) U^T r.
-            let step: Vec<f64> = (0..k)
+        // The damped solve for a right-hand side y, given U^T y: -V diag(s / (s^2 + mu)) U^T y
+        // in scaled coordinates, returned unscaled.
+        let damped = |uy: &DVector<f64>, mu: f64| -> Vec<f64> {
+            (0..k)
                 .map(|j| {
                     let z: f64 = (0..sigma.len())
                         .filter(|i| sigma[*i] > cut)
-                        .map(|i| vt[(i, j)] * sigma[i] / (sigma[i] * sigma[i] + mu) * ur[i])
+                        .map(|i| vt[(i, j)] * sigma[i] / (sigma[i] * sigma[i] + mu) * uy[i])
                         .sum();
                     -z / root[j]
                 })
-                .collect();
+                .collect()
+        };
+        let mut accepted = false;
+        for _ in 0..30 {
+            let step = damped(ur, mu);
             let x_new: Vec<f64> = match opts.geodesic {
                 false => (0..k)
                     .map(|i| (x[i] + step[i]).clamp(lower[i], upper[i]))
@@ -220,18 +224,7 @@ where
                         let Some(u_rvv) = svd.ut(&r_vv) else {
                             break;
                         };
-                        let acc: Vec<f64> = (0..k)
-                            .map(|j| {
-                                let z: f64 = (0..sigma.len())
-                                    .filter(|i| sigma[*i] > cut)
-                                    .map(|i| {
-                                        vt[(i, j)] * sigma[i] / (sigma[i] * sigma[i] + mu)
-                                            * u_rvv[i]
-                                    })
-                                    .sum();
-                                -z / root[j]
-                            })
-                            .collect();
+                        let acc = damped(&u_rvv, mu);
                         let norm = |v: &[f64]| {
                             (0..k).map(|j| (v[j] * root[j]).powi(2)).sum::<f64>().sqrt()
                         };
