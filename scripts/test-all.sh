@@ -30,7 +30,10 @@ section() {
 # Cargo.lock holds two pins that keep it so: flate2 1.1.5 (later ones take miniz_oxide 0.9
 # beside png's 0.8) and half 2.4.1 (later ones take zerocopy-derive, so syn 2 beside syn 3).
 section "Rust: cargo tree -d (no duplicate crates)"
-dups=$(cargo tree -d --workspace --locked 2>/dev/null)
+if ! dups=$(cargo tree -d --workspace --locked); then
+    echo "cargo tree failed (see above)" >&2
+    exit 1
+fi
 if [ -n "$dups" ]; then
     printf '%s\n' "$dups"
     echo "cargo tree -d lists a crate twice (see docs/DESIGN.md#dependencies)" >&2
