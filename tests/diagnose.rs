@@ -332,6 +332,8 @@ fn a_disturbance_outside_the_catalogue_is_unexplained() {
         named(&r),
         r.summary
     );
+    // With a structured residual left, nothing is named as a cause.
+    assert!(r.findings.is_empty(), "{:?}", named(&r));
 }
 
 /// The sweep's last null false positive: an encoder's counts (rounded down) with noise on top
@@ -413,6 +415,7 @@ fn torque_bursts_at_20_ms_are_unexplained_by_the_measured_channels() {
     };
     let r = run(m.apply(&clean));
     assert_eq!(r.verdict, Verdict::UnexplainedResidual, "{}", r.summary);
+    assert!(r.findings.is_empty(), "{}", r.summary);
     let section = if r.findings.is_empty() && r.partial_findings.is_empty() {
         &r.baseline
     } else {
