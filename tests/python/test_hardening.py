@@ -89,6 +89,9 @@ def test_a_rust_panic_is_a_python_exception_and_the_interpreter_survives():
 # so that the signal reaches nothing else.
 _CTRL_C = """
 import os, signal, sys, threading, time
+# A launcher that runs the suite in the background may leave SIGINT ignored, and Python then
+# installs no handler of its own: install it, since Ctrl-C at a terminal is what is tested.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import numpy as np
 import slidercrank as sc
 
