@@ -102,39 +102,35 @@ pub fn tall_svd(
 ) -> Result<TallSvd, NumericError> {
     let (n, k) = m.shape();
     let rhs = r.map(DVector::from_column_slice);
-    if n < 2 * k {
-        let out = svd(m, rhs.is_some(), true, what)?;
-        let ut_r = match (&rhs, &out.u) {
-            (Some(r), Some(u)) => Some(u.tr_mul(r)),
-            _ => None,
-        };
-        let v_t = out.v_t.ok_or(NumericError::NonFinite { what })?;
-        return Ok(TallSvd {
-            singular_values: out.singular_values,
-            v_t,
-            ut_r,
-            left: out.u.map(Left::Full),
+    // The matrix decomposed, the right-hand side it sees, and Q where m was reduced.
+    let (factor, rhs, qr) = if n < 2 * k {
+        (m, rhs, None)
+    } else {
+        if !all_finite(m.iter()) || !rhs.as_ref().is_none_or(|r| all_finite(r.iter())) {
+            return Err(NumericError::NonFinite { what });
+        }
+        let qr = m.qr();
+        let qt_r = rhs.map(|mut r| {
+            qr.q_tr_mul(&mut r);
+            r.rows(0, k).into_owned()
         });
-    }
-    if !all_finite(m.iter()) || !rhs.as_ref().is_none_or(|r| all_finite(r.iter())) {
-        return Err(NumericError::NonFinite { what });
-    }
-    let qr = m.qr();
-    let qt_r = rhs.map(|mut r| {
-        qr.q_tr_mul(&mut r);
-        r.rows(0, k).into_owned()
-    });
-    let out = svd(qr.r(), qt_r.is_some(), true, what)?;
-    let ut_r = match (&qt_r, &out.u) {
+        (qr.r(), qt_r, Some(qr))
+    };
+    let out = svd(factor, rhs.is_some(), true, what)?;
+    let ut_r = match (&rhs, &out.u) {
         (Some(r), Some(u)) => Some(u.tr_mul(r)),
         _ => None,
     };
     let v_t = out.v_t.ok_or(NumericError::NonFinite { what })?;
+    let left = out.u.map(|u| match qr {
+        None => Left::Full(u),
+        Some(qr) => Left::Reduced(Box::new(qr), u, n),
+    });
     Ok(TallSvd {
         singular_values: out.singular_values,
         v_t,
         ut_r,
-        left: out.u.map(|u| Left::Reduced(Box::new(qr), u, n)),
+        left,
     })
 }
 
