@@ -309,25 +309,69 @@ pub fn estimate_noise(y: &[f64]) -> f64 {
     }
 }
 
+/// The noise level of `measured` ([`estimate_noise`]) beside a model's simulation of it:
+/// the smaller of the estimate from the signal itself and the pooled estimate from `left`,
+/// what the model leaves of the signal in windows each simulated from its own first state
+/// ([`estimate_noise_pooled`]; empty: the signal's own estimate).
+///
+/// The estimate is an upper bound where the motion dominates the high-order differences, as
+/// it does at 20 ms: there the signal's own estimate can be several times the noise. What a
+/// model leaves over a short window holds far less motion (a drift from the window's first
+/// state, the smooth trace of an effect it lacks), so its differences show the noise.
+pub fn estimate_noise_beside(measured: &[f64], left: &[Vec<f64>]) -> f64 {
+    let own = estimate_noise(measured);
+    let parts: Vec<&[f64]> = left.iter().map(Vec::as_slice).collect();
+    let beside = estimate_noise_pooled(&parts);
+    if beside > 0.0 && beside < own {
+        beside
+    } else {
+        own
+    }
+}
+
+/// [`estimate_noise`] over several stretches of one signal's noise at once: the differences
+/// are taken within each stretch (none across the joins) and their squares pooled. Returns 0
+/// where no stretch has 6 samples.
+pub fn estimate_noise_pooled(parts: &[&[f64]]) -> f64 {
+    let est = noise_by_order_pooled(parts);
+    let best = est.iter().copied().fold(f64::INFINITY, f64::min);
+    if best.is_finite() {
+        best
+    } else {
+        0.0
+    }
+}
+
 /// Orders of the finite differences used by [`estimate_noise`]: 4..=12.
 const NOISE_ORDERS: usize = 9;
 
 /// The noise estimates from the 4th to 12th differences (infinite where too short).
 fn noise_by_order(y: &[f64]) -> [f64; NOISE_ORDERS] {
+    noise_by_order_pooled(&[y])
+}
+
+/// [`noise_by_order`] with the k-th differences of every part pooled.
+fn noise_by_order_pooled(parts: &[&[f64]]) -> [f64; NOISE_ORDERS] {
     // E[x^2 ; |x| < a] / P(|x| < a) = sigma^2 (1 - 2 a phi(a) / (2 Phi(a) - 1)), a = 1.95996
     const KEEP: f64 = 0.95;
     const TRIM_FACTOR: f64 = 0.758_9;
     let mut est = [f64::INFINITY; NOISE_ORDERS];
-    let mut d: Vec<f64> = y.to_vec();
+    let mut ds: Vec<Vec<f64>> = parts.iter().map(|y| y.to_vec()).collect();
     for k in 1..=(NOISE_ORDERS + 3) {
-        d = d.windows(2).map(|w| w[1] - w[0]).collect();
+        for d in &mut ds {
+            *d = d.windows(2).map(|w| w[1] - w[0]).collect();
+        }
         if k < 4 {
             continue;
         }
-        if d.len() < 2 {
+        let mut sq: Vec<f64> = ds
+            .iter()
+            .filter(|d| d.len() >= 2)
+            .flat_map(|d| d.iter().map(|x| x * x))
+            .collect();
+        if sq.is_empty() {
             break;
         }
-        let mut sq: Vec<f64> = d.iter().map(|x| x * x).collect();
         let keep = ((sq.len() as f64 * KEEP).ceil() as usize).clamp(1, sq.len());
         if keep < sq.len() {
             sq.select_nth_unstable_by(keep, f64::total_cmp); // the smallest `keep` come first

@@ -594,3 +594,30 @@ fn auto_window_is_near_the_best_fixed_filter() {
     }
     assert!(worst < 1.35, "{worst}");
 }
+
+/// Pooling takes no difference across the joins: white noise cut into stretches with large
+/// jumps between them (a window's own offset and drift) gives the noise level, where the
+/// stretches joined end to end give the jumps. One stretch pools to `estimate_noise` exactly.
+#[test]
+fn pooled_noise_ignores_the_joins_between_stretches() {
+    let white = noisy(&vec![0.0; 4_000], 0.2, 3);
+    let parts: Vec<Vec<f64>> = white
+        .chunks(40)
+        .enumerate()
+        .map(|(k, c)| {
+            c.iter()
+                .enumerate()
+                .map(|(i, v)| v + 50.0 * k as f64 + 0.3 * i as f64)
+                .collect()
+        })
+        .collect();
+    let slices: Vec<&[f64]> = parts.iter().map(Vec::as_slice).collect();
+    let pooled = estimate_noise_pooled(&slices);
+    assert!((pooled / 0.2 - 1.0).abs() < 0.05, "{pooled}");
+    let joined: Vec<f64> = parts.concat();
+    assert!(estimate_noise(&joined) > 2.0 * pooled);
+    assert_eq!(estimate_noise_pooled(&[&white]), estimate_noise(&white));
+    // beside: the smaller of the signal's own bound and the pooled leftovers
+    assert_eq!(estimate_noise_beside(&joined, &parts), pooled);
+    assert_eq!(estimate_noise_beside(&white, &[]), estimate_noise(&white));
+}

@@ -2,6 +2,7 @@
 //! tail (or whole validation traces), each part with its derivatives completed, and the
 //! current-lag filter that the equation error needs for `current_lag`.
 
+use crate::encoder::Lattice;
 use crate::identify::job::prepare;
 use crate::trace::Trace;
 
@@ -42,15 +43,16 @@ impl Piece {
     }
 }
 
-/// Complete the derivatives of `part` (a stretch of `whole` starting at raw index `start`).
+/// Complete the derivatives of `part` (a stretch of `whole` starting at raw index `start`,
+/// its counts centred with the whole recording's `counts`, [`centred`]).
 fn piece(
     name: String,
     whole: &Trace,
     start: usize,
-    mut part: Trace,
+    part: Trace,
+    counts: Option<Lattice>,
 ) -> Result<Piece, DiagnoseError> {
     let omega_measured = part.omega.is_some();
-    let counts = crate::encoder::centre_counts(&mut part.theta);
     let raw = part.clone();
     let (trace, mut notes) =
         prepare(part).map_err(|e| DiagnoseError::Data(format!("{name}: {e}")))?;
@@ -72,6 +74,32 @@ fn piece(
         notes,
         raw,
     })
+}
+
+/// What [`split`] appends to a trace's name for its held-out tail.
+pub const HELD_SUFFIX: &str = " (held out)";
+
+/// True when `a` and `b` are parts of one recording: the same piece, or the estimation head
+/// and the held-out tail [`split`] made of one trace.
+pub fn same_record(a: &Piece, b: &Piece) -> bool {
+    let base = |p: &Piece| {
+        p.name
+            .strip_suffix(HELD_SUFFIX)
+            .unwrap_or(&p.name)
+            .to_string()
+    };
+    base(a) == base(b)
+}
+
+/// `tr` with its angle read as the middle of each encoder count where it lies on a lattice
+/// ([`crate::encoder::centre_counts`]), and the lattice. The lattice is found on the whole
+/// recording, so that its estimation head and held-out tail are centred alike: a tail too
+/// short to show its lattice would otherwise keep the half-count offset, and the two parts
+/// joined would lie on a lattice twice as fine.
+fn centred(tr: &Trace) -> (Trace, Option<Lattice>) {
+    let mut tr = tr.clone();
+    let lat = crate::encoder::centre_counts(&mut tr.theta);
+    (tr, lat)
 }
 
 /// Minimum samples of a piece after the derivative edges are trimmed.
@@ -101,8 +129,15 @@ pub fn split(
                 holdout * 100.0
             )));
         }
-        est.push(piece(name.clone(), tr, 0, tr.slice(0..k))?);
-        held.push(piece(format!("{name} (held out)"), tr, k, tr.slice(k..n))?);
+        let (c, lat) = centred(tr);
+        est.push(piece(name.clone(), tr, 0, c.slice(0..k), lat)?);
+        held.push(piece(
+            format!("{name}{HELD_SUFFIX}"),
+            tr,
+            k,
+            c.slice(k..n),
+            lat,
+        )?);
     }
     check(&est)?;
     check(&held)?;
@@ -113,7 +148,10 @@ pub fn split(
 pub fn whole(traces: &[(String, Trace)]) -> Result<Vec<Piece>, DiagnoseError> {
     let pieces = traces
         .iter()
-        .map(|(name, tr)| piece(name.clone(), tr, 0, tr.clone()))
+        .map(|(name, tr)| {
+            let (c, lat) = centred(tr);
+            piece(name.clone(), tr, 0, c, lat)
+        })
         .collect::<Result<Vec<_>, _>>()?;
     check(&pieces)?;
     Ok(pieces)
@@ -199,5 +237,29 @@ mod tests {
         let short = trace(30, 1e-3, |_| 1.0);
         let e = split(&[("short.csv".into(), short)], 0.3).unwrap_err();
         assert!(e.to_string().contains("short.csv"), "{e}");
+    }
+
+    /// A tail at rest shows no lattice of its own; it is centred with the lattice its whole
+    /// recording lies on, by the same half count as the head.
+    #[test]
+    fn head_and_tail_are_centred_alike() {
+        let q = std::f64::consts::TAU / 1024.0;
+        let mut tr = trace(1000, 1e-3, |_| 1.0);
+        tr.omega = None;
+        tr.alpha = None;
+        for (k, th) in tr.theta.iter_mut().enumerate() {
+            let t = k as f64 * 1e-3;
+            let exact = 3.0 * t.min(0.6) * t.min(0.6);
+            *th = (exact / q).floor() * q;
+        }
+        let still = tr.theta[999];
+        let (est, held) = split(&[("q".into(), tr)], 0.3).unwrap();
+        assert!(held[0]
+            .raw
+            .theta
+            .iter()
+            .all(|t| (t - still - 0.5 * q).abs() < 1e-12));
+        let head = &est[0].raw.theta;
+        assert!(head.iter().all(|t| ((t / q).fract() - 0.5).abs() < 1e-6));
     }
 }

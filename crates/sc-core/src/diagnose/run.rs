@@ -10,7 +10,7 @@ use super::holdout::{equation_residuals, Prediction};
 use super::pieces::{split, whole, Piece};
 use super::refine::{channels, effect_value, jackknife, knobs, residuals, windows};
 use super::report::{self, Criterion, Finding, Gain, Report, Verdict};
-use super::sections::{replica, section};
+use super::sections::{measurements, replica, section};
 use super::select::{Problem, CONFOUND_MARGIN, THRESHOLD};
 use super::separate::{likeness, propose};
 use super::stats::{autocorrelation_time, effective_samples};
@@ -118,7 +118,7 @@ pub fn run(
     let held_windows = windows(&held);
     let est_ch = channels(&est_windows);
     let held_ch = channels(&held_windows);
-    let n_eff = noise_samples(&fit.params, &held).ok_or_else(|| {
+    let n_eff = noise_samples(&fit.params, &held, &est).ok_or_else(|| {
         DiagnoseError::Data("the baseline cannot be simulated on the held-out data".into())
     })?;
     let ctx = Context {
@@ -223,8 +223,8 @@ pub fn run(
         (opts.refine && !f.held.is_empty())
             .then(|| f.held.iter().map(|v| v * v).sum::<f64>() / f.held.len() as f64)
     };
-    let (base_section, base_preds) = section(&baseline.params, &held, held_ms(&baseline));
-    let (ext_section, ext_preds) = section(&current.params, &held, held_ms(&current));
+    let (base_section, base_preds) = section(&baseline.params, &held, &est, held_ms(&baseline));
+    let (ext_section, ext_preds) = section(&current.params, &held, &est, held_ms(&current));
     // A structured residual that the extended model leaves is reported as such, and then no
     // effect is named as a cause: each one the selection added improves the fit, but with
     // something outside the catalogue at work it may as well be the catalogue's nearest match
@@ -326,8 +326,8 @@ pub fn run(
 /// Effective held-out samples of the equation error and of the output error: the sample
 /// counts over the autocorrelation times of the residuals `params` leaves on a replica of the
 /// held-out data made by itself (noise only, through the same processing).
-fn noise_samples(params: &Params, held: &[Piece]) -> Option<(f64, f64)> {
-    let rep = replica(params, held, 1)?;
+fn noise_samples(params: &Params, held: &[Piece], est: &[Piece]) -> Option<(f64, f64)> {
+    let rep = replica(params, held, &measurements(params, held, est), 1)?;
     let eq = equation_residuals(params, &rep)?;
     let wins = windows(&rep);
     let oe = residuals(params, &channels(&wins))?;

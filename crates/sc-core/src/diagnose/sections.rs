@@ -4,14 +4,16 @@
 //! differentiated the same way: what a right model leaves).
 
 use super::holdout::{equation_residuals, score, Prediction};
-use super::pieces::Piece;
+use super::pieces::{same_record, Piece};
 use super::refine::{channels, residuals, windows};
 use super::report::{ResidualTests, Section};
 use super::stats::{binned, edges, effective_samples, quantile_edges, whiteness};
-use crate::derivative::estimate_noise;
+use crate::derivative::estimate_noise_beside;
 use crate::dynamics::Model as Dynamics;
 use crate::encoder::lattice;
 use crate::identify::job::prepare;
+use crate::identify::refine::split_errors;
+use crate::identify::shooting::fit_states;
 use crate::input::Input;
 use crate::measure::Measurement;
 use crate::params::Params;
@@ -29,7 +31,7 @@ fn residual_tests(
     r: &[f64],
     params: &Params,
     held: &[Piece],
-    replica_rms: f64,
+    (replica_rms, like): (f64, &[Measurement]),
     output: Option<f64>,
 ) -> ResidualTests {
     let n = r.len();
@@ -76,7 +78,7 @@ fn residual_tests(
         whiteness: whiteness(r, WHITENESS_LAGS),
         structure,
         replica_equation_rms: replica_rms,
-        output_ratio: output.and_then(|ms| output_ratio(params, held, ms)),
+        output_ratio: output.and_then(|ms| output_ratio(params, held, like, ms)),
     }
 }
 
@@ -93,35 +95,84 @@ fn output_mean_square(params: &Params, pieces: &[Piece]) -> Option<f64> {
 /// structure the measured channels hold beyond what a right model leaves, judged on the
 /// measurements themselves (at 20 ms the equation error's derivatives are as noisy as the
 /// effects).
-fn output_ratio(params: &Params, held: &[Piece], data: f64) -> Option<f64> {
+fn output_ratio(params: &Params, held: &[Piece], like: &[Measurement], data: f64) -> Option<f64> {
     let mut total = 0.0;
     for seed in 1..=REPLICAS {
-        total += output_mean_square(params, &replica(params, held, seed)?)?;
+        total += output_mean_square(params, &replica(params, held, like, seed)?)?;
     }
     let floor = total / REPLICAS as f64;
     (floor > 0.0 && data.is_finite()).then_some(data / floor)
 }
 
-/// The measurement of a raw piece as the data shows it: the encoder's quantisation where the
-/// angle lies on a lattice ([`lattice`]; with the noise found on top of the counts), else
-/// noise levels estimated from the signals; omega dropped where it was not measured.
-fn measurement_like(raw: &Trace, seed: u64) -> Measurement {
+/// The measurement of each of `pieces` as the data shows it (draw 0; the replicas set their
+/// own seeds), judged on the whole recording each piece belongs to: the piece and the parts
+/// of `context` from the same trace ([`same_record`]; the estimation head of a held-out tail).
+/// The encoder's quantisation where the angle lies on a lattice ([`lattice`]; with the noise
+/// found on top of the counts), else noise levels estimated from the signals; omega dropped
+/// where it was not measured. A held-out tail alone can be too short to show its lattice or
+/// to estimate its noise.
+///
+/// A signal's noise is estimated from its high-order differences
+/// ([`crate::derivative::estimate_noise`]), an upper bound where the motion, not the noise,
+/// dominates them: at 20 ms it can be ten times the noise, and a replica that noisy hides
+/// what the data hold beyond it (output ratios of 0.06 to 0.5 on disturbances outside the
+/// catalogue, and of 0.00 on null traces, on the 156-case sweep). What `params` leaves of
+/// the recording in its output-error windows, each from its fitted state ([`fit_states`]),
+/// carries far less motion, so the noise is estimated beside it too and the smaller bound
+/// taken ([`estimate_noise_beside`]).
+pub fn measurements(params: &Params, pieces: &[Piece], context: &[Piece]) -> Vec<Measurement> {
+    pieces
+        .iter()
+        .map(|p| {
+            let mut record: Vec<&Piece> = context
+                .iter()
+                .filter(|q| same_record(p, q) && q.name != p.name)
+                .collect();
+            record.push(p);
+            record.sort_by(|a, b| a.raw.t[0].total_cmp(&b.raw.t[0]));
+            measurement_like(params, &record)
+        })
+        .collect()
+}
+
+/// The measurement of one recording, its parts `record` in time order.
+fn measurement_like(params: &Params, record: &[&Piece]) -> Measurement {
     // An angle on an encoder's lattice is quantised like it, not given Gaussian noise alone: at
     // the speeds where a sample period spans nearly a whole number of counts the quantisation
     // error varies slowly, a structure that white noise of the same size lacks and that a
     // right model leaves too.
-    let lat = lattice(&raw.theta);
+    let joined = |f: &dyn Fn(&Trace) -> Option<&Vec<f64>>| -> Option<Vec<f64>> {
+        record
+            .iter()
+            .map(|p| f(&p.raw).cloned())
+            .collect::<Option<Vec<_>>>()
+            .map(|v| v.concat())
+    };
+    let theta = joined(&|t| Some(&t.theta)).unwrap_or_default();
+    let omega = joined(&|t| t.omega.as_ref());
+    let omega_measured = record.iter().all(|p| p.omega_measured);
+    let lat = lattice(&theta);
+    let (mut theta_left, mut omega_left) = (Vec::new(), Vec::new());
+    if lat.is_none() || omega_measured {
+        let wins = windows(&record.iter().map(|p| (*p).clone()).collect::<Vec<_>>());
+        let chans = channels(&wins);
+        if let Some((e, _)) = fit_states(params, &chans) {
+            (theta_left, omega_left) = split_errors(&chans, &e);
+        }
+    }
     Measurement {
         counts_per_rev: lat.map(|l| l.counts),
         theta_noise: match lat {
             Some(l) => l.noise,
-            None => estimate_noise(&raw.theta),
+            None => estimate_noise_beside(&theta, &theta_left),
         },
-        omega_noise: raw.omega.as_deref().map_or(0.0, estimate_noise),
-        drop_omega: raw.omega.is_none(),
-        drop_alpha: raw.alpha.is_none(),
+        omega_noise: omega
+            .as_deref()
+            .map_or(0.0, |w| estimate_noise_beside(w, &omega_left)),
+        drop_omega: omega.is_none(),
+        drop_alpha: record.iter().any(|p| p.raw.alpha.is_none()),
         drop_slider: true,
-        seed,
+        seed: 0,
     }
 }
 
@@ -129,11 +180,11 @@ fn measurement_like(raw: &Trace, seed: u64) -> Measurement {
 /// piece (from its measured first state, under its iq), measured like the data, derivatives
 /// estimated the same way, and the residual of the same model taken; the mean over
 /// [`REPLICAS`] noise draws.
-fn replica_rms(params: &Params, held: &[Piece]) -> f64 {
+fn replica_rms(params: &Params, held: &[Piece], like: &[Measurement]) -> f64 {
     let mut total = 0.0;
     let mut count = 0usize;
     for seed in 1..=REPLICAS {
-        let Some(pieces) = replica(params, held, seed) else {
+        let Some(pieces) = replica(params, held, like, seed) else {
             return f64::NAN;
         };
         let Some(r) = equation_residuals(params, &pieces) else {
@@ -146,11 +197,17 @@ fn replica_rms(params: &Params, held: &[Piece]) -> f64 {
 }
 
 /// A replica of `pieces` made by `params` itself: simulated over each piece's raw samples
-/// from its first state under its iq, measured like the data (noise levels estimated from the
-/// signals, draw `seed`), derivatives estimated the same way. None when it cannot be made.
-pub fn replica(params: &Params, pieces: &[Piece], seed: u64) -> Option<Vec<Piece>> {
+/// from its first state under its iq, measured like the data (`like`, one per piece, from
+/// [`measurements`]; draw `seed`), derivatives estimated the same way. None when it cannot be
+/// made.
+pub fn replica(
+    params: &Params,
+    pieces: &[Piece],
+    like: &[Measurement],
+    seed: u64,
+) -> Option<Vec<Piece>> {
     let mut out = Vec::new();
-    for p in pieces {
+    for (p, like) in pieces.iter().zip(like) {
         let raw = &p.raw;
         let n = raw.len();
         let t0 = raw.t[0];
@@ -176,8 +233,20 @@ pub fn replica(params: &Params, pieces: &[Piece], seed: u64) -> Option<Vec<Piece
             ..SimOptions::default()
         };
         let mut tr = simulate(params, &input, &opts).ok()?.trace;
-        tr.t = tr.t.iter().map(|t| t + t0).collect();
-        let like = measurement_like(raw, seed * 7919 + out.len() as u64);
+        // The simulation samples at k dt, which can fall an ulp before the record's own
+        // t - t0; its iq there is then the previous sample's, and a replica holding that would
+        // not be the record its own simulation made. The record's times and currents are the
+        // ones that were applied.
+        if tr.len() == n {
+            tr.t.clone_from(&raw.t);
+            tr.iq.clone_from(&raw.iq);
+        } else {
+            tr.t = tr.t.iter().map(|t| t + t0).collect();
+        }
+        let like = Measurement {
+            seed: seed * 7919 + out.len() as u64,
+            ..*like
+        };
         let mut measured = like.apply(&tr);
         if let Some(n) = like.counts_per_rev {
             // Centred like the data (`pieces::piece`).
@@ -201,16 +270,159 @@ pub fn replica(params: &Params, pieces: &[Piece], seed: u64) -> Option<Vec<Piece
 /// The section of the report for a model with `params`, and its predictions; with `output`
 /// (the held-out output error's mean square of a model refined by output error) the
 /// output-error test too ([`ResidualTests::output_ratio`]).
-pub fn section(params: &Params, held: &[Piece], output: Option<f64>) -> (Section, Vec<Prediction>) {
+pub fn section(
+    params: &Params,
+    held: &[Piece],
+    est: &[Piece],
+    output: Option<f64>,
+) -> (Section, Vec<Prediction>) {
     let (s, preds) = score(params, held);
     let r = equation_residuals(params, held).unwrap_or_default();
-    let rr = replica_rms(params, held);
+    let like = measurements(params, held, est);
+    let rr = replica_rms(params, held, &like);
     (
         Section {
             parameters: params.clone(),
             holdout: s,
-            residual_tests: residual_tests(&r, params, held, rr, output),
+            residual_tests: residual_tests(&r, params, held, (rr, &like), output),
         },
         preds,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::derivative::estimate_noise;
+
+    /// At 20 ms the high-order differences of a fast angle are dominated by the motion, so
+    /// the signal's own noise estimate is many times the noise. What the model leaves of it in
+    /// windows from their fitted states gives the noise within 25 % for theta and omega
+    /// alike, whether omega was measured or estimated; a model with masses 2 % off leaves a
+    /// misfit of its own, and still bounds the noise far more tightly than the signal does.
+    #[test]
+    fn the_replica_noise_at_20_ms_comes_from_what_the_model_leaves() {
+        let truth_p = Params::paper();
+        let input = Input::parse("sine:offset=0,amp=0.5,freq=1", 4.0).unwrap();
+        let opts = SimOptions {
+            t_end: 4.0,
+            dt: 0.02,
+            method: crate::identify::report::resim_method(0.02),
+            ..SimOptions::default()
+        };
+        // the current held between samples, as the diagnosis reads it
+        let sampled = simulate(&truth_p, &input, &opts).unwrap().trace;
+        let held = Input::Csv {
+            file: "(held)".into(),
+            t: sampled.t.clone(),
+            iq: sampled.iq.clone(),
+        };
+        let truth = simulate(&truth_p, &held, &opts).unwrap().trace;
+        let (s_theta, s_omega) = (2e-5, 2e-3);
+        let measured = Measurement {
+            counts_per_rev: None,
+            theta_noise: s_theta,
+            omega_noise: s_omega,
+            drop_omega: false,
+            drop_alpha: true,
+            drop_slider: true,
+            seed: 5,
+        }
+        .apply(&truth);
+        let own = estimate_noise(&measured.theta);
+        assert!(
+            own > 20.0 * s_theta,
+            "the signal's own bound {own} is close to the noise"
+        );
+        let piece = Piece {
+            name: "sine".into(),
+            trace: measured.clone(),
+            omega_measured: true,
+            lead_t: Vec::new(),
+            lead_iq: Vec::new(),
+            notes: Vec::new(),
+            raw: measured.clone(),
+        };
+        let like = measurement_like(&truth_p, &[&piece]);
+        assert!(
+            (like.theta_noise / s_theta - 1.0).abs() < 0.25,
+            "{}",
+            like.theta_noise
+        );
+        assert!(
+            (like.omega_noise / s_omega - 1.0).abs() < 0.25,
+            "{}",
+            like.omega_noise
+        );
+        assert!(like.counts_per_rev.is_none() && !like.drop_omega);
+        let mut wrong = truth_p.clone();
+        wrong.mechanism.m2 *= 1.02;
+        wrong.mechanism.m3 *= 0.98;
+        let off = measurement_like(&wrong, &[&piece]).theta_noise;
+        assert!(
+            off > like.theta_noise && off < own / 5.0,
+            "{off} (own {own})"
+        );
+        // omega not measured: the windows start from the estimated speed, theta alone compared
+        let mut raw = measured.clone();
+        raw.omega = None;
+        let (estimated, _) = prepare(raw.clone()).unwrap();
+        let piece = Piece {
+            omega_measured: false,
+            trace: estimated,
+            raw,
+            ..piece
+        };
+        let like = measurement_like(&truth_p, &[&piece]);
+        assert!(
+            (like.theta_noise / s_theta - 1.0).abs() < 0.25,
+            "{}",
+            like.theta_noise
+        );
+        assert!(like.drop_omega && like.omega_noise == 0.0);
+    }
+
+    /// A record's times as a CSV gives them (decimals, t0 far from 0) are not k dt exactly:
+    /// the replica keeps the record's own times and currents, so that the model fits its
+    /// own replica to the integrator's error, window by window, from the windows' states.
+    #[test]
+    fn a_replica_is_the_record_its_own_model_makes() {
+        let params = Params::paper();
+        let n = 120;
+        let t: Vec<f64> = (0..n)
+            .map(|k| format!("{:.2}", 2.2 + 0.02 * k as f64).parse().unwrap())
+            .collect();
+        let iq: Vec<f64> = t.iter().map(|t| 0.3 * (5.0 * t * t).sin() + 0.1).collect();
+        let raw = Trace {
+            theta: vec![0.3; n],
+            omega: Some(vec![0.0; n]),
+            alpha: None,
+            iq,
+            t,
+            x_b: None,
+            v_b: None,
+        };
+        let piece = Piece::exact("csv", raw);
+        let exact = Measurement {
+            counts_per_rev: None,
+            theta_noise: 0.0,
+            omega_noise: 0.0,
+            drop_omega: false,
+            drop_alpha: true,
+            drop_slider: true,
+            seed: 0,
+        };
+        let rep = replica(&params, std::slice::from_ref(&piece), &[exact], 1).unwrap();
+        assert_eq!(rep[0].raw.iq, piece.raw.iq);
+        assert_eq!(rep[0].raw.t, piece.raw.t);
+        let wins = windows(&rep);
+        let chans = channels(&wins);
+        let (e, _) = fit_states(&params, &chans).unwrap();
+        let (theta, _) = split_errors(&chans, &e);
+        let worst = theta.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(
+            worst < 1e-6,
+            "the model misses its own replica by {worst} rad"
+        );
+    }
 }

@@ -141,6 +141,34 @@ pub(crate) fn output_errors(params: &Params, channels: &[Channel], out: &mut [f6
     true
 }
 
+/// Weighted output errors of `channels` (window by window, sample by sample, as
+/// [`output_errors`] and [`super::shooting::fit_states`] write them) unweighted and split by
+/// window and channel: the theta errors (rad) of each window, and its omega errors (rad/s)
+/// where omega was measured.
+pub(crate) fn split_errors(channels: &[Channel], errors: &[f64]) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let (mut theta, mut omega) = (Vec::new(), Vec::new());
+    let mut at = 0;
+    for ch in channels {
+        let n = ch.count();
+        let Some(e) = errors.get(at..at + n) else {
+            break;
+        };
+        at += n;
+        let stride = n / ch.trace.len().max(1);
+        theta.push(e.iter().step_by(stride).map(|v| v / ch.w_theta).collect());
+        if ch.trace.omega.is_some() {
+            omega.push(
+                e.iter()
+                    .skip(1)
+                    .step_by(stride)
+                    .map(|v| v / ch.w_omega)
+                    .collect(),
+            );
+        }
+    }
+    (theta, omega)
+}
+
 impl Channel<'_> {
     /// The window's measured first state: (theta rad, omega rad/s).
     pub(crate) fn start_state(&self) -> [f64; 2] {

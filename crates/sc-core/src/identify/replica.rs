@@ -32,9 +32,10 @@ use serde::Serialize;
 use super::data::EquationData;
 use super::fit::{bound_warnings, identify, Fit, BOUND_WARNING};
 use super::job::{equation_datas, prepare_like, Intersample, IntersampleChoice, Prepared};
+use super::refine::{segments, SEGMENT_S};
 use super::report::resimulate;
 use super::{values_of, with_values, FreeSet, Method};
-use crate::derivative::estimate_noise;
+use crate::derivative::estimate_noise_beside;
 use crate::measure::Measurement;
 use crate::params::Params;
 use crate::trace::Trace;
@@ -59,13 +60,27 @@ pub struct ReplicaCheck {
 }
 
 /// The measurement of a record as the data show it: its lattice, else its noise levels
-/// (draw 0; the replicas set their own seeds).
-fn measurement_of(p: &Prepared) -> Measurement {
+/// (draw 0; the replicas set their own seeds). The noise is estimated beside what `params`
+/// leaves of the record window by window ([`left_in_windows`], [`estimate_noise_beside`]):
+/// at 20 ms the signal's own high-order differences hold the motion as well and can bound
+/// the noise at several times its level.
+fn measurement_of(p: &Prepared, params: &Params, reading: Intersample) -> Measurement {
     let (lat, measured) = (p.lattice, &p.measured);
+    let (theta_left, omega_left) = if lat.is_some() {
+        (Vec::new(), Vec::new())
+    } else {
+        left_in_windows(params, &p.trace, measured, reading)
+    };
     Measurement {
         counts_per_rev: lat.map(|l| l.counts),
-        theta_noise: lat.map_or_else(|| estimate_noise(&measured.theta), |l| l.noise),
-        omega_noise: measured.omega.as_deref().map_or(0.0, estimate_noise),
+        theta_noise: lat.map_or_else(
+            || estimate_noise_beside(&measured.theta, &theta_left),
+            |l| l.noise,
+        ),
+        omega_noise: measured
+            .omega
+            .as_deref()
+            .map_or(0.0, |w| estimate_noise_beside(w, &omega_left)),
         drop_omega: measured.omega.is_none(),
         drop_alpha: true,
         drop_slider: true,
@@ -73,17 +88,41 @@ fn measurement_of(p: &Prepared) -> Measurement {
     }
 }
 
-/// One replica of `p` made by `params`, measured by `measurement`, prepared for the fit as the
-/// data were (counts centred, the same differentiator).
-fn replica_of(
+/// What `params` leaves of the measured theta and omega of `measured` (omega only where it
+/// is there), window by window of [`SEGMENT_S`]: each window of `start` (the same samples,
+/// with a speed) simulated from its own first state ([`resimulate`], the current read as
+/// `reading`). Windows that cannot be simulated are left out.
+pub(crate) fn left_in_windows(
     params: &Params,
-    p: &Prepared,
+    start: &Trace,
+    measured: &Trace,
     reading: Intersample,
-    measurement: Measurement,
-) -> Option<Prepared> {
+) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let (mut theta, mut omega) = (Vec::new(), Vec::new());
+    if start.len() != measured.len() || start.len() < 2 {
+        return (theta, omega);
+    }
+    for (s, m) in segments(start, SEGMENT_S)
+        .iter()
+        .zip(segments(measured, SEGMENT_S))
+    {
+        let Some((th, w)) = resimulate(params, s, reading) else {
+            continue;
+        };
+        theta.push(m.theta.iter().zip(&th).map(|(a, b)| a - b).collect());
+        if let Some(mw) = &m.omega {
+            omega.push(mw.iter().zip(&w).map(|(a, b)| a - b).collect());
+        }
+    }
+    (theta, omega)
+}
+
+/// The record `p` as `params` makes it: simulated on its input from its first state
+/// ([`resimulate`], the current read as `reading`), with every channel exact.
+fn truth_of(params: &Params, p: &Prepared, reading: Intersample) -> Option<Trace> {
     let (theta, omega) = resimulate(params, &p.trace, reading)?;
     let m = theta.len();
-    let truth = Trace {
+    Some(Trace {
         t: p.trace.t[..m].to_vec(),
         theta,
         omega: Some(omega),
@@ -91,8 +130,13 @@ fn replica_of(
         iq: p.trace.iq[..m].to_vec(),
         x_b: None,
         v_b: None,
-    };
-    prepare_like(measurement.apply(&truth), p).ok()
+    })
+}
+
+/// One replica of `p` from its `truth` ([`truth_of`]), measured by `measurement`, prepared
+/// for the fit as the data were (counts centred, the same differentiator).
+fn replica_of(truth: &Trace, p: &Prepared, measurement: Measurement) -> Option<Prepared> {
+    prepare_like(measurement.apply(truth), p).ok()
 }
 
 /// The replica check of `fit` (the equation-error estimate of `prepared` with the current
@@ -114,7 +158,14 @@ pub fn check(
         Intersample::Foh => IntersampleChoice::Foh,
     };
     let k = fit.estimate.len();
-    let measurements: Vec<Measurement> = prepared.iter().map(|(_, p)| measurement_of(p)).collect();
+    let truths: Vec<Trace> = prepared
+        .iter()
+        .map(|(_, p)| truth_of(&fit.params, p, reading))
+        .collect::<Option<_>>()?;
+    let measurements: Vec<Measurement> = prepared
+        .iter()
+        .map(|(_, p)| measurement_of(p, &fit.params, reading))
+        .collect();
     let random = measurements
         .iter()
         .any(|m| m.theta_noise > 0.0 || (!m.drop_omega && m.omega_noise > 0.0));
@@ -123,11 +174,11 @@ pub fn check(
     for draw in 1..=draws {
         let reps: Vec<Prepared> = prepared
             .iter()
-            .zip(&measurements)
+            .zip(measurements.iter().zip(&truths))
             .enumerate()
-            .map(|(i, ((_, p), m))| {
+            .map(|(i, ((_, p), (m, truth)))| {
                 let seed = 7919 * draw + i as u64;
-                replica_of(&fit.params, p, reading, Measurement { seed, ..*m })
+                replica_of(truth, p, Measurement { seed, ..*m })
             })
             .collect::<Option<_>>()?;
         let named: Vec<(&str, &Prepared)> = prepared
