@@ -237,3 +237,109 @@ fn a_held_force_is_recognised_and_a_smooth_one_is_not() {
         smooth.summary
     );
 }
+
+/// Both mechanism kinds write one report schema: the same top-level keys with the same
+/// meaning (`mechanism`, `verdict`, `baseline` and `extended` with their `parameters`, ordered
+/// `findings` with `effect`, `parameters`, `stderr`, `gain`, `confounded_with` and
+/// `ranked_by`, `residual`, `candidates`), and the axis findings agree with its ladder.
+#[test]
+fn both_kinds_write_one_report_schema() {
+    let axis = diagnose(&with_friction(), |_| 0.0);
+    let crank = sc_core::diagnose::diagnose(
+        &[(
+            "generated".into(),
+            sc_workspace_tests::Generated {
+                effects: r#"{"crank_viscous_damping": {"c_d": 3.145e-4}}"#,
+                input: "const:0.4",
+                t_end: 4.0,
+                dt: 0.02,
+                counts_per_rev: Some(4096),
+                theta_noise: 0.0,
+                omega_noise: Some(0.01),
+                seed: 1,
+            }
+            .trace(),
+        )],
+        &[],
+        &sc_core::Params::paper(),
+        &sc_core::diagnose::DiagnoseOptions::new(0),
+    )
+    .unwrap()
+    .0;
+    let (a, c) = (
+        serde_json::to_value(&axis).unwrap(),
+        serde_json::to_value(&crank).unwrap(),
+    );
+    assert_eq!(a["mechanism"], "axis");
+    assert_eq!(c["mechanism"], "slider_crank");
+    for r in [&a, &c] {
+        for key in [
+            "verdict",
+            "summary",
+            "baseline",
+            "findings",
+            "extended",
+            "residual",
+            "candidates",
+            "data",
+            "notes",
+            "elapsed_s",
+        ] {
+            assert!(r.get(key).is_some(), "{} lacks {key}", r["mechanism"]);
+        }
+        assert!(r["baseline"]["parameters"].is_object());
+        assert!(r["extended"]["parameters"]["effects"].is_object());
+        let findings = r["findings"].as_array().unwrap();
+        assert!(!findings.is_empty(), "{}", r["summary"]);
+        for f in findings {
+            for key in [
+                "effect",
+                "parameters",
+                "stderr",
+                "gain",
+                "confounded_with",
+                "ranked_by",
+            ] {
+                assert!(
+                    f.get(key).is_some(),
+                    "a {} finding lacks {key}",
+                    r["mechanism"]
+                );
+            }
+            // a finding's parameters are its effect's in the extended model
+            let e = f["effect"].as_str().unwrap();
+            let ext = &r["extended"]["parameters"]["effects"][e];
+            for (k, v) in f["parameters"].as_object().unwrap() {
+                assert_eq!(&ext[k], v, "{e}.{k}");
+            }
+            assert!(f["gain"]["delta_bic"].as_f64().unwrap() < -10.0);
+        }
+    }
+    // The axis findings follow the ladder: the effects in the order added, each rung's
+    // held-out force figures, stderr by coefficient name.
+    let names: Vec<&str> = axis.findings.iter().map(|f| f.effect).collect();
+    assert_eq!(names, axis.effects);
+    for f in &axis.findings {
+        let k = axis
+            .ladder
+            .iter()
+            .position(|r| r.added == Some(f.effect))
+            .unwrap();
+        assert_eq!(
+            f.gain.heldout_rms_force_after,
+            axis.ladder[k].heldout_rms_force
+        );
+        assert_eq!(
+            f.gain.heldout_rms_force_before,
+            axis.ladder[k - 1].heldout_rms_force
+        );
+        assert!(f.gain.heldout_rms_force_after < f.gain.heldout_rms_force_before);
+    }
+    let f_v = &axis.findings[names.iter().position(|e| *e == "viscous_friction").unwrap()];
+    assert!(f_v.stderr["f_v"] > 0.0 && f_v.stderr["f_v"] < 0.05 * f_v.parameters["f_v"]);
+    assert_eq!(
+        serde_json::to_value(&axis.baseline.parameters).unwrap(),
+        serde_json::to_value(&axis.ladder[0].parameters).unwrap()
+    );
+    assert_eq!(c["residual"], c["extended"]["residual_tests"]);
+}

@@ -285,6 +285,10 @@ class DiagnoseReportDict(TypedDict):
     documented keys; every non-finite number is None. The compiled core returns this plain
     dict."""
 
+    mechanism: Literal["slider_crank"]
+    """Always ``slider_crank`` (the axis report's is ``axis``; both share the keys
+    ``mechanism``, ``verdict``, ``baseline``, ``findings``, ``extended``, ``residual`` and
+    ``candidates``)."""
     baseline: Dict[str, Any]
     """``parameters``, ``holdout`` {theta_rms, omega_rms, fit_percent}, ``residual_tests``."""
     findings: List[Dict[str, Any]]
@@ -297,6 +301,9 @@ class DiagnoseReportDict(TypedDict):
     """As ``baseline``, for the extended model (``parameters`` usable as ``params=``)."""
     verdict: Literal["effects_found", "no_significant_effect", "unexplained_residual"]
     """The verdict."""
+    residual: Dict[str, Any]
+    """What the extended model leaves: ``extended.residual_tests`` again, at the top level as
+    in the axis report."""
     summary: str
     """The paragraph that ``sc diagnose`` prints."""
     candidates: List[Dict[str, Any]]
@@ -334,6 +341,16 @@ class AxisDiagnoseReportDict(_AxisDiagnoseOptionalKeys):
     """The verdict."""
     summary: str
     """The paragraph that ``sc diagnose --mechanism axis`` prints."""
+    baseline: Dict[str, Any]
+    """The inertia-only model: ``parameters`` (an axis parameter object),
+    ``heldout_rms_force`` N, ``heldout_rms_velocity`` m/s (None where not simulated)."""
+    findings: List[Dict[str, Any]]
+    """The final model's effects in the order added: ``effect``, ``parameters`` (params JSON
+    keys), ``stderr`` (by coefficient name), ``gain`` {``heldout_rms_force_before``,
+    ``heldout_rms_force_after``, ``delta_bic``, ``effective_samples``},
+    ``confounded_with``, ``ranked_by``."""
+    extended: Dict[str, Any]
+    """As ``baseline``, for the final model."""
     effects: List[str]
     """The effects found, in the order added."""
     ladder: List[Dict[str, Any]]

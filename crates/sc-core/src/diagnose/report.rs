@@ -165,6 +165,9 @@ pub struct Piece {
 /// The report of `sc diagnose`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
+    /// Always `slider_crank` (the axis report says `axis`; both share this schema:
+    /// docs/formats.md#diagnosis-report-json).
+    pub mechanism: &'static str,
     /// The baseline (Eq. 35 with the known motor), fitted on the estimation data.
     pub baseline: Section,
     /// Effects selected, in order.
@@ -179,6 +182,9 @@ pub struct Report {
     pub extended: Section,
     /// The verdict.
     pub verdict: Verdict,
+    /// What the extended model leaves: its held-out residual tests (the same object as
+    /// `extended.residual_tests`, at the top level as in the axis report).
+    pub residual: ResidualTests,
     /// A paragraph in words.
     pub summary: String,
     /// Every candidate's score against the baseline.

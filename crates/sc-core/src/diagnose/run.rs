@@ -275,9 +275,11 @@ pub fn run(
         })
         .collect();
     let mut rep = Report {
+        mechanism: "slider_crank",
         baseline: base_section,
         findings,
         partial_findings,
+        residual: ext_section.residual_tests.clone(),
         extended: ext_section,
         verdict,
         summary: String::new(),

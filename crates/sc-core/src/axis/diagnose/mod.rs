@@ -23,6 +23,7 @@ pub mod ladder;
 pub mod localized;
 pub(crate) mod pieces;
 pub mod report;
+pub mod schema;
 
 use std::time::Instant;
 

@@ -9,6 +9,7 @@ use super::super::fit::{AxisFit, Samples};
 use super::super::params::AxisParams;
 use super::ladder::{Rung, Tried};
 use super::localized::Localized;
+use super::schema::{findings, AxisFinding, AxisSection};
 use crate::diagnose::report::Verdict;
 use crate::diagnose::stats::{Binned, Whiteness};
 use crate::preprocess::IdimReport;
@@ -245,6 +246,12 @@ pub struct AxisReport {
     pub verdict: Verdict,
     /// The paragraph.
     pub summary: String,
+    /// The inertia-only model (the ladder's first rung), in the schema both kinds share.
+    pub baseline: AxisSection,
+    /// The final model's effects, in the order added ([`super::schema::findings`]).
+    pub findings: Vec<AxisFinding>,
+    /// The final model (the ladder's last rung).
+    pub extended: AxisSection,
     /// The effects found, in the order added.
     pub effects: Vec<&'static str>,
     /// The ladder of models, inertia only first.
@@ -342,6 +349,9 @@ impl AxisReport {
             mechanism: "axis",
             verdict,
             summary: String::new(),
+            baseline: AxisSection::of(&ladder[0]),
+            findings: findings(&ladder, &candidates),
+            extended: AxisSection::of(ladder.last().expect("baseline present")),
             effects: last.effects.clone(),
             ladder,
             parameters,
