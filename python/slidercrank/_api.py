@@ -425,7 +425,10 @@ def diagnose(
     --------
     >>> import slidercrank as sc
     >>> truth = {"crank_viscous_damping": {"c_d": 3e-4}}        # hidden in the "measurement"
-    >>> run = sc.simulate(effects=truth, t_end=2, dt=0.02, noise_omega=0.01, seed=1)
+    >>> # 1 ms RK4 steps within the 20 ms samples: with one step per sample, RK4's own error
+    >>> # in the noise-free theta (3e-4 rad) is structure a right model cannot follow
+    >>> run = sc.simulate(effects=truth, t_end=2, dt=0.02, steps_per_sample=20,
+    ...                   noise_omega=0.01, seed=1)
     >>> r = sc.diagnose(run, effects=["crank_viscous_damping", "torque_ripple"])
     >>> r.verdict, r.effects
     ('effects_found', ['crank_viscous_damping'])

@@ -1079,6 +1079,17 @@ class DiagnoseReport(Result):
         return self.get("partial_findings", [])  # type: ignore[no-any-return]
 
     @property
+    def mechanism(self) -> str:
+        """Always ``slider_crank`` (an axis report's is ``axis``: both share this schema)."""
+        return self["mechanism"]  # type: ignore[no-any-return]
+
+    @property
+    def residual(self) -> Dict[str, Any]:
+        """What the extended model leaves: ``extended["residual_tests"]`` again, at the top
+        level as in the axis report."""
+        return self["residual"]  # type: ignore[no-any-return]
+
+    @property
     def baseline(self) -> Dict[str, Any]:
         """The baseline model: ``parameters``, ``holdout`` {theta_rms rad, omega_rms rad/s,
         fit_percent}, ``residual_tests``."""
@@ -1187,6 +1198,24 @@ class AxisDiagnoseReport(Result):
     def effects(self) -> List[str]:
         """The identifiers of the effects found, in the order added."""
         return self["effects"]  # type: ignore[no-any-return]
+
+    @property
+    def baseline(self) -> Dict[str, Any]:
+        """The inertia-only model: ``parameters`` (an axis parameter object),
+        ``heldout_rms_force`` N, ``heldout_rms_velocity`` m/s (None where not simulated)."""
+        return self["baseline"]  # type: ignore[no-any-return]
+
+    @property
+    def findings(self) -> List[Dict[str, Any]]:
+        """The final model's effects in the order added, in the schema the slider-crank's
+        report shares: ``effect``, ``parameters``, ``stderr``, ``gain``, ``confounded_with``,
+        ``ranked_by``."""
+        return self["findings"]  # type: ignore[no-any-return]
+
+    @property
+    def extended(self) -> Dict[str, Any]:
+        """As :attr:`baseline`, for the final model."""
+        return self["extended"]  # type: ignore[no-any-return]
 
     @property
     def ladder(self) -> List[Dict[str, Any]]:

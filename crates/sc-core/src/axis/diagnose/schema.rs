@@ -1,5 +1,6 @@
-//! The axis report in the schema both mechanism kinds share (docs/formats.md#diagnosis-report):
-//! `baseline` and `extended` (each with its `parameters`), ordered `findings` with their
+//! The axis report in the schema both mechanism kinds share
+//! (docs/formats.md#diagnosis-report-json): `baseline` and `extended` (each with its
+//! `parameters`), ordered `findings` with their
 //! parameters, standard errors, gain, `confounded_with` and `ranked_by`, beside the `ladder`
 //! view that the axis keeps.
 //!
