@@ -249,7 +249,7 @@ pub fn replica(
         };
         let mut measured = like.apply(&tr);
         if let Some(n) = like.counts_per_rev {
-            // Centred like the data (`pieces::piece`).
+            // Centred like the data (`pieces::centred`).
             let half = std::f64::consts::PI / n as f64;
             measured.theta.iter_mut().for_each(|t| *t += half);
         }

@@ -92,7 +92,7 @@ fn measurement_of(p: &Prepared, params: &Params, reading: Intersample) -> Measur
 /// is there), window by window of [`SEGMENT_S`]: each window of `start` (the same samples,
 /// with a speed) simulated from its own first state ([`resimulate`], the current read as
 /// `reading`). Windows that cannot be simulated are left out.
-pub(crate) fn left_in_windows(
+fn left_in_windows(
     params: &Params,
     start: &Trace,
     measured: &Trace,

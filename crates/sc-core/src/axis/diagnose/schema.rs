@@ -1,8 +1,7 @@
 //! The axis report in the schema both mechanism kinds share
 //! (docs/formats.md#diagnosis-report-json): `baseline` and `extended` (each with its
-//! `parameters`), ordered `findings` with their
-//! parameters, standard errors, gain, `confounded_with` and `ranked_by`, beside the `ladder`
-//! view that the axis keeps.
+//! `parameters`), ordered `findings` with their parameters, standard errors, gain,
+//! `confounded_with` and `ranked_by`, beside the `ladder` view that the axis keeps.
 //!
 //! The ladder is forward selection by least squares: at each step every remaining effect was
 //! fitted on top of the rung before, that is in the place of the effect chosen. An alternative
