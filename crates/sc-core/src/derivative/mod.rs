@@ -300,13 +300,7 @@ fn convolve(c: &[f64], m: usize, deriv: usize, y: &[f64], stride: usize) -> Vec<
 /// corrected for. Where the motion, not the noise, dominates the differences, this is an upper
 /// bound. Returns 0 for fewer than 6 samples.
 pub fn estimate_noise(y: &[f64]) -> f64 {
-    let est = noise_by_order(y);
-    let best = est.iter().copied().fold(f64::INFINITY, f64::min);
-    if best.is_finite() {
-        best
-    } else {
-        0.0
-    }
+    estimate_noise_pooled(&[y])
 }
 
 /// The noise level of `measured` ([`estimate_noise`]) beside a model's simulation of it:

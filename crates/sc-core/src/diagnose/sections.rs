@@ -18,7 +18,6 @@ use crate::input::Input;
 use crate::measure::Measurement;
 use crate::params::Params;
 use crate::simulate::{simulate, SimOptions};
-use crate::trace::Trace;
 
 /// Lags of the whiteness test.
 pub const WHITENESS_LAGS: usize = 25;
@@ -141,15 +140,15 @@ fn measurement_like(params: &Params, record: &[&Piece]) -> Measurement {
     // the speeds where a sample period spans nearly a whole number of counts the quantisation
     // error varies slowly, a structure that white noise of the same size lacks and that a
     // right model leaves too.
-    let joined = |f: &dyn Fn(&Trace) -> Option<&Vec<f64>>| -> Option<Vec<f64>> {
-        record
-            .iter()
-            .map(|p| f(&p.raw).cloned())
-            .collect::<Option<Vec<_>>>()
-            .map(|v| v.concat())
-    };
-    let theta = joined(&|t| Some(&t.theta)).unwrap_or_default();
-    let omega = joined(&|t| t.omega.as_ref());
+    let theta: Vec<f64> = record
+        .iter()
+        .flat_map(|p| p.raw.theta.iter().copied())
+        .collect();
+    let omega: Option<Vec<f64>> = record
+        .iter()
+        .map(|p| p.raw.omega.as_deref())
+        .collect::<Option<Vec<_>>>()
+        .map(|parts| parts.concat());
     let omega_measured = record.iter().all(|p| p.omega_measured);
     let lat = lattice(&theta);
     let (mut theta_left, mut omega_left) = (Vec::new(), Vec::new());
@@ -294,6 +293,7 @@ pub fn section(
 mod tests {
     use super::*;
     use crate::derivative::estimate_noise;
+    use crate::trace::Trace;
 
     /// At 20 ms the high-order differences of a fast angle are dominated by the motion, so
     /// the signal's own noise estimate is many times the noise. What the model leaves of it in
