@@ -262,4 +262,20 @@ mod tests {
         let head = &est[0].raw.theta;
         assert!(head.iter().all(|t| ((t / q).fract() - 0.5).abs() < 1e-6));
     }
+
+    /// The backward sum the output-error windows start from is the forward filter's value at
+    /// every sample of a held-out tail, from the record's commands before it.
+    #[test]
+    fn lagged_command_is_the_lag_filter() {
+        let tr = trace(400, 0.02, |t| (2.0 * t).sin() + 0.3 * (7.0 * t).cos());
+        let (_, held) = split(&[("s".into(), tr)], 0.4).unwrap();
+        let p = &held[0];
+        let f = lag_filter(p, 0.045);
+        let all_t = [&p.lead_t[..], &p.trace.t[..]].concat();
+        let all_iq = [&p.lead_iq[..], &p.trace.iq[..]].concat();
+        for (k, t) in p.trace.t.iter().enumerate() {
+            let b = crate::identify::refine::lagged_command(&all_t, &all_iq, *t, 0.045);
+            assert!((b - f[k]).abs() < 1e-12, "{t}: {b} vs {}", f[k]);
+        }
+    }
 }

@@ -15,7 +15,9 @@ use super::pieces::Piece;
 use super::stats::autocorrelation_time;
 use crate::effects::catalogue::catalogue;
 use crate::identify::polish::LmOptions;
-use crate::identify::refine::{channel_from, jackknife_windows, segments, Channel, SEGMENT_S};
+use crate::identify::refine::{
+    channel_from, jackknife_windows, segments, Channel, LagStart, SEGMENT_S,
+};
 use crate::identify::shooting::{fit_joint, fit_states};
 use crate::identify::uncertainty::at_optimum;
 use crate::identify::{values_of, with_values, FreeSet, Param};
@@ -111,32 +113,66 @@ pub struct Refined {
     pub states: Vec<crate::identify::shooting::State>,
 }
 
-/// Pieces as output-error windows of [`SEGMENT_S`]: (window, initial omega). Build the
-/// channels with [`channels`].
-pub fn windows(pieces: &[Piece]) -> Vec<(Trace, f64)> {
+/// One output-error window of a piece: its samples, its initial omega (rad/s, measured or
+/// estimated), and the record's commands before it (the current lag's history).
+#[derive(Debug, Clone)]
+pub struct Window {
+    /// The samples (theta, and omega where measured).
+    pub trace: Trace,
+    /// The initial omega, rad/s.
+    pub omega0: f64,
+    /// The times of the record's samples before the window, s ...
+    pub lead_t: Vec<f64>,
+    /// ... and their currents, A.
+    pub lead_iq: Vec<f64>,
+}
+
+/// Pieces as output-error windows of [`SEGMENT_S`]. Build the channels with [`channels`].
+pub fn windows(pieces: &[Piece]) -> Vec<Window> {
     let mut out = Vec::new();
     for p in pieces {
+        let mut at = 0;
         for mut w in segments(&p.trace, SEGMENT_S) {
+            let start = at;
+            at += w.len();
             if w.len() < 6 {
                 continue;
             }
-            let w0 = w.omega.as_ref().map_or(0.0, |v| v[0]);
+            let omega0 = w.omega.as_ref().map_or(0.0, |v| v[0]);
             if !p.omega_measured {
                 w.omega = None;
             }
             w.alpha = None;
             w.x_b = None;
             w.v_b = None;
-            out.push((w, w0));
+            let lead_t = [&p.lead_t[..], &p.trace.t[..start]].concat();
+            let lead_iq = [&p.lead_iq[..], &p.trace.iq[..start]].concat();
+            out.push(Window {
+                trace: w,
+                omega0,
+                lead_t,
+                lead_iq,
+            });
         }
     }
     out
 }
 
 /// The output-error channels of `windows` (weights from each window's own noise levels, so
-/// that every model is scored with the same weights).
-pub fn channels(windows: &[(Trace, f64)]) -> Vec<Channel<'_>> {
-    windows.iter().map(|(w, w0)| channel_from(w, *w0)).collect()
+/// that every model is scored with the same weights; under `current_lag` each window's
+/// torque starts where the record's earlier commands have brought it).
+pub fn channels(windows: &[Window]) -> Vec<Channel<'_>> {
+    windows
+        .iter()
+        .map(|w| {
+            let mut ch = channel_from(&w.trace, w.omega0);
+            ch.lag_start = LagStart::After {
+                t: &w.lead_t,
+                iq: &w.lead_iq,
+            };
+            ch
+        })
+        .collect()
 }
 
 /// Weighted output errors of `params` on `channels`, each window simulated from its own

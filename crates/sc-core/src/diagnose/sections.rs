@@ -12,7 +12,7 @@ use crate::derivative::estimate_noise_beside;
 use crate::dynamics::Model as Dynamics;
 use crate::encoder::lattice;
 use crate::identify::job::prepare;
-use crate::identify::refine::split_errors;
+use crate::identify::refine::{lagged_command, split_errors};
 use crate::identify::shooting::fit_states;
 use crate::input::Input;
 use crate::measure::Measurement;
@@ -195,6 +195,15 @@ fn replica_rms(params: &Params, held: &[Piece], like: &[Measurement]) -> f64 {
     (total / count.max(1) as f64).sqrt()
 }
 
+/// The delivered torque (N m) at `at` (s) under `params`' current lag after the record's
+/// commands `(t, iq)` before it, from tau = 0 at the record's start; 0 without a lag.
+fn lag_torque(params: &Params, t: &[f64], iq: &[f64], at: f64) -> f64 {
+    params.effects.current_lag.map_or(0.0, |lag| {
+        let eps = params.effects.torque_constant_error.map_or(0.0, |e| e.eps);
+        (1.0 + eps) * params.motor.kt * lagged_command(t, iq, at, lag.t_c)
+    })
+}
+
 /// A replica of `pieces` made by `params` itself: simulated over each piece's raw samples
 /// from its first state under its iq, measured like the data (`like`, one per piece, from
 /// [`measurements`]; draw `seed`), derivatives estimated the same way. None when it cannot be
@@ -229,6 +238,7 @@ pub fn replica(
             method: crate::identify::report::resim_method(dt),
             theta0: raw.theta[0],
             omega0: w0,
+            torque0: lag_torque(params, &p.lead_t, &p.lead_iq, t0),
             ..SimOptions::default()
         };
         let mut tr = simulate(params, &input, &opts).ok()?.trace;
@@ -423,6 +433,66 @@ mod tests {
         assert!(
             worst < 1e-6,
             "the model misses its own replica by {worst} rad"
+        );
+    }
+
+    /// Under a current lag at 20 ms the torque at a window's start is where the lag has
+    /// brought it under the record's earlier commands, not the steady torque of the window's
+    /// own first command, and a held-out piece's replica starts there too: the model then fits
+    /// its own replica of a held-out tail window by window to the integrator's error. With
+    /// each window started at its first command's steady torque it missed by far more.
+    #[test]
+    fn a_lagged_tail_is_fitted_by_its_own_model() {
+        let mut params = Params::paper();
+        params.effects.current_lag = Some(crate::effects::CurrentLag { t_c: 0.03 });
+        let n = 200;
+        let t: Vec<f64> = (0..n).map(|k| 0.02 * k as f64).collect();
+        let iq: Vec<f64> = t.iter().map(|t| 0.4 * (3.0 * t * t).sin() + 0.1).collect();
+        let record = Trace {
+            theta: vec![0.3; n],
+            omega: Some(vec![0.0; n]),
+            alpha: None,
+            iq,
+            t,
+            x_b: None,
+            v_b: None,
+        };
+        let (_, held) = super::super::pieces::split(&[("r".into(), record)], 0.5).unwrap();
+        let exact = Measurement {
+            counts_per_rev: None,
+            theta_noise: 0.0,
+            omega_noise: 0.0,
+            drop_omega: false,
+            drop_alpha: true,
+            drop_slider: true,
+            seed: 0,
+        };
+        let rep = replica(&params, &held, &[exact], 1).unwrap();
+        let wins = windows(&rep);
+        assert!(wins.len() >= 2 && wins.iter().all(|w| !w.lead_t.is_empty()));
+        let worst = |chans: &[crate::identify::refine::Channel]| {
+            let (e, _) = fit_states(&params, chans).unwrap();
+            let (theta, _) = split_errors(chans, &e);
+            theta.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()))
+        };
+        let chans = channels(&wins);
+        let after = worst(&chans);
+        assert!(
+            after < 1e-6,
+            "the model misses its own lagged replica by {after} rad"
+        );
+        let steady: Vec<_> = chans
+            .iter()
+            .cloned()
+            .map(|mut c| {
+                c.lag_start = crate::identify::refine::LagStart::Steady;
+                c
+            })
+            .collect();
+        let before = worst(&steady);
+        assert!(
+            before > 100.0 * after.max(1e-8),
+            "steady starts miss by only {before} rad"
         );
     }
 }

@@ -49,6 +49,44 @@ pub(crate) fn inverse_noise(x: &[f64]) -> f64 {
     1.0 / noise_level(x).max(1e-9 * (hi - lo).max(1e-12))
 }
 
+/// Where a window's delivered torque starts under `current_lag`.
+#[derive(Clone, Copy, Debug)]
+pub enum LagStart<'a> {
+    /// At the steady torque of the window's first command: all a window cut from a trace
+    /// without its past can assume.
+    Steady,
+    /// Where the lag has brought it from tau = 0 at the start of the recording, under the
+    /// commands held before the window: their times (s, absolute like the window's) and
+    /// currents (A).
+    After {
+        /// Sample times before the window, s.
+        t: &'a [f64],
+        /// Their currents, A, each held until the next sample.
+        iq: &'a [f64],
+    },
+}
+
+/// The delivered torque at time `at` (s) per unit of commanded torque under a first-order
+/// current lag of time constant `t_c` s (`tau' = (u - tau) / t_c`, tau = 0 at `t[0]`), for
+/// the command `u = iq[k]` held on `[t[k], t[k+1])`; samples at or after `at` are ignored and
+/// the last one before it holds until `at`. The exact solution, summed backwards over the
+/// held steps until their weight `exp(-(at - t[k]) / t_c)` underflows:
+/// `tau(at) = sum_k iq[k] (exp(-(at - t[k+1]) / t_c) - exp(-(at - t[k]) / t_c))`.
+pub fn lagged_command(t: &[f64], iq: &[f64], at: f64, t_c: f64) -> f64 {
+    let before = t.iter().take_while(|s| **s < at).count().min(iq.len());
+    let mut upper = 1.0; // weight at the end of the step being summed
+    let mut tau = 0.0;
+    for k in (0..before).rev() {
+        let lower = (-(at - t[k]) / t_c).exp();
+        tau += iq[k] * (upper - lower);
+        upper = lower;
+        if upper < 1e-17 {
+            break;
+        }
+    }
+    tau
+}
+
 /// One window of a trace for the output error: its samples, input, simulation options and
 /// channel weights (crate-internal fields).
 #[derive(Clone)]
@@ -56,6 +94,8 @@ pub struct Channel<'a> {
     pub(crate) trace: &'a Trace,
     pub(crate) input: Input,
     pub(crate) opts: SimOptions,
+    /// Where the delivered torque starts under `current_lag`.
+    pub(crate) lag_start: LagStart<'a>,
     w_theta: f64,
     w_omega: f64,
     w_x: f64,
@@ -118,6 +158,7 @@ pub(crate) fn channel_reading(trace: &Trace, omega0: f64, reading: Intersample) 
             omega0,
             ..SimOptions::default()
         },
+        lag_start: LagStart::Steady,
         w_theta,
         w_omega,
         w_x,
@@ -126,9 +167,8 @@ pub(crate) fn channel_reading(trace: &Trace, omega0: f64, reading: Intersample) 
 }
 
 /// Weighted output errors of `params` on all channels, written to `out`; false when the
-/// parameters are invalid or the simulation fails. Under `current_lag` each window starts
-/// from the steady delivered torque of its first command (the lag's transient from an
-/// earlier command is not carried across windows).
+/// parameters are invalid or the simulation fails. Under `current_lag` each window's
+/// delivered torque starts where its `lag_start` says.
 pub(crate) fn output_errors(params: &Params, channels: &[Channel], out: &mut [f64]) -> bool {
     let mut k = 0;
     for ch in channels {
@@ -178,8 +218,7 @@ impl Channel<'_> {
 
 /// Weighted output errors of one window simulated by `params` from `state` (theta rad,
 /// omega rad/s), written to `out` (of length `ch.count()`); false when the simulation fails.
-/// Under `current_lag` the window starts from the steady delivered torque of its first
-/// command (the lag's transient from an earlier command is not carried across windows).
+/// Under `current_lag` the window's delivered torque starts where `ch.lag_start` says.
 pub(crate) fn window_errors(
     params: &Params,
     ch: &Channel,
@@ -189,9 +228,13 @@ pub(crate) fn window_errors(
     let mut opts = ch.opts;
     opts.theta0 = state[0];
     opts.omega0 = state[1];
-    if params.effects.current_lag.is_some() {
+    if let Some(lag) = params.effects.current_lag {
         let eps = params.effects.torque_constant_error.map_or(0.0, |e| e.eps);
-        opts.torque0 = (1.0 + eps) * params.motor.kt * ch.trace.iq[0];
+        let command = match ch.lag_start {
+            LagStart::Steady => ch.trace.iq[0],
+            LagStart::After { t, iq } => lagged_command(t, iq, ch.trace.t[0], lag.t_c),
+        };
+        opts.torque0 = (1.0 + eps) * params.motor.kt * command;
     }
     let Ok(model) = Model::new(params).map(|m| m.with_friction_reading(opts.friction)) else {
         return false;
