@@ -55,6 +55,7 @@ pub mod mechanism;
 pub mod params;
 pub mod preprocess;
 pub mod regressor;
+pub mod selection;
 pub mod simulate;
 pub mod trace;
 

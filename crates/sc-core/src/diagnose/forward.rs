@@ -41,6 +41,7 @@ use crate::identify::refine::Channel;
 use crate::identify::shooting::State;
 use crate::identify::FreeSet;
 use crate::params::Params;
+use crate::selection::{select, Event, Group, Judged, Path, SelectionProblem};
 
 /// Candidates refined per step: the best by the score test of the output error whose
 /// predicted (first-order, in-sample) delta BIC pays, plus the equation error's best if it
@@ -457,55 +458,54 @@ pub(super) fn rank_group(
     (idx, ranked_by)
 }
 
-/// Run forward selection from `baseline` over `cands`, adding at most `max_effects`.
-pub fn forward(
-    ctx: &Context,
-    baseline: Fitted,
-    mut remaining: Vec<Candidate>,
-    max_effects: usize,
-) -> Selection {
-    let all = remaining.clone();
-    let mut current = baseline.clone();
-    let mut sel = Selection {
-        baseline,
-        current: current.clone(),
-        steps: Vec::new(),
-        ladder: Vec::new(),
-        bars: Vec::new(),
-        notes: Vec::new(),
-    };
-    for step in 0..max_effects {
-        if remaining.is_empty() {
-            break;
-        }
-        // 1. Screen.
-        let screened: Vec<(Result<Model, String>, f64)> = remaining
-            .par_iter()
-            .map(|c| {
-                let mut s = current.ls.selected.clone();
-                s.push(c.clone());
-                match ctx.problem.fit(&s) {
-                    Ok(m) => {
-                        let d = gain(&current.ls, &m, ctx.n_eff.0).delta_bic;
-                        (Ok(m), d)
-                    }
-                    Err(e) => (Err(e), f64::INFINITY),
-                }
-            })
-            .collect();
+/// The slider-crank catalogue as a [`SelectionProblem`] of the one driver both kinds share
+/// ([`crate::selection::select`]): candidates screened by equation error, ranked by the score
+/// test and refitted by output error, judged by the held-out output-error delta BIC; with
+/// what the report keeps of the steps.
+struct Stepper<'c, 'a> {
+    ctx: &'c Context<'a>,
+    /// Every candidate at the first step.
+    ladder: Vec<CandidateScore>,
+    /// ... for the plot.
+    bars: Vec<CandidateBar>,
+    notes: Vec<String>,
+    /// The held-out equation-error delta BIC of each candidate screened, by step and label.
+    eq: Vec<BTreeMap<String, f64>>,
+    /// The backward step's evidence for each effect's return, as last judged.
+    backs: BTreeMap<&'static str, f64>,
+}
+
+/// Whether a refitted extension `f` of `current` by `c` earns its place: its held-out
+/// output-error delta BIC `d` pays, it lowers the held-out output error by
+/// [`MIN_RELATIVE_GAIN`] and its size lies 2 standard errors from zero.
+fn earns(current: &Fitted, f: &Fitted, d: f64, c: &Candidate) -> bool {
+    d < THRESHOLD && relevant(current, f) && significant(f, c)
+}
+
+impl Stepper<'_, '_> {
+    /// The candidates worth refitting at this step, as indices into `remaining`: the score
+    /// test's shortlist (with refinement; else every screened one), the equation error's
+    /// favourite, and the variants of a shortlisted effect the equation error cannot tell
+    /// from its best.
+    fn shortlist(
+        &self,
+        current: &Fitted,
+        remaining: &[Candidate],
+        screened: &[(Result<Model, String>, f64)],
+    ) -> Vec<usize> {
         let mut by_eq: Vec<usize> = (0..remaining.len())
             .filter(|i| screened[*i].0.is_ok() && screened[*i].1 < SCREEN)
             .collect();
         by_eq.sort_by(|a, b| screened[*a].1.total_cmp(&screened[*b].1).then(a.cmp(b)));
         // The score test on the output error (with refinement), else the equation error.
-        let predicted = score_test(ctx, &current, &remaining);
+        let predicted = score_test(self.ctx, current, remaining);
         let mut order: Vec<usize> = match &predicted {
             Some(pred) => {
                 let mut o: Vec<usize> = (0..remaining.len())
                     .filter(|i| screened[*i].0.is_ok() && pred[*i] < THRESHOLD)
                     .collect();
                 o.sort_by(|a, b| pred[*a].total_cmp(&pred[*b]).then(a.cmp(b)));
-                dedupe_ids(&mut o, &remaining);
+                dedupe_ids(&mut o, remaining);
                 o.truncate(SHORTLIST);
                 // The equation error's favourite too, if the score test passed it over.
                 if let Some(&e) = by_eq.first().filter(|e| screened[**e].1 < THRESHOLD) {
@@ -519,17 +519,16 @@ pub fn forward(
                 // Without refinement a candidate costs one state fit, not a refit: every
                 // screened one is judged.
                 let mut o = by_eq.clone();
-                dedupe_ids(&mut o, &remaining);
+                dedupe_ids(&mut o, remaining);
                 o
             }
         };
-        dedupe_ids(&mut order, &remaining);
+        dedupe_ids(&mut order, remaining);
         // Variants of a shortlisted effect (ripple orders) that the equation error cannot
         // tell from its best variant, within the margin, are refined too: the output error
         // decides between them (a const-current record showed the true order 3 at -92 beside
         // order 2 at -99, and only order 2 was refined).
         if predicted.is_some() {
-            let (remaining, screened, by_eq) = (&remaining, &screened, &by_eq);
             let rivals: Vec<usize> = order
                 .iter()
                 .filter(|i| remaining[**i].k.is_some())
@@ -559,21 +558,61 @@ pub fn forward(
                 }
             }
         }
-        // 2. Decide.
-        let fitted: Vec<Option<Fitted>> = order
+        order
+    }
+}
+
+impl SelectionProblem for Stepper<'_, '_> {
+    type Candidate = Candidate;
+    type Model = Fitted;
+
+    fn id(&self, c: &Candidate) -> &'static str {
+        c.id
+    }
+
+    fn effects(&self, m: &Fitted) -> Vec<&'static str> {
+        m.ls.selected.iter().map(|c| c.id).collect()
+    }
+
+    fn judge(
+        &mut self,
+        step: usize,
+        current: &Fitted,
+        remaining: &[Candidate],
+    ) -> Vec<Judged<Fitted>> {
+        let ctx = self.ctx;
+        // 1. Screen.
+        let screened: Vec<(Result<Model, String>, f64)> = remaining
+            .par_iter()
+            .map(|c| {
+                let mut s = current.ls.selected.clone();
+                s.push(c.clone());
+                match ctx.problem.fit(&s) {
+                    Ok(m) => {
+                        let d = gain(&current.ls, &m, ctx.n_eff.0).delta_bic;
+                        (Ok(m), d)
+                    }
+                    Err(e) => (Err(e), f64::INFINITY),
+                }
+            })
+            .collect();
+        self.eq.push(
+            remaining
+                .iter()
+                .zip(&screened)
+                .map(|(c, (_, d))| (c.label(), *d))
+                .collect(),
+        );
+        let order = self.shortlist(current, remaining, &screened);
+        // 2. Refit the shortlist and judge it on the held-out output error.
+        let n_eff = ctx.n_eff.1;
+        let decided: Vec<Option<(Fitted, f64)>> = order
             .par_iter()
             .map(|i| {
                 let m = screened[*i].0.as_ref().expect("screened ok").clone();
-                ctx.finish_from(m, Some(&current.params))
-            })
-            .collect();
-        let n_eff = ctx.n_eff.1;
-        let decided: Vec<Option<(Fitted, f64, f64)>> = fitted
-            .into_iter()
-            .map(|f| {
-                f.map(|f| {
-                    let d = output_gain(&current, &f, n_eff);
-                    (f, d, n_eff)
+                ctx.finish_from(m, Some(&current.params)).map(|f| {
+                    let d = output_gain(current, &f, n_eff);
+                    (f, d)
                 })
             })
             .collect();
@@ -583,109 +622,203 @@ pub fn forward(
                     .iter()
                     .position(|j| *j == i)
                     .and_then(|k| decided[k].as_ref());
-                sel.ladder.push(CandidateScore {
+                self.ladder.push(CandidateScore {
                     effect: c.id.into(),
                     variant: c.k.map(|k| format!("k = {k}")),
                     delta_bic: m.is_ok().then_some(*d),
-                    delta_bic_output: decided_here.map(|(_, d, _)| *d),
-                    omega_rms: decided_here.map(|(f, _, _)| f.score.omega_rms),
+                    delta_bic_output: decided_here.map(|(_, d)| *d),
+                    omega_rms: decided_here.map(|(f, _)| f.score.omega_rms),
                     note: m.as_ref().err().cloned(),
                 });
-                sel.bars.push(CandidateBar {
+                self.bars.push(CandidateBar {
                     label: c.label(),
                     delta_bic: *d,
                     selected: false,
                 });
             }
         }
-        let eq = |k: usize| screened[order[k]].1;
-        let oe = |k: usize| decided[k].as_ref().map_or(f64::INFINITY, |(_, d, _)| *d);
-        let mut paying: Vec<usize> = (0..order.len())
-            .filter(|k| {
-                decided[*k].as_ref().is_some_and(|(f, d, _)| {
-                    *d < THRESHOLD && relevant(&current, f) && significant(f, &remaining[order[*k]])
-                })
-            })
-            .collect();
-        for k in (0..decided.len()).filter(|k| decided[*k].is_some()) {
-            if !paying.contains(&k) {
-                sel.notes.push(format!(
+        let mut out = Vec::new();
+        for (k, d) in order.iter().zip(decided) {
+            let Some((f, d)) = d else { continue };
+            let c = &remaining[*k];
+            if !earns(current, &f, d, c) {
+                self.notes.push(format!(
                     "step {}: {} was refined (equation-error delta BIC {:.1}) but its \
-                     held-out output-error delta BIC is {:.1} (pays below {THRESHOLD}) or its \
+                     held-out output-error delta BIC is {d:.1} (pays below {THRESHOLD}) or its \
                      size is not 2 standard errors from zero: not selected",
                     step + 1,
-                    remaining[order[k]].label(),
-                    eq(k),
-                    oe(k),
+                    c.label(),
+                    screened[*k].1,
                 ));
             }
+            out.push(Judged {
+                index: *k,
+                model: f,
+                delta: d,
+            });
         }
-        paying.sort_by(|a, b| oe(*a).total_cmp(&oe(*b)).then(a.cmp(b)));
-        let Some(&best_k) = paying.first() else {
-            break;
-        };
-        let (best, _, _) = decided[best_k].clone().expect("paying");
-        let best_cand = &remaining[order[best_k]];
-        // Confounded: as good (within the margin) or as alike (their columns nearly collinear
-        // on this data), and adds nothing on top of the best.
+        out
+    }
+
+    fn pays(&self, current: &Fitted, j: &Judged<Fitted>, c: &Candidate) -> bool {
+        earns(current, &j.model, j.delta, c)
+    }
+
+    /// Confounded with the best: as good (within the margin) or as alike (their columns
+    /// nearly collinear on this data), and adds nothing on top of it; ordered by
+    /// [`rank_group`].
+    fn group(&mut self, _current: &Fitted, paying: &[(&Judged<Fitted>, &Candidate)]) -> Group {
+        let ctx = self.ctx;
+        let n_eff = ctx.n_eff.1;
+        let (best, best_cand) = paying[0];
         let base_idx: Vec<usize> = ctx.problem.base.iter().map(|(_, j)| *j).collect();
-        let t_c = best.ls.subset.t_c.unwrap_or(2e-3);
-        let mut group: Vec<(usize, Fitted)> = vec![(best_k, best.clone())];
-        for &k in &paying[1..] {
-            let (f, _, _) = decided[k].as_ref().expect("paying");
-            let cand = &remaining[order[k]];
+        let t_c = best.model.ls.subset.t_c.unwrap_or(2e-3);
+        let mut group: Vec<usize> = vec![0];
+        for (k, (j, cand)) in paying.iter().enumerate().skip(1) {
             if cand.id == best_cand.id {
                 continue; // another variant of the best (a ripple order): not a rival effect
             }
-            let alike = oe(k) - oe(best_k) < CONFOUND_MARGIN
+            let alike = j.delta - best.delta < CONFOUND_MARGIN
                 || likeness(ctx.problem.est, &base_idx, best_cand, cand, t_c) >= ALIKE;
             if !alike {
                 continue;
             }
             // Does it add anything on top of the best, by the same criterion?
-            let mut s = best.ls.selected.clone();
-            s.push(cand.clone());
+            let mut s = best.model.ls.selected.clone();
+            s.push((*cand).clone());
             let adds = ctx.problem.fit(&s).ok().is_some_and(|joint| {
-                ctx.finish_from(joint, Some(&best.params)).is_some_and(|j| {
-                    output_gain(&best, &j, n_eff) < THRESHOLD && relevant(&best, &j)
-                })
+                ctx.finish_from(joint, Some(&best.model.params))
+                    .is_some_and(|j| {
+                        output_gain(&best.model, &j, n_eff) < THRESHOLD && relevant(&best.model, &j)
+                    })
             });
             if !adds {
-                group.push((k, f.clone()));
+                group.push(k);
             }
         }
-        let ids: Vec<&str> = group.iter().map(|(k, _)| remaining[order[*k]].id).collect();
-        let fits: Vec<&Fitted> = group.iter().map(|(_, f)| f).collect();
+        let ids: Vec<&str> = group.iter().map(|k| paying[*k].1.id).collect();
+        let fits: Vec<&Fitted> = group.iter().map(|k| &paying[*k].0.model).collect();
         let (idx, ranked_by) = rank_group(ctx, &ids, &fits);
-        let (lead_k, lead) = group[idx[0]].clone();
-        let leader = remaining[order[lead_k]].clone();
-        let confounded: Vec<Candidate> = idx[1..]
+        Group {
+            leader: group[idx[0]],
+            rivals: idx[1..].iter().map(|i| group[*i]).collect(),
+            ranked_by,
+        }
+    }
+
+    /// The final model refitted without `id`, from its own refined values.
+    fn without(&mut self, _step: usize, current: &Fitted, id: &'static str) -> Option<Fitted> {
+        let kept: Vec<Candidate> = current
+            .ls
+            .selected
             .iter()
-            .map(|i| remaining[order[group[*i].0]].clone())
+            .filter(|c| c.id != id)
+            .cloned()
             .collect();
-        if step == 0 {
-            for bar in &mut sel.bars {
-                bar.selected = bar.label == leader.label();
+        let ls = self.ctx.problem.fit(&kept).ok()?;
+        let warm = without_effect(&current.params, id);
+        self.ctx.finish_from(ls, warm.as_ref())
+    }
+
+    /// The held-out output-error delta BIC of `id`'s return; an effect that would not lower
+    /// the held-out output error by [`MIN_RELATIVE_GAIN`] does not pay, whatever it says.
+    fn return_gain(
+        &mut self,
+        _step: usize,
+        id: &'static str,
+        without: &Fitted,
+        with: &Fitted,
+    ) -> f64 {
+        let back = output_gain(without, with, self.ctx.n_eff.1);
+        self.backs.insert(id, back);
+        if relevant(without, with) {
+            back
+        } else {
+            back.max(THRESHOLD)
+        }
+    }
+
+    fn threshold(&self) -> f64 {
+        THRESHOLD
+    }
+}
+
+/// Run forward selection from `baseline` over `cands`, adding at most `max_effects`
+/// ([`crate::selection::select`] with [`Stepper`]), then regroup every finding at the final
+/// model ([`super::regroup`]).
+pub fn forward(
+    ctx: &Context,
+    baseline: Fitted,
+    remaining: Vec<Candidate>,
+    max_effects: usize,
+) -> Selection {
+    let all = remaining.clone();
+    let mut stepper = Stepper {
+        ctx,
+        ladder: Vec::new(),
+        bars: Vec::new(),
+        notes: Vec::new(),
+        eq: Vec::new(),
+        backs: BTreeMap::new(),
+    };
+    let path = select(&mut stepper, baseline.clone(), remaining, max_effects);
+    let mut sel = Selection {
+        baseline,
+        current: path.baseline.clone(),
+        steps: Vec::new(),
+        ladder: std::mem::take(&mut stepper.ladder),
+        bars: std::mem::take(&mut stepper.bars),
+        notes: std::mem::take(&mut stepper.notes),
+    };
+    let mut current = path.baseline.clone();
+    for (step, event) in path.events.into_iter().enumerate() {
+        match event {
+            Event::Added {
+                leader,
+                rivals,
+                ranked_by,
+                model,
+                delta,
+            } => {
+                if step == 0 {
+                    for bar in &mut sel.bars {
+                        bar.selected = bar.label == leader.label();
+                    }
+                }
+                let eq = stepper.eq[step]
+                    .get(&leader.label())
+                    .copied()
+                    .unwrap_or(f64::NAN);
+                sel.steps.push(Step {
+                    delta_bic_output: delta,
+                    before: current.score,
+                    fitted: model.clone(),
+                    confounded: rivals,
+                    ranked_by,
+                    delta_bic: (eq, ctx.n_eff.0),
+                    leader,
+                });
+                current = model;
+            }
+            Event::Removed { id, model, back } => {
+                drop_step(&mut sel, id, stepper.backs.get(id).copied().unwrap_or(back));
+                current = model;
             }
         }
-        let delta_bic = (eq(lead_k), ctx.n_eff.0);
-        sel.steps.push(Step {
-            delta_bic_output: output_gain(&current, &lead, n_eff),
-            leader: leader.clone(),
-            before: current.score,
-            fitted: lead.clone(),
-            confounded: confounded.clone(),
-            ranked_by,
-            delta_bic,
-        });
-        let drop: Vec<&str> = confounded.iter().map(|c| c.id).chain([leader.id]).collect();
-        remaining.retain(|c| !drop.contains(&c.id));
-        current = lead;
     }
-    backward(ctx, &mut sel, &mut current);
     super::regroup::regroup(ctx, &mut sel, &mut current, &all);
     sel.current = current;
     sel
+}
+
+/// Remove the step of effect `id` (dropped by a backward step whose return would gain
+/// `back`), with a note.
+fn drop_step(sel: &mut Selection, id: &str, back: f64) {
+    sel.notes.push(format!(
+        "backward step: {id} dropped (adding it back to the other effects: held-out \
+         output-error delta BIC {back:.1}, pays below {THRESHOLD})"
+    ));
+    sel.steps.retain(|s| s.leader.id != id);
 }
 
 /// `p` without effect `id`.
@@ -697,39 +830,31 @@ pub(super) fn without_effect(p: &Params, id: &str) -> Option<Params> {
     Some(out)
 }
 
-/// The backward step: with two or more effects selected, each is refitted away (from the
-/// final model without it); an effect whose return would no longer pay (held-out output-error
-/// delta BIC of adding it back at or above [`THRESHOLD`]) is dropped, with a note. A later
-/// effect can make an earlier one redundant, and a step taken from a model that was not
-/// quite at its optimum can add a term that the optimum does not need.
+/// The backward step ([`crate::selection::backward`] with [`Stepper`]): with two or more
+/// effects selected, while some effect's return to the model refitted without it would not
+/// pay (held-out output-error delta BIC at or above [`THRESHOLD`], or less than
+/// [`MIN_RELATIVE_GAIN`] of the held-out output error), the one that would gain least is
+/// dropped, with a note. A later effect can make an earlier one redundant, and a step taken
+/// from a model that was not quite at its optimum can add a term that the optimum does not
+/// need.
 pub(super) fn backward(ctx: &Context, sel: &mut Selection, current: &mut Fitted) {
-    let n_eff = ctx.n_eff.1;
-    let mut i = sel.steps.len();
-    while sel.steps.len() >= 2 && i > 0 {
-        i -= 1;
-        let id = sel.steps[i].leader.id;
-        let kept: Vec<Candidate> = current
-            .ls
-            .selected
-            .iter()
-            .filter(|c| c.id != id)
-            .cloned()
-            .collect();
-        let Ok(ls) = ctx.problem.fit(&kept) else {
-            continue;
-        };
-        let warm = without_effect(&current.params, id);
-        let Some(reduced) = ctx.finish_from(ls, warm.as_ref()) else {
-            continue;
-        };
-        let back = output_gain(&reduced, current, n_eff);
-        if back >= THRESHOLD || !relevant(&reduced, current) {
-            sel.notes.push(format!(
-                "backward step: {id} dropped (adding it back to the other effects: held-out \
-                 output-error delta BIC {back:.1}, pays below {THRESHOLD})"
-            ));
-            sel.steps.remove(i);
-            *current = reduced;
+    let mut stepper = Stepper {
+        ctx,
+        ladder: Vec::new(),
+        bars: Vec::new(),
+        notes: Vec::new(),
+        eq: Vec::new(),
+        backs: BTreeMap::new(),
+    };
+    let mut path = Path {
+        baseline: current.clone(),
+        events: Vec::new(),
+    };
+    crate::selection::backward(&mut stepper, &mut path);
+    for event in path.events {
+        if let Event::Removed { id, model, back } = event {
+            drop_step(sel, id, stepper.backs.get(id).copied().unwrap_or(back));
+            *current = model;
         }
     }
 }

@@ -6,11 +6,13 @@
 //! `position_ripple` searches its period on a logarithmic grid. A backward step follows: an
 //! effect accepted early can stop paying once later ones are in (an offset taken before the
 //! viscous asymmetry that explains it), so effects whose return would no longer pay are
-//! dropped, one rung each.
+//! dropped, one rung each. The steps are those of the one driver both kinds share
+//! ([`crate::selection`]); this module says how an axis model is fitted and judged.
 
 use super::super::fit::{coefficients, fit, AxisFit, Samples};
 use super::super::regressor::AxisColumn;
 use crate::diagnose::stats::{delta_bic, effective_samples};
+use crate::selection::{select, Event, Judged, SelectionProblem};
 
 /// One model of the ladder: the effects in it and its columns.
 #[derive(Debug, Clone)]
@@ -29,6 +31,8 @@ pub struct Rung {
     pub held_n_eff: f64,
     /// The effect this rung dropped (a backward step), if any.
     pub removed: Option<&'static str>,
+    /// The ripple period of its `position_ripple` column, m (unused without it).
+    pub period: f64,
 }
 
 impl Rung {
@@ -80,6 +84,7 @@ pub fn rung(
         fit: f,
         held_sse,
         removed: None,
+        period: ripple_period,
     })
 }
 
@@ -164,8 +169,129 @@ pub fn best_period(effects: &[&'static str], est: &[Samples]) -> Option<f64> {
     best.map(|(_, p)| p)
 }
 
-/// Forward selection; returns the rungs (the inertia-only baseline first) and every candidate
-/// tried at each step.
+/// The axis catalogue as a [`SelectionProblem`]: least squares on the estimation samples,
+/// judged by the held-out delta BIC of the force prediction error; every candidate tried is
+/// recorded.
+struct Ladder<'a> {
+    est: &'a [Samples<'a>],
+    held: &'a [Samples<'a>],
+    threshold: f64,
+    tried: Vec<Tried>,
+}
+
+impl Ladder<'_> {
+    fn delta(&self, from: &Rung, to: &Rung) -> f64 {
+        let dk = to.cols.len() as f64 - from.cols.len() as f64;
+        delta_bic(from.held_sse, to.held_sse, dk, to.held_n_eff)
+    }
+
+    /// The candidates of one class (new effects, or refinements of those in `current`)
+    /// fitted on top of it; `position_ripple` with its period searched.
+    fn extend(
+        &mut self,
+        step: usize,
+        current: &Rung,
+        remaining: &[&'static str],
+        refinements: bool,
+    ) -> Vec<Judged<Rung>> {
+        let mut out = Vec::new();
+        for (index, id) in remaining.iter().enumerate() {
+            if is_refinement(id) != refinements || excluded(id, &current.effects) {
+                continue;
+            }
+            let mut effects = current.effects.clone();
+            effects.push(id);
+            let p = if *id == "position_ripple" {
+                best_period(&current.effects, self.est).unwrap_or(current.period)
+            } else {
+                current.period
+            };
+            let Some(model) = rung(&effects, p, self.est, self.held) else {
+                continue;
+            };
+            let delta = self.delta(current, &model);
+            self.tried.push(Tried {
+                step: step + 1,
+                effect: id,
+                delta_bic: delta,
+                heldout_rms_force: model.held_rms(),
+                period: (*id == "position_ripple").then_some(p),
+                removal: false,
+            });
+            out.push(Judged {
+                index,
+                model,
+                delta,
+            });
+        }
+        out
+    }
+}
+
+impl SelectionProblem for Ladder<'_> {
+    type Candidate = &'static str;
+    type Model = Rung;
+
+    fn id(&self, c: &&'static str) -> &'static str {
+        c
+    }
+
+    fn effects(&self, m: &Rung) -> Vec<&'static str> {
+        m.effects.clone()
+    }
+
+    /// New effects first; refinements of those in the model when no new one pays.
+    fn judge(
+        &mut self,
+        step: usize,
+        current: &Rung,
+        remaining: &[&'static str],
+    ) -> Vec<Judged<Rung>> {
+        let new = self.extend(step, current, remaining, false);
+        if new.iter().any(|j| j.delta < self.threshold) {
+            return new;
+        }
+        let mut all = new;
+        all.extend(self.extend(step, current, remaining, true));
+        all
+    }
+
+    fn without(&mut self, _step: usize, current: &Rung, id: &'static str) -> Option<Rung> {
+        let rest: Vec<&'static str> = current
+            .effects
+            .iter()
+            .copied()
+            .filter(|e| *e != id)
+            .collect();
+        if !refinements_supported(&rest) {
+            return None;
+        }
+        let mut r = rung(&rest, current.period, self.est, self.held)?;
+        r.removed = Some(id);
+        Some(r)
+    }
+
+    fn return_gain(&mut self, step: usize, id: &'static str, without: &Rung, with: &Rung) -> f64 {
+        let back = self.delta(without, with);
+        self.tried.push(Tried {
+            step: step + 1,
+            effect: id,
+            delta_bic: back,
+            heldout_rms_force: without.held_rms(),
+            period: (id == "position_ripple").then_some(with.period),
+            removal: true,
+        });
+        back
+    }
+
+    fn threshold(&self) -> f64 {
+        self.threshold
+    }
+}
+
+/// Forward selection ([`crate::selection::select`] over the axis catalogue); returns the
+/// rungs (the inertia-only baseline first, then one per step, backward steps included),
+/// every candidate tried at each step, and the ripple period of the final model.
 pub fn forward(
     allowed: &[&'static str],
     est: &[Samples],
@@ -178,105 +304,18 @@ pub fn forward(
     } else {
         1.0
     };
-    let mut rungs = vec![rung(&[], period, est, held)?];
-    let mut tried = Vec::new();
-    let mut period_used = period;
-    while rungs.len() <= max_effects {
-        let cur = rungs.last().expect("baseline present");
-        // New effects first; refinements of those in the model when no new one pays.
-        let mut accepted = None;
-        for refinements in [false, true] {
-            let mut best: Option<(f64, Rung, f64)> = None;
-            for id in allowed {
-                if is_refinement(id) != refinements || excluded(id, &cur.effects) {
-                    continue;
-                }
-                let mut effects = cur.effects.clone();
-                effects.push(id);
-                let p = if *id == "position_ripple" {
-                    best_period(&cur.effects, est).unwrap_or(period_used)
-                } else {
-                    period_used
-                };
-                let Some(next) = rung(&effects, p, est, held) else {
-                    continue;
-                };
-                let dk = next.cols.len() as f64 - cur.cols.len() as f64;
-                let d = delta_bic(cur.held_sse, next.held_sse, dk, next.held_n_eff);
-                tried.push(Tried {
-                    step: rungs.len(),
-                    effect: id,
-                    delta_bic: d,
-                    heldout_rms_force: next.held_rms(),
-                    period: (*id == "position_ripple").then_some(p),
-                    removal: false,
-                });
-                if best.as_ref().is_none_or(|(b, _, _)| d < *b) {
-                    best = Some((d, next, p));
-                }
-            }
-            if let Some((d, next, p)) = best {
-                if d < threshold {
-                    accepted = Some((next, p));
-                    break;
-                }
-            }
-        }
-        match accepted {
-            Some((next, p)) => {
-                if next.effects.last() == Some(&"position_ripple") {
-                    period_used = p;
-                }
-                rungs.push(next);
-            }
-            None => break,
-        }
-    }
-    backward(&mut rungs, &mut tried, period_used, est, held, threshold);
-    Some((rungs, tried, period_used))
-}
-
-/// The backward step of [`forward`]: while some effect of the last rung would not pay if it
-/// were added back (delta BIC of its return >= `threshold`), drop the one that would gain
-/// least, as a new rung. Viscous and Coulomb friction stay while `asymmetric_friction` refines
-/// them.
-fn backward(
-    rungs: &mut Vec<Rung>,
-    tried: &mut Vec<Tried>,
-    period: f64,
-    est: &[Samples],
-    held: &[Samples],
-    threshold: f64,
-) {
-    loop {
-        let cur = rungs.last().expect("baseline present");
-        let mut worst: Option<(f64, Rung)> = None;
-        for id in &cur.effects {
-            let rest: Vec<&'static str> = cur.effects.iter().copied().filter(|e| e != id).collect();
-            if !refinements_supported(&rest) {
-                continue;
-            }
-            let Some(mut without) = rung(&rest, period, est, held) else {
-                continue;
-            };
-            let dk = cur.cols.len() as f64 - without.cols.len() as f64;
-            let back = delta_bic(without.held_sse, cur.held_sse, dk, cur.held_n_eff);
-            tried.push(Tried {
-                step: rungs.len(),
-                effect: id,
-                delta_bic: back,
-                heldout_rms_force: without.held_rms(),
-                period: (*id == "position_ripple").then_some(period),
-                removal: true,
-            });
-            if back >= threshold && worst.as_ref().is_none_or(|(b, _)| back > *b) {
-                without.removed = Some(id);
-                worst = Some((back, without));
-            }
-        }
-        match worst {
-            Some((_, without)) => rungs.push(without),
-            None => break,
-        }
-    }
+    let baseline = rung(&[], period, est, held)?;
+    let mut ladder = Ladder {
+        est,
+        held,
+        threshold,
+        tried: Vec::new(),
+    };
+    let path = select(&mut ladder, baseline, allowed.to_vec(), max_effects);
+    let period = path.current().period;
+    let mut rungs = vec![path.baseline];
+    rungs.extend(path.events.into_iter().map(|e| match e {
+        Event::Added { model, .. } | Event::Removed { model, .. } => model,
+    }));
+    Some((rungs, ladder.tried, period))
 }
