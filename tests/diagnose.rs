@@ -172,6 +172,31 @@ fn external_force_current_lag_and_torque_constant() {
     close(&r, "current_lag", "t_c", 0.005, 0.2);
 }
 
+/// A 2 ms current lag under a 1 Hz sine at 20 ms samples: each sample period the held current
+/// steps and the delivered torque follows it within a tenth of the period. The output error
+/// sees it only when every window starts its torque where the record's earlier commands
+/// brought it, and when the fast and the slow windows are weighted alike (one noise level per
+/// record): with each window started at its own command's steady torque, or weighted by its
+/// own fourth differences (mostly motion at 20 ms), the lag came out 5 % short and the
+/// verdict `unexplained_residual` (docs/diagnose-accuracy.md, session 14).
+#[test]
+fn a_short_current_lag_at_20_ms_is_named_and_sized() {
+    let r = case(
+        r#"{"current_lag": {"t_c": 0.002}}"#,
+        "sine:offset=0.3,amp=0.3,freq=1",
+        20e-3,
+        4.0,
+        Some(0.01),
+    );
+    assert_eq!(r.verdict, Verdict::EffectsFound, "{}", r.summary);
+    close(&r, "current_lag", "t_c", 0.002, 0.03);
+    let f = first(&r, "current_lag");
+    assert!(
+        (f.parameters["t_c"] - 0.002).abs() < 3.0 * f.stderr["t_c"],
+        "{f:?}"
+    );
+}
+
 /// With the masses free, a torque-constant error (1 + eps) K_t iq scales the inertia, which
 /// the masses absorb, and the known motor damping and friction by 1 / (1 + eps), which a crank
 /// damping half mimics: the equation error's columns are alike (a canonical correlation near

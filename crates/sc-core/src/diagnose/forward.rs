@@ -475,6 +475,18 @@ struct Stepper<'c, 'a> {
     backs: BTreeMap<&'static str, f64>,
 }
 
+/// The estimation output error's mean square (in units of each channel's noise level,
+/// [`crate::identify::refine::pool_weights`]) above which a model misses its data grossly: a
+/// right model leaves about 1 (less where the level, from fourth differences, also holds
+/// motion).
+pub const GROSS_MISFIT: f64 = 9.0;
+
+/// Whether `f` misses its estimation data grossly ([`GROSS_MISFIT`]).
+fn grossly_misfit(f: &Fitted) -> bool {
+    let (sse, n, _) = f.est;
+    n > 0 && sse / n as f64 > GROSS_MISFIT
+}
+
 /// Whether a refitted extension `f` of `current` by `c` earns its place: its held-out
 /// output-error delta BIC `d` pays, it lowers the held-out output error by
 /// [`MIN_RELATIVE_GAIN`] and its size lies 2 standard errors from zero.
@@ -505,6 +517,16 @@ impl Stepper<'_, '_> {
                     .filter(|i| screened[*i].0.is_ok() && pred[*i] < THRESHOLD)
                     .collect();
                 o.sort_by(|a, b| pred[*a].total_cmp(&pred[*b]).then(a.cmp(b)));
+                // Far from the data the first-order prediction is no guide (a baseline whose
+                // masses took up a missing term can sit at a bound): when none is predicted to
+                // pay and the model misses its estimation data grossly, the best by the score
+                // test are refitted all the same.
+                if o.is_empty() && grossly_misfit(current) {
+                    o = (0..remaining.len())
+                        .filter(|i| screened[*i].0.is_ok() && pred[*i].is_finite())
+                        .collect();
+                    o.sort_by(|a, b| pred[*a].total_cmp(&pred[*b]).then(a.cmp(b)));
+                }
                 dedupe_ids(&mut o, remaining);
                 o.truncate(SHORTLIST);
                 // The equation error's favourite too, if the score test passed it over.

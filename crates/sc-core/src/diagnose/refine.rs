@@ -16,7 +16,7 @@ use super::stats::autocorrelation_time;
 use crate::effects::catalogue::catalogue;
 use crate::identify::polish::LmOptions;
 use crate::identify::refine::{
-    channel_from, jackknife_windows, segments, Channel, LagStart, SEGMENT_S,
+    channel_from, jackknife_windows, pool_weights, segments, Channel, LagStart, SEGMENT_S,
 };
 use crate::identify::shooting::{fit_joint, fit_states};
 use crate::identify::uncertainty::at_optimum;
@@ -125,12 +125,14 @@ pub struct Window {
     pub lead_t: Vec<f64>,
     /// ... and their currents, A.
     pub lead_iq: Vec<f64>,
+    /// The index of its piece among those given to [`windows`].
+    pub piece: usize,
 }
 
 /// Pieces as output-error windows of [`SEGMENT_S`]. Build the channels with [`channels`].
 pub fn windows(pieces: &[Piece]) -> Vec<Window> {
     let mut out = Vec::new();
-    for p in pieces {
+    for (piece, p) in pieces.iter().enumerate() {
         let mut at = 0;
         for mut w in segments(&p.trace, SEGMENT_S) {
             let start = at;
@@ -152,17 +154,19 @@ pub fn windows(pieces: &[Piece]) -> Vec<Window> {
                 omega0,
                 lead_t,
                 lead_iq,
+                piece,
             });
         }
     }
     out
 }
 
-/// The output-error channels of `windows` (weights from each window's own noise levels, so
-/// that every model is scored with the same weights; under `current_lag` each window's
-/// torque starts where the record's earlier commands have brought it).
+/// The output-error channels of `windows`: one weight per channel and piece, from its
+/// windows' noise levels ([`pool_weights`]; from the data alone, so that every model is
+/// scored with the same weights); under `current_lag` each window's torque starts where the
+/// record's earlier commands have brought it.
 pub fn channels(windows: &[Window]) -> Vec<Channel<'_>> {
-    windows
+    let mut chans: Vec<Channel> = windows
         .iter()
         .map(|w| {
             let mut ch = channel_from(&w.trace, w.omega0);
@@ -172,7 +176,19 @@ pub fn channels(windows: &[Window]) -> Vec<Channel<'_>> {
             };
             ch
         })
-        .collect()
+        .collect();
+    let mut start = 0;
+    while start < chans.len() {
+        let piece = windows[start].piece;
+        let end = start
+            + windows[start..]
+                .iter()
+                .take_while(|w| w.piece == piece)
+                .count();
+        pool_weights(&mut chans[start..end]);
+        start = end;
+    }
+    chans
 }
 
 /// Weighted output errors of `params` on `channels`, each window simulated from its own

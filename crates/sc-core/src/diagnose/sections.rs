@@ -12,7 +12,7 @@ use crate::derivative::estimate_noise_beside;
 use crate::dynamics::Model as Dynamics;
 use crate::encoder::lattice;
 use crate::identify::job::prepare;
-use crate::identify::refine::{lagged_command, split_errors};
+use crate::identify::refine::{lagged_command, split_errors, Channel};
 use crate::identify::shooting::fit_states;
 use crate::input::Input;
 use crate::measure::Measurement;
@@ -82,22 +82,33 @@ fn residual_tests(
 }
 
 /// Mean square of the weighted held-out output errors of `params` on `pieces` (window
-/// states fitted with the model fixed, [`residuals`]).
-fn output_mean_square(params: &Params, pieces: &[Piece]) -> Option<f64> {
+/// states fitted with the model fixed, [`residuals`]), each channel weighted as in `weights`
+/// (the data's own channels, window for window: a replica is scored with the data's weights,
+/// not with weights from its own noise levels, which differ from the data's by chance).
+fn output_mean_square(params: &Params, pieces: &[Piece], weights: &[Channel]) -> Option<f64> {
     let w = windows(pieces);
-    let r = residuals(params, &channels(&w))?;
+    let mut chans = channels(&w);
+    if chans.len() != weights.len() {
+        return None;
+    }
+    for (c, like) in chans.iter_mut().zip(weights) {
+        c.weigh_like(like);
+    }
+    let r = residuals(params, &chans)?;
     (!r.is_empty()).then(|| r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64)
 }
 
 /// The held-out output error's mean square on the data (`data`, the model's own held-out
-/// windows) over that on [`REPLICAS`] replicas made by the model itself ([`replica`]): what
-/// structure the measured channels hold beyond what a right model leaves, judged on the
-/// measurements themselves (at 20 ms the equation error's derivatives are as noisy as the
-/// effects).
+/// windows) over that on [`REPLICAS`] replicas made by the model itself ([`replica`]), scored
+/// with the data's weights: what structure the measured channels hold beyond what a right
+/// model leaves, judged on the measurements themselves (at 20 ms the equation error's
+/// derivatives are as noisy as the effects).
 fn output_ratio(params: &Params, held: &[Piece], like: &[Measurement], data: f64) -> Option<f64> {
+    let data_windows = windows(held);
+    let weights = channels(&data_windows);
     let mut total = 0.0;
     for seed in 1..=REPLICAS {
-        total += output_mean_square(params, &replica(params, held, like, seed)?)?;
+        total += output_mean_square(params, &replica(params, held, like, seed)?, &weights)?;
     }
     let floor = total / REPLICAS as f64;
     (floor > 0.0 && data.is_finite()).then_some(data / floor)

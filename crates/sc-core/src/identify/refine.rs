@@ -113,6 +113,77 @@ impl Channel<'_> {
     }
 }
 
+/// Pool the channel weights of `chans`, the windows of one record: each channel gets one
+/// weight in every window, 1 / the noise level of its quiet windows: those of at least 20
+/// samples (any, when none is that long) whose own level ([`noise_level`]) is at most twice
+/// the least, their fourth differences pooled. Measurement noise is stationary and motion is
+/// not: where the motion's harmonics reach the sample rate (a 20 ms record of a fast crank) a
+/// window's fourth differences are mostly motion, up to 30 times the noise in the fast
+/// windows and near it in the slow ones, and weights from each window's own level made the
+/// output error a fit of the slow windows alone. The angle's level is floored at the
+/// quantisation of its encoder lattice, when it lies on one ([`crate::encoder::lattice`]),
+/// and every level at 1e-9 of the record's range.
+pub(crate) fn pool_weights(chans: &mut [Channel<'_>]) {
+    if chans.len() < 2 {
+        return;
+    }
+    let long = chans.iter().any(|c| c.trace.len() >= 20);
+    let pooled = |get: &dyn Fn(&Trace) -> Option<&[f64]>, floor: f64| -> Option<f64> {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        // (level, fourth differences) of each window counted
+        let mut levels = Vec::new();
+        for c in chans.iter() {
+            let x = get(c.trace)?;
+            for v in x {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            }
+            if (!long || c.trace.len() >= 20) && x.len() >= 6 {
+                levels.push((noise_level(x), (x.len() - 4) as f64));
+            }
+        }
+        let least = levels.iter().map(|l| l.0).fold(f64::INFINITY, f64::min);
+        let (ss, count) = levels
+            .iter()
+            .filter(|l| l.0 <= 2.0 * least)
+            .fold((0.0, 0.0), |(ss, n), (level, m)| {
+                (ss + level * level * m, n + m)
+            });
+        let level = if count > 0.0 {
+            (ss / count).sqrt()
+        } else {
+            0.0
+        };
+        Some(1.0 / level.max(floor).max(1e-9 * (hi - lo).max(1e-12)))
+    };
+    let theta: Vec<f64> = chans
+        .iter()
+        .flat_map(|c| c.trace.theta.iter().copied())
+        .collect();
+    let quantum = crate::encoder::lattice(&theta).map_or(0.0, |l| {
+        let step = std::f64::consts::TAU / f64::from(l.counts);
+        (step * step / 12.0 + l.noise * l.noise).sqrt()
+    });
+    let w_theta = pooled(&|t| Some(&t.theta), quantum);
+    let w_omega = pooled(&|t| t.omega.as_deref(), 0.0);
+    let w_x = pooled(&|t| t.x_b.as_deref(), 0.0);
+    let w_v = pooled(&|t| t.v_b.as_deref(), 0.0);
+    for c in chans.iter_mut() {
+        if let Some(w) = w_theta {
+            c.w_theta = w;
+        }
+        if let Some(w) = w_omega {
+            c.w_omega = w;
+        }
+        if let Some(w) = w_x {
+            c.w_x = w;
+        }
+        if let Some(w) = w_v {
+            c.w_v = w;
+        }
+    }
+}
+
 /// The channel of `trace` simulated from its first theta and `omega0` (rad/s), for traces
 /// whose speed is estimated rather than measured (then `trace.omega` is None), with the
 /// current held between samples.
@@ -210,6 +281,14 @@ pub(crate) fn split_errors(channels: &[Channel], errors: &[f64]) -> (Vec<Vec<f64
 }
 
 impl Channel<'_> {
+    /// Weigh every channel as `other` does (a replica of a window scored like the data).
+    pub(crate) fn weigh_like(&mut self, other: &Channel) {
+        self.w_theta = other.w_theta;
+        self.w_omega = other.w_omega;
+        self.w_x = other.w_x;
+        self.w_v = other.w_v;
+    }
+
     /// The window's measured first state: (theta rad, omega rad/s).
     pub(crate) fn start_state(&self) -> [f64; 2] {
         [self.opts.theta0, self.opts.omega0]
@@ -379,23 +458,32 @@ pub fn refine(
 ) -> Result<Refined, IdentifyError> {
     // Windows of the measured channels; each window's state starts from the completed
     // trace's (theta, omega) at its first sample and is then estimated.
-    let pieces: Vec<(Trace, f64)> = traces
+    let pieces: Vec<(usize, Trace, f64)> = traces
         .measured
         .iter()
         .zip(traces.completed)
-        .filter(|(m, c)| m.len() >= 6 && m.len() == c.len())
-        .flat_map(|(m, c)| {
+        .enumerate()
+        .filter(|(_, (m, c))| m.len() >= 6 && m.len() == c.len())
+        .flat_map(|(k, (m, c))| {
             segments(m, SEGMENT_S)
                 .into_iter()
                 .zip(segments(c, SEGMENT_S))
-                .map(|(ms, cs)| (ms, cs.omega.as_ref().map_or(0.0, |w| w[0])))
+                .map(move |(ms, cs)| (k, ms, cs.omega.as_ref().map_or(0.0, |w| w[0])))
         })
         .collect();
-    let channels: Vec<Channel> = pieces
+    let kept: Vec<&(usize, Trace, f64)> = pieces.iter().filter(|(_, t, _)| t.len() >= 6).collect();
+    let mut channels: Vec<Channel> = kept
         .iter()
-        .filter(|(t, _)| t.len() >= 6)
-        .map(|(t, w0)| channel_reading(t, *w0, reading))
+        .map(|(_, t, w0)| channel_reading(t, *w0, reading))
         .collect();
+    // One weight per channel and trace ([`pool_weights`]).
+    let mut start = 0;
+    while start < channels.len() {
+        let k = kept[start].0;
+        let end = start + kept[start..].iter().take_while(|p| p.0 == k).count();
+        pool_weights(&mut channels[start..end]);
+        start = end;
+    }
     if channels.is_empty() {
         return Err(IdentifyError::Unsupported(
             "refinement needs traces of at least 6 samples".into(),
@@ -559,4 +647,73 @@ fn parameter_block(jac: &DMatrix<f64>, residuals: &[f64], scale: &[f64], k: usiz
         }
     }
     at_optimum(&own, residuals, scale)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::Measurement;
+
+    /// A 20 ms record whose angle moves fast in every other 0.5 s window (a 4 Hz swing of
+    /// 1 rad, whose fourth differences are about five times the noise) and slowly in the
+    /// rest, under white noise of 1e-3 rad: each window's own level makes the fast windows
+    /// weigh a fifth of the slow ones, while the pooled weight is the same everywhere and
+    /// close to 1 / the noise.
+    #[test]
+    fn pooled_weights_are_one_per_record_from_its_quietest_windows() {
+        let dt = 0.02;
+        let n = 400; // 8 s: 16 windows
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+        let theta: Vec<f64> = t
+            .iter()
+            .map(|t| {
+                let fast = (t / SEGMENT_S) as usize % 2 == 0;
+                0.1 * t
+                    + if fast {
+                        (std::f64::consts::TAU * 4.0 * t).sin()
+                    } else {
+                        0.0
+                    }
+            })
+            .collect();
+        let clean = Trace {
+            theta,
+            omega: None,
+            alpha: None,
+            iq: vec![0.0; n],
+            t,
+            x_b: None,
+            v_b: None,
+        };
+        let noisy = Measurement {
+            counts_per_rev: None,
+            theta_noise: 1e-3,
+            omega_noise: 0.0,
+            drop_omega: true,
+            drop_alpha: true,
+            drop_slider: true,
+            seed: 3,
+        }
+        .apply(&clean);
+        let wins = segments(&noisy, SEGMENT_S);
+        assert_eq!(wins.len(), 16);
+        let own: Vec<Channel> = wins.iter().map(|w| channel_from(w, 0.0)).collect();
+        let mut pooled = own.clone();
+        pool_weights(&mut pooled);
+        let w = pooled[0].w_theta;
+        assert!(pooled.iter().all(|c| c.w_theta == w));
+        assert!(
+            (w * 1e-3 - 1.0).abs() < 0.35,
+            "pooled weight {w} against 1e3"
+        );
+        for (k, c) in own.iter().enumerate() {
+            if k % 2 == 0 {
+                assert!(
+                    c.w_theta < w / 3.0,
+                    "fast window {k}: {} against {w}",
+                    c.w_theta
+                );
+            }
+        }
+    }
 }
