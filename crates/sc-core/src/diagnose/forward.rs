@@ -517,16 +517,6 @@ impl Stepper<'_, '_> {
                     .filter(|i| screened[*i].0.is_ok() && pred[*i] < THRESHOLD)
                     .collect();
                 o.sort_by(|a, b| pred[*a].total_cmp(&pred[*b]).then(a.cmp(b)));
-                // Far from the data the first-order prediction is no guide (a baseline whose
-                // masses took up a missing term can sit at a bound): when none is predicted to
-                // pay and the model misses its estimation data grossly, the best by the score
-                // test are refitted all the same.
-                if o.is_empty() && grossly_misfit(current) {
-                    o = (0..remaining.len())
-                        .filter(|i| screened[*i].0.is_ok() && pred[*i].is_finite())
-                        .collect();
-                    o.sort_by(|a, b| pred[*a].total_cmp(&pred[*b]).then(a.cmp(b)));
-                }
                 dedupe_ids(&mut o, remaining);
                 o.truncate(SHORTLIST);
                 // The equation error's favourite too, if the score test passed it over.
@@ -534,6 +524,18 @@ impl Stepper<'_, '_> {
                     if !o.iter().any(|i| remaining[*i].id == remaining[e].id) {
                         o.push(e);
                     }
+                }
+                // Far from the data the first-order prediction is no guide (a baseline whose
+                // masses took up a missing term can sit at a bound): when neither criterion
+                // proposes anything and the model misses its estimation data grossly, the
+                // best by the score test are refitted all the same.
+                if o.is_empty() && grossly_misfit(current) {
+                    o = (0..remaining.len())
+                        .filter(|i| screened[*i].0.is_ok() && pred[*i].is_finite())
+                        .collect();
+                    o.sort_by(|a, b| pred[*a].total_cmp(&pred[*b]).then(a.cmp(b)));
+                    dedupe_ids(&mut o, remaining);
+                    o.truncate(SHORTLIST);
                 }
                 o
             }
