@@ -476,7 +476,7 @@ struct Stepper<'c, 'a> {
 }
 
 /// The estimation output error's mean square (in units of each channel's noise level,
-/// [`crate::identify::refine::pool_weights`]) above which a model misses its data grossly: a
+/// `identify::refine::pool_weights`) above which a model misses its data grossly: a
 /// right model leaves about 1 (less where the level, from fourth differences, also holds
 /// motion).
 pub const GROSS_MISFIT: f64 = 9.0;
@@ -494,7 +494,18 @@ fn earns(current: &Fitted, f: &Fitted, d: f64, c: &Candidate) -> bool {
     d < THRESHOLD && relevant(current, f) && significant(f, c)
 }
 
-impl Stepper<'_, '_> {
+impl<'c, 'a> Stepper<'c, 'a> {
+    fn new(ctx: &'c Context<'a>) -> Self {
+        Stepper {
+            ctx,
+            ladder: Vec::new(),
+            bars: Vec::new(),
+            notes: Vec::new(),
+            eq: Vec::new(),
+            backs: BTreeMap::new(),
+        }
+    }
+
     /// The candidates worth refitting at this step, as indices into `remaining`: the score
     /// test's shortlist (with refinement; else every screened one), the equation error's
     /// favourite, and the variants of a shortlisted effect the equation error cannot tell
@@ -768,7 +779,7 @@ impl SelectionProblem for Stepper<'_, '_> {
 }
 
 /// Run forward selection from `baseline` over `cands`, adding at most `max_effects`
-/// ([`crate::selection::select`] with [`Stepper`]), then regroup every finding at the final
+/// ([`crate::selection::select`] with the slider-crank's `Stepper`), then regroup every finding at the final
 /// model ([`super::regroup`]).
 pub fn forward(
     ctx: &Context,
@@ -777,14 +788,7 @@ pub fn forward(
     max_effects: usize,
 ) -> Selection {
     let all = remaining.clone();
-    let mut stepper = Stepper {
-        ctx,
-        ladder: Vec::new(),
-        bars: Vec::new(),
-        notes: Vec::new(),
-        eq: Vec::new(),
-        backs: BTreeMap::new(),
-    };
+    let mut stepper = Stepper::new(ctx);
     let path = select(&mut stepper, baseline.clone(), remaining, max_effects);
     let mut sel = Selection {
         baseline,
@@ -862,14 +866,7 @@ pub(super) fn without_effect(p: &Params, id: &str) -> Option<Params> {
 /// from a model that was not quite at its optimum can add a term that the optimum does not
 /// need.
 pub(super) fn backward(ctx: &Context, sel: &mut Selection, current: &mut Fitted) {
-    let mut stepper = Stepper {
-        ctx,
-        ladder: Vec::new(),
-        bars: Vec::new(),
-        notes: Vec::new(),
-        eq: Vec::new(),
-        backs: BTreeMap::new(),
-    };
+    let mut stepper = Stepper::new(ctx);
     let mut path = Path {
         baseline: current.clone(),
         events: Vec::new(),

@@ -162,7 +162,7 @@ pub fn windows(pieces: &[Piece]) -> Vec<Window> {
 }
 
 /// The output-error channels of `windows`: one weight per channel and piece, from its
-/// windows' noise levels ([`pool_weights`]; from the data alone, so that every model is
+/// windows' noise levels (`identify::refine::pool_weights`; from the data alone, so that every model is
 /// scored with the same weights); under `current_lag` each window's torque starts where the
 /// record's earlier commands have brought it.
 pub fn channels(windows: &[Window]) -> Vec<Channel<'_>> {

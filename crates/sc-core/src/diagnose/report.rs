@@ -315,9 +315,9 @@ pub const UNEXPLAINED_RATIO: f64 = 1.5;
 
 /// Ratio of the held-out output error's mean square to its replicas' above which it counts as
 /// unexplained ([`ResidualTests::output_ratio`]). On the 156-case sweep (docs/diagnose-accuracy.md,
-/// session 13) no null trace came above 1.51 and every disturbance outside the catalogue
-/// above 3.8; right models lay between 0.5 and 1.9 but for three at 20 ms (2.2, 3.8 and 10.4,
-/// called unexplained with the hidden effect among the partial findings).
+/// session 14) no null trace came above 1.64 and every disturbance outside the catalogue
+/// above 4.1; right models lay between 0.5 and 1.93 but for one at 20 ms (2.54, called
+/// unexplained with the hidden effect among the partial findings).
 pub const UNEXPLAINED_OUTPUT_RATIO: f64 = 2.0;
 
 /// True when the held-out residual is structured beyond what the model leaves on its replica.

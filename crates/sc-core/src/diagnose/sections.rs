@@ -403,6 +403,19 @@ mod tests {
         assert!(like.drop_omega && like.omega_noise == 0.0);
     }
 
+    /// A measurement that keeps theta and omega exact.
+    fn exact_measurement() -> Measurement {
+        Measurement {
+            counts_per_rev: None,
+            theta_noise: 0.0,
+            omega_noise: 0.0,
+            drop_omega: false,
+            drop_alpha: true,
+            drop_slider: true,
+            seed: 0,
+        }
+    }
+
     /// A record's times as a CSV gives them (decimals, t0 far from 0) are not k dt exactly:
     /// the replica keeps the record's own times and currents, so that the model fits its
     /// own replica to the integrator's error, window by window, from the windows' states.
@@ -424,15 +437,7 @@ mod tests {
             v_b: None,
         };
         let piece = Piece::exact("csv", raw);
-        let exact = Measurement {
-            counts_per_rev: None,
-            theta_noise: 0.0,
-            omega_noise: 0.0,
-            drop_omega: false,
-            drop_alpha: true,
-            drop_slider: true,
-            seed: 0,
-        };
+        let exact = exact_measurement();
         let rep = replica(&params, std::slice::from_ref(&piece), &[exact], 1).unwrap();
         assert_eq!(rep[0].raw.iq, piece.raw.iq);
         assert_eq!(rep[0].raw.t, piece.raw.t);
@@ -469,15 +474,7 @@ mod tests {
             v_b: None,
         };
         let (_, held) = super::super::pieces::split(&[("r".into(), record)], 0.5).unwrap();
-        let exact = Measurement {
-            counts_per_rev: None,
-            theta_noise: 0.0,
-            omega_noise: 0.0,
-            drop_omega: false,
-            drop_alpha: true,
-            drop_slider: true,
-            seed: 0,
-        };
+        let exact = exact_measurement();
         let rep = replica(&params, &held, &[exact], 1).unwrap();
         let wins = windows(&rep);
         assert!(wins.len() >= 2 && wins.iter().all(|w| !w.lead_t.is_empty()));
