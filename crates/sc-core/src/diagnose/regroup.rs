@@ -16,7 +16,7 @@
 //!   swap, with a note), and the backward step runs again;
 //! - rivals within the margin on the held-out data, or that the two pieces of evidence rank
 //!   differently against F, and that add nothing on top of F, form its confounded group,
-//!   ranked as forward selection ranks one ([`rank_group`]). Likeness of the columns only chooses which
+//!   ranked as forward selection ranks one (`forward::rank_group`). Likeness of the columns only chooses which
 //!   rivals are fitted: the evidence groups them.
 //!
 //! At most [`ROUNDS`] rounds; the last only groups.

@@ -21,7 +21,7 @@ pub enum PreprocessError {
         /// The sample rate, Hz.
         sample_rate_hz: f64,
     },
-    /// The cutoff is below [`MIN_CUTOFF_RATIO`](super::filter::MIN_CUTOFF_RATIO) of the
+    /// The cutoff is below `MIN_CUTOFF_RATIO` (1e-6) of the
     /// Nyquist frequency: no usable digital filter exists (typically a wrong time unit).
     #[error(
         "option `cutoff_hz` = {cutoff_hz} Hz is below 1e-6 of the Nyquist frequency \
