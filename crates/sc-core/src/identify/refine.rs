@@ -9,7 +9,9 @@
 //! Each channel is weighted by the inverse of its noise level, estimated from fourth
 //! differences (white noise of standard deviation s gives a fourth difference of variance
 //! 70 s^2), floored at 1e-9 of the channel's range: weighted least squares is then maximum
-//! likelihood under white Gaussian noise.
+//! likelihood under white Gaussian noise. The level is one per channel and record, from the
+//! record's quiet windows (`pool_weights`): the fourth differences of fast windows hold
+//! motion.
 
 use rayon::prelude::*;
 
