@@ -16,7 +16,7 @@ use super::stats::autocorrelation_time;
 use crate::effects::catalogue::catalogue;
 use crate::identify::polish::LmOptions;
 use crate::identify::refine::{
-    channel_from, jackknife_windows, pool_weights, segments, Channel, LagStart, SEGMENT_S,
+    channel_from, jackknife_windows, pool_weights_by_record, segments, Channel, LagStart, SEGMENT_S,
 };
 use crate::identify::shooting::{fit_joint, fit_states};
 use crate::identify::uncertainty::at_optimum;
@@ -177,17 +177,8 @@ pub fn channels(windows: &[Window]) -> Vec<Channel<'_>> {
             ch
         })
         .collect();
-    let mut start = 0;
-    while start < chans.len() {
-        let piece = windows[start].piece;
-        let end = start
-            + windows[start..]
-                .iter()
-                .take_while(|w| w.piece == piece)
-                .count();
-        pool_weights(&mut chans[start..end]);
-        start = end;
-    }
+    let piece: Vec<usize> = windows.iter().map(|w| w.piece).collect();
+    pool_weights_by_record(&mut chans, &piece);
     chans
 }
 

@@ -206,12 +206,11 @@ fn replica_rms(params: &Params, held: &[Piece], like: &[Measurement]) -> f64 {
     (total / count.max(1) as f64).sqrt()
 }
 
-/// The delivered torque (N m) at `at` (s) under `params`' current lag after the record's
+/// The delivered torque (N m) at `at` (s) under `model`'s current lag after the record's
 /// commands `(t, iq)` before it, from tau = 0 at the record's start; 0 without a lag.
-fn lag_torque(params: &Params, t: &[f64], iq: &[f64], at: f64) -> f64 {
-    params.effects.current_lag.map_or(0.0, |lag| {
-        let eps = params.effects.torque_constant_error.map_or(0.0, |e| e.eps);
-        (1.0 + eps) * params.motor.kt * lagged_command(t, iq, at, lag.t_c)
+fn lag_torque(model: &Dynamics, t: &[f64], iq: &[f64], at: f64) -> f64 {
+    model.current_lag().map_or(0.0, |t_c| {
+        model.commanded_torque(lagged_command(t, iq, at, t_c))
     })
 }
 
@@ -225,6 +224,7 @@ pub fn replica(
     like: &[Measurement],
     seed: u64,
 ) -> Option<Vec<Piece>> {
+    let model = Dynamics::new(params).ok()?;
     let mut out = Vec::new();
     for (p, like) in pieces.iter().zip(like) {
         let raw = &p.raw;
@@ -249,7 +249,7 @@ pub fn replica(
             method: crate::identify::report::resim_method(dt),
             theta0: raw.theta[0],
             omega0: w0,
-            torque0: lag_torque(params, &p.lead_t, &p.lead_iq, t0),
+            torque0: lag_torque(&model, &p.lead_t, &p.lead_iq, t0),
             ..SimOptions::default()
         };
         let mut tr = simulate(params, &input, &opts).ok()?.trace;
@@ -403,6 +403,21 @@ mod tests {
         assert!(like.drop_omega && like.omega_noise == 0.0);
     }
 
+    /// A record at rest at 0.3 rad (theta and omega as placeholders for the replica to
+    /// replace) under the current `iq(t)` at the times `t`.
+    fn at_rest(t: Vec<f64>, iq: impl Fn(f64) -> f64) -> Trace {
+        let n = t.len();
+        Trace {
+            theta: vec![0.3; n],
+            omega: Some(vec![0.0; n]),
+            alpha: None,
+            iq: t.iter().map(|t| iq(*t)).collect(),
+            t,
+            x_b: None,
+            v_b: None,
+        }
+    }
+
     /// A measurement that keeps theta and omega exact.
     fn exact_measurement() -> Measurement {
         Measurement {
@@ -426,16 +441,7 @@ mod tests {
         let t: Vec<f64> = (0..n)
             .map(|k| format!("{:.2}", 2.2 + 0.02 * k as f64).parse().unwrap())
             .collect();
-        let iq: Vec<f64> = t.iter().map(|t| 0.3 * (5.0 * t * t).sin() + 0.1).collect();
-        let raw = Trace {
-            theta: vec![0.3; n],
-            omega: Some(vec![0.0; n]),
-            alpha: None,
-            iq,
-            t,
-            x_b: None,
-            v_b: None,
-        };
+        let raw = at_rest(t, |t| 0.3 * (5.0 * t * t).sin() + 0.1);
         let piece = Piece::exact("csv", raw);
         let exact = exact_measurement();
         let rep = replica(&params, std::slice::from_ref(&piece), &[exact], 1).unwrap();
@@ -463,16 +469,7 @@ mod tests {
         params.effects.current_lag = Some(crate::effects::CurrentLag { t_c: 0.03 });
         let n = 200;
         let t: Vec<f64> = (0..n).map(|k| 0.02 * k as f64).collect();
-        let iq: Vec<f64> = t.iter().map(|t| 0.4 * (3.0 * t * t).sin() + 0.1).collect();
-        let record = Trace {
-            theta: vec![0.3; n],
-            omega: Some(vec![0.0; n]),
-            alpha: None,
-            iq,
-            t,
-            x_b: None,
-            v_b: None,
-        };
+        let record = at_rest(t, |t| 0.4 * (3.0 * t * t).sin() + 0.1);
         let (_, held) = super::super::pieces::split(&[("r".into(), record)], 0.5).unwrap();
         let exact = exact_measurement();
         let rep = replica(&params, &held, &[exact], 1).unwrap();

@@ -186,6 +186,21 @@ pub(crate) fn pool_weights(chans: &mut [Channel<'_>]) {
     }
 }
 
+/// [`pool_weights`] over each run of consecutive channels with the same `record[i]` (the
+/// windows of one record, in order).
+pub(crate) fn pool_weights_by_record(chans: &mut [Channel<'_>], record: &[usize]) {
+    let mut start = 0;
+    while start < chans.len() {
+        let end = start
+            + record[start..]
+                .iter()
+                .take_while(|r| **r == record[start])
+                .count();
+        pool_weights(&mut chans[start..end]);
+        start = end;
+    }
+}
+
 /// The channel of `trace` simulated from its first theta and `omega0` (rad/s), for traces
 /// whose speed is estimated rather than measured (then `trace.omega` is None), with the
 /// current held between samples.
@@ -309,17 +324,16 @@ pub(crate) fn window_errors(
     let mut opts = ch.opts;
     opts.theta0 = state[0];
     opts.omega0 = state[1];
-    if let Some(lag) = params.effects.current_lag {
-        let eps = params.effects.torque_constant_error.map_or(0.0, |e| e.eps);
-        let command = match ch.lag_start {
-            LagStart::Steady => ch.trace.iq[0],
-            LagStart::After { t, iq } => lagged_command(t, iq, ch.trace.t[0], lag.t_c),
-        };
-        opts.torque0 = (1.0 + eps) * params.motor.kt * command;
-    }
     let Ok(model) = Model::new(params).map(|m| m.with_friction_reading(opts.friction)) else {
         return false;
     };
+    if let Some(t_c) = model.current_lag() {
+        let command = match ch.lag_start {
+            LagStart::Steady => ch.trace.iq[0],
+            LagStart::After { t, iq } => lagged_command(t, iq, ch.trace.t[0], t_c),
+        };
+        opts.torque0 = model.commanded_torque(command);
+    }
     let Ok(states) = sample_states(&model, &ch.input, &opts) else {
         return false;
     };
@@ -478,14 +492,9 @@ pub fn refine(
         .iter()
         .map(|(_, t, w0)| channel_reading(t, *w0, reading))
         .collect();
-    // One weight per channel and trace ([`pool_weights`]).
-    let mut start = 0;
-    while start < channels.len() {
-        let k = kept[start].0;
-        let end = start + kept[start..].iter().take_while(|p| p.0 == k).count();
-        pool_weights(&mut channels[start..end]);
-        start = end;
-    }
+    // One weight per channel and trace.
+    let record: Vec<usize> = kept.iter().map(|p| p.0).collect();
+    pool_weights_by_record(&mut channels, &record);
     if channels.is_empty() {
         return Err(IdentifyError::Unsupported(
             "refinement needs traces of at least 6 samples".into(),
