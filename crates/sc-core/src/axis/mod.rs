@@ -12,10 +12,14 @@
 //! - [`params`]: the JSON (`"kind": "axis"`, `"mechanism": {"m": ...}`, the axis effects);
 //! - [`model`]: the equation as a [`crate::mechanism::Mechanism`], energy, simulation;
 //! - [`regressor`]: the linear-in-parameters form `u = X p` for least squares;
+//! - [`controller`]: the sampled position controller of a closed loop (params `"controller"`);
+//! - [`closed_loop`]: the axis simulated under that controller, following a reference;
 //! - [`fit`]: least squares with standard errors (IDIM-LS);
 //! - [`identify`]: IDIM-LS identification of a chosen set of effects;
 //! - [`diagnose`]: the ladder of models on measured data, judged on held-out records.
 
+pub mod closed_loop;
+pub mod controller;
 pub mod diagnose;
 pub mod fit;
 pub mod identify;
@@ -25,6 +29,8 @@ pub mod regressor;
 #[cfg(test)]
 mod tests;
 
+pub use closed_loop::{simulate_closed_loop, ClosedLoopOptions, ClosedLoopRun};
+pub use controller::{Controller, ControllerKind};
 pub use model::{simulate_axis, AxisModel, AxisSimulation};
 pub use params::{
     AsymmetricFriction, AxisEffects, AxisMechanism, AxisParams, CoulombFriction, OffsetForce,

@@ -12,6 +12,7 @@
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+use super::controller::Controller;
 use crate::error::ParamError;
 use crate::params::{check_finite, Kind};
 
@@ -191,6 +192,9 @@ pub struct AxisParams {
     /// Friction, offset and ripple (optional).
     #[serde(default, skip_serializing_if = "AxisEffects::is_empty")]
     pub effects: AxisEffects,
+    /// The position controller of a closed loop (optional; [`super::controller`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<Controller>,
 }
 
 impl AxisParams {
@@ -200,6 +204,7 @@ impl AxisParams {
             kind: Kind::Axis,
             mechanism: AxisMechanism { m },
             effects: AxisEffects::default(),
+            controller: None,
         }
     }
 
@@ -277,6 +282,9 @@ impl AxisParams {
             ));
         }
         self.effects.validate()?;
+        if let Some(c) = &self.controller {
+            c.validate()?;
+        }
         crate::params::check_magnitudes_of("effects", &self.effects)
     }
 }
