@@ -93,7 +93,7 @@ fn sample_period(t: &[f64]) -> Result<f64, SimError> {
     }
     for w in t.windows(2) {
         let h = w[1] - w[0];
-        if !((h - dt).abs() <= 0.01 * dt) {
+        if (h - dt).abs() > 0.01 * dt || h.is_nan() {
             return Err(bad(
                 w[0],
                 "the sample times must be uniform (a sampled controller)",
@@ -268,10 +268,10 @@ mod tests {
         let decay = (-a * dt).exp();
         let (mut q, mut qd) = (0.0_f64, 0.0_f64);
         let mut read = vec![0.0; 2];
-        for k in 0..t.len() {
+        for (k, &r) in q_ref.iter().enumerate() {
             read.push(q);
             let v = (q - read[read.len() - 3]) / (2.0 * dt);
-            let u = ctrl.kv * (ctrl.kp * (q_ref[k] - q) - v);
+            let u = ctrl.kv * (ctrl.kp * (r - q) - v);
             assert!((run.q[k] - q).abs() < 1e-10, "k {k}: {} vs {q}", run.q[k]);
             assert!((run.u[k] - u).abs() < 1e-6 * (1.0 + u.abs()), "k {k}");
             let vinf = u / f_v;
