@@ -85,6 +85,7 @@ fn diagnose_record(
         t: &t,
         q: &q,
         u: &u,
+        q_ref: None,
         others: vec![],
     };
     let (report, _) = diagnose_axis(&[rec], None, opts).unwrap();
@@ -199,6 +200,7 @@ fn an_axis_that_never_moves_is_an_error_not_a_fit() {
         t: &t,
         q: &q,
         u: &u,
+        q_ref: None,
         others: vec![],
     };
     let err = diagnose_axis(&[rec], None, &AxisDiagnoseOptions::default()).unwrap_err();

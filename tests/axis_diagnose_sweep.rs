@@ -720,6 +720,7 @@ fn run_case(sc: &Scenario, seed: u64) -> Value {
         t: &rec.t,
         q: &rec.q,
         u: &rec.u,
+        q_ref: None,
         others: if sc.pulse.is_some() {
             vec![("pulses", rec.pulses.as_slice())]
         } else {

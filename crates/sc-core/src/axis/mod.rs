@@ -14,11 +14,13 @@
 //! - [`regressor`]: the linear-in-parameters form `u = X p` for least squares;
 //! - [`controller`]: the sampled position controller of a closed loop (params `"controller"`);
 //! - [`closed_loop`]: the axis simulated under that controller, following a reference;
+//! - [`closed_loop_id`]: IDIM-IV and DIDIM, identification through the simulated closed loop;
 //! - [`fit`]: least squares with standard errors (IDIM-LS);
 //! - [`identify`]: IDIM-LS identification of a chosen set of effects;
 //! - [`diagnose`]: the ladder of models on measured data, judged on held-out records.
 
 pub mod closed_loop;
+pub mod closed_loop_id;
 pub mod controller;
 pub mod diagnose;
 pub mod fit;

@@ -50,6 +50,9 @@ pub struct AxisRecord<'a> {
     pub q: &'a [f64],
     /// Drive force, N.
     pub u: &'a [f64],
+    /// Reference position of the closed loop, m, when recorded (closed-loop validation and
+    /// identification need it).
+    pub q_ref: Option<&'a [f64]>,
     /// Other numeric columns by name (candidates for a known force).
     pub others: Vec<(&'a str, &'a [f64])>,
 }
@@ -62,6 +65,7 @@ impl<'a> AxisRecord<'a> {
             t: &tr.t,
             q: &tr.q,
             u: &tr.u,
+            q_ref: tr.q_ref.as_deref(),
             others: tr
                 .others
                 .iter()
@@ -136,6 +140,14 @@ pub enum AxisDiagnoseError {
     /// Too little data to fit.
     #[error("cannot fit the axis model: {0}")]
     TooFew(String),
+    /// A closed-loop simulation failed (an unstable loop, or an estimate that is no model).
+    #[error("{record}: the closed-loop simulation failed: {reason}")]
+    Simulation {
+        /// The record.
+        record: String,
+        /// What failed.
+        reason: String,
+    },
 }
 
 fn rms(v: &[f64]) -> f64 {

@@ -1,0 +1,318 @@
+//! Closed-loop identification of an axis (issue 17): the two answers of the EMPS benchmark's
+//! authors to the bias of least squares on closed-loop data.
+//!
+//! On a closed loop the force responds to the measured position, noise included, so the
+//! regressor `X` (built from the differentiated noisy q) and the force error are correlated, and
+//! IDIM-LS is biased in principle. Both methods below take the regressor's noise out by
+//! simulating the loop: the axis model of the current estimate, under the record's controller
+//! ([`super::controller`]) and reference, gives noise-free `q_s`, preprocessed exactly as the
+//! measured q is, so that its rows match the measured rows sample for sample.
+//!
+//! - **IDIM-IV** (Janot, Vandanjon, Gautier, "A generic instrumental variable approach for
+//!   industrial robot identification", 2014): the instruments `Z = X(q_s)`, and
+//!   `p = (Z^T X)^-1 Z^T u`, with `X` and `u` the measured ones. Iterated, each simulation
+//!   from the previous estimate, until the estimate stops moving.
+//! - **DIDIM** (Gautier, Janot, Vandanjon, "A new closed-loop output error method for
+//!   parameter identification of robot dynamics", 2013): the closed-loop output error
+//!   `u - u_s(p)`, minimised by Gauss-Newton with the inverse model's linearisation
+//!   `d u_s / d p ~ X(q_s)`: `p <- p + (X_s^T X_s)^-1 X_s^T (u - u_s(p))`, iterated. (Where
+//!   the simulated data satisfy the inverse model exactly, `u_s = X_s p` and the step is the
+//!   paper's `p = (X_s^T X_s)^-1 X_s^T u`; after preprocessing they do only nearly.)
+//!
+//! Both start from the IDIM-LS estimate. Standard errors: IDIM-IV the sandwich
+//! `s^2 (Z^T X)^-1 Z^T Z (X^T Z)^-1`, DIDIM the classical `s^2 (X_s^T X_s)^-1`; both inflated
+//! by the residual's integrated autocorrelation time, as IDIM-LS's are ([`super::fit`]).
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+use super::closed_loop::{simulate_closed_loop, ClosedLoopOptions, ClosedLoopRun};
+use super::controller::Controller;
+use super::diagnose::{prepare, AxisDiagnoseError, AxisDiagnoseOptions, AxisRecord};
+use super::fit::Samples;
+use super::model::AxisModel;
+use super::regressor::{params_from, AxisColumn};
+use crate::diagnose::stats::autocorrelation_time;
+use crate::preprocess::Prepared;
+
+/// How an axis is identified.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum AxisMethod {
+    /// Least squares on the inverse model (the benchmark's reference).
+    #[serde(rename = "idim-ls")]
+    IdimLs,
+    /// Instrumental variables from the simulated closed loop.
+    #[serde(rename = "idim-iv")]
+    IdimIv,
+    /// Closed-loop output error on the force (Gauss-Newton, inverse-model Jacobian).
+    #[serde(rename = "didim")]
+    Didim,
+}
+
+impl AxisMethod {
+    /// The CLI's and the JSON's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            AxisMethod::IdimLs => "idim-ls",
+            AxisMethod::IdimIv => "idim-iv",
+            AxisMethod::Didim => "didim",
+        }
+    }
+
+    /// Parse a name (`idim-ls`, `idim-iv`, `didim`).
+    pub fn parse(s: &str) -> Option<Self> {
+        [AxisMethod::IdimLs, AxisMethod::IdimIv, AxisMethod::Didim]
+            .into_iter()
+            .find(|m| m.name() == s)
+    }
+}
+
+/// One record's rows for the fit: the measured regressor's inputs and force at the moving
+/// samples, owned.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Rows {
+    pub(crate) q: Vec<f64>,
+    pub(crate) qd: Vec<f64>,
+    pub(crate) qdd: Vec<f64>,
+    pub(crate) u: Vec<f64>,
+}
+
+impl Rows {
+    /// The samples `keep` of a prepared record.
+    pub(crate) fn of(p: &Prepared, keep: &[usize]) -> Rows {
+        let cut = |v: &[f64]| keep.iter().map(|&k| v[k]).collect();
+        Rows {
+            q: cut(&p.q),
+            qd: cut(&p.qd),
+            qdd: cut(&p.qdd),
+            u: cut(&p.u),
+        }
+    }
+
+    pub(crate) fn samples(&self) -> Samples<'_> {
+        Samples {
+            q: &self.q,
+            qd: &self.qd,
+            qdd: &self.qdd,
+            u: &self.u,
+        }
+    }
+}
+
+/// The closed-loop run of `coef` on one record: the record's controller, reference, first
+/// position and added drive.
+pub(crate) fn run_record(
+    rec: &AxisRecord,
+    cols: &[AxisColumn],
+    coef: &[f64],
+    ctrl: &Controller,
+    added_drive: Option<&str>,
+) -> Result<ClosedLoopRun, AxisDiagnoseError> {
+    let q_ref = rec.q_ref.ok_or_else(|| AxisDiagnoseError::Option {
+        option: "controller",
+        reason: format!(
+            "{}: a closed loop needs the reference position (a `q_ref` column)",
+            rec.name
+        ),
+    })?;
+    let added = match added_drive {
+        None => None,
+        Some(name) => Some(
+            rec.others
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, v)| *v)
+                .ok_or_else(|| AxisDiagnoseError::Option {
+                    option: "added_drive",
+                    reason: format!("{}: no column `{name}`", rec.name),
+                })?,
+        ),
+    };
+    let params = params_from(cols, coef);
+    let model = AxisModel::new(&params).map_err(|e| AxisDiagnoseError::Simulation {
+        record: rec.name.to_string(),
+        reason: format!("the estimate is not a valid axis model: {e}"),
+    })?;
+    let opts = ClosedLoopOptions {
+        q0: rec.q[0],
+        added_drive: added,
+        ..ClosedLoopOptions::default()
+    };
+    simulate_closed_loop(&model, ctrl, rec.t, q_ref, &opts).map_err(|e| {
+        AxisDiagnoseError::Simulation {
+            record: rec.name.to_string(),
+            reason: e.to_string(),
+        }
+    })
+}
+
+/// The simulated record `run`, preprocessed as the measured one, at the measured record's
+/// kept samples `keep`.
+pub(crate) fn simulated_rows(
+    rec: &AxisRecord,
+    run: &ClosedLoopRun,
+    measured: &Prepared,
+    keep: &[usize],
+    opts: &AxisDiagnoseOptions,
+) -> Result<Rows, AxisDiagnoseError> {
+    let sim = AxisRecord {
+        name: rec.name,
+        t: rec.t,
+        q: &run.q,
+        u: &run.u,
+        q_ref: None,
+        others: vec![],
+    };
+    let plain = AxisDiagnoseOptions {
+        known_force: None,
+        ..opts.clone()
+    };
+    let piece = prepare(&sim, &plain, &mut Vec::new())?;
+    debug_assert_eq!(piece.prep.index, measured.index);
+    Ok(Rows::of(&piece.prep, keep))
+}
+
+/// `A^T B` and `A^T u` of the columns over paired rows (A from `a`, B from `b`, u from `b`).
+fn cross(a: &[Rows], b: &[Rows], cols: &[AxisColumn], y: &[Rows]) -> (DMatrix<f64>, DVector<f64>) {
+    let p = cols.len();
+    let mut ab = DMatrix::zeros(p, p);
+    let mut ay = DVector::zeros(p);
+    let (mut ra, mut rb) = (vec![0.0; p], vec![0.0; p]);
+    for ((ra_rows, rb_rows), ry) in a.iter().zip(b).zip(y) {
+        for k in 0..ra_rows.u.len() {
+            for (j, c) in cols.iter().enumerate() {
+                ra[j] = c.value(ra_rows.q[k], ra_rows.qd[k], ra_rows.qdd[k]);
+                rb[j] = c.value(rb_rows.q[k], rb_rows.qd[k], rb_rows.qdd[k]);
+            }
+            for i in 0..p {
+                ay[i] += ra[i] * ry.u[k];
+                for j in 0..p {
+                    ab[(i, j)] += ra[i] * rb[j];
+                }
+            }
+        }
+    }
+    (ab, ay)
+}
+
+/// One step's estimate with its standard errors.
+#[derive(Debug, Clone)]
+pub(crate) struct Step {
+    pub(crate) coef: Vec<f64>,
+    pub(crate) stderr: Vec<f64>,
+    pub(crate) stderr_white: Vec<f64>,
+    /// Residual sum of squares of the method's residual, N^2.
+    pub(crate) sse: f64,
+    pub(crate) n: usize,
+}
+
+/// The method's next estimate from the measured rows and the rows simulated under the
+/// current estimate `coef`:
+/// - IDIM-IV: `(Z^T X)^-1 Z^T u`, residual `u - X p`;
+/// - DIDIM: the Gauss-Newton step `p + (X_s^T X_s)^-1 X_s^T (u - u_s)` on the closed-loop
+///   force error `u - u_s`, the simulated force preprocessed as the measured one is. Its fixed
+///   point is where the simulated force matches the measured one (in the projection onto the
+///   regressor), so what the preprocessing does to both (the filter, the held force's half
+///   sample) cancels. The residual is `u - u_s` at `coef`.
+pub(crate) fn step(
+    method: AxisMethod,
+    measured: &[Rows],
+    simulated: &[Rows],
+    cols: &[AxisColumn],
+    coef: &[f64],
+) -> Result<Step, AxisDiagnoseError> {
+    let p = cols.len();
+    let n: usize = measured.iter().map(|r| r.u.len()).sum();
+    if n <= p {
+        return Err(AxisDiagnoseError::TooFew(format!(
+            "fewer samples ({n}) than parameters ({p})"
+        )));
+    }
+    let singular = || AxisDiagnoseError::TooFew("the normal equations are singular".into());
+    let (next, resid, inv, zz) = match method {
+        AxisMethod::Didim => {
+            let error: Vec<Rows> = measured
+                .iter()
+                .zip(simulated)
+                .map(|(m, s)| Rows {
+                    u: m.u.iter().zip(&s.u).map(|(a, b)| a - b).collect(),
+                    ..s.clone()
+                })
+                .collect();
+            let (xx, xe) = cross(simulated, simulated, cols, &error);
+            let inv = xx.try_inverse().ok_or_else(singular)?;
+            let delta = &inv * xe;
+            let next: Vec<f64> = coef.iter().zip(delta.iter()).map(|(a, d)| a + d).collect();
+            let resid: Vec<f64> = error.iter().flat_map(|e| e.u.iter().copied()).collect();
+            (next, resid, inv, None)
+        }
+        _ => {
+            let (zx, zu) = cross(simulated, measured, cols, measured);
+            let inv = zx.try_inverse().ok_or_else(singular)?;
+            let next: Vec<f64> = (&inv * zu).iter().copied().collect();
+            let mut resid = Vec::with_capacity(n);
+            for m in measured {
+                resid.extend(m.samples().residual(cols, &next));
+            }
+            let (zz, _) = cross(simulated, simulated, cols, measured);
+            (next, resid, inv, Some(zz))
+        }
+    };
+    let sse: f64 = resid.iter().map(|r| r * r).sum();
+    let tau = autocorrelation_time(&resid);
+    let s2 = sse / (n - p) as f64;
+    let cov = match zz {
+        Some(zz) => &inv * zz * inv.transpose() * s2,
+        None => inv * s2,
+    };
+    let stderr_white: Vec<f64> = (0..p).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
+    Ok(Step {
+        stderr: stderr_white.iter().map(|s| s * tau.sqrt()).collect(),
+        stderr_white,
+        coef: next,
+        sse,
+        n,
+    })
+}
+
+/// The position and force errors of a model in closed loop on one record.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClosedLoopError {
+    /// The record.
+    pub file: String,
+    /// RMS of simulated minus measured position, m.
+    pub rms_position: f64,
+    /// Largest |simulated - measured position|, m.
+    pub max_position: f64,
+    /// RMS of simulated minus measured force, N.
+    pub rms_force: f64,
+    /// The measured force's RMS, N (the scale of `rms_force`).
+    pub force_rms: f64,
+    /// RMS of the loop's own tracking error q_ref - q, m (the scale of `rms_position`).
+    pub tracking_rms: f64,
+}
+
+fn rms(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+    (s / n.max(1) as f64).sqrt()
+}
+
+impl ClosedLoopError {
+    /// The errors of `run` against the record `rec`.
+    pub(crate) fn of(rec: &AxisRecord, run: &ClosedLoopRun) -> Self {
+        let q_ref = rec.q_ref.unwrap_or(rec.q);
+        ClosedLoopError {
+            file: rec.name.to_string(),
+            rms_position: rms(run.q.iter().zip(rec.q).map(|(a, b)| a - b)),
+            max_position: run
+                .q
+                .iter()
+                .zip(rec.q)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max),
+            rms_force: rms(run.u.iter().zip(rec.u).map(|(a, b)| a - b)),
+            force_rms: rms(rec.u.iter().copied()),
+            tracking_rms: rms(q_ref.iter().zip(rec.q).map(|(a, b)| a - b)),
+        }
+    }
+}
