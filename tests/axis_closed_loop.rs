@@ -110,3 +110,46 @@ fn the_published_model_in_closed_loop_follows_the_records() {
         assert!(e_u < 5.0, "{e_u}");
     }
 }
+
+#[test]
+fn explore_emps_methods() {
+    use sc_core::axis::closed_loop_id::AxisMethod;
+    use sc_core::axis::diagnose::AxisRecord;
+    use sc_core::axis::identify::{identify_axis_with, AxisIdentifyOptions};
+    let est = read("emps_estimation.csv");
+    let val = read("emps_validation_pulses.csv");
+    let effects: Vec<String> = ["viscous_friction", "coulomb_friction", "offset_force"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for held in [false, true] {
+        for method in [AxisMethod::IdimLs, AxisMethod::IdimIv, AxisMethod::Didim] {
+            let opts = AxisIdentifyOptions {
+                method,
+                controller: Some(Controller::emps()),
+                idim: sc_core::preprocess::IdimOptions {
+                    held_force: held,
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+            let t0 = std::time::Instant::now();
+            let r = identify_axis_with(&[AxisRecord::of("est", &est)], &effects, &opts).unwrap();
+            let el = t0.elapsed();
+            let model = AxisModel::new(&r.parameters).unwrap();
+            let run = simulate_closed_loop(
+                &model,
+                &Controller::emps(),
+                &val.t,
+                val.q_ref.as_ref().unwrap(),
+                &ClosedLoopOptions {
+                    q0: val.q[0],
+                    added_drive: pulses(&val),
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            eprintln!("held {held} {method:?} {el:?} it {} {:?}: {:?} +- {:?}; est cl q {:.3e} u {:.3}; val cl q {:.3e} u {:.3}", r.iterations.len(), r.converged, r.estimates, r.stderr, r.closed_loop[0].rms_position, r.closed_loop[0].rms_force, rms(&run.q, &val.q), rms(&run.u, &val.u));
+        }
+    }
+}

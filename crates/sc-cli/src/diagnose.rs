@@ -77,7 +77,8 @@ pub struct Args {
     ///
     /// The motor, load and g, and the values of the parameters the baseline does not fit.
     /// Effects given here are known: kept as given and not searched. With an axis parameter
-    /// file ("kind": "axis") only its kind is used: it selects --mechanism axis.
+    /// file ("kind": "axis") its kind selects --mechanism axis, and its "controller", if any,
+    /// is the records' (closed-loop validation); its values are not used.
     #[arg(long, value_name = "P.json", verbatim_doc_comment)]
     params: Option<PathBuf>,
 
@@ -160,9 +161,16 @@ pub struct Args {
     known_force: Option<String>,
 
     /// Axis only: a reference model (axis params JSON, e.g. data/emps/emps_reference.json, the
-    /// EMPS benchmark's published model) whose structure is fitted and compared value by value
+    /// EMPS benchmark's published model) whose structure is fitted and compared value by value.
+    /// With a "controller" member (data/emps/emps_closed_loop.json) the records' controller too,
+    /// for the closed-loop validation
     #[arg(long, value_name = "REF.json", verbatim_doc_comment)]
     reference: Option<PathBuf>,
+
+    /// Axis only: a record column added to the controller's output in its drive units, for the
+    /// closed-loop validation (the EMPS validation record's `pulses`, V)
+    #[arg(long, value_name = "COLUMN", verbatim_doc_comment)]
+    added_drive: Option<String>,
 
     #[command(flatten)]
     preprocess: crate::diagnose_axis::PreprocessArgs,
@@ -247,6 +255,8 @@ fn run_axis(args: &Args) -> Result<()> {
         effects,
         max_effects: args.max_effects.unwrap_or(5),
         reference: args.reference.as_deref(),
+        params: args.params.as_deref(),
+        added_drive: args.added_drive.clone(),
         known_force: args.known_force.clone(),
         idim: args.preprocess.idim(),
         counts_per_rev: args.counts_per_rev,
@@ -284,6 +294,7 @@ pub fn run(args: &Args) -> Result<()> {
     for (flag, given) in [
         ("--known-force", args.known_force.is_some()),
         ("--reference", args.reference.is_some()),
+        ("--added-drive", args.added_drive.is_some()),
     ]
     .into_iter()
     .chain(args.preprocess.given())

@@ -59,6 +59,10 @@ pub struct AxisArgs<'a> {
     pub effects: Option<Vec<String>>,
     pub max_effects: usize,
     pub reference: Option<&'a Path>,
+    /// An axis params file (`--params`): its controller, if any, is the records'.
+    pub params: Option<&'a Path>,
+    /// `--added-drive`: a column added to the controller's output.
+    pub added_drive: Option<String>,
     pub known_force: Option<String>,
     pub idim: IdimOptions,
     pub counts_per_rev: Option<f64>,
@@ -78,13 +82,29 @@ pub fn run(a: &AxisArgs) -> Result<()> {
     if a.max_effects == 0 {
         return Err("--max-effects must be at least 1".into());
     }
+    let reference = a.reference.map(AxisParams::from_json_file).transpose()?;
+    let params = a.params.map(AxisParams::from_json_file).transpose()?;
+    // The records' controller: --params's, else --reference's.
+    let controller = params
+        .as_ref()
+        .and_then(|p| p.controller)
+        .or_else(|| reference.as_ref().and_then(|r| r.controller));
+    if a.added_drive.is_some() && controller.is_none() {
+        return Err(
+            "--added-drive is for the closed-loop validation: give --params or \
+                    --reference with a \"controller\""
+                .into(),
+        );
+    }
     let opts = AxisDiagnoseOptions {
         idim: a.idim.clone(),
         holdout: a.holdout,
         effects: a.effects.clone(),
         known_force: a.known_force.clone(),
         max_effects: a.max_effects,
-        reference: a.reference.map(AxisParams::from_json_file).transpose()?,
+        reference,
+        controller,
+        added_drive: a.added_drive.clone(),
         ..AxisDiagnoseOptions::default()
     };
     let sink = Sink::open(a.out)?;

@@ -6,8 +6,10 @@ use std::time::Instant;
 
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
+use sc_core::axis::closed_loop_id::AxisMethod;
 use sc_core::axis::diagnose::AxisRecord;
-use sc_core::axis::identify::{identify_axis, BENCHMARK_EFFECTS};
+use sc_core::axis::identify::{identify_axis_with, AxisIdentifyOptions, BENCHMARK_EFFECTS};
+use sc_core::axis::AxisParams;
 use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
 use sc_core::identify::rga::Generation;
@@ -83,6 +85,8 @@ Examples:
   sc identify --rls data/paper_sec52.csv --with-damping
   sc identify --method varpro trace.csv --free m1,m2,m3,r,l,c_d --out fit.json
   sc identify --mechanism axis data/emps/emps_estimation.csv     (IDIM-LS, the EMPS model)
+  sc identify --method didim --params data/emps/emps_closed_loop.json data/emps/emps_estimation.csv
+                                                  (DIDIM: closed-loop output error, the EMPS controller)
   sc identify data/paper_sec52.csv --out fit.json --html fit.html  (and a one-page report)";
 
 /// Identify the parameters of a slider-crank from measured traces and write the result JSON.
@@ -229,6 +233,11 @@ pub struct Args {
     #[arg(long, value_name = "KIND", verbatim_doc_comment)]
     mechanism: Option<String>,
 
+    /// Axis only: a record column added to the controller's output, in its drive units (the
+    /// EMPS validation record's `pulses`, V), for the closed-loop simulation
+    #[arg(long, value_name = "COLUMN", verbatim_doc_comment)]
+    added_drive: Option<String>,
+
     /// Axis only: the effects to identify, comma separated [default: the EMPS benchmark's
     /// model, viscous_friction,coulomb_friction,offset_force; see `sc effects --mechanism axis`]
     #[arg(long, value_name = "LIST", value_delimiter = ',', verbatim_doc_comment)]
@@ -238,12 +247,23 @@ pub struct Args {
     preprocess: crate::diagnose_axis::PreprocessArgs,
 }
 
-/// `sc identify --mechanism axis`: IDIM-LS of the chosen effects.
+/// `sc identify --mechanism axis`: IDIM-LS, IDIM-IV or DIDIM of the chosen effects.
 fn run_axis(args: &Args) -> Result<()> {
+    let method = match args.method {
+        None | Some(MethodArg::IdimLs) => AxisMethod::IdimLs,
+        Some(MethodArg::IdimIv) => AxisMethod::IdimIv,
+        Some(MethodArg::Didim) => AxisMethod::Didim,
+        Some(_) => {
+            return Err(
+                "an axis is identified by --method idim-ls, idim-iv or didim; the \
+                        other methods are the slider-crank's"
+                    .into(),
+            )
+        }
+    };
     for (flag, given) in [
         ("--rga", args.rga),
         ("--rls", args.rls),
-        ("--method", args.method.is_some()),
         ("--free", args.free.is_some()),
         ("--with-damping", args.with_damping),
         ("--bounds", args.bounds.is_some()),
@@ -252,7 +272,8 @@ fn run_axis(args: &Args) -> Result<()> {
     ] {
         if given {
             return Err(format!(
-                "{flag} applies to the slider-crank only; an axis is identified by IDIM-LS (--effects)"
+                "{flag} applies to the slider-crank only; an axis is identified by --method \
+                 idim-ls|idim-iv|didim (--effects)"
             )
             .into());
         }
@@ -266,6 +287,29 @@ fn run_axis(args: &Args) -> Result<()> {
         None => BENCHMARK_EFFECTS.iter().map(|s| s.to_string()).collect(),
     };
     let idim = args.preprocess.idim();
+    let controller = match &args.params {
+        Some(path) => AxisParams::from_json_file(path)?.controller,
+        None => None,
+    };
+    if method != AxisMethod::IdimLs && controller.is_none() {
+        return Err(format!(
+            "--method {} simulates the closed loop: give --params with the records' controller \
+             (an axis params file with a \"controller\" member, e.g. \
+             data/emps/emps_closed_loop.json)",
+            method.name()
+        )
+        .into());
+    }
+    if args.added_drive.is_some() && controller.is_none() {
+        return Err("--added-drive needs a closed loop: give --params with a controller".into());
+    }
+    let options = AxisIdentifyOptions {
+        idim: idim.clone(),
+        method,
+        controller,
+        added_drive: args.added_drive.clone(),
+        ..AxisIdentifyOptions::default()
+    };
     let read = ReadOptions {
         counts_per_rev: args.counts_per_rev,
         time_scale: args.time_scale.unwrap_or(1.0),
@@ -275,7 +319,7 @@ fn run_axis(args: &Args) -> Result<()> {
     let html = crate::output::html_sink(args.html.as_deref(), args.out.as_deref())?;
     let (recs, _) = crate::diagnose::read_all(&args.traces, &read, AxisTrace::read_csv_file)?;
     let records: Vec<AxisRecord> = recs.iter().map(|(n, tr)| AxisRecord::of(n, tr)).collect();
-    let result = identify_axis(&records, &effects, &idim)?;
+    let result = identify_axis_with(&records, &effects, &options)?;
     let page = html
         .as_ref()
         .map(|_| {
@@ -285,12 +329,29 @@ fn run_axis(args: &Args) -> Result<()> {
         .transpose()
         .map_err(|e| format!("cannot render the HTML report: {e}"))?;
     crate::diagnose::write_report(sink, &result, |out| {
+        let iterations = match result.converged {
+            Some(c) => format!(
+                ", {} iterations{}",
+                result.iterations.len(),
+                if c { "" } else { ", NOT converged" }
+            ),
+            None => String::new(),
+        };
         let mut s = format!(
-            "sc identify (axis, IDIM-LS, {} samples, RMS force residual {:.3} N):\n",
-            result.samples, result.rms_force
+            "sc identify (axis, {}, {} samples, RMS force residual {:.3} N{iterations}):\n",
+            result.method.to_uppercase(),
+            result.samples,
+            result.rms_force
         );
         for (k, v) in &result.estimates {
             s.push_str(&format!("  {k:<10} {v:>14.6} +- {:.6}\n", result.stderr[k]));
+        }
+        for c in &result.closed_loop {
+            s.push_str(&format!(
+                "  closed loop on {}: RMS position error {:.3e} m (the loop's tracking error \
+                 {:.3e} m), RMS force error {:.3} N (force {:.2} N RMS)\n",
+                c.file, c.rms_position, c.tracking_rms, c.rms_force, c.force_rms
+            ));
         }
         s.push_str(&format!(
             "result written to {out} ({:.2} s)\n",
@@ -312,6 +373,15 @@ enum MethodArg {
     /// Deterministic separable least squares: grid over (r, l), then variable projection
     /// (the default).
     Varpro,
+    /// Axis only: least squares on the inverse model (IDIM-LS, the EMPS benchmark's; the
+    /// axis default).
+    IdimLs,
+    /// Axis only: instrumental variables from the simulated closed loop (needs the
+    /// controller in --params and a q_ref column).
+    IdimIv,
+    /// Axis only: closed-loop output error on the force (DIDIM; needs the controller in
+    /// --params and a q_ref column).
+    Didim,
 }
 
 impl Args {
@@ -331,6 +401,14 @@ impl Args {
             MethodArg::RgaPaper => MethodName::RgaPaper,
             MethodArg::Rls => MethodName::Rls,
             MethodArg::Varpro => MethodName::Varpro,
+            m @ (MethodArg::IdimLs | MethodArg::IdimIv | MethodArg::Didim) => {
+                return Err(format!(
+                    "--method {} applies to --mechanism axis only",
+                    m.to_possible_value()
+                        .map_or("?".into(), |v| v.get_name().to_string())
+                )
+                .into())
+            }
         };
         let settings = MethodSettings {
             seed: self.seed,
@@ -459,9 +537,12 @@ pub fn run(args: &Args) -> Result<()> {
     if kind == Kind::Axis {
         return run_axis(args);
     }
-    for (flag, given) in [("--effects", args.effects.is_some())]
-        .into_iter()
-        .chain(args.preprocess.given())
+    for (flag, given) in [
+        ("--effects", args.effects.is_some()),
+        ("--added-drive", args.added_drive.is_some()),
+    ]
+    .into_iter()
+    .chain(args.preprocess.given())
     {
         if given {
             return Err(format!("{flag} applies to --mechanism axis only").into());

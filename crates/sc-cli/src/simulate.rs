@@ -3,11 +3,13 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
-use sc_core::axis::{simulate_axis, AxisModel, AxisParams};
+use sc_core::axis::{
+    simulate_axis, simulate_closed_loop, AxisModel, AxisParams, ClosedLoopOptions, Controller,
+};
 use sc_core::dynamics::SliderFrictionReading;
 use sc_core::measure::Measurement;
 use sc_core::params::Kind;
-use sc_core::trace::AxisTrace;
+use sc_core::trace::{AxisTrace, ReadOptions};
 use sc_core::{Input, Method, Params, SimOptions, Simulation};
 
 use crate::error::Result;
@@ -47,7 +49,15 @@ Examples:
 
 With an axis parameter file (\"kind\": \"axis\", docs/guide-cli.md#real-data-emps) the input is the drive
 force u in N, --theta0/--omega0 are q0 (m) and qd0 (m/s), and the CSV has columns t, q, u, qd,
-qdd (the axis record format).";
+qdd (the axis record format).
+
+With an axis parameter file that has a \"controller\" (data/emps/emps_closed_loop.json) the axis runs
+in closed loop: the input is the reference position q_ref(t) in m, sampled every --dt, or with
+--reference RECORD.csv the record's own t and q_ref (its first q is q0, and the summary gives the
+simulation's RMS position and force errors against the record). The CSV has columns t, q (as the
+controller read it), q_ref, u (the drive force), qd, q_true. --open-loop ignores the controller.
+  sc simulate --params data/emps/emps_closed_loop.json --reference data/emps/emps_estimation.csv
+  sc simulate --params data/emps/emps_closed_loop.json --input \"sine:amp=0.05,freq=0.5\" --t-end 4";
 
 /// Simulate a slider-crank under a current profile and write the trace as CSV.
 #[derive(Debug, clap::Args)]
@@ -170,6 +180,26 @@ pub struct Args {
     /// profile (sine, chirp, multisine) changes between samples
     #[arg(long)]
     hold: bool,
+
+    /// Axis closed loop: replay this record's reference (its t and q_ref columns; q0 from its
+    /// first q) and compare the simulation with its q and force
+    #[arg(long, value_name = "RECORD.csv", verbatim_doc_comment)]
+    reference: Option<PathBuf>,
+
+    /// Axis closed loop: a --reference column added to the controller's output, in its drive
+    /// units (the EMPS validation record's `pulses`, V)
+    #[arg(long, value_name = "COLUMN", verbatim_doc_comment)]
+    added_drive: Option<String>,
+
+    /// Axis closed loop: standard deviation of Gaussian noise on the position the controller
+    /// reads, m (it enters the loop; --seed sets it)
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    sensor_noise: Option<f64>,
+
+    /// Axis: simulate open loop (the input is the force) even when the parameters have a
+    /// controller
+    #[arg(long)]
+    open_loop: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -247,6 +277,23 @@ fn run_axis(args: &Args, path: &std::path::Path) -> Result<()> {
             return Err(format!("{flag} applies to the slider-crank only, not to an axis").into());
         }
     }
+    let closed = params.controller.filter(|_| !args.open_loop);
+    for (flag, given) in [
+        ("--reference", args.reference.is_some()),
+        ("--added-drive", args.added_drive.is_some()),
+        ("--sensor-noise", args.sensor_noise.is_some()),
+    ] {
+        if given && closed.is_none() {
+            return Err(format!(
+                "{flag} applies to a closed loop: an axis parameter file with a \"controller\" \
+                 (and no --open-loop)"
+            )
+            .into());
+        }
+    }
+    if let Some(ctrl) = closed {
+        return run_closed_loop(args, &params, &ctrl);
+    }
     let opts = args.options();
     opts.validate()?;
     let mut force = Input::parse(&args.input, opts.t_end)?;
@@ -283,11 +330,131 @@ fn run_axis(args: &Args, path: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
+/// `sc simulate` of an axis in closed loop under its controller.
+fn run_closed_loop(args: &Args, params: &AxisParams, ctrl: &Controller) -> Result<()> {
+    if args.hold {
+        return Err(
+            "--hold applies to an open-loop force input; a closed loop holds its \
+                    controller's force by construction"
+                .into(),
+        );
+    }
+    let opts = args.options();
+    let record = match &args.reference {
+        Some(path) => {
+            let (tr, _) = AxisTrace::read_csv_file(path, &ReadOptions::default())?;
+            if tr.q_ref.is_none() {
+                return Err(format!(
+                    "{}: --reference needs a `q_ref` column (the closed loop's reference)",
+                    path.display()
+                )
+                .into());
+            }
+            Some((path.display().to_string(), tr))
+        }
+        None => None,
+    };
+    let (t, q_ref, q0) = match &record {
+        Some((_, tr)) => {
+            let q0 = if args.theta0 != 0.0 {
+                args.theta0
+            } else {
+                tr.q[0]
+            };
+            (tr.t.clone(), tr.q_ref.clone().unwrap_or_default(), q0)
+        }
+        None => {
+            opts.validate()?;
+            let times = opts.sample_times()?;
+            let input = Input::parse(&args.input, opts.t_end)?;
+            let q_ref = times.iter().map(|&t| input.iq(t)).collect();
+            (times, q_ref, args.theta0)
+        }
+    };
+    let added = match (&args.added_drive, &record) {
+        (None, _) => None,
+        (Some(name), Some((file, tr))) => Some(
+            tr.others
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, v)| v.as_slice())
+                .ok_or_else(|| format!("--added-drive {name}: {file} has no column `{name}`"))?,
+        ),
+        (Some(_), None) => return Err("--added-drive names a column of --reference".into()),
+    };
+    let sink = Sink::open(args.out.as_deref())?;
+    let model = AxisModel::new(params)?;
+    let cl = ClosedLoopOptions {
+        q0,
+        qd0: args.omega0,
+        method: opts.method,
+        added_drive: added,
+        sensor_noise: args.sensor_noise.unwrap_or(0.0),
+        seed: args.seed,
+    };
+    let run = simulate_closed_loop(&model, ctrl, &t, &q_ref, &cl)?;
+    let mut others = vec![
+        ("qd".to_string(), run.qd.clone()),
+        ("q_true".to_string(), run.q.clone()),
+    ];
+    if let (Some(name), Some(v)) = (&args.added_drive, added) {
+        others.push((name.clone(), v.to_vec()));
+    }
+    let trace = AxisTrace {
+        t: run.t.clone(),
+        q: run.q_read.clone(),
+        u: run.u.clone(),
+        q_ref: Some(q_ref.clone()),
+        others,
+    };
+    let name = sink.name();
+    sink.write(|w| trace.write_csv(w))?;
+    let rms = |a: &[f64], b: &[f64]| {
+        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len().max(1) as f64).sqrt()
+    };
+    let compared = match &record {
+        Some((file, tr)) => format!(
+            "; against {file}: RMS position error {:.3e} m, RMS force error {:.3} N",
+            rms(&run.q, &tr.q),
+            rms(&run.u, &tr.u)
+        ),
+        None => String::new(),
+    };
+    let last = |v: &[f64]| v.last().copied().unwrap_or(f64::NAN);
+    eprintln!(
+        "sc simulate (axis, closed loop, {} controller): {} samples, t = {}..{} s; q(end) = \
+         {:.6} m, q_ref(end) = {:.6} m; {} steps, {} friction events{compared} -> {name}",
+        ctrl.kind.name(),
+        run.t.len(),
+        round9(run.t[0]),
+        round9(last(&run.t)),
+        last(&run.q),
+        last(&q_ref),
+        run.stats.steps,
+        run.stats.events,
+    );
+    Ok(())
+}
+
 /// Run `sc simulate`.
 pub fn run(args: &Args) -> Result<()> {
     if let Some(path) = &args.params {
         if crate::diagnose::kind_of_params(path)? == Kind::Axis {
             return run_axis(args, path);
+        }
+    }
+    for (flag, given) in [
+        ("--reference", args.reference.is_some()),
+        ("--added-drive", args.added_drive.is_some()),
+        ("--sensor-noise", args.sensor_noise.is_some()),
+        ("--open-loop", args.open_loop),
+    ] {
+        if given {
+            return Err(format!(
+                "{flag} applies to an axis in closed loop (an axis parameter file with a \
+                 \"controller\"), not to the slider-crank"
+            )
+            .into());
         }
     }
     let params = match &args.params {

@@ -100,7 +100,7 @@ impl Rows {
 }
 
 /// The closed-loop run of `coef` on one record: the record's controller, reference, first
-/// position and added drive.
+/// position and added drive (none on a record without that column).
 pub(crate) fn run_record(
     rec: &AxisRecord,
     cols: &[AxisColumn],
@@ -115,19 +115,9 @@ pub(crate) fn run_record(
             rec.name
         ),
     })?;
-    let added = match added_drive {
-        None => None,
-        Some(name) => Some(
-            rec.others
-                .iter()
-                .find(|(n, _)| *n == name)
-                .map(|(_, v)| *v)
-                .ok_or_else(|| AxisDiagnoseError::Option {
-                    option: "added_drive",
-                    reason: format!("{}: no column `{name}`", rec.name),
-                })?,
-        ),
-    };
+    // A record without the column has none added (the callers check that some record has it).
+    let added =
+        added_drive.and_then(|name| rec.others.iter().find(|(n, _)| *n == name).map(|(_, v)| *v));
     let params = params_from(cols, coef);
     let model = AxisModel::new(&params).map_err(|e| AxisDiagnoseError::Simulation {
         record: rec.name.to_string(),
@@ -144,6 +134,31 @@ pub(crate) fn run_record(
             reason: e.to_string(),
         }
     })
+}
+
+/// Check that some record has the added-drive column, and note those that lack it.
+pub(crate) fn check_added_drive(
+    records: &[&AxisRecord],
+    added_drive: Option<&str>,
+    notes: &mut Vec<String>,
+) -> Result<(), AxisDiagnoseError> {
+    let Some(name) = added_drive else {
+        return Ok(());
+    };
+    let has = |r: &&AxisRecord| r.others.iter().any(|(n, _)| *n == name);
+    if !records.iter().any(has) {
+        return Err(AxisDiagnoseError::Option {
+            option: "added_drive",
+            reason: format!("no record has a column `{name}`"),
+        });
+    }
+    for r in records.iter().filter(|r| !has(r)) {
+        notes.push(format!(
+            "{}: no column `{name}`; no drive is added there in closed loop",
+            r.name
+        ));
+    }
+    Ok(())
 }
 
 /// The simulated record `run`, preprocessed as the measured one, at the measured record's
@@ -280,6 +295,8 @@ pub(crate) fn step(
 pub struct ClosedLoopError {
     /// The record.
     pub file: String,
+    /// Samples compared.
+    pub samples: usize,
     /// RMS of simulated minus measured position, m.
     pub rms_position: f64,
     /// Largest |simulated - measured position|, m.
@@ -298,21 +315,36 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
 }
 
 impl ClosedLoopError {
-    /// The errors of `run` against the record `rec`.
+    /// The errors of `run` against the whole record `rec`.
     pub(crate) fn of(rec: &AxisRecord, run: &ClosedLoopRun) -> Self {
+        Self::over(rec, run, 0..rec.t.len())
+    }
+
+    /// The errors of `run` against the record `rec` over the samples `range`.
+    pub(crate) fn over(
+        rec: &AxisRecord,
+        run: &ClosedLoopRun,
+        range: std::ops::Range<usize>,
+    ) -> Self {
         let q_ref = rec.q_ref.unwrap_or(rec.q);
+        let r = range.clone();
+        let dq = || {
+            run.q[r.clone()]
+                .iter()
+                .zip(&rec.q[r.clone()])
+                .map(|(a, b)| a - b)
+        };
         ClosedLoopError {
             file: rec.name.to_string(),
-            rms_position: rms(run.q.iter().zip(rec.q).map(|(a, b)| a - b)),
-            max_position: run
-                .q
+            samples: range.len(),
+            rms_position: rms(dq()),
+            max_position: dq().map(f64::abs).fold(0.0, f64::max),
+            rms_force: rms(run.u[r.clone()]
                 .iter()
-                .zip(rec.q)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max),
-            rms_force: rms(run.u.iter().zip(rec.u).map(|(a, b)| a - b)),
-            force_rms: rms(rec.u.iter().copied()),
-            tracking_rms: rms(q_ref.iter().zip(rec.q).map(|(a, b)| a - b)),
+                .zip(&rec.u[r.clone()])
+                .map(|(a, b)| a - b)),
+            force_rms: rms(rec.u[r.clone()].iter().copied()),
+            tracking_rms: rms(q_ref[r.clone()].iter().zip(&rec.q[r]).map(|(a, b)| a - b)),
         }
     }
 }

@@ -38,6 +38,16 @@ pub enum ControllerKind {
     Pid,
 }
 
+impl ControllerKind {
+    /// The JSON's name: `pd` or `pid`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Pd => "pd",
+            ControllerKind::Pid => "pid",
+        }
+    }
+}
+
 /// A sampled cascaded position controller (module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -9,7 +9,9 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::closed_loop_id::{run_record, simulated_rows, step, AxisMethod, ClosedLoopError, Rows};
+use super::closed_loop_id::{
+    check_added_drive, run_record, simulated_rows, step, AxisMethod, ClosedLoopError, Rows,
+};
 use super::controller::Controller;
 use super::diagnose::ladder::{best_period, columns};
 use super::diagnose::report::RecordInfo;
@@ -96,6 +98,9 @@ pub struct AxisIdentification {
     pub preprocessing: IdimReport,
     /// The input records.
     pub files: Vec<RecordInfo>,
+    /// What was noticed on the way (missing columns, ...).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
     /// Wall time, s.
     pub elapsed_s: f64,
 }
@@ -200,6 +205,8 @@ pub fn identify_axis_with(
                 options.method.name()
             ),
         })?;
+        let all: Vec<&AxisRecord> = records.iter().collect();
+        check_added_drive(&all, added, &mut notes)?;
         // The measured rows: each record's moving samples.
         let keeps: Vec<Vec<usize>> = pieces
             .iter()
@@ -274,6 +281,7 @@ pub fn identify_axis_with(
                 prepared: p.prep.t.len(),
             })
             .collect(),
+        notes,
         elapsed_s: started.elapsed().as_secs_f64(),
     })
 }

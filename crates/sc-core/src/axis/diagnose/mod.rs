@@ -19,6 +19,7 @@
 //!    named with the record column its windows coincide with. Verdict `unexplained_residual`
 //!    then, even when effects were found (they are listed).
 
+pub mod closed;
 pub mod ladder;
 pub mod localized;
 pub(crate) mod pieces;
@@ -27,6 +28,7 @@ pub mod schema;
 
 use std::time::Instant;
 
+use super::controller::Controller;
 use super::fit::{fit, Samples};
 use super::params::{AxisParams, AXIS_EFFECTS};
 use super::regressor::{columns_of, params_from};
@@ -58,6 +60,23 @@ pub struct AxisRecord<'a> {
 }
 
 impl<'a> AxisRecord<'a> {
+    /// The first `n` samples (every column cut alike).
+    pub fn head(&self, n: usize) -> AxisRecord<'a> {
+        let n = n.min(self.t.len());
+        AxisRecord {
+            name: self.name,
+            t: &self.t[..n],
+            q: &self.q[..n],
+            u: &self.u[..n],
+            q_ref: self.q_ref.map(|v| &v[..n.min(v.len())]),
+            others: self
+                .others
+                .iter()
+                .map(|(c, v)| (*c, &v[..n.min(v.len())]))
+                .collect(),
+        }
+    }
+
     /// A record read by [`AxisTrace::read_csv_file`], named `name`.
     pub fn of(name: &'a str, tr: &'a AxisTrace) -> Self {
         AxisRecord {
@@ -99,6 +118,12 @@ pub struct AxisDiagnoseOptions {
     /// A reference model whose structure is fitted on the estimation data and compared with
     /// its values parameter by parameter (e.g. the EMPS benchmark's published model).
     pub reference: Option<AxisParams>,
+    /// The records' position controller: with it (and `q_ref` columns) every rung is also
+    /// judged in closed loop, and the final structure is identified by IDIM-LS, IDIM-IV and
+    /// DIDIM ([`closed`]).
+    pub controller: Option<Controller>,
+    /// A record column added to the controller's output, in its drive units (EMPS: `pulses`).
+    pub added_drive: Option<String>,
 }
 
 impl Default for AxisDiagnoseOptions {
@@ -113,6 +138,8 @@ impl Default for AxisDiagnoseOptions {
             window_s: 0.025,
             rest_velocity: None,
             reference: None,
+            controller: None,
+            added_drive: None,
         }
     }
 }
@@ -199,6 +226,8 @@ pub fn diagnose_axis(
     let rest = rest_velocity(opts.rest_velocity, &prepared)?;
     let mut est = Vec::new();
     let mut held = Vec::new();
+    // The raw index where each estimation record's held-out tail starts (closed loop).
+    let mut tails = Vec::new();
     let mut info = DataInfo {
         rest_velocity: rest,
         ..DataInfo::default()
@@ -218,9 +247,11 @@ pub fn diagnose_axis(
                     rec.name
                 )));
             }
+            tails.push(Some(p.prep.index[cut]));
             held.push(p.split(cut..n, rest));
             est.push(p.split(0..cut, rest));
         } else {
+            tails.push(None);
             est.push(p.split(0..n, rest));
         }
     }
@@ -300,6 +331,50 @@ pub fn diagnose_axis(
         velocity_curves.push(sims);
     }
 
+    // Closed loop: every rung under the records' controller, the final one's runs kept.
+    let mut closed_runs = Vec::new();
+    let judged = opts.controller.as_ref().and_then(|ctrl| {
+        let val = validation.unwrap_or(&[]);
+        match estimation.iter().chain(val).find(|r| r.q_ref.is_none()) {
+            Some(r) => {
+                notes.push(format!(
+                    "{}: no `q_ref` column, so no closed-loop validation",
+                    r.name
+                ));
+                None
+            }
+            None => Some(closed::Judged {
+                estimation,
+                tails: tails.clone(),
+                validation: val,
+                controller: ctrl,
+                added_drive: opts.added_drive.as_deref(),
+            }),
+        }
+    });
+    if judged.is_some() {
+        let all: Vec<&AxisRecord> = estimation.iter().chain(validation.unwrap_or(&[])).collect();
+        crate::axis::closed_loop_id::check_added_drive(
+            &all,
+            opts.added_drive.as_deref(),
+            &mut notes,
+        )?;
+    }
+    if let Some(j) = &judged {
+        for (out, r) in ladder_out.iter_mut().zip(&rungs) {
+            match j.errors(&r.cols, &r.fit.coef) {
+                Ok((errors, runs)) => {
+                    out.closed_loop = Some(errors);
+                    closed_runs = runs;
+                }
+                Err(e) => {
+                    notes.push(format!("rung {}: {e}", out.rung));
+                    closed_runs.clear();
+                }
+            }
+        }
+    }
+
     // The reference model's structure on the estimation data.
     let benchmark = opts.reference.as_ref().and_then(|r| {
         let (cols, values) = columns_of(r);
@@ -364,6 +439,7 @@ pub fn diagnose_axis(
         Some(name) => {
             let plain = AxisDiagnoseOptions {
                 known_force: None,
+                controller: None,
                 ..opts.clone()
             };
             let (other, _) = diagnose_axis(estimation, validation, &plain)?;
@@ -413,6 +489,7 @@ pub fn diagnose_axis(
     if !opts.idim.held_force && opts.known_force.is_none() {
         let mut held_opts = opts.clone();
         held_opts.idim.held_force = true;
+        held_opts.controller = None;
         let (held, _) = diagnose_axis(estimation, validation, &held_opts)?;
         let n_eff = held.ladder.last().map_or(0.0, |r| r.n_eff);
         let d = delta_bic(
@@ -444,6 +521,17 @@ pub fn diagnose_axis(
         ));
         report.force_timing = Some(timing);
     }
+    if let Some(j) = &judged {
+        match j.compare(&report.effects, opts) {
+            Ok(section) => {
+                report.summary.push_str(&closed_summary(&report, &section));
+                report.closed_loop = Some(section);
+            }
+            Err(e) => report
+                .notes
+                .push(format!("closed loop: the method comparison failed: {e}")),
+        }
+    }
     // Wall time of everything, the comparison runs included.
     report.elapsed_s = started.elapsed().as_secs_f64();
     let curves = AxisCurves {
@@ -469,6 +557,60 @@ pub fn diagnose_axis(
             .map(|r| report::rung_label(&r.effects))
             .collect(),
         ladder_force_rms: rungs.iter().map(|r| r.held_rms()).collect(),
+        ..AxisCurves::default()
     };
+    let mut curves = curves;
+    let held_records = estimation
+        .iter()
+        .zip(&tails)
+        .filter_map(|(r, c)| c.map(|c| (r, c)))
+        .chain(validation.unwrap_or(&[]).iter().map(|r| (r, 0)));
+    for ((rec, from), (_, run)) in held_records.zip(&closed_runs) {
+        let q_ref = rec.q_ref.unwrap_or(rec.q);
+        let tail = |v: &[f64]| v[from..].to_vec();
+        curves.closed_loop_t.push(tail(rec.t));
+        curves.closed_loop_tracking.push(
+            rec.q[from..]
+                .iter()
+                .zip(&q_ref[from..])
+                .map(|(q, r)| q - r)
+                .collect(),
+        );
+        curves.closed_loop_tracking_final.push(
+            run.q[from..]
+                .iter()
+                .zip(&q_ref[from..])
+                .map(|(q, r)| q - r)
+                .collect(),
+        );
+        curves.closed_loop_force.push(tail(rec.u));
+        curves.closed_loop_force_final.push(tail(&run.u));
+    }
     Ok((report, curves))
+}
+
+/// The summary's closed-loop paragraph.
+fn closed_summary(report: &AxisReport, s: &closed::ClosedLoopSection) -> String {
+    let mut out = String::new();
+    if let Some(cl) = report.ladder.last().and_then(|r| r.closed_loop.as_ref()) {
+        let track = cl
+            .heldout
+            .iter()
+            .map(|e| e.tracking_rms)
+            .fold(0.0, f64::max);
+        out.push_str(&format!(
+            "  Closed loop ({} controller): the final model, following the held-out reference, \
+             misses the measured position by {:.3e} m RMS (the loop's own tracking error is \
+             {track:.3e} m) and the force by {:.3} N RMS.\n",
+            s.controller.kind.name(),
+            cl.heldout_rms_position(),
+            cl.heldout_rms_force(),
+        ));
+    }
+    out.push_str(&format!(
+        "  Identification method: {} chosen: {}.\n",
+        s.chosen.to_uppercase(),
+        s.reason
+    ));
+    out
 }

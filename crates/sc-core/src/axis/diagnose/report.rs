@@ -7,6 +7,7 @@ use serde::Serialize;
 
 use super::super::fit::{AxisFit, Samples};
 use super::super::params::AxisParams;
+use super::closed::{ClosedLoopSection, RungClosedLoop};
 use super::ladder::{Rung, Tried};
 use super::localized::Localized;
 use super::schema::{findings, AxisFinding, AxisSection};
@@ -72,6 +73,10 @@ pub struct RungReport {
     pub delta_bic: Option<f64>,
     /// Effective held-out samples.
     pub n_eff: f64,
+    /// The rung simulated in closed loop under the records' controller, when it is known
+    /// ([`super::closed`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub closed_loop: Option<RungClosedLoop>,
 }
 
 impl RungReport {
@@ -118,6 +123,7 @@ impl RungReport {
                 )
             }),
             n_eff: r.held_n_eff,
+            closed_loop: None,
         }
     }
 }
@@ -271,6 +277,10 @@ pub struct AxisReport {
     /// read it so, or with a known force).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub force_timing: Option<ForceTiming>,
+    /// Closed-loop validation and the choice of identification method, when the records'
+    /// controller is known ([`super::closed`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub closed_loop: Option<ClosedLoopSection>,
     /// Data and preprocessing.
     pub data: DataInfo,
     /// Notes.
@@ -313,6 +323,16 @@ pub struct AxisCurves {
     pub labels: Vec<String>,
     /// Held-out RMS force error per rung, N.
     pub ladder_force_rms: Vec<f64>,
+    /// Closed loop (empty without a controller): time of each held-out record's samples, s.
+    pub closed_loop_t: Vec<Vec<f64>>,
+    /// The measured tracking error q - q_ref there, m.
+    pub closed_loop_tracking: Vec<Vec<f64>>,
+    /// The final model's simulated tracking error q_s - q_ref, m.
+    pub closed_loop_tracking_final: Vec<Vec<f64>>,
+    /// The measured force, N (raw, not preprocessed).
+    pub closed_loop_force: Vec<Vec<f64>>,
+    /// The final model's simulated force in closed loop, N.
+    pub closed_loop_force_final: Vec<Vec<f64>>,
 }
 
 impl AxisReport {
@@ -367,6 +387,7 @@ impl AxisReport {
             },
             known_force: None,
             force_timing: None,
+            closed_loop: None,
             data,
             notes,
             elapsed_s,

@@ -107,6 +107,7 @@ pub(super) fn hostile() -> (AxisCurves, Summary) {
         residual_final: vec![vec![5.0]],
         labels: vec!["x".repeat(300)],
         ladder_force_rms: vec![f64::NAN],
+        ..AxisCurves::default()
     };
     let rung = |force_rms, velocity_rms, delta_bic| RungBar {
         label: "y".repeat(200),
