@@ -1,9 +1,13 @@
 //! Closed-loop EMPS (issue 17): the benchmark's controller reproduces the logged force from the
-//! logged positions, and the published model under that controller follows the records.
+//! logged positions, the published model under that controller follows the records, and
+//! IDIM-LS, IDIM-IV and DIDIM agree on them.
 
 use std::path::Path;
 
+use sc_core::axis::closed_loop_id::AxisMethod;
 use sc_core::axis::controller::ControlLaw;
+use sc_core::axis::diagnose::AxisRecord;
+use sc_core::axis::identify::{identify_axis_with, AxisIdentifyOptions};
 use sc_core::axis::{simulate_closed_loop, AxisModel, AxisParams, ClosedLoopOptions, Controller};
 use sc_core::trace::{AxisTrace, ReadOptions};
 
@@ -111,45 +115,60 @@ fn the_published_model_in_closed_loop_follows_the_records() {
     }
 }
 
+/// The three identification methods on the real estimation record, with the benchmark's
+/// controller: IDIM-IV and DIDIM converge within a few iterations, every pair of estimates
+/// agrees within 2 combined standard errors (at the EMPS encoder's resolution the loop does not
+/// bias least squares measurably), and each estimate in closed loop on the validation record,
+/// pulses included, misses the position by under 3 µm RMS and the force by under 4 N RMS.
+/// Measured: LS m 95.107, IV 95.174, DIDIM 94.921 (stderr 0.52-0.53); validation 2.45-2.49 µm,
+/// 3.45-3.51 N.
 #[test]
-fn explore_emps_methods() {
-    use sc_core::axis::closed_loop_id::AxisMethod;
-    use sc_core::axis::diagnose::AxisRecord;
-    use sc_core::axis::identify::{identify_axis_with, AxisIdentifyOptions};
+fn the_three_methods_agree_on_emps() {
     let est = read("emps_estimation.csv");
     let val = read("emps_validation_pulses.csv");
     let effects: Vec<String> = ["viscous_friction", "coulomb_friction", "offset_force"]
         .iter()
         .map(|s| s.to_string())
         .collect();
-    for held in [false, true] {
-        for method in [AxisMethod::IdimLs, AxisMethod::IdimIv, AxisMethod::Didim] {
-            let opts = AxisIdentifyOptions {
-                method,
-                controller: Some(Controller::emps()),
-                idim: sc_core::preprocess::IdimOptions {
-                    held_force: held,
-                    ..Default::default()
-                },
-                ..Default::default()
-            };
-            let t0 = std::time::Instant::now();
-            let r = identify_axis_with(&[AxisRecord::of("est", &est)], &effects, &opts).unwrap();
-            let el = t0.elapsed();
-            let model = AxisModel::new(&r.parameters).unwrap();
-            let run = simulate_closed_loop(
-                &model,
-                &Controller::emps(),
-                &val.t,
-                val.q_ref.as_ref().unwrap(),
-                &ClosedLoopOptions {
-                    q0: val.q[0],
-                    added_drive: pulses(&val),
-                    ..Default::default()
-                },
-            )
-            .unwrap();
-            eprintln!("held {held} {method:?} {el:?} it {} {:?}: {:?} +- {:?}; est cl q {:.3e} u {:.3}; val cl q {:.3e} u {:.3}", r.iterations.len(), r.converged, r.estimates, r.stderr, r.closed_loop[0].rms_position, r.closed_loop[0].rms_force, rms(&run.q, &val.q), rms(&run.u, &val.u));
+    let mut results = Vec::new();
+    for method in [AxisMethod::IdimLs, AxisMethod::IdimIv, AxisMethod::Didim] {
+        let opts = AxisIdentifyOptions {
+            method,
+            controller: Some(Controller::emps()),
+            ..AxisIdentifyOptions::default()
+        };
+        let r = identify_axis_with(&[AxisRecord::of("est", &est)], &effects, &opts).unwrap();
+        if method != AxisMethod::IdimLs {
+            assert_eq!(r.converged, Some(true), "{method:?}");
+            assert!(r.iterations.len() <= 10, "{method:?}");
+        }
+        let model = AxisModel::new(&r.parameters).unwrap();
+        let opts = ClosedLoopOptions {
+            q0: val.q[0],
+            added_drive: pulses(&val),
+            ..ClosedLoopOptions::default()
+        };
+        let q_ref = val.q_ref.as_ref().unwrap();
+        let run = simulate_closed_loop(&model, &Controller::emps(), &val.t, q_ref, &opts).unwrap();
+        let (e_q, e_u) = (rms(&run.q, &val.q), rms(&run.u, &val.u));
+        eprintln!(
+            "{method:?}: {:?} +- {:?}; validation {e_q:.3e} m, {e_u:.3} N",
+            r.estimates, r.stderr
+        );
+        assert!(e_q < 3e-6 && e_u < 4.0, "{method:?}: {e_q} m, {e_u} N");
+        results.push(r);
+    }
+    for (i, a) in results.iter().enumerate() {
+        for b in &results[i + 1..] {
+            for (k, va) in &a.estimates {
+                let se = a.stderr[k].hypot(b.stderr[k]);
+                assert!(
+                    (va - b.estimates[k]).abs() < 2.0 * se,
+                    "{k}: {} vs {}",
+                    a.method,
+                    b.method
+                );
+            }
         }
     }
 }

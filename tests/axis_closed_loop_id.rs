@@ -202,3 +202,50 @@ fn closed_loop_methods_need_a_controller_and_a_reference() {
     let err = identify_axis_with(&[rec], &benchmark_effects(), &opts).unwrap_err();
     assert!(err.to_string().contains("q_ref"), "{err}");
 }
+
+/// The diagnosis with the controller known: on the synthetic closed loop the three methods'
+/// masses disagree (least squares is biased by the loop), so the diagnosis chooses a
+/// closed-loop method, and every rung carries its closed-loop errors.
+#[test]
+fn the_diagnosis_chooses_a_closed_loop_method_when_least_squares_is_biased() {
+    use sc_core::axis::diagnose::{diagnose_axis, AxisDiagnoseOptions};
+    let (t, q_ref) = reference();
+    let (q, u) = generate(&t, &q_ref, 5e-7, 1);
+    let rec = AxisRecord {
+        name: "synthetic",
+        t: &t,
+        q: &q,
+        u: &u,
+        q_ref: Some(&q_ref),
+        others: vec![],
+    };
+    let opts = AxisDiagnoseOptions {
+        idim: IdimOptions {
+            held_force: true,
+            ..IdimOptions::default()
+        },
+        controller: Some(Controller {
+            position_quantum: None,
+            ..Controller::emps()
+        }),
+        ..AxisDiagnoseOptions::default()
+    };
+    let (report, curves) = diagnose_axis(&[rec], None, &opts).unwrap();
+    eprintln!("{}", report.summary);
+    let section = report.closed_loop.as_ref().unwrap();
+    assert!(!section.estimates_agree);
+    assert!(
+        ["idim-iv", "didim"].contains(&section.chosen),
+        "{}",
+        section.chosen
+    );
+    assert!(report.ladder.iter().all(|r| r.closed_loop.is_some()));
+    let last = report.ladder.last().unwrap().closed_loop.as_ref().unwrap();
+    let first = report.ladder[0].closed_loop.as_ref().unwrap();
+    assert!(last.heldout_rms_force() < first.heldout_rms_force());
+    assert_eq!(curves.closed_loop_t.len(), 1);
+    assert_eq!(
+        curves.closed_loop_t[0].len(),
+        curves.closed_loop_force_final[0].len()
+    );
+}
