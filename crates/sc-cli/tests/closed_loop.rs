@@ -75,12 +75,15 @@ fn simulate_follows_a_reference_profile() {
         .split(',')
         .map(|v| v.parse().unwrap())
         .collect();
-    // t, q, q_ref, u, qd, q_true. At t = 2 s the reference passes 0 at its top speed, and the
-    // position loop lags it by the ramp's following error qd / k_p (1 mm), less the friction's
-    // share (f_v qd / (g k_v k_p), 23 µm).
+    // t, q, q_ref, u, qd, q_true. At t = 2 s the reference passes 0 at its top speed (and no
+    // acceleration), and the position loop lags it by the ramp's following error: qd / k_p
+    // plus the force the motion needs over the loop's stiffness,
+    // (f_v qd + f_c + f_0) / (g k_v k_p) (1.017 mm in all, 36 µm of it the force's).
     assert_eq!(last[0], 2.0);
-    let lag = last[2] - last[5];
-    assert!((lag - last[4] / 160.18).abs() < 5e-5, "{last:?}");
+    let (lag, qd) = (last[2] - last[5], last[4]);
+    let stiffness = 35.15065188248547 * 243.45 * 160.18;
+    let expected = qd / 160.18 + (203.5034 * qd + 20.3935 - 3.1648) / stiffness;
+    assert!((lag - expected).abs() < 5e-6, "{lag} vs {expected}: {last:?}");
 }
 
 /// The three methods write their JSON; the closed-loop ones report their iterations and every
