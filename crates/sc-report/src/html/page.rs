@@ -246,6 +246,13 @@ fn describe(stem: &str) -> (&'static str, &'static str) {
              velocity (m/s), with the mean per velocity bin: a step at zero is Coulomb \
              friction, a slope viscous friction.",
         ),
+        "axis_closed_loop" => (
+            "Held-out closed loop: measured vs final model under the records' controller",
+            "The final model simulated in closed loop, following each held-out record's \
+             reference under its controller: the tracking error q − q_ref (µm) measured and \
+             simulated and their difference (the position error), the force (N) measured and \
+             simulated and their difference.",
+        ),
         "identify_compare" => (
             "Measured vs identified model",
             "Each input record against the identified model (records placed end to end).",

@@ -9,7 +9,9 @@ use super::{BinnedMeans, RungBar, Summary};
 
 /// Two held-out records (the second's clock overlapping the first's) of a sine velocity
 /// with Coulomb and viscous friction the inertia-only model misses, a few rest gaps and a
-/// pulse train in the final residual; a five-rung ladder.
+/// pulse train in the final residual; a five-rung ladder. In closed loop, a quantised sine
+/// tracking error of about 20 µm, simulated off by ±0.8 µm, and a closed-loop force off by
+/// ±1.5 N (RMS position error 0.800 µm, RMS force error 1.50 N).
 pub(super) fn sample() -> (AxisCurves, Summary) {
     let mut c = AxisCurves::default();
     for (t0, n) in [(0.0, 1500), (0.0, 900)] {
@@ -42,6 +44,34 @@ pub(super) fn sample() -> (AxisCurves, Summary) {
                 .map(|(t, v)| v + 0.004 * t.sin())
                 .collect(),
         );
+        // Closed loop, all samples (at rest too), the errors alternating every 0.5 s.
+        let sign = |i: usize| if (i / 100) % 2 == 0 { 1.0 } else { -1.0 };
+        let tracking: Vec<f64> = vt
+            .iter()
+            .map(|t| (20e-6 * (2.0 * PI * 0.4 * t + 0.6).sin() / 5e-8).round() * 5e-8)
+            .collect();
+        let cl_force: Vec<f64> = vt
+            .iter()
+            .zip(&v)
+            .map(|(&t, &v)| 95.0 * q_dd(t) + friction(v))
+            .collect();
+        c.closed_loop_tracking_final.push(
+            tracking
+                .iter()
+                .enumerate()
+                .map(|(i, q)| q + 0.8e-6 * sign(i))
+                .collect(),
+        );
+        c.closed_loop_force_final.push(
+            cl_force
+                .iter()
+                .enumerate()
+                .map(|(i, u)| u + 1.5 * sign(i))
+                .collect(),
+        );
+        c.closed_loop_tracking.push(tracking);
+        c.closed_loop_force.push(cl_force);
+        c.closed_loop_t.push(vt.clone());
         c.force.push(force);
         c.predicted_baseline.push(base);
         c.predicted_final.push(fin);
@@ -75,6 +105,7 @@ pub(super) fn sample() -> (AxisCurves, Summary) {
         ],
         binned: [binned(25.0), binned(0.5)],
         final_effects: 4,
+        closed_loop: true,
     };
     (c, summary)
 }
@@ -107,7 +138,15 @@ pub(super) fn hostile() -> (AxisCurves, Summary) {
         residual_final: vec![vec![5.0]],
         labels: vec!["x".repeat(300)],
         ladder_force_rms: vec![f64::NAN],
-        ..AxisCurves::default()
+        closed_loop_t: vec![
+            vec![0.0, 0.1, 0.2, f64::INFINITY, 0.4, 0.5, 0.6],
+            vec![],
+            vec![2.0],
+        ],
+        closed_loop_tracking: vec![nasty.clone(), vec![1.0]],
+        closed_loop_tracking_final: vec![vec![1e300, -1e300, f64::NAN]],
+        closed_loop_force: vec![],
+        closed_loop_force_final: vec![nasty.clone(), vec![], vec![f64::NAN]],
     };
     let rung = |force_rms, velocity_rms, delta_bic| RungBar {
         label: "y".repeat(200),
@@ -133,6 +172,7 @@ pub(super) fn hostile() -> (AxisCurves, Summary) {
             BinnedMeans::default(),
         ],
         final_effects: 0,
+        closed_loop: false,
     };
     (c, summary)
 }

@@ -9,10 +9,18 @@
 //! - `axis_residual_velocity`: the held-out residual of both models against velocity, as
 //!   points, with the binned means as lines;
 //! - `axis_ladder`: the gain ladder, one row per rung, with its held-out RMS force error (bars,
-//!   annotated with the rung's delta BIC) and RMS velocity error (log scale).
+//!   annotated with the rung's delta BIC) and RMS velocity error (log scale);
+//! - `axis_closed_loop`: when the records' controller is known, the held-out records in closed
+//!   loop: the measured tracking error q - q_ref against the final model's simulated
+//!   q_s - q_ref and their difference q_s - q (µm), the measured force against the final
+//!   model's closed-loop force and their difference (N), against time, with the RMS position
+//!   and force errors in the legend.
 //!
 //! Held-out records are placed end to end on the time axis. Non-finite values are skipped and
-//! a figure without data still gets written, with a "no data" note.
+//! a figure without data still gets written, with a "no data" note (`axis_closed_loop`
+//! without a controller: "no data: no controller given"), so that a run always leaves the same
+//! files and replaces every one of an earlier run. A page leaves `axis_closed_loop` out when
+//! there are no closed-loop curves ([`axis_svgs`]).
 
 use std::path::{Path, PathBuf};
 
@@ -27,6 +35,7 @@ use crate::plots::series::{format_number, rms, Extent, MAX_SCATTER_POINTS};
 use crate::plots::timeline::{TimeSeries, Timeline};
 use crate::plots::{svgs, to_string, write_figures, FigureSpec, Svg};
 
+mod closed_loop;
 #[cfg(test)]
 mod fixtures;
 mod force;
@@ -34,13 +43,15 @@ mod ladder;
 mod residual;
 mod velocity;
 
+use closed_loop::draw_closed_loop;
 use force::draw_force;
 use ladder::draw_ladder;
 use residual::draw_residual_velocity;
 use velocity::draw_velocity;
 
-/// Write the four axis figures into `dir` (created if missing), each as `.png` and `.svg`, and
-/// return the paths written, in order.
+/// Write the five axis figures into `dir` (created if missing), each as `.png` and `.svg`, and
+/// return the paths written, in order (`axis_closed_loop` too without a controller, with its
+/// "no data" note).
 pub fn write_axis_plots(
     dir: &Path,
     curves: &AxisCurves,
@@ -50,9 +61,11 @@ pub fn write_axis_plots(
     write_summarised(dir, curves, &Summary::of(curves, &json))
 }
 
-/// The four axis figures as SVG text, in the order [`write_axis_plots`] writes them, from the
-/// curves and the report's JSON. With empty curves (a report given as JSON alone), only the
-/// ladder and the binned residual have data: pass `only_from_report` to get just those two.
+/// The axis figures as SVG text for a page, from the curves and the report's JSON: those
+/// [`write_axis_plots`] writes, the ladder first, then in its order; `axis_closed_loop` only
+/// when there are closed-loop curves (the records' controller was known). With empty curves (a
+/// report given as JSON alone), only the ladder and the binned residual have data: pass
+/// `only_from_report` to get just those two.
 pub fn axis_svgs(
     curves: &AxisCurves,
     report: &Value,
@@ -64,6 +77,7 @@ pub fn axis_svgs(
         .filter(|f| {
             !only_from_report || matches!(f, AxisFigure::Ladder | AxisFigure::ResidualVelocity)
         })
+        .filter(|f| *f != AxisFigure::ClosedLoop || !curves.closed_loop_t.is_empty())
         .map(|figure| Axis {
             figure,
             curves,
@@ -106,6 +120,8 @@ struct Summary {
     binned: [BinnedMeans; 2],
     /// Effects in the final model.
     final_effects: usize,
+    /// Whether the report has closed-loop results (the records' controller was known).
+    closed_loop: bool,
 }
 
 /// One rung of the ladder.
@@ -143,7 +159,11 @@ impl Summary {
         } else {
             (validation, false)
         };
-        let records = curves.t.len().max(curves.velocity_t.len());
+        let records = curves
+            .t
+            .len()
+            .max(curves.velocity_t.len())
+            .max(curves.closed_loop_t.len());
         let names = (0..records)
             .map(
                 |i| match files.get(i).and_then(|info| text(&info["file"])) {
@@ -216,6 +236,8 @@ impl Summary {
             rungs,
             binned,
             final_effects: list(&report["effects"]).len(),
+            closed_loop: report["closed_loop"].is_object()
+                || ladder.iter().any(|r| r["closed_loop"].is_object()),
         }
     }
 
@@ -252,14 +274,16 @@ enum AxisFigure {
     Velocity,
     ResidualVelocity,
     Ladder,
+    ClosedLoop,
 }
 
 impl AxisFigure {
-    const ALL: [AxisFigure; 4] = [
+    const ALL: [AxisFigure; 5] = [
         AxisFigure::Force,
         AxisFigure::Velocity,
         AxisFigure::ResidualVelocity,
         AxisFigure::Ladder,
+        AxisFigure::ClosedLoop,
     ];
 }
 
@@ -282,13 +306,15 @@ impl FigureSpec for Axis<'_> {
             AxisFigure::Velocity => "axis_velocity",
             AxisFigure::ResidualVelocity => "axis_residual_velocity",
             AxisFigure::Ladder => "axis_ladder",
+            AxisFigure::ClosedLoop => "axis_closed_loop",
         }
     }
 
-    /// The ladder grows taller with the rungs.
+    /// The ladder grows taller with the rungs; the closed loop has four panels.
     fn size(&self) -> (u32, u32) {
         match self.figure {
             AxisFigure::Force | AxisFigure::Velocity => (1200, 800),
+            AxisFigure::ClosedLoop => (1200, 1200),
             AxisFigure::ResidualVelocity => (1100, 700),
             AxisFigure::Ladder => {
                 let rows = u32::try_from(self.summary.rungs.len()).unwrap_or(u32::MAX);
@@ -305,6 +331,7 @@ impl FigureSpec for Axis<'_> {
         let w = crate::plots::NARROW_WIDTH;
         match self.figure {
             AxisFigure::Force | AxisFigure::Velocity => (w, 580),
+            AxisFigure::ClosedLoop => (w, 1000),
             AxisFigure::ResidualVelocity => (w, 420),
             AxisFigure::Ladder => {
                 let rows = u32::try_from(self.summary.rungs.len()).unwrap_or(u32::MAX);
@@ -324,6 +351,7 @@ impl FigureSpec for Axis<'_> {
                 draw_residual_velocity(root, self.curves, self.summary, self.scatter_max)
             }
             AxisFigure::Ladder => draw_ladder(root, &self.summary.rungs),
+            AxisFigure::ClosedLoop => draw_closed_loop(root, self.curves, self.summary),
         }
     }
 }
@@ -403,14 +431,15 @@ mod tests {
     use super::fixtures::{hostile, sample};
     use super::*;
 
-    const STEMS: [&str; 4] = [
+    const STEMS: [&str; 5] = [
         "axis_force",
         "axis_velocity",
         "axis_residual_velocity",
         "axis_ladder",
+        "axis_closed_loop",
     ];
 
-    /// Write the figures into a fresh directory and check all eight files.
+    /// Write the figures into a fresh directory and check all ten files.
     fn check_written(curves: &AxisCurves, summary: &Summary) -> tempfile::TempDir {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("plots");
@@ -445,7 +474,7 @@ mod tests {
                 assert!(text.trim_end().ends_with("</svg>"), "{}", path.display());
             }
         }
-        assert_eq!(fs::read_dir(&out).unwrap().count(), 8);
+        assert_eq!(fs::read_dir(&out).unwrap().count(), 10);
         dir
     }
 
@@ -454,7 +483,7 @@ mod tests {
     }
 
     #[test]
-    fn axis_plots_write_eight_valid_files() {
+    fn axis_plots_write_ten_valid_files() {
         let (curves, summary) = sample();
         let dir = check_written(&curves, &summary);
         for stem in STEMS {
@@ -474,11 +503,100 @@ mod tests {
         assert!(svg(&dir, "axis_residual_velocity").contains("binned mean, final"));
     }
 
+    /// Closed-loop curves of a quantised sine tracking error, simulated off by ±0.8 µm and
+    /// ±1.5 N: the figure draws the four panels, and the legend names both curves with the
+    /// RMS errors.
+    #[test]
+    fn axis_closed_loop_figure_draws_tracking_and_force() {
+        let (curves, summary) = sample();
+        let dir = check_written(&curves, &summary);
+        let text = svg(&dir, "axis_closed_loop");
+        for needle in [
+            "Held-out closed loop",
+            "measured (RMS tracking error ",
+            " µm)",
+            "final model simulated in closed loop (4 effects, RMS position error 0.800 µm, \
+             RMS force error 1.50 N)",
+            "tracking error q − q_ref (µm)",
+            "simulated − measured q (µm)",
+            "force (N)",
+            "simulated − measured force (N)",
+            "time (s); held-out pieces placed end to end",
+            "pulses.csv",
+            "other.csv",
+        ] {
+            assert!(text.contains(needle), "no `{needle}`");
+        }
+        assert!(!text.contains("no data"));
+        // Each panel draws its curves: two, one, two and one per record.
+        assert!(text.matches("<polyline").count() >= 12);
+    }
+
     #[test]
     fn axis_plots_of_empty_data_say_no_data() {
         let dir = check_written(&AxisCurves::default(), &Summary::default());
         for stem in STEMS {
             assert!(svg(&dir, stem).contains("no data"), "{stem}");
+        }
+        assert!(svg(&dir, "axis_closed_loop").contains("no data: no controller given"));
+        // A controller known but no curves: the simulation failed.
+        let summary = Summary {
+            closed_loop: true,
+            ..Summary::default()
+        };
+        let dir = check_written(&AxisCurves::default(), &summary);
+        let text = svg(&dir, "axis_closed_loop");
+        assert!(text.contains("no data: the closed-loop simulation failed"));
+    }
+
+    /// A page shows the closed loop only with its curves; the report's JSON alone has none.
+    #[test]
+    fn axis_svgs_show_the_closed_loop_only_with_its_curves() {
+        let (curves, _) = sample();
+        let report = serde_json::json!({"effects": ["a", "b"], "closed_loop": {}});
+        let stems = |curves: &AxisCurves, alone: bool| -> Vec<&'static str> {
+            let svgs = axis_svgs(curves, &report, alone).unwrap();
+            svgs.iter().map(|s| s.stem).collect()
+        };
+        assert_eq!(
+            stems(&curves, false),
+            [
+                "axis_ladder",
+                "axis_force",
+                "axis_velocity",
+                "axis_residual_velocity",
+                "axis_closed_loop"
+            ]
+        );
+        let open_loop = AxisCurves {
+            closed_loop_t: Vec::new(),
+            ..curves.clone()
+        };
+        assert_eq!(
+            stems(&open_loop, false),
+            [
+                "axis_ladder",
+                "axis_force",
+                "axis_velocity",
+                "axis_residual_velocity"
+            ]
+        );
+        assert_eq!(
+            stems(&AxisCurves::default(), true),
+            ["axis_ladder", "axis_residual_velocity"]
+        );
+        let page = axis_svgs(&curves, &report, false).unwrap();
+        let closed = page.iter().find(|s| s.stem == "axis_closed_loop").unwrap();
+        assert!(closed
+            .text
+            .contains("2 effects, RMS position error 0.800 µm"));
+        let narrow = closed.narrow.as_deref().unwrap();
+        for needle in [
+            "simulated (RMS error 0.800 µm, 1.50 N)",
+            "q_s − q (µm)",
+            "difference (N)",
+        ] {
+            assert!(narrow.contains(needle), "no `{needle}`");
         }
     }
 
@@ -487,6 +605,8 @@ mod tests {
         let (curves, summary) = hostile();
         let dir = check_written(&curves, &summary);
         assert!(svg(&dir, "axis_ladder").contains("simulation failed"));
+        let closed = svg(&dir, "axis_closed_loop");
+        assert!(closed.contains("Held-out closed loop") && !closed.contains("controller given"));
     }
 
     #[test]
@@ -494,8 +614,9 @@ mod tests {
         let dir = check_written(&AxisCurves::default(), &Summary::default());
         let (curves, summary) = sample();
         write_summarised(&dir.path().join("plots"), &curves, &summary).unwrap();
-        assert_eq!(fs::read_dir(dir.path().join("plots")).unwrap().count(), 8);
+        assert_eq!(fs::read_dir(dir.path().join("plots")).unwrap().count(), 10);
         assert!(!svg(&dir, "axis_ladder").contains("no data"));
+        assert!(!svg(&dir, "axis_closed_loop").contains("no data"));
     }
 
     #[test]
@@ -510,7 +631,7 @@ mod tests {
     }
 
     /// Render the sample figures (and the empty and hostile sets under `empty/` and `hostile/`)
-    /// for a look: `SC_PLOTS_DEMO=/tmp/plots_demo cargo test -p sc-cli axis_plots_demo --
+    /// for a look: `SC_PLOTS_DEMO=/tmp/plots_demo cargo test -p sc-report axis_plots_demo --
     /// --ignored`.
     #[test]
     #[ignore = "writes sample figures to $SC_PLOTS_DEMO for inspection"]
@@ -518,16 +639,16 @@ mod tests {
         let dir = std::env::var_os("SC_PLOTS_DEMO").unwrap_or_else(|| "/tmp/plots_demo".into());
         let dir = Path::new(&dir);
         let (curves, summary) = sample();
-        assert_eq!(write_summarised(dir, &curves, &summary).unwrap().len(), 8);
+        assert_eq!(write_summarised(dir, &curves, &summary).unwrap().len(), 10);
         let empty = write_summarised(
             &dir.join("empty"),
             &AxisCurves::default(),
             &Summary::default(),
         );
-        assert_eq!(empty.unwrap().len(), 8);
+        assert_eq!(empty.unwrap().len(), 10);
         let (curves, summary) = hostile();
         let hostile = write_summarised(&dir.join("hostile"), &curves, &summary);
-        assert_eq!(hostile.unwrap().len(), 8);
+        assert_eq!(hostile.unwrap().len(), 10);
         let (curves, summary) = sample();
         let figures = AxisFigure::ALL.map(|figure| Axis {
             figure,
@@ -536,6 +657,6 @@ mod tests {
             scatter_max: PAGE_SCATTER_POINTS,
         });
         let narrow = crate::plots::write_narrow_figures(&dir.join("narrow"), &figures);
-        assert_eq!(narrow.unwrap().len(), 8);
+        assert_eq!(narrow.unwrap().len(), 10);
     }
 }
