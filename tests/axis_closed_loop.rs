@@ -84,7 +84,8 @@ fn the_emps_controller_law_reproduces_the_logged_force() {
 /// driven by each record's reference (and the validation record's pulses), stays stable and
 /// follows the measured position to within 5 µm RMS: under 1 % of the loop's own tracking
 /// error (0.58 mm RMS). The simulated force is within 5 N RMS of the logged one (the force
-/// itself is 54-58 N RMS). Measured: 1.79 µm / 2.87 N (estimation), 2.49 µm / 3.50 N
+/// itself is 54-58 N RMS). Each run starts from the record's first position, moving at its
+/// first difference's speed. Measured: 1.62 µm / 2.47 N (estimation), 2.37 µm / 3.18 N
 /// (validation).
 #[test]
 fn the_published_model_in_closed_loop_follows_the_records() {
@@ -94,6 +95,7 @@ fn the_published_model_in_closed_loop_follows_the_records() {
         let q_ref = tr.q_ref.as_ref().unwrap();
         let opts = ClosedLoopOptions {
             q0: tr.q[0],
+            qd0: (tr.q[1] - tr.q[0]) / (tr.t[1] - tr.t[0]),
             added_drive: pulses(&tr),
             ..ClosedLoopOptions::default()
         };
@@ -120,8 +122,8 @@ fn the_published_model_in_closed_loop_follows_the_records() {
 /// agrees within 2 combined standard errors (at the EMPS encoder's resolution the loop does not
 /// bias least squares measurably), and each estimate in closed loop on the validation record,
 /// pulses included, misses the position by under 3 µm RMS and the force by under 4 N RMS.
-/// Measured: LS m 95.107, IV 95.174, DIDIM 94.921 (stderr 0.52-0.53); validation 2.45-2.49 µm,
-/// 3.45-3.51 N.
+/// Measured: LS m 95.107, IV 95.174, DIDIM 94.921 (stderr 0.52-0.53); validation 2.33-2.37 µm,
+/// 3.12-3.19 N.
 #[test]
 fn the_three_methods_agree_on_emps() {
     let est = read("emps_estimation.csv");
@@ -145,6 +147,7 @@ fn the_three_methods_agree_on_emps() {
         let model = AxisModel::new(&r.parameters).unwrap();
         let opts = ClosedLoopOptions {
             q0: val.q[0],
+            qd0: (val.q[1] - val.q[0]) / (val.t[1] - val.t[0]),
             added_drive: pulses(&val),
             ..ClosedLoopOptions::default()
         };

@@ -53,9 +53,10 @@ qdd (the axis record format).
 
 With an axis parameter file that has a \"controller\" (data/emps/emps_closed_loop.json) the axis runs
 in closed loop: the input is the reference position q_ref(t) in m, sampled every --dt, or with
---reference RECORD.csv the record's own t and q_ref (its first q is q0, and the summary gives the
-simulation's RMS position and force errors against the record). The CSV has columns t, q (as the
-controller read it), q_ref, u (the drive force), qd, q_true. --open-loop ignores the controller.
+--reference RECORD.csv the record's own t and q_ref, from its first q moving at its first
+difference's speed (the summary gives the simulation's RMS position and force errors against the
+record). The CSV has columns t, q (as the controller read it), q_ref, u (the drive force), qd,
+q_true. --open-loop ignores the controller.
   sc simulate --params data/emps/emps_closed_loop.json --reference data/emps/emps_estimation.csv
   sc simulate --params data/emps/emps_closed_loop.json --input \"sine:amp=0.05,freq=0.5\" --t-end 4";
 
@@ -354,21 +355,28 @@ fn run_closed_loop(args: &Args, params: &AxisParams, ctrl: &Controller) -> Resul
         }
         None => None,
     };
-    let (t, q_ref, q0) = match &record {
+    let (t, q_ref, q0, qd0) = match &record {
         Some((_, tr)) => {
+            // The record's first state unless --theta0/--omega0 say otherwise: its first
+            // position, moving at its first difference's speed.
             let q0 = if args.theta0 != 0.0 {
                 args.theta0
             } else {
                 tr.q[0]
             };
-            (tr.t.clone(), tr.q_ref.clone().unwrap_or_default(), q0)
+            let qd0 = if args.omega0 != 0.0 {
+                args.omega0
+            } else {
+                (tr.q[1] - tr.q[0]) / (tr.t[1] - tr.t[0])
+            };
+            (tr.t.clone(), tr.q_ref.clone().unwrap_or_default(), q0, qd0)
         }
         None => {
             opts.validate()?;
             let times = opts.sample_times()?;
             let input = Input::parse(&args.input, opts.t_end)?;
             let q_ref = times.iter().map(|&t| input.iq(t)).collect();
-            (times, q_ref, args.theta0)
+            (times, q_ref, args.theta0, args.omega0)
         }
     };
     let added = match (&args.added_drive, &record) {
@@ -386,7 +394,7 @@ fn run_closed_loop(args: &Args, params: &AxisParams, ctrl: &Controller) -> Resul
     let model = AxisModel::new(params)?;
     let cl = ClosedLoopOptions {
         q0,
-        qd0: args.omega0,
+        qd0,
         method: opts.method,
         added_drive: added,
         sensor_noise: args.sensor_noise.unwrap_or(0.0),

@@ -83,7 +83,10 @@ fn simulate_follows_a_reference_profile() {
     let (lag, qd) = (last[2] - last[5], last[4]);
     let stiffness = 35.15065188248547 * 243.45 * 160.18;
     let expected = qd / 160.18 + (203.5034 * qd + 20.3935 - 3.1648) / stiffness;
-    assert!((lag - expected).abs() < 5e-6, "{lag} vs {expected}: {last:?}");
+    assert!(
+        (lag - expected).abs() < 5e-6,
+        "{lag} vs {expected}: {last:?}"
+    );
 }
 
 /// The three methods write their JSON; the closed-loop ones report their iterations and every
@@ -149,7 +152,9 @@ fn closed_loop_misuse_is_named() {
     // A reference record without q_ref.
     let dir = tempfile::tempdir().unwrap();
     let bare = dir.path().join("bare.csv");
-    let rows: String = (0..12).map(|k| format!("{},0,0\n", k as f64 * 1e-3)).collect();
+    let rows: String = (0..12)
+        .map(|k| format!("{},0,0\n", k as f64 * 1e-3))
+        .collect();
     std::fs::write(&bare, format!("t,q,u\n{rows}")).unwrap();
     let run = sc(&[
         "simulate",

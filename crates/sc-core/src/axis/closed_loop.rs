@@ -27,7 +27,8 @@ use crate::simulate::{CrankMode, DriveSystem};
 pub struct ClosedLoopOptions<'a> {
     /// Initial position, m (the record's first measured position, typically).
     pub q0: f64,
-    /// Initial velocity, m/s.
+    /// Initial velocity, m/s. The controller's positions before the first sample are taken
+    /// on the line through `q0` at this speed, so that its velocity estimate starts at `qd0`.
     pub qd0: f64,
     /// Integrator between samples.
     pub method: Method,
@@ -157,7 +158,12 @@ pub fn simulate_closed_loop(
         });
     }
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    let mut law = ControlLaw::new(ctrl, dt);
+    let taps = ctrl.velocity_taps as usize;
+    let before: Vec<f64> = (1..=taps)
+        .rev()
+        .map(|j| ctrl.read(opts.q0 - j as f64 * opts.qd0 * dt))
+        .collect();
+    let mut law = ControlLaw::with_history(ctrl, dt, &before);
     let mut run = ClosedLoopRun {
         t: t.to_vec(),
         q: Vec::with_capacity(n),
@@ -349,6 +355,28 @@ mod tests {
         assert_eq!(a.u, b.u);
         let moved = a.u.iter().zip(&quiet.u).filter(|(x, y)| x != y).count();
         assert!(moved > 400, "{moved}");
+    }
+
+    /// A run that starts moving: the controller's velocity estimate starts at qd0 (its earlier
+    /// positions lie on the line through q0 at that speed), so the first force is the law's at
+    /// that speed, not at rest.
+    #[test]
+    fn a_moving_start_gives_the_law_its_speed() {
+        let model = AxisModel::new(&AxisParams::inertia_only(2.0)).unwrap();
+        let ctrl = pd(10.0, 3.0, 2);
+        let t = times(5, 1e-3);
+        let opts = ClosedLoopOptions {
+            q0: 0.1,
+            qd0: 0.5,
+            ..ClosedLoopOptions::default()
+        };
+        let run = simulate_closed_loop(&model, &ctrl, &t, &[0.1; 5], &opts).unwrap();
+        assert!(
+            (run.u[0] - 3.0 * (10.0 * 0.0 - 0.5)).abs() < 1e-9,
+            "{}",
+            run.u[0]
+        );
+        assert_eq!(run.qd[0], 0.5);
     }
 
     #[test]

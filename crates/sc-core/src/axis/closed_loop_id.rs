@@ -123,8 +123,14 @@ pub(crate) fn run_record(
         record: rec.name.to_string(),
         reason: format!("the estimate is not a valid axis model: {e}"),
     })?;
+    // The record's first state: its first position, moving at its first difference's speed.
+    let qd0 = match (rec.q.get(1), rec.t.get(1)) {
+        (Some(q1), Some(t1)) if *t1 > rec.t[0] => (q1 - rec.q[0]) / (t1 - rec.t[0]),
+        _ => 0.0,
+    };
     let opts = ClosedLoopOptions {
         q0: rec.q[0],
+        qd0,
         added_drive: added,
         ..ClosedLoopOptions::default()
     };

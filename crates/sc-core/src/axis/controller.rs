@@ -191,6 +191,15 @@ impl<'a> ControlLaw<'a> {
         }
     }
 
+    /// Start the law with the positions it read before the first sample, oldest first (m):
+    /// an axis already moving when the record starts.
+    pub fn with_history(ctrl: &'a Controller, dt: f64, before: &[f64]) -> Self {
+        ControlLaw {
+            read: before.to_vec(),
+            ..ControlLaw::new(ctrl, dt)
+        }
+    }
+
     /// The force at the next sample, N, from the reference `q_ref` and the position read
     /// `q_read` (already rounded by [`Controller::read`] and with any sensor noise), after
     /// saturation.
@@ -200,6 +209,7 @@ impl<'a> ControlLaw<'a> {
         let k = self.read.len() - 1;
         let n = c.velocity_taps as usize;
         let back = self.read[k.saturating_sub(n)];
+        // (Before the first sample, and with too short a history, the oldest position known.)
         let v = (q_read - back) / (n as f64 * self.dt);
         let e = q_ref - q_read;
         self.integral += e * self.dt;
