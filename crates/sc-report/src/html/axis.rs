@@ -1,7 +1,9 @@
 //! The page of an axis diagnosis (`sc diagnose --mechanism axis`,
 //! docs/formats.md#axis-diagnosis-report-json): verdict and summary, the final model with its
 //! estimates, the reference comparison, the known force and the force timing when present, the
-//! ladder, what remains, figures, candidates, data and preprocessing, the final parameters.
+//! ladder, the closed loop when the records' controller was known (each rung's closed-loop
+//! errors, the three identification methods and the one chosen), what remains, figures,
+//! candidates, data and preprocessing, the final parameters.
 
 use serde_json::Value;
 
@@ -29,6 +31,7 @@ pub fn page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<String,
     page.summary(&text(&r["summary"]));
     findings(&mut page, r);
     ladder(&mut page, r);
+    closed_loop(&mut page, r);
     remaining(&mut page, r);
     page.figures(figures, missing)?;
     candidates(&mut page, r);
@@ -158,6 +161,115 @@ fn findings(page: &mut Page, r: &Value) {
             ("its verdict", text(&f["verdict_held"])),
         ]));
     }
+    page.end();
+}
+
+/// RMS over records of one error key of `errors` (an array of closed-loop error objects),
+/// weighted by their samples.
+fn pooled(errors: &Value, key: &str) -> Value {
+    let (mut s, mut n) = (0.0, 0.0);
+    for e in items(errors) {
+        let (v, k) = (e[key].as_f64(), e["samples"].as_f64());
+        if let (Some(v), Some(k)) = (v, k) {
+            s += v * v * k;
+            n += k;
+        }
+    }
+    if n > 0.0 {
+        Value::from((s / n).sqrt())
+    } else {
+        Value::Null
+    }
+}
+
+/// The closed loop: each rung's errors, the methods on the final structure, the choice.
+fn closed_loop(page: &mut Page, r: &Value) {
+    let Some(c) = r["closed_loop"].as_object() else {
+        return;
+    };
+    let h = page.section("closed-loop", "Closed loop");
+    let ctrl = &c["controller"];
+    h.para(
+        "",
+        &format!(
+            "Each model simulated under the records' {} controller (k_p = {} 1/s, k_v = {}, \
+             gain {} N per unit, {}-sample velocity), following each record's reference{}.",
+            text(&ctrl["kind"]),
+            number(&ctrl["kp"]),
+            number(&ctrl["kv"]),
+            number(&ctrl["gain"]),
+            number(&ctrl["velocity_taps"]),
+            c.get("added_drive")
+                .and_then(Value::as_str)
+                .map_or(String::new(), |d| format!(
+                    ", with `{d}` added at the drive"
+                )),
+        ),
+    );
+    let mut t = Table::new(&[
+        "rung",
+        "model",
+        "held-out RMS position error (µm)",
+        "held-out RMS force error (N)",
+        "in-sample RMS position error (µm)",
+        "in-sample RMS force error (N)",
+    ]);
+    let micro = |v: Value| v.as_f64().map_or(Value::Null, |x| Value::from(x * 1e6));
+    for rung in items(&r["ladder"]) {
+        let cl = &rung["closed_loop"];
+        if !cl.is_object() {
+            continue;
+        }
+        t.row(vec![
+            num_cell(&rung["rung"]),
+            cell(rung_label(rung)),
+            num_cell(&micro(pooled(&cl["heldout"], "rms_position"))),
+            num_cell(&pooled(&cl["heldout"], "rms_force")),
+            num_cell(&micro(pooled(&cl["estimation"], "rms_position"))),
+            num_cell(&pooled(&cl["estimation"], "rms_force")),
+        ]);
+    }
+    h.table(&t);
+    h.element("h3", "", "Identification method");
+    let mut m = Table::new(&[
+        "method",
+        "estimates (± standard error)",
+        "iterations",
+        "held-out RMS position error (µm)",
+        "held-out RMS force error (N)",
+        "time (s)",
+    ]);
+    for row in items(&c["methods"]) {
+        let est: Vec<String> = entries(&row["estimates"])
+            .into_iter()
+            .map(|(k, v)| format!("{k} = {}", with_stderr(v, &row["stderr"][k])))
+            .collect();
+        let iterations = match row["converged"].as_bool() {
+            Some(true) => number(&row["iterations"]),
+            Some(false) => format!("{} (not converged)", number(&row["iterations"])),
+            None => "–".into(),
+        };
+        m.row(vec![
+            cell(text(&row["method"])),
+            wide_cell(est.join(", ")),
+            cell(iterations),
+            num_cell(&micro(pooled(
+                &row["closed_loop"]["heldout"],
+                "rms_position",
+            ))),
+            num_cell(&pooled(&row["closed_loop"]["heldout"], "rms_force")),
+            num_cell(&row["elapsed_s"]),
+        ]);
+    }
+    h.table(&m);
+    h.para(
+        "",
+        &format!(
+            "Chosen: {}. Why: {}.",
+            text(&c["chosen"]),
+            text(&c["reason"])
+        ),
+    );
     page.end();
 }
 

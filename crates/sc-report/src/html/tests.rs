@@ -13,6 +13,9 @@ fn fixture(name: &str) -> Value {
     let text = match name {
         "diagnose" => include_str!("../../tests/fixtures/diagnose.json"),
         "axis_diagnose" => include_str!("../../tests/fixtures/axis_diagnose.json"),
+        "axis_diagnose_closed_loop" => {
+            include_str!("../../tests/fixtures/axis_diagnose_closed_loop.json")
+        }
         "identify" => include_str!("../../tests/fixtures/identify.json"),
         "axis_identify" => include_str!("../../tests/fixtures/axis_identify.json"),
         _ => unreachable!(),
@@ -238,6 +241,34 @@ fn html_axis_diagnosis_page_has_every_section() {
     }
 }
 
+/// With the records' controller known (the EMPS report of `sc diagnose --mechanism axis
+/// --reference data/emps/emps_closed_loop.json --added-drive pulses`), the page has the closed
+/// loop: every rung's errors in µm and N, the three methods, and the choice with its reason.
+#[test]
+fn html_axis_diagnosis_page_shows_the_closed_loop() {
+    let r = fixture("axis_diagnose_closed_loop");
+    let page = render(&r, &[]).unwrap();
+    check_page(
+        &page,
+        &["findings", "ladder", "closed-loop", "remaining", "figures"],
+        2,
+    );
+    for text in [
+        "Each model simulated under the records&#39; pd controller",
+        "held-out RMS position error (µm)",
+        "idim-iv",
+        "didim",
+        "Chosen: idim-ls.",
+        "agree within 2 combined standard errors",
+    ] {
+        assert!(page.contains(text), "{text}");
+    }
+    // Without a controller there is no such section.
+    assert!(!render(&fixture("axis_diagnose"), &[])
+        .unwrap()
+        .contains("id=\"closed-loop\""));
+}
+
 #[test]
 fn html_identification_pages_have_every_section() {
     let r = fixture("identify");
@@ -288,7 +319,13 @@ fn poison(v: &mut Value) {
 
 #[test]
 fn html_escapes_every_text_of_every_kind() {
-    for name in ["diagnose", "axis_diagnose", "identify", "axis_identify"] {
+    for name in [
+        "diagnose",
+        "axis_diagnose",
+        "axis_diagnose_closed_loop",
+        "identify",
+        "axis_identify",
+    ] {
         let mut r = fixture(name);
         let mechanism = r["mechanism"].clone();
         poison(&mut r);
