@@ -10,7 +10,9 @@ objects that fit together:
   them) and returns an :class:`IdentifyResult`, whose ``.parameters`` is a :class:`Params`;
 - :func:`diagnose` takes the same traces and returns a :class:`DiagnoseReport`, whose
   ``.parameters`` is the extended model; :func:`diagnose_axis` diagnoses a direct-drive axis
-  and returns an :class:`AxisDiagnoseReport`;
+  and returns an :class:`AxisDiagnoseReport`; :func:`simulate_closed_loop` runs an axis under
+  its position controller and :func:`identify_axis` identifies it (IDIM-LS, or IDIM-IV and
+  DIDIM through the closed loop);
 - a :class:`Params` goes wherever ``params=`` goes, and every object is a mapping, so it goes
   wherever the plain dict went. :mod:`slidercrank.plot` draws them, :mod:`slidercrank.fleet`
   identifies many mechanisms at once.
@@ -32,9 +34,11 @@ from slidercrank._api import (
     diagnose_axis,
     effects,
     identify,
+    identify_axis,
     paper_params,
     report_html,
     simulate,
+    simulate_closed_loop,
 )
 from slidercrank._objects import (
     AxisDiagnoseReport,
@@ -99,8 +103,10 @@ __all__ = [
     "diagnose_axis",
     "effects",
     "identify",
+    "identify_axis",
     "paper_params",
     "read_trace",
     "report_html",
     "simulate",
+    "simulate_closed_loop",
 ]

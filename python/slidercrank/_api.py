@@ -6,6 +6,8 @@ core's plain result into the package's objects (:class:`Trace`, :class:`Identify
 import os
 from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, cast
 
+import numpy.typing as npt
+
 from slidercrank import _slidercrank as _core
 from slidercrank._objects import AxisDiagnoseReport, DiagnoseReport, IdentifyResult, Result, Trace
 from slidercrank._types import AxisRecordsLike, ParamsDict, ParamsLike, TracesLike
@@ -16,10 +18,16 @@ __all__ = [
     "diagnose_axis",
     "effects",
     "identify",
+    "identify_axis",
     "paper_params",
     "report_html",
     "simulate",
+    "simulate_closed_loop",
 ]
+
+#: What ``params=`` of the closed-loop functions accepts: an axis params dict, JSON text or a
+#: path (docs/formats.md#axis-params-json).
+AxisParamsLike = Union[str, "os.PathLike[str]", Mapping[str, Any]]
 
 
 def simulate(
@@ -461,6 +469,9 @@ def diagnose_axis(
     cutoff: Optional[float] = None,
     decimate: Optional[int] = None,
     held_force: bool = False,
+    *,
+    params: Optional[AxisParamsLike] = None,
+    added_drive: Optional[str] = None,
 ) -> AxisDiagnoseReport:
     """Diagnose a direct-drive axis (``u = m q_dd + effects``) on measured records.
 
@@ -468,14 +479,18 @@ def diagnose_axis(
     report (docs/formats.md#axis-diagnosis-report-json): IDIM-LS preprocessing, the ladder of
     models by held-out delta BIC of the force error with each rung's simulated velocity error,
     the reference model's structure against its values, and the localisation test of what
-    remains. Runs without holding the GIL.
+    remains. With the records' position controller (``params=``, or a ``reference`` that has
+    a ``"controller"``) and their ``q_ref`` column, every rung is also judged in closed loop
+    and the final structure is identified by IDIM-LS, IDIM-IV and DIDIM, one of them chosen
+    (the report's ``closed_loop``), as ``sc diagnose --mechanism axis --params FILE`` does.
+    Runs without holding the GIL.
 
     Parameters
     ----------
     records : str, os.PathLike, dict, or a list of them
         One record or a list: CSV paths (columns ``t`` s, ``q`` m and the drive ``u``, or
-        ``force`` N / ``torque``), or dicts of arrays with those keys (other keys are kept as
-        named columns, e.g. for ``known_force``).
+        ``force`` N / ``torque``, optional ``q_ref`` m), or dicts of arrays with those keys
+        (other keys are kept as named columns, e.g. for ``known_force``).
     validate : str, os.PathLike, dict, or a list of them, optional
         Records to judge on (the benchmark's protocol); None: each record's last ``holdout``
         fraction.
@@ -498,6 +513,13 @@ def diagnose_axis(
         The recorded force was held over each sample period (zero-order hold): align it with
         the acceleration before fitting. When False, the report's ``force_timing`` says whether
         the held reading would predict better.
+    params : dict, str or os.PathLike, optional
+        An axis params dict, JSON text or path whose ``"controller"`` is the records' position
+        controller (``data/emps/emps_closed_loop.json``); None: the ``reference``'s controller,
+        if any. Its other members are not used.
+    added_drive : str, optional
+        A record column added to the controller's output in closed loop, in its drive units
+        (EMPS: ``pulses``, V); needs a controller.
 
     Returns
     -------
@@ -510,17 +532,26 @@ def diagnose_axis(
         ``candidates``, ``reference`` (the comparison with ``reference=``, else None),
         ``residual`` (what remains, with the localisation test), ``known_force``,
         ``force_timing``, ``data``, ``notes`` (the readers' notes first), ``summary``,
-        ``elapsed_s``.
+        ``elapsed_s``; with a controller also ``closed_loop`` (the three methods on the final
+        structure, each with its closed-loop errors, and the ``chosen`` one: ``"idim-ls"``,
+        ``"idim-iv"`` or ``"didim"``).
 
     Raises
     ------
     ValueError
         A malformed record (the message names the file, line and column), bad options, an
-        unknown effect, or too few samples.
+        unknown effect, too few samples, or ``added_drive`` without a controller.
     TypeError
         An argument of the wrong type.
     FileNotFoundError
         A record file that does not exist.
+    SimulationError
+        A closed-loop simulation failed (an unstable loop).
+
+    See Also
+    --------
+    identify_axis : one structure identified, in open or closed loop.
+    simulate_closed_loop : the axis under its controller.
 
     Examples
     --------
@@ -535,6 +566,21 @@ def diagnose_axis(
     (['viscous_friction'], True)
     >>> round(r.parameters["effects"]["viscous_friction"]["f_v"], 3)   # N s/m
     8.0
+
+    In closed loop: the EMPS model under its controller, 1 um of noise on the position it
+    reads, 4 s; the three methods are compared on the final structure and one is chosen:
+
+    >>> axis = {"kind": "axis", "mechanism": {"m": 95.1},
+    ...         "effects": {"viscous_friction": {"f_v": 203.5},
+    ...                     "coulomb_friction": {"f_c": 20.4}, "offset_force": {"f_0": -3.2}},
+    ...         "controller": {"kind": "pd", "kp": 160.18, "kv": 243.45, "gain": 35.15,
+    ...                        "velocity_taps": 2}}
+    >>> t = np.arange(4001) * 1e-3
+    >>> run = sc.simulate_closed_loop(axis, 0.05 * (1 - np.cos(np.pi * t)),
+    ...                               sensor_noise=1e-6, seed=1)
+    >>> r = sc.diagnose_axis(run, params=axis)
+    >>> r.effects, r["closed_loop"]["chosen"]
+    (['viscous_friction', 'coulomb_friction', 'offset_force'], 'didim')
     """
     report, figures = _core.diagnose_axis(
         records,
@@ -547,8 +593,235 @@ def diagnose_axis(
         cutoff,
         decimate,
         held_force,
+        params=params,
+        added_drive=added_drive,
     )
     return AxisDiagnoseReport._with_figures(report, figures)
+
+
+def simulate_closed_loop(
+    params: AxisParamsLike,
+    q_ref: "npt.ArrayLike",
+    t: Optional["npt.ArrayLike"] = None,
+    *,
+    dt: float = 1e-3,
+    q0: float = 0.0,
+    qd0: float = 0.0,
+    added_drive: Optional["npt.ArrayLike"] = None,
+    sensor_noise: float = 0.0,
+    seed: int = 0,
+    steps_per_sample: int = 1,
+) -> Dict[str, Any]:
+    """Simulate a direct-drive axis in closed loop under its sampled position controller.
+
+    The computation of ``sc simulate --params FILE`` for an axis params file with a
+    ``"controller"`` (docs/formats.md#axis-params-json), the way the EMPS rig runs: at each
+    sample ``t_k`` the controller reads the position (rounded to its ``position_quantum``, with
+    ``sensor_noise``), computes the cascaded law ``u = gain kv (kp (q_ref - q) + ki integral -
+    v)`` (``v`` a backward difference over ``velocity_taps`` samples, clipped to ``u_max``)
+    and holds it until ``t_{k+1}``; between samples the axis moves under the held force, static
+    friction included (RK4). Runs without holding the GIL.
+
+    Parameters
+    ----------
+    params : dict, str or os.PathLike
+        An axis params dict, JSON text or path with a ``"controller"``
+        (``data/emps/emps_closed_loop.json``): the plant (``mechanism.m``, ``effects``) and
+        the controller (``kind`` ``"pd"`` or ``"pid"``, ``kp`` 1/s, ``kv``, ``ki``, ``gain`` N
+        per drive unit, ``velocity_taps``, ``u_max`` N, ``position_quantum`` m).
+    q_ref : array_like
+        The reference position at each sample, m (one-dimensional, at least two samples).
+    t : array_like, optional
+        The sample times, s: uniform (every step within 1 % of the mean), one per ``q_ref``
+        value (a record's ``t``). None: ``k * dt``.
+    dt : float, optional
+        The sample period, s, when ``t`` is None (ignored otherwise).
+    q0 : float, optional
+        Initial position, m (to replay a record: its first ``q``).
+    qd0 : float, optional
+        Initial velocity, m/s (to replay a record as ``sc simulate --reference`` does: its
+        first difference, ``(q[1] - q[0]) / (t[1] - t[0])``). The controller's positions
+        before the first sample lie on the line through ``q0`` at this speed.
+    added_drive : array_like, optional
+        A known signal added to the controller's output at each sample, in its drive units
+        (the force is ``gain`` times it; EMPS: the validation record's ``pulses``, V).
+    sensor_noise : float, optional
+        Standard deviation of Gaussian noise on the position the controller reads, m (>= 0);
+        it enters the loop, as on a real rig.
+    seed : int, optional
+        Seed of the sensor noise.
+    steps_per_sample : int, optional
+        RK4 steps per sample period (>= 1).
+
+    Returns
+    -------
+    dict
+        Float64 arrays, one value per sample: ``t`` (s), ``q`` (the position as the
+        controller read it, the record's "measured" q, m), ``q_true`` (the true position, m),
+        ``qd`` (the true velocity, m/s), ``u`` (the drive force from each sample on, N,
+        ``added_drive`` included), ``q_ref`` (m); and ``stats``, the integrator's counts (as
+        :func:`simulate`'s). The dict is an axis record: :func:`identify_axis` and
+        :func:`diagnose_axis` take it as it is.
+
+    Raises
+    ------
+    ValueError
+        Invalid parameters (the message names the field, ``controller.kp`` ...), params
+        without a ``"controller"``, a ``t`` that is not uniform, arrays of different lengths,
+        or a bad option (named).
+    TypeError
+        An argument of the wrong type (the message names it).
+    FileNotFoundError
+        A params file that does not exist.
+    SimulationError
+        The run failed numerically (an unstable loop).
+
+    See Also
+    --------
+    identify_axis : the axis identified back from such a record (IDIM-IV, DIDIM).
+
+    Examples
+    --------
+    A PD loop against a constant force ``f_0`` leaves the steady error
+    ``f_0 / (gain kv kp)``:
+
+    >>> import numpy as np, slidercrank as sc
+    >>> axis = {"kind": "axis", "mechanism": {"m": 10.0},
+    ...         "effects": {"viscous_friction": {"f_v": 40.0}, "offset_force": {"f_0": 6.0}},
+    ...         "controller": {"kind": "pd", "kp": 20.0, "kv": 30.0, "gain": 2.0}}
+    >>> q_ref = np.full(4001, 0.05)                   # hold 5 cm for 4 s at 1 kHz
+    >>> run = sc.simulate_closed_loop(axis, q_ref)
+    >>> list(run)
+    ['t', 'q', 'q_true', 'qd', 'u', 'q_ref', 'stats']
+    >>> round(float(q_ref[-1] - run["q"][-1]), 6), 6.0 / (2.0 * 30.0 * 20.0)
+    (0.005, 0.005)
+    """
+    return _core.simulate_closed_loop(
+        params,
+        q_ref,
+        t,
+        dt=dt,
+        q0=q0,
+        qd0=qd0,
+        added_drive=added_drive,
+        sensor_noise=sensor_noise,
+        seed=seed,
+        steps_per_sample=steps_per_sample,
+    )
+
+
+def identify_axis(
+    records: AxisRecordsLike,
+    effects: Union[None, str, Sequence[str]] = None,
+    *,
+    method: Literal["idim-ls", "idim-iv", "didim"] = "idim-ls",
+    params: Optional[AxisParamsLike] = None,
+    added_drive: Optional[str] = None,
+    cutoff: Optional[float] = None,
+    decimate: Optional[int] = None,
+    held_force: bool = False,
+) -> Dict[str, Any]:
+    """Identify a direct-drive axis with a chosen set of effects, in open or closed loop.
+
+    The computation of ``sc identify --mechanism axis`` with the same defaults and the same
+    result (docs/formats.md#axis-identify-result-json): the IDIM-LS preprocessing of
+    :func:`diagnose_axis` (zero-phase low-pass, central differences, decimation), then
+    least squares on the inverse model (``"idim-ls"``, the EMPS benchmark's method), or,
+    through the simulated closed loop, instrumental variables (``"idim-iv"``) or the
+    closed-loop output error on the force (``"didim"``), from the IDIM-LS start. Those two need
+    the records' controller (``params``) and reference (their ``q_ref``). Runs without holding
+    the GIL.
+
+    Parameters
+    ----------
+    records : str, os.PathLike, dict, or a list of them
+        One record or a list, fitted jointly, as for :func:`diagnose_axis`: CSV paths or dicts
+        of arrays with ``t`` (s), ``q`` (m), the drive ``u`` (or ``force``/``torque``, N) and,
+        for the closed-loop methods, ``q_ref`` (m); a :func:`simulate_closed_loop` result is
+        one.
+    effects : str or sequence of str, optional
+        Axis effect identifiers (a list or a comma-separated str) besides the mass; None: the
+        benchmark's model ``viscous_friction, coulomb_friction, offset_force``.
+    method : {"idim-ls", "idim-iv", "didim"}, optional
+        The method.
+    params : dict, str or os.PathLike, optional
+        An axis params dict, JSON text or path whose ``"controller"`` is the records' position
+        controller (``data/emps/emps_closed_loop.json``): needed by ``"idim-iv"`` and
+        ``"didim"``; with it every method also reports its estimate simulated in closed loop on
+        each record (``closed_loop``). Its other members are not used.
+    added_drive : str, optional
+        A record column added to the controller's output, in its drive units (EMPS:
+        ``pulses``); needs ``params``.
+    cutoff : float, optional
+        The preprocessing's low-pass cutoff, Hz (None: min(100 Hz, 0.2 fs)).
+    decimate : int, optional
+        The preprocessing's decimation factor (None: to the cutoff's Nyquist rate).
+    held_force : bool, optional
+        The recorded force was held over each sample period (zero-order hold): align it with
+        the acceleration before fitting.
+
+    Returns
+    -------
+    dict
+        The ``sc identify --mechanism axis`` JSON object: ``method``, ``parameters`` (the
+        identified axis params, which :func:`simulate_closed_loop` takes once a
+        ``"controller"`` is added), ``estimates``, ``stderr`` (corrected for the residual's
+        autocorrelation) and ``stderr_white`` by column name (``m`` kg, ``f_v`` N s/m, ``f_c``
+        N, ``f_0`` N, ...), ``rms_force`` (N), ``samples``, ``rest_velocity`` (m/s),
+        ``preprocessing``, ``files``, ``elapsed_s``; for ``"idim-iv"`` and ``"didim"``
+        ``iterations`` and ``converged``; with a controller ``closed_loop`` (per record:
+        ``rms_position`` m, ``rms_force`` N, ...); ``notes`` when there are any (the readers'
+        notes first).
+
+    Raises
+    ------
+    ValueError
+        An unknown method or effect, a closed-loop method without a controller in ``params``
+        (the message names ``controller``), a malformed record (the message names the file,
+        line and column), or too few samples.
+    TypeError
+        An argument of the wrong type.
+    FileNotFoundError
+        A record or params file that does not exist.
+    SimulationError
+        A closed-loop simulation failed (an unstable loop, or an iterate that is no valid axis
+        model, such as a negative Coulomb friction).
+
+    See Also
+    --------
+    diagnose_axis : which effects the records need, and the three methods compared.
+    simulate_closed_loop : the axis under its controller.
+
+    Examples
+    --------
+    Under a closed loop the force responds to the measurement noise, which biases least
+    squares on the inverse model; DIDIM (or IDIM-IV) removes the bias. The EMPS model under
+    its controller, 10 um of noise on the position it reads (a 2 s record):
+
+    >>> import numpy as np, slidercrank as sc
+    >>> axis = {"kind": "axis", "mechanism": {"m": 95.1},
+    ...         "effects": {"viscous_friction": {"f_v": 203.5},
+    ...                     "coulomb_friction": {"f_c": 20.4}, "offset_force": {"f_0": -3.2}},
+    ...         "controller": {"kind": "pd", "kp": 160.18, "kv": 243.45, "gain": 35.15,
+    ...                        "velocity_taps": 2}}
+    >>> t = np.arange(2001) * 1e-3
+    >>> run = sc.simulate_closed_loop(axis, 0.05 * (1 - np.cos(2 * np.pi * t)),
+    ...                               sensor_noise=1e-5, seed=1)
+    >>> ls = sc.identify_axis(run, params=axis)                   # IDIM-LS, the default
+    >>> didim = sc.identify_axis(run, method="didim", params=axis)
+    >>> round(ls["estimates"]["m"]), round(didim["estimates"]["m"]), didim["converged"]
+    (76, 95, True)
+    """
+    return _core.identify_axis(
+        records,
+        effects,
+        method=method,
+        params=params,
+        added_drive=added_drive,
+        cutoff=cutoff,
+        decimate=decimate,
+        held_force=held_force,
+    )
 
 
 def effects() -> List[Dict[str, Any]]:

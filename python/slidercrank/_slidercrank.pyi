@@ -9,6 +9,8 @@ carry the documentation, and turn these plain dicts into :class:`slidercrank.Tra
 import os
 from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, final
 
+import numpy.typing as npt
+
 from slidercrank._types import (
     AxisDiagnoseReportDict,
     AxisRecordsLike,
@@ -30,10 +32,12 @@ __all__ = [
     "diagnose_axis",
     "effects",
     "identify",
+    "identify_axis",
     "paper_params",
     "read_trace",
     "report_html",
     "simulate",
+    "simulate_closed_loop",
 ]
 
 __version__: str
@@ -135,10 +139,43 @@ def diagnose_axis(
     cutoff: Optional[float] = None,
     decimate: Optional[int] = None,
     held_force: bool = False,
+    *,
+    params: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None,
+    added_drive: Optional[str] = None,
 ) -> Tuple[AxisDiagnoseReportDict, Figures]:
     """The core of :func:`slidercrank.diagnose_axis` (documented there): the
     ``sc diagnose --mechanism axis`` report as a plain dict, and the curves of its page's
     figures."""
+
+def simulate_closed_loop(
+    params: Union[str, "os.PathLike[str]", Mapping[str, Any]],
+    q_ref: npt.ArrayLike,
+    t: Optional[npt.ArrayLike] = None,
+    *,
+    dt: float = 0.001,
+    q0: float = 0.0,
+    qd0: float = 0.0,
+    added_drive: Optional[npt.ArrayLike] = None,
+    sensor_noise: float = 0.0,
+    seed: int = 0,
+    steps_per_sample: int = 1,
+) -> Dict[str, Any]:
+    """The core of :func:`slidercrank.simulate_closed_loop` (documented there): the closed-loop
+    run as a plain dict of float64 arrays ``t, q, q_true, qd, u, q_ref`` and ``stats``."""
+
+def identify_axis(
+    records: AxisRecordsLike,
+    effects: Union[None, str, Sequence[str]] = None,
+    *,
+    method: Literal["idim-ls", "idim-iv", "didim"] = "idim-ls",
+    params: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None,
+    added_drive: Optional[str] = None,
+    cutoff: Optional[float] = None,
+    decimate: Optional[int] = None,
+    held_force: bool = False,
+) -> Dict[str, Any]:
+    """The core of :func:`slidercrank.identify_axis` (documented there): the
+    ``sc identify --mechanism axis`` result as a plain dict."""
 
 def effects() -> List[Dict[str, Any]]:
     """The catalogue of effects, as ``sc effects --json`` prints it; see

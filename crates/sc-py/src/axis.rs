@@ -1,35 +1,39 @@
 //! `diagnose_axis`: the computation of `sc diagnose --mechanism axis`
 //! (crates/sc-cli/src/diagnose_axis.rs) with the same defaults, returning the report as a dict
-//! and the curves of its figures ([`Figures`]).
+//! and the curves of its figures ([`Figures`]); and the readers of axis records and axis params
+//! that [`crate::closed_loop`] shares.
 
 use std::path::PathBuf;
 
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyMapping, PyString, PyTuple};
-use sc_core::axis::diagnose::{diagnose_axis as run, AxisDiagnoseOptions, AxisRecord};
+use sc_core::axis::diagnose::{
+    diagnose_axis as run, AxisDiagnoseError, AxisDiagnoseOptions, AxisRecord,
+};
 use sc_core::axis::AxisParams;
 use sc_core::preprocess::IdimOptions;
 use sc_core::trace::{AxisTrace, ReadOptions};
 
 use crate::convert::{mapping_json, string_items, to_py_json, type_name};
-use crate::errors::{param_error, trace_error};
+use crate::errors::{param_error, trace_error, SimulationError};
 use crate::html::Figures;
 use crate::identify::{channel, names_option};
 
 /// A record as given: a file, or arrays already read.
-enum Source {
+pub(crate) enum Source {
     File(PathBuf),
     Memory(String, AxisTrace),
 }
 
 /// A record from a dict of arrays: `t`, `q`, the drive `u` (or `force`, `torque`), optional
-/// `q_ref`; every other key is kept as a named column (for `known_force`).
+/// `q_ref`; every other key is kept as a named column (for `known_force`), except `stats` (a
+/// `simulate_closed_loop` result's integrator statistics), which is skipped.
 fn record_from_mapping(map: &Bound<'_, PyMapping>, name: &str) -> PyResult<AxisTrace> {
     let mut tr = AxisTrace::default();
     let (mut t, mut q, mut u) = (None, None, None);
     for (key, value) in string_items(map, || format!("{name}: keys must be strings"))? {
-        if value.is_none() {
+        if value.is_none() || key == "stats" {
             continue;
         }
         let v = channel(&value, name, &key)?;
@@ -68,7 +72,8 @@ fn record_from_mapping(map: &Bound<'_, PyMapping>, name: &str) -> PyResult<AxisT
     Ok(tr)
 }
 
-fn sources(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Source>> {
+/// The records argument `what`: one record (a path or a dict of arrays) or a list of them.
+pub(crate) fn sources(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Source>> {
     let one = |item: &Bound<'_, PyAny>, name: String| -> PyResult<Source> {
         if item.cast::<PyString>().is_ok() || item.hasattr("__fspath__")? {
             return Ok(Source::File(item.extract()?));
@@ -100,7 +105,10 @@ fn sources(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Source>> {
 
 /// Read every record; the readers' notes, each with its record's name, go to `notes` (the
 /// CLI's `read_all`).
-fn read(sources: Vec<Source>, notes: &mut Vec<String>) -> PyResult<Vec<(String, AxisTrace)>> {
+pub(crate) fn read(
+    sources: Vec<Source>,
+    notes: &mut Vec<String>,
+) -> PyResult<Vec<(String, AxisTrace)>> {
     sources
         .into_iter()
         .map(|s| match s {
@@ -116,12 +124,16 @@ fn read(sources: Vec<Source>, notes: &mut Vec<String>) -> PyResult<Vec<(String, 
         .collect()
 }
 
-fn as_records(read: &[(String, AxisTrace)]) -> Vec<AxisRecord<'_>> {
+pub(crate) fn as_records(read: &[(String, AxisTrace)]) -> Vec<AxisRecord<'_>> {
     read.iter().map(|(n, tr)| AxisRecord::of(n, tr)).collect()
 }
 
-/// The `reference` argument: an axis params dict, a JSON string or a path.
-fn reference_from_py(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<AxisParams>> {
+/// An axis params argument named `what` (`reference`, `params`): None, a dict, a JSON string or
+/// a path (as `params=` of the slider-crank functions).
+pub(crate) fn axis_params_from_py(
+    obj: Option<&Bound<'_, PyAny>>,
+    what: &str,
+) -> PyResult<Option<AxisParams>> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
         return Ok(None);
     };
@@ -131,16 +143,45 @@ fn reference_from_py(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<AxisPara
             crate::convert::JsonOrPath::Path(path) => AxisParams::from_json_file(&path),
         }
     } else if obj.cast::<PyMapping>().is_ok() {
-        AxisParams::from_json_value(mapping_json(obj, "reference")?)
+        AxisParams::from_json_value(mapping_json(obj, what)?)
     } else if obj.hasattr("__fspath__")? {
         AxisParams::from_json_file(&obj.extract::<PathBuf>()?)
     } else {
         return Err(PyTypeError::new_err(format!(
-            "reference must be None, a dict, a JSON string or a path, not {}",
+            "{what} must be None, an axis params dict, a JSON string or a path, not {}",
             type_name(obj)
         )));
     };
-    p.map(Some).map_err(param_error)
+    p.map(Some).map_err(|e| {
+        let err = param_error(e);
+        // Name the argument in a ValueError (an OSError names its file already).
+        if err.is_instance_of::<PyValueError>(obj.py()) {
+            PyValueError::new_err(format!("{what}: {}", err.value(obj.py())))
+        } else {
+            err
+        }
+    })
+}
+
+/// The `decimate` option: None or a non-negative integer (TypeError for a non-integer,
+/// ValueError for a negative or too large one; sc-core refuses 0 with its message).
+pub(crate) fn decimate_option(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
+    crate::identify::uint_option(obj, "decimate")?
+        .map(|v| {
+            usize::try_from(v).map_err(|_| {
+                PyValueError::new_err(format!("invalid option `decimate`: {v} is too large"))
+            })
+        })
+        .transpose()
+}
+
+/// A failed axis diagnosis or identification: a closed-loop simulation that failed is a
+/// `SimulationError`, anything else (options, data) a `ValueError`.
+pub(crate) fn axis_error(e: AxisDiagnoseError) -> PyErr {
+    match e {
+        AxisDiagnoseError::Simulation { .. } => SimulationError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
 }
 
 /// Diagnose axis records (see `_slidercrank.pyi` for the documentation).
@@ -156,6 +197,9 @@ fn reference_from_py(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<AxisPara
     cutoff = None,
     decimate = None,
     held_force = false,
+    *,
+    params = None,
+    added_drive = None,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn diagnose_axis<'py>(
@@ -168,14 +212,30 @@ pub fn diagnose_axis<'py>(
     effects: Option<&Bound<'py, PyAny>>,
     max_effects: usize,
     cutoff: Option<f64>,
-    decimate: Option<usize>,
+    decimate: Option<&Bound<'py, PyAny>>,
     held_force: bool,
+    params: Option<&Bound<'py, PyAny>>,
+    added_drive: Option<String>,
 ) -> PyResult<(Bound<'py, PyAny>, Figures)> {
     if max_effects == 0 {
         return Err(PyValueError::new_err("max_effects must be at least 1"));
     }
+    let decimate = decimate_option(decimate)?;
     let effects = names_option(effects, "effects", "effect identifiers")?
         .filter(|v| !(v.len() == 1 && v[0] == "all"));
+    let reference = axis_params_from_py(reference, "reference")?;
+    let params = axis_params_from_py(params, "params")?;
+    // The records' controller: params's, else the reference's (as the CLI).
+    let controller = params
+        .as_ref()
+        .and_then(|p| p.controller)
+        .or_else(|| reference.as_ref().and_then(|r| r.controller));
+    if added_drive.is_some() && controller.is_none() {
+        return Err(PyValueError::new_err(
+            "added_drive is for the closed-loop validation: give params or reference with a \
+             \"controller\" (e.g. data/emps/emps_closed_loop.json)",
+        ));
+    }
     let opts = AxisDiagnoseOptions {
         idim: IdimOptions {
             cutoff_hz: cutoff,
@@ -187,7 +247,9 @@ pub fn diagnose_axis<'py>(
         effects,
         known_force,
         max_effects,
-        reference: reference_from_py(reference)?,
+        reference,
+        controller,
+        added_drive,
         ..AxisDiagnoseOptions::default()
     };
     let est = sources(records, "records")?;
@@ -200,8 +262,8 @@ pub fn diagnose_axis<'py>(
         let est = read(est, &mut notes)?;
         let val = read(val, &mut notes)?;
         let (e, v) = (as_records(&est), as_records(&val));
-        let (mut report, curves) = run(&e, (!v.is_empty()).then_some(v.as_slice()), &opts)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let (mut report, curves) =
+            run(&e, (!v.is_empty()).then_some(v.as_slice()), &opts).map_err(axis_error)?;
         notes.append(&mut report.notes);
         report.notes = notes;
         Ok((report, curves))

@@ -10,6 +10,8 @@
 //! - [`identify`]: `identify` (the computation of `sc identify`);
 //! - [`diagnose`]: `diagnose` (the computation of `sc diagnose`);
 //! - [`axis`]: `diagnose_axis` (the computation of `sc diagnose --mechanism axis`);
+//! - [`closed_loop`]: `simulate_closed_loop` and `identify_axis` (`sc simulate` of an axis
+//!   under its controller, and `sc identify --mechanism axis`: IDIM-LS, IDIM-IV, DIDIM);
 //! - [`catalog`]: `effects`, `check_params`, `read_trace`;
 //! - [`html`]: `report_html` (the page of `sc diagnose --html`, from a result) and `Figures`
 //!   (the curves a result's page draws, which `identify`, `diagnose` and `diagnose_axis`
@@ -19,6 +21,7 @@ use pyo3::prelude::*;
 
 mod axis;
 mod catalog;
+mod closed_loop;
 mod convert;
 mod diagnose;
 mod errors;
@@ -40,6 +43,8 @@ fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose::diagnose, m)?)?;
     m.add_function(wrap_pyfunction!(axis::diagnose_axis, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop::simulate_closed_loop, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop::identify_axis, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::effects, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::check_params, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::read_trace, m)?)?;
