@@ -169,6 +169,7 @@ fn idim_ls_is_biased_in_closed_loop_and_iv_and_didim_are_not() {
 #[test]
 fn didim_recovers_noise_free_parameters() {
     let r = identify(AxisMethod::Didim, 0.0, 0);
+    assert_eq!(r.converged, Some(true), "{} iterations", r.iterations.len());
     for (name, truth) in TRUTH {
         let v = r.estimates[name];
         assert!(

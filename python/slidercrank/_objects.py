@@ -1175,7 +1175,8 @@ class AxisDiagnoseReport(Result):
 
     #: The keys of every axis report (as ``typing.TypedDict`` names them).
     __required_keys__: ClassVar[FrozenSet[str]] = AxisDiagnoseReportDict.__required_keys__
-    #: The keys present only when their stage ran (``known_force``, ``force_timing``).
+    #: The keys present only when their stage ran (``known_force``, ``force_timing``,
+    #: ``closed_loop``).
     __optional_keys__: ClassVar[FrozenSet[str]] = AxisDiagnoseReportDict.__optional_keys__
 
     @property
@@ -1259,6 +1260,13 @@ class AxisDiagnoseReport(Result):
         """The force read as held over each sample, compared (``held_pays``: rerun with
         ``held_force=True``); None when not compared."""
         return self.get("force_timing")
+
+    @property
+    def closed_loop(self) -> Optional[Dict[str, Any]]:
+        """With the records' controller: the three identification methods on the final
+        structure, judged in closed loop, and the ``chosen`` one with its ``reason``; else
+        None."""
+        return self.get("closed_loop")
 
     @property
     def data(self) -> Dict[str, Any]:

@@ -326,6 +326,11 @@ class _AxisDiagnoseOptionalKeys(TypedDict, total=False):
     """Unless ``held_force=True`` or a known force: the force read as held over each sample,
     compared (``heldout_rms_force_as_recorded``, ``heldout_rms_force_held`` N, ``delta_bic``,
     ``held_pays``, ``effects_held``, ``verdict_held``)."""
+    closed_loop: Dict[str, Any]
+    """With the records' controller (``params=`` or ``reference=`` with a ``"controller"``):
+    ``controller``, ``added_drive``, ``methods`` (the final structure by ``idim-ls``,
+    ``idim-iv`` and ``didim``, each with its held-out closed-loop errors), ``estimates_agree``,
+    ``chosen`` and ``reason``."""
 
 
 class AxisDiagnoseReportDict(_AxisDiagnoseOptionalKeys):

@@ -317,9 +317,12 @@ fn run_axis(args: &Args) -> Result<()> {
     };
     let sink = Sink::open(args.out.as_deref())?;
     let html = crate::output::html_sink(args.html.as_deref(), args.out.as_deref())?;
-    let (recs, _) = crate::diagnose::read_all(&args.traces, &read, AxisTrace::read_csv_file)?;
+    let (recs, mut notes) =
+        crate::diagnose::read_all(&args.traces, &read, AxisTrace::read_csv_file)?;
     let records: Vec<AxisRecord> = recs.iter().map(|(n, tr)| AxisRecord::of(n, tr)).collect();
-    let result = identify_axis_with(&records, &effects, &options)?;
+    let mut result = identify_axis_with(&records, &effects, &options)?;
+    notes.append(&mut result.notes);
+    result.notes = notes;
     let page = html
         .as_ref()
         .map(|_| {

@@ -205,11 +205,14 @@ pub fn identify_axis<'py>(
     };
     let given = sources(records, "records")?;
     let result = crate::interrupt::detach(py, move || -> PyResult<_> {
-        // The readers' notes are not in the result: `sc identify --mechanism axis` leaves
-        // them out of its JSON, and the result is that JSON.
-        let read = read(given, &mut Vec::new())?;
+        // The readers' notes first, then the identification's, as `sc identify` writes them.
+        let mut notes = Vec::new();
+        let read = read(given, &mut notes)?;
         let recs = as_records(&read);
-        identify_axis_with(&recs, &effects, &options).map_err(axis_error)
+        let mut result = identify_axis_with(&recs, &effects, &options).map_err(axis_error)?;
+        notes.append(&mut result.notes);
+        result.notes = notes;
+        Ok(result)
     })?;
     to_py_json(py, &result)
 }

@@ -39,7 +39,8 @@ pub struct AxisIdentifyOptions {
     /// Most iterations of IDIM-IV and DIDIM (50).
     pub max_iterations: usize,
     /// Convergence: every parameter moved by less than this many of its standard errors in
-    /// the last iteration (1e-3).
+    /// the last iteration (1e-3), or by less than 1e-9 of its value (noise-free data, whose
+    /// standard errors are near zero).
     pub tolerance: f64,
 }
 
@@ -234,7 +235,7 @@ pub fn identify_axis_with(
                 .iter()
                 .zip(&coef)
                 .zip(&next.stderr)
-                .all(|((a, b), s)| (a - b).abs() <= options.tolerance * s);
+                .all(|((a, b), s)| (a - b).abs() <= options.tolerance * s + 1e-9 * a.abs());
             coef = next.coef;
             stderr = next.stderr;
             stderr_white = next.stderr_white;
