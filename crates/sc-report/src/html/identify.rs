@@ -7,8 +7,8 @@ use serde_json::Value;
 use super::axis::{estimates_table, preprocessing_table, records_table};
 use super::elapsed;
 use super::markup::{
-    cell, entries, format_f64, items, key_values, num_cell, number, text, texts, with_stderr,
-    Table, MISSING,
+    cell, entries, format_f64, items, key_values, num_cell, number, text, texts, wide_cell,
+    with_stderr, Table, MISSING,
 };
 use super::page::Page;
 use crate::plots::Svg;
@@ -165,7 +165,8 @@ pub fn page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<String,
     )))
 }
 
-/// The page of an axis identification `r` (IDIM-LS).
+/// The page of an axis identification `r` (IDIM-LS, IDIM-IV or DIDIM; with the iterations
+/// and the closed-loop errors when present).
 pub fn axis_page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<String, String> {
     let files = items(&r["files"]);
     let names = super::data_names(files.iter().map(|f| &f["file"]));
@@ -178,8 +179,20 @@ pub fn axis_page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<St
         "identified",
         &format!("Identified by {}", text(&r["method"])),
     );
+    let method = text(&r["method"]).to_uppercase();
+    let iterations = match r["converged"].as_bool() {
+        Some(true) => format!(
+            ", converged in {} iterations",
+            items(&r["iterations"]).len()
+        ),
+        Some(false) => format!(
+            ", NOT converged in {} iterations",
+            items(&r["iterations"]).len()
+        ),
+        None => String::new(),
+    };
     page.summary(&format!(
-        "IDIM-LS on {} moving samples: {}; RMS force residual {} N.",
+        "{method} on {} moving samples: {}; RMS force residual {} N{iterations}.",
         number(&r["samples"]),
         estimates.join(", "),
         number(&r["rms_force"])
@@ -207,7 +220,54 @@ pub fn axis_page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<St
         ("at rest below (m/s), left out", number(&r["rest_velocity"])),
         ("wall time", elapsed(&r["elapsed_s"])),
     ]));
+    let steps = items(&r["iterations"]);
+    if !steps.is_empty() {
+        h.element("h3", "", "Iterations from the IDIM-LS start");
+        let mut t = Table::new(&["iteration", "estimates", "RMS force residual (N)"]);
+        for (i, step) in steps.iter().enumerate() {
+            let est: Vec<String> = entries(&step["estimates"])
+                .into_iter()
+                .map(|(k, v)| format!("{k} = {}", number(v)))
+                .collect();
+            t.row(vec![
+                cell((i + 1).to_string()),
+                wide_cell(est.join(", ")),
+                num_cell(&step["rms_force"]),
+            ]);
+        }
+        h.table(&t);
+    }
     page.end();
+    let runs = items(&r["closed_loop"]);
+    if !runs.is_empty() {
+        let h = page.section("closed-loop", "Closed loop");
+        h.para(
+            "",
+            "The estimate simulated under the records' controller, following each record's \
+             reference, against the measured position and force.",
+        );
+        let mut t = Table::new(&[
+            "record",
+            "RMS position error (µm)",
+            "largest position error (µm)",
+            "the loop's tracking error, RMS (µm)",
+            "RMS force error (N)",
+            "the force's RMS (N)",
+        ]);
+        let micro = |v: &Value| v.as_f64().map_or(Value::Null, |x| Value::from(x * 1e6));
+        for run in runs {
+            t.row(vec![
+                cell(text(&run["file"])),
+                num_cell(&micro(&run["rms_position"])),
+                num_cell(&micro(&run["max_position"])),
+                num_cell(&micro(&run["tracking_rms"])),
+                num_cell(&run["rms_force"]),
+                num_cell(&run["force_rms"]),
+            ]);
+        }
+        h.table(&t);
+        page.end();
+    }
     let refs: Vec<&Value> = files.iter().collect();
     let h = page.section("data", "Data and preprocessing");
     h.table(&records_table(&refs));

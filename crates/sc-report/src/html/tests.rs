@@ -18,6 +18,7 @@ fn fixture(name: &str) -> Value {
         }
         "identify" => include_str!("../../tests/fixtures/identify.json"),
         "axis_identify" => include_str!("../../tests/fixtures/axis_identify.json"),
+        "axis_identify_didim" => include_str!("../../tests/fixtures/axis_identify_didim.json"),
         _ => unreachable!(),
     };
     serde_json::from_str(text).unwrap()
@@ -269,6 +270,25 @@ fn html_axis_diagnosis_page_shows_the_closed_loop() {
         .contains("id=\"closed-loop\""));
 }
 
+/// A DIDIM identification (`sc identify --method didim --params data/emps/emps_closed_loop.json`)
+/// shows its iterations and the estimate's closed-loop errors; an IDIM-LS one without a
+/// controller shows neither.
+#[test]
+fn html_axis_identification_page_shows_iterations_and_the_closed_loop() {
+    let page = render(&fixture("axis_identify_didim"), &[]).unwrap();
+    for text in [
+        "DIDIM on 4883 moving samples",
+        "converged in 4 iterations",
+        "Iterations from the IDIM-LS start",
+        "id=\"closed-loop\"",
+        "the loop&#39;s tracking error, RMS (µm)",
+    ] {
+        assert!(page.contains(text), "{text}");
+    }
+    let plain = render(&fixture("axis_identify"), &[]).unwrap();
+    assert!(!plain.contains("id=\"closed-loop\"") && !plain.contains("Iterations from"));
+}
+
 #[test]
 fn html_identification_pages_have_every_section() {
     let r = fixture("identify");
@@ -325,6 +345,7 @@ fn html_escapes_every_text_of_every_kind() {
         "axis_diagnose_closed_loop",
         "identify",
         "axis_identify",
+        "axis_identify_didim",
     ] {
         let mut r = fixture(name);
         let mechanism = r["mechanism"].clone();
