@@ -73,6 +73,18 @@ fn generate(t: &[f64], q_ref: &[f64], sigma: f64, seed: u64) -> (Vec<f64>, Vec<f
     (qs, us)
 }
 
+/// The generated record with its reference.
+fn synthetic<'a>(t: &'a [f64], q: &'a [f64], u: &'a [f64], q_ref: &'a [f64]) -> AxisRecord<'a> {
+    AxisRecord {
+        name: "synthetic",
+        t,
+        q,
+        u,
+        q_ref: Some(q_ref),
+        others: vec![],
+    }
+}
+
 fn benchmark_effects() -> Vec<String> {
     ["viscous_friction", "coulomb_friction", "offset_force"]
         .iter()
@@ -90,14 +102,7 @@ fn identify(
 ) -> sc_core::axis::identify::AxisIdentification {
     let (t, q_ref) = reference();
     let (q, u) = generate(&t, &q_ref, sigma, seed);
-    let rec = AxisRecord {
-        name: "synthetic",
-        t: &t,
-        q: &q,
-        u: &u,
-        q_ref: Some(&q_ref),
-        others: vec![],
-    };
+    let rec = synthetic(&t, &q, &u, &q_ref);
     let opts = AxisIdentifyOptions {
         method,
         idim: IdimOptions {
@@ -212,14 +217,7 @@ fn the_diagnosis_chooses_a_closed_loop_method_when_least_squares_is_biased() {
     use sc_core::axis::diagnose::{diagnose_axis, AxisDiagnoseOptions};
     let (t, q_ref) = reference();
     let (q, u) = generate(&t, &q_ref, 5e-7, 1);
-    let rec = AxisRecord {
-        name: "synthetic",
-        t: &t,
-        q: &q,
-        u: &u,
-        q_ref: Some(&q_ref),
-        others: vec![],
-    };
+    let rec = synthetic(&t, &q, &u, &q_ref);
     let opts = AxisDiagnoseOptions {
         idim: IdimOptions {
             held_force: true,

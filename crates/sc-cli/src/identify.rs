@@ -8,7 +8,7 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use sc_core::axis::closed_loop_id::AxisMethod;
 use sc_core::axis::diagnose::AxisRecord;
-use sc_core::axis::identify::{identify_axis_with, AxisIdentifyOptions, BENCHMARK_EFFECTS};
+use sc_core::axis::identify::{effect_names, identify_axis_with, AxisIdentifyOptions};
 use sc_core::axis::AxisParams;
 use sc_core::identify::job::{self, Intersample, IntersampleChoice, Stages};
 use sc_core::identify::report::{InputFile, Report};
@@ -278,14 +278,7 @@ fn run_axis(args: &Args) -> Result<()> {
             .into());
         }
     }
-    let effects: Vec<String> = match &args.effects {
-        Some(v) => v
-            .iter()
-            .map(|s| s.trim().to_string())
-            .filter(|s| !s.is_empty())
-            .collect(),
-        None => BENCHMARK_EFFECTS.iter().map(|s| s.to_string()).collect(),
-    };
+    let effects = effect_names(args.effects.as_deref());
     let idim = args.preprocess.idim();
     let controller = match &args.params {
         Some(path) => AxisParams::from_json_file(path)?.controller,

@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sc_core::axis::closed_loop_id::AxisMethod;
-use sc_core::axis::identify::{identify_axis_with, AxisIdentifyOptions, BENCHMARK_EFFECTS};
+use sc_core::axis::identify::{effect_names, identify_axis_with, AxisIdentifyOptions};
 use sc_core::axis::{simulate_closed_loop as run_closed_loop, AxisModel, ClosedLoopOptions};
 use sc_core::preprocess::IdimOptions;
 use sc_core::Method;
@@ -169,14 +169,7 @@ pub fn identify_axis<'py>(
              \"idim-iv\" or \"didim\""
         ))
     })?;
-    let effects: Vec<String> = match names_option(effects, "effects", "effect identifiers")? {
-        Some(v) => v
-            .iter()
-            .map(|s| s.trim().to_string())
-            .filter(|s| !s.is_empty())
-            .collect(),
-        None => BENCHMARK_EFFECTS.iter().map(|s| s.to_string()).collect(),
-    };
+    let effects = effect_names(names_option(effects, "effects", "effect identifiers")?.as_deref());
     let controller = axis_params_from_py(params, "params")?.and_then(|p| p.controller);
     if method != AxisMethod::IdimLs && controller.is_none() {
         return Err(PyValueError::new_err(format!(

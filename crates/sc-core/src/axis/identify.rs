@@ -24,6 +24,19 @@ use crate::preprocess::{IdimOptions, IdimReport};
 /// The benchmark's model: `u = m q_dd + f_v q_d + f_c sgn(q_d) + f_0`.
 pub const BENCHMARK_EFFECTS: [&str; 3] = ["viscous_friction", "coulomb_friction", "offset_force"];
 
+/// The effect names given (trimmed, empty ones dropped), or the benchmark's model when none
+/// are given: what `sc identify --mechanism axis --effects` and the wheel's `effects=` mean.
+pub fn effect_names(given: Option<&[String]>) -> Vec<String> {
+    match given {
+        Some(v) => v
+            .iter()
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect(),
+        None => BENCHMARK_EFFECTS.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
 /// Options of an axis identification.
 #[derive(Debug, Clone)]
 pub struct AxisIdentifyOptions {
@@ -197,6 +210,16 @@ pub fn identify_axis_with(
     );
     let mut iterations = Vec::new();
     let mut converged = None;
+    if ctrl.is_some() {
+        let all: Vec<&AxisRecord> = records.iter().collect();
+        check_added_drive(&all, added, &mut notes)?;
+        for r in records.iter().filter(|r| r.q_ref.is_none()) {
+            notes.push(format!(
+                "{}: no `q_ref` column, so no closed-loop simulation of the estimate",
+                r.name
+            ));
+        }
+    }
     if options.method != AxisMethod::IdimLs {
         let ctrl = ctrl.ok_or_else(|| AxisDiagnoseError::Option {
             option: "controller",
@@ -206,8 +229,6 @@ pub fn identify_axis_with(
                 options.method.name()
             ),
         })?;
-        let all: Vec<&AxisRecord> = records.iter().collect();
-        check_added_drive(&all, added, &mut notes)?;
         // The measured rows: each record's moving samples.
         let keeps: Vec<Vec<usize>> = pieces
             .iter()

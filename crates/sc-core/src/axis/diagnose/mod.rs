@@ -560,29 +560,27 @@ pub fn diagnose_axis(
         ..AxisCurves::default()
     };
     let mut curves = curves;
+    // The held-out records in the order of their runs: estimation tails, then validation.
     let held_records = estimation
         .iter()
         .zip(&tails)
-        .filter_map(|(r, c)| c.map(|c| (r, c)))
-        .chain(validation.unwrap_or(&[]).iter().map(|r| (r, 0)));
-    for ((rec, from), (_, run)) in held_records.zip(&closed_runs) {
+        .filter(|(_, cut)| cut.is_some())
+        .map(|(r, _)| r)
+        .chain(validation.unwrap_or(&[]));
+    for (rec, (from, run)) in held_records.zip(&closed_runs) {
+        let from = *from;
         let q_ref = rec.q_ref.unwrap_or(rec.q);
         let tail = |v: &[f64]| v[from..].to_vec();
+        let tracking = |q: &[f64]| -> Vec<f64> {
+            q[from..]
+                .iter()
+                .zip(&q_ref[from..])
+                .map(|(q, r)| q - r)
+                .collect()
+        };
         curves.closed_loop_t.push(tail(rec.t));
-        curves.closed_loop_tracking.push(
-            rec.q[from..]
-                .iter()
-                .zip(&q_ref[from..])
-                .map(|(q, r)| q - r)
-                .collect(),
-        );
-        curves.closed_loop_tracking_final.push(
-            run.q[from..]
-                .iter()
-                .zip(&q_ref[from..])
-                .map(|(q, r)| q - r)
-                .collect(),
-        );
+        curves.closed_loop_tracking.push(tracking(rec.q));
+        curves.closed_loop_tracking_final.push(tracking(&run.q));
         curves.closed_loop_force.push(tail(rec.u));
         curves.closed_loop_force_final.push(tail(&run.u));
     }
