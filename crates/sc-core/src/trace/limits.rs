@@ -43,8 +43,14 @@ pub fn median_step(t: &[f64]) -> Option<f64> {
         return None;
     }
     let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    steps.sort_by(f64::total_cmp);
-    Some(steps[steps.len() / 2])
+    let mid = steps.len() / 2;
+    Some(order_statistic(&mut steps, mid))
+}
+
+/// The `k`-th smallest of `v` (0-based) in the total order of f64, as `v` sorted would have
+/// it at `k`, found in linear time (`v` is reordered).
+pub(crate) fn order_statistic(v: &mut [f64], k: usize) -> f64 {
+    *v.select_nth_unstable_by(k, f64::total_cmp).1
 }
 
 /// A suggestion for a time column in another unit: the factor that brings a median step
@@ -152,10 +158,10 @@ pub fn glitch_note(name: &str, values: &[f64]) -> Option<String> {
     if n < 20 {
         return None;
     }
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
+    let mut scratch = values.to_vec();
     let k = (n / 1000).max(1);
-    let (lo, hi) = (sorted[k], sorted[n - 1 - k]);
+    let lo = order_statistic(&mut scratch, k);
+    let hi = order_statistic(&mut scratch, n - 1 - k);
     let range = hi - lo;
     if range <= 0.0 {
         return None;

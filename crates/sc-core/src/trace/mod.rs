@@ -144,8 +144,8 @@ impl Trace {
         if steps.iter().any(|s| !s.is_finite()) {
             return None;
         }
-        steps.sort_by(f64::total_cmp);
-        let median = steps[steps.len() / 2];
+        let mid = steps.len() / 2;
+        let median = limits::order_statistic(&mut steps, mid);
         if median.is_nan() || median <= 0.0 {
             return None;
         }

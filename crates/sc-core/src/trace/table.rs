@@ -298,7 +298,8 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
             Ok(false) => break,
             Err(e) => return Err(csv_error(&e, &mut lines, Some(&header))),
         }
-        if fields(&record).all(str::is_empty) {
+        // Every field empty once trimmed: the fields together are whitespace only.
+        if record.as_slice().trim().is_empty() {
             blank_records += 1;
             continue;
         }
@@ -523,9 +524,8 @@ fn read_row(
         let Some(col) = col else { continue };
         let cell = field(record, col.index).ok_or(ValueProblem::Missing);
         let value = cell
-            .and_then(|text| cell_value(text, spec.required))
-            .and_then(|v| {
-                let text = field(record, col.index).unwrap_or("");
+            .and_then(|text| {
+                let v = cell_value(text, spec.required)?;
                 let name = header.get(col.index).map_or(spec.name(), String::as_str);
                 plausible(v, text, name, spec.max_abs, spec.unit)
             })
