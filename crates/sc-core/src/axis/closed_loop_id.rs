@@ -19,9 +19,14 @@
 //!   the simulated data satisfy the inverse model exactly, `u_s = X_s p` and the step is the
 //!   paper's `p = (X_s^T X_s)^-1 X_s^T u`; after preprocessing they do only nearly.)
 //!
-//! Both start from the IDIM-LS estimate. Standard errors: IDIM-IV the sandwich
-//! `s^2 (Z^T X)^-1 Z^T Z (X^T Z)^-1`, DIDIM the classical `s^2 (X_s^T X_s)^-1`; both inflated
-//! by the residual's integrated autocorrelation time, as IDIM-LS's are ([`super::fit`]).
+//! Both start from the IDIM-LS estimate. Standard errors: the cluster-robust sandwich over 20
+//! contiguous blocks of rows, `A^-1 (sum_c g_c g_c^T) A^-T`, `g_c = Z_c^T r_c` (Z the
+//! instruments, or X_s for DIDIM; `A = Z^T X` or `X_s^T X_s`), which holds for a residual
+//! correlated in time either way; `stderr_white` keeps the white-residual
+//! `s^2 (Z^T X)^-1 Z^T Z (X^T Z)^-1` and `s^2 (X_s^T X_s)^-1`. (IDIM-LS's inflation by the
+//! residual's autocorrelation time, [`super::fit`], is at least 1: on the closed loop's blue
+//! residual it over-covers, 100 % within 2 standard errors with a median |error| of 0.1-0.2
+//! standard errors, which is why these two use the sandwich.)
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -32,7 +37,7 @@ use super::diagnose::{prepare, AxisDiagnoseError, AxisDiagnoseOptions, AxisRecor
 use super::fit::Samples;
 use super::model::AxisModel;
 use super::regressor::{params_from, AxisColumn};
-use crate::diagnose::stats::autocorrelation_time;
+use crate::identify::robust::{blocks, equation_blocks};
 use crate::preprocess::Prepared;
 
 /// How an axis is identified.
@@ -280,20 +285,53 @@ pub(crate) fn step(
         }
     };
     let sse: f64 = resid.iter().map(|r| r * r).sum();
-    let tau = autocorrelation_time(&resid);
     let s2 = sse / (n - p) as f64;
-    let cov = match zz {
+    let cov = match &zz {
         Some(zz) => &inv * zz * inv.transpose() * s2,
-        None => inv * s2,
+        None => &inv * s2,
     };
     let stderr_white: Vec<f64> = (0..p).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
+    // The instruments (IV) or the simulated regressor (DIDIM), row by row, for the sandwich.
+    let scores: Vec<f64> = simulated
+        .iter()
+        .flat_map(|r| {
+            (0..r.u.len())
+                .flat_map(move |k| cols.iter().map(move |c| c.value(r.q[k], r.qd[k], r.qdd[k])))
+        })
+        .collect();
+    let stderr = cluster_sandwich(&inv, &scores, &resid, p);
     Ok(Step {
-        stderr: stderr_white.iter().map(|s| s * tau.sqrt()).collect(),
+        stderr,
         stderr_white,
         coef: next,
         sse,
         n,
     })
+}
+
+/// Cluster-robust standard errors `sqrt(diag(A^-1 (sum_c g_c g_c^T) A^-T G / (G - 1)))`,
+/// `g_c = Z_c^T r_c` over [`equation_blocks`] contiguous blocks of rows (White 1980; Liang &
+/// Zeger 1986, as [`crate::identify::robust::clustered_stderr`]), with `A^-1` the method's
+/// inverse normal matrix (`(Z^T X)^-1` or `(X_s^T X_s)^-1`) and `z` the rows of Z (or X_s),
+/// `p` per row. Unlike a scalar autocorrelation time, the sandwich also credits a residual
+/// that is anti-correlated in time (the loop's response to sensor noise, which the
+/// controller's velocity difference makes blue) with the smaller variance it gives.
+fn cluster_sandwich(inv: &DMatrix<f64>, z: &[f64], resid: &[f64], p: usize) -> Vec<f64> {
+    let n = resid.len();
+    let clusters = blocks(n, equation_blocks(n));
+    let g = clusters.len();
+    let mut meat = DMatrix::<f64>::zeros(p, p);
+    for c in &clusters {
+        let mut score = DVector::<f64>::zeros(p);
+        for k in c.clone() {
+            for j in 0..p {
+                score[j] += z[k * p + j] * resid[k];
+            }
+        }
+        meat += &score * score.transpose();
+    }
+    let cov = inv * meat * inv.transpose() * (g as f64 / (g.max(2) - 1) as f64);
+    (0..p).map(|j| cov[(j, j)].max(0.0).sqrt()).collect()
 }
 
 /// The position and force errors of a model in closed loop on one record.
