@@ -104,8 +104,9 @@ impl Rows {
     }
 }
 
-/// The closed-loop run of `coef` on one record: the record's controller, reference, first
-/// position and added drive (none on a record without that column).
+/// The closed-loop run of `coef` on one record: under the records' controller, following the
+/// record's reference from its first position at its first difference's speed, with the
+/// added drive (none on a record without that column).
 pub(crate) fn run_record(
     rec: &AxisRecord,
     cols: &[AxisColumn],
