@@ -176,7 +176,7 @@ fn to_json<R: Serialize>(report: &R) -> Result<Value, String> {
 pub enum PageCurves<'a> {
     /// A slider-crank diagnosis's curves: all four figures (gain first).
     Diagnosis(&'a Curves),
-    /// An axis diagnosis's curves: all four figures (ladder first).
+    /// An axis diagnosis's curves: its four figures, five with a controller (ladder first).
     AxisDiagnosis(&'a AxisCurves),
     /// An identification's (either kind's) compare figure.
     Identification(&'a IdentifyCurves),
@@ -215,7 +215,8 @@ pub fn diagnosis_page(
     render_with_curves(&to_json(report)?, PageCurves::Diagnosis(curves))
 }
 
-/// The page of an axis diagnosis with all four figures of `--plots` (ladder first).
+/// The page of an axis diagnosis with the figures of `--plots` (ladder first; the closed-loop
+/// one only when a controller was known).
 pub fn axis_diagnosis_page(
     report: &sc_core::axis::diagnose::report::AxisReport,
     curves: &AxisCurves,
