@@ -106,7 +106,7 @@ pub struct Args {
     #[arg(long)]
     rls: bool,
 
-    /// Identification method [default: varpro]
+    /// Identification method [default: varpro; idim-ls for an axis]
     #[arg(long, value_enum, value_name = "METHOD")]
     method: Option<MethodArg>,
 
@@ -114,7 +114,8 @@ pub struct Args {
     ///
     /// The motor, load and g, and the values of the parameters that are not free (for rls
     /// the geometry r, l), as in data/paper_params.json. A result file of `sc identify`
-    /// works too.
+    /// works too. For an axis, a params file whose "controller" is the records' (IDIM-IV,
+    /// DIDIM and the closed-loop errors; data/emps/emps_closed_loop.json).
     #[arg(long, value_name = "P.json", verbatim_doc_comment)]
     params: Option<PathBuf>,
 
