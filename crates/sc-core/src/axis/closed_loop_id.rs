@@ -25,8 +25,8 @@
 //! correlated in time either way; `stderr_white` keeps the white-residual
 //! `s^2 (Z^T X)^-1 Z^T Z (X^T Z)^-1` and `s^2 (X_s^T X_s)^-1`. (IDIM-LS's inflation by the
 //! residual's autocorrelation time, [`super::fit`], is at least 1: on the closed loop's blue
-//! residual it over-covers, 100 % within 2 standard errors with a median |error| of 0.1-0.2
-//! standard errors, which is why these two use the sandwich.)
+//! residual it over-covers, 100 % within 2 standard errors with a median |error| of 0.07-0.5
+//! standard errors over 20 seeds, which is why these two use the sandwich.)
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
