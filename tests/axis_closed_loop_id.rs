@@ -85,6 +85,23 @@ fn synthetic<'a>(t: &'a [f64], q: &'a [f64], u: &'a [f64], q_ref: &'a [f64]) -> 
     }
 }
 
+/// The generator's digital controller holds its force between samples: the preprocessing is
+/// told so.
+fn held_force() -> IdimOptions {
+    IdimOptions {
+        held_force: true,
+        ..IdimOptions::default()
+    }
+}
+
+/// The EMPS controller reading exact positions (no lattice in the fit's loop).
+fn exact_reading() -> Controller {
+    Controller {
+        position_quantum: None,
+        ..Controller::emps()
+    }
+}
+
 fn benchmark_effects() -> Vec<String> {
     ["viscous_friction", "coulomb_friction", "offset_force"]
         .iter()
@@ -105,14 +122,8 @@ fn identify(
     let rec = synthetic(&t, &q, &u, &q_ref);
     let opts = AxisIdentifyOptions {
         method,
-        idim: IdimOptions {
-            held_force: true,
-            ..IdimOptions::default()
-        },
-        controller: Some(Controller {
-            position_quantum: None,
-            ..Controller::emps()
-        }),
+        idim: held_force(),
+        controller: Some(exact_reading()),
         ..AxisIdentifyOptions::default()
     };
     identify_axis_with(&[rec], &benchmark_effects(), &opts).unwrap()
@@ -224,14 +235,8 @@ fn the_diagnosis_chooses_a_closed_loop_method_when_least_squares_is_biased() {
     let (q, u) = generate(&t, &q_ref, 5e-7, 1);
     let rec = synthetic(&t, &q, &u, &q_ref);
     let opts = AxisDiagnoseOptions {
-        idim: IdimOptions {
-            held_force: true,
-            ..IdimOptions::default()
-        },
-        controller: Some(Controller {
-            position_quantum: None,
-            ..Controller::emps()
-        }),
+        idim: held_force(),
+        controller: Some(exact_reading()),
         ..AxisDiagnoseOptions::default()
     };
     let (report, curves) = diagnose_axis(&[rec], None, &opts).unwrap();

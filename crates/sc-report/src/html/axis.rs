@@ -8,8 +8,8 @@
 use serde_json::Value;
 
 use super::markup::{
-    cell, entries, items, key_values, num_cell, number, text, texts, wide_cell, with_stderr, Html,
-    Table, MISSING,
+    cell, entries, estimates_inline, items, key_values, micro, num_cell, number, text, texts,
+    wide_cell, with_stderr, Html, Table, MISSING,
 };
 use super::page::Page;
 use super::{data_names, elapsed, verdict_words};
@@ -214,7 +214,6 @@ fn closed_loop(page: &mut Page, r: &Value) {
         "in-sample RMS position error (µm)",
         "in-sample RMS force error (N)",
     ]);
-    let micro = |v: Value| v.as_f64().map_or(Value::Null, |x| Value::from(x * 1e6));
     for rung in items(&r["ladder"]) {
         let cl = &rung["closed_loop"];
         if !cl.is_object() {
@@ -223,9 +222,9 @@ fn closed_loop(page: &mut Page, r: &Value) {
         t.row(vec![
             num_cell(&rung["rung"]),
             cell(rung_label(rung)),
-            num_cell(&micro(pooled(&cl["heldout"], "rms_position"))),
+            num_cell(&micro(&pooled(&cl["heldout"], "rms_position"))),
             num_cell(&pooled(&cl["heldout"], "rms_force")),
-            num_cell(&micro(pooled(&cl["estimation"], "rms_position"))),
+            num_cell(&micro(&pooled(&cl["estimation"], "rms_position"))),
             num_cell(&pooled(&cl["estimation"], "rms_force")),
         ]);
     }
@@ -240,10 +239,6 @@ fn closed_loop(page: &mut Page, r: &Value) {
         "time (s)",
     ]);
     for row in items(&c["methods"]) {
-        let est: Vec<String> = entries(&row["estimates"])
-            .into_iter()
-            .map(|(k, v)| format!("{k} = {}", with_stderr(v, &row["stderr"][k])))
-            .collect();
         let iterations = match row["converged"].as_bool() {
             Some(true) => number(&row["iterations"]),
             Some(false) => format!("{} (not converged)", number(&row["iterations"])),
@@ -251,9 +246,9 @@ fn closed_loop(page: &mut Page, r: &Value) {
         };
         m.row(vec![
             cell(text(&row["method"])),
-            wide_cell(est.join(", ")),
+            wide_cell(estimates_inline(&row["estimates"], &row["stderr"])),
             cell(iterations),
-            num_cell(&micro(pooled(
+            num_cell(&micro(&pooled(
                 &row["closed_loop"]["heldout"],
                 "rms_position",
             ))),
@@ -300,10 +295,6 @@ fn ladder(page: &mut Page, r: &Value) {
         "estimates (± standard error)",
     ]);
     for rung in items(&r["ladder"]) {
-        let est: Vec<String> = entries(&rung["estimates"])
-            .into_iter()
-            .map(|(k, v)| format!("{k} = {}", with_stderr(v, &rung["stderr"][k])))
-            .collect();
         let velocity = if rung["heldout_rms_velocity"].is_null() {
             cell("simulation failed")
         } else {
@@ -317,7 +308,7 @@ fn ladder(page: &mut Page, r: &Value) {
             num_cell(&rung["estimation_rms_force"]),
             num_cell(&rung["delta_bic"]),
             num_cell(&rung["n_eff"]),
-            wide_cell(est.join(", ")),
+            wide_cell(estimates_inline(&rung["estimates"], &rung["stderr"])),
         ]);
     }
     let h = page.section("ladder", "Ladder of models");

@@ -7,8 +7,8 @@ use serde_json::Value;
 use super::axis::{estimates_table, preprocessing_table, records_table};
 use super::elapsed;
 use super::markup::{
-    cell, entries, format_f64, items, key_values, num_cell, number, text, texts, wide_cell,
-    with_stderr, Table, MISSING,
+    cell, entries, estimates_inline, format_f64, items, key_values, micro, num_cell, number, text,
+    texts, wide_cell, with_stderr, Table, MISSING,
 };
 use super::page::Page;
 use crate::plots::Svg;
@@ -171,10 +171,7 @@ pub fn axis_page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<St
     let files = items(&r["files"]);
     let names = super::data_names(files.iter().map(|f| &f["file"]));
     let mut page = Page::new("sc identify: axis", &format!("Identification from {names}"));
-    let estimates: Vec<String> = entries(&r["estimates"])
-        .into_iter()
-        .map(|(k, v)| format!("{k} = {}", with_stderr(v, &r["stderr"][k])))
-        .collect();
+    let estimates = estimates_inline(&r["estimates"], &r["stderr"]);
     page.verdict(
         "identified",
         &format!("Identified by {}", text(&r["method"])),
@@ -194,7 +191,7 @@ pub fn axis_page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<St
     page.summary(&format!(
         "{method} on {} moving samples: {}; RMS force residual {} N{iterations}.",
         number(&r["samples"]),
-        estimates.join(", "),
+        estimates,
         number(&r["rms_force"])
     ));
     let h = page.section("estimates", "Estimates");
@@ -254,7 +251,6 @@ pub fn axis_page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<St
             "RMS force error (N)",
             "the force's RMS (N)",
         ]);
-        let micro = |v: &Value| v.as_f64().map_or(Value::Null, |x| Value::from(x * 1e6));
         for run in runs {
             t.row(vec![
                 cell(text(&run["file"])),

@@ -272,6 +272,21 @@ pub fn with_stderr(value: &Value, stderr: &Value) -> String {
     }
 }
 
+/// `name = value ± stderr` for every entry of `estimates`, the standard errors by the same
+/// names in `stderr`, joined by ", ".
+pub fn estimates_inline(estimates: &Value, stderr: &Value) -> String {
+    entries(estimates)
+        .into_iter()
+        .map(|(k, v)| format!("{k} = {}", with_stderr(v, &stderr[k])))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A length in m as µm (null when not a number).
+pub fn micro(v: &Value) -> Value {
+    v.as_f64().map_or(Value::Null, |x| Value::from(x * 1e6))
+}
+
 fn round_sig(x: f64, digits: i32) -> f64 {
     if x == 0.0 || !x.is_finite() {
         return x;
