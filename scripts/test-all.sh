@@ -51,6 +51,9 @@ cargo test --workspace
 # the one `cargo test` just built it with: nothing is compiled again, and the diagnoses run fast.
 section "Rust: cargo build -p sc-cli --profile test (the sc binary for the Python tests)"
 cargo build -p sc-cli --bin sc --profile test
+# Disk, for a run that dies of a full disk (the linker then fails with SIGBUS).
+du -sh target 2>/dev/null | sed 's/^/disk used by /' || true
+df -h . | sed 's/^/disk: /' || true
 
 # ---------------------------------------------------------------------------------------------
 section "Browser: Chromium for tests/python/test_html.py"
