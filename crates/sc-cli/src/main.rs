@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod design_input;
 mod diagnose;
 mod diagnose_axis;
 mod effects;
@@ -42,6 +43,7 @@ enum Command {
     Simulate(simulate::Args),
     Identify(identify::Args),
     Diagnose(diagnose::Args),
+    DesignInput(design_input::Args),
     Effects(effects::Args),
 }
 
@@ -56,6 +58,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(args),
         Command::Identify(args) => identify::run(args),
         Command::Diagnose(args) => diagnose::run(args),
+        Command::DesignInput(args) => design_input::run(args),
         Command::Effects(args) => effects::run(args),
     });
     match result {

@@ -178,7 +178,7 @@ pub struct Args {
 
     /// Sample the input at --dt and hold it (a digital drive's zero-order hold), as the
     /// trace's iq column is read by `sc identify` and `sc diagnose`; without it a continuous
-    /// profile (sine, chirp, multisine) changes between samples
+    /// profile (sine, chirp, multisine, sines) changes between samples
     #[arg(long)]
     hold: bool,
 

@@ -46,6 +46,7 @@ pub mod dynamics;
 pub mod effects;
 pub mod encoder;
 pub mod error;
+pub mod experiment;
 pub mod identify;
 pub mod input;
 pub mod integrate;

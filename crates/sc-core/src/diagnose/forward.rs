@@ -370,6 +370,9 @@ pub struct Step {
     pub before: Score,
     /// Confounded candidates.
     pub confounded: Vec<Candidate>,
+    /// The final model with each confounded candidate fitted in the leader's place (as the
+    /// regrouping judged them; empty where it did not refit them).
+    pub rival_models: Vec<(Candidate, Params)>,
     /// How the group was ranked.
     pub ranked_by: &'static str,
     /// Held-out equation-error delta BIC (the criterion) and its effective samples.
@@ -822,6 +825,7 @@ pub fn forward(
                     before: current.score,
                     fitted: model.clone(),
                     confounded: rivals,
+                    rival_models: Vec::new(),
                     ranked_by,
                     delta_bic: (eq, ctx.n_eff.0),
                     leader,

@@ -78,6 +78,19 @@ pub fn effect_value(p: &Params, id: &str, key: &str) -> Option<f64> {
     v.get(id)?.get(key)?.as_f64()
 }
 
+/// Every parameter of effect `id` in `p` (JSON key to value; empty when absent).
+pub fn effect_parameters(p: &Params, id: &str) -> std::collections::BTreeMap<String, f64> {
+    serde_json::to_value(p.effects)
+        .ok()
+        .and_then(|v| v.get(id).and_then(|e| e.as_object()).cloned())
+        .map(|o| {
+            o.into_iter()
+                .filter_map(|(k, v)| Some((k, v.as_f64()?)))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// `params` with the knobs set to `x`; None when that is not a valid parameter set.
 pub fn with_knobs(params: &Params, knobs: &[Knob], x: &[f64]) -> Option<Params> {
     let mut v = values_of(params);

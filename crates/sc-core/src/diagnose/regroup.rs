@@ -30,6 +30,7 @@ use super::forward::{
 };
 use super::select::{gain, CONFOUND_MARGIN, THRESHOLD};
 use super::separate::likeness;
+use crate::params::Params;
 
 /// Most rounds: each may swap one finding (then the backward step runs), except the last,
 /// which only groups.
@@ -152,6 +153,7 @@ pub fn regroup(ctx: &Context, sel: &mut Selection, current: &mut Fitted, cands: 
                 step.leader = r.cand.clone();
                 step.fitted = r.fitted.clone();
                 step.confounded.clear();
+                step.rival_models.clear();
                 step.ranked_by = "held-out data";
                 *current = r.fitted.clone();
                 swapped = true;
@@ -190,13 +192,16 @@ pub fn regroup(ctx: &Context, sel: &mut Selection, current: &mut Fitted, cands: 
             let step = &mut sel.steps[i];
             // One entry per effect (the ripple's orders are rivals of their own).
             let mut confounded: Vec<Candidate> = Vec::new();
+            let mut rival_models: Vec<(Candidate, Params)> = Vec::new();
             for k in &idx[1..] {
                 let c = &all[*k].0;
                 if c.id != all[idx[0]].0.id && !confounded.iter().any(|o| o.id == c.id) {
                     confounded.push(c.clone());
+                    rival_models.push((c.clone(), all[*k].1.params.clone()));
                 }
             }
             step.confounded = confounded;
+            step.rival_models = rival_models;
             step.ranked_by = ranked_by;
             if new_lead.id != lead.id {
                 step.leader = new_lead;

@@ -53,6 +53,49 @@ pub struct ResidualTests {
     /// replicas: about 1 for a right model, above it when the measurements hold structure
     /// the model cannot follow. None when it cannot be computed.
     pub output_ratio: Option<f64>,
+    /// The measurement the replicas imitate (of the first held-out piece): estimated from the
+    /// data with this model.
+    pub measurement: Option<MeasurementModel>,
+}
+
+/// How the data were measured, as estimated from them: what a replica imitates
+/// (`sc design-input` measures its rivals' predictions with it).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MeasurementModel {
+    /// Encoder counts per revolution when theta lies on a lattice, else null.
+    pub counts_per_rev: Option<u32>,
+    /// Noise on theta beyond the lattice, rad.
+    pub theta_noise_rad: f64,
+    /// Noise on omega, rad/s (0 when not measured).
+    pub omega_noise_rad_s: f64,
+    /// Whether omega was measured.
+    pub omega_measured: bool,
+}
+
+impl From<&crate::measure::Measurement> for MeasurementModel {
+    fn from(m: &crate::measure::Measurement) -> Self {
+        MeasurementModel {
+            counts_per_rev: m.counts_per_rev,
+            theta_noise_rad: m.theta_noise,
+            omega_noise_rad_s: m.omega_noise,
+            omega_measured: !m.drop_omega,
+        }
+    }
+}
+
+impl MeasurementModel {
+    /// The measurement of a new run like the data (`seed` for the noise).
+    pub fn measurement(&self, seed: u64) -> crate::measure::Measurement {
+        crate::measure::Measurement {
+            counts_per_rev: self.counts_per_rev,
+            theta_noise: self.theta_noise_rad,
+            omega_noise: self.omega_noise_rad_s,
+            drop_omega: !self.omega_measured,
+            drop_alpha: true,
+            drop_slider: true,
+            seed,
+        }
+    }
 }
 
 /// A model and how it predicts the held-out data.
@@ -115,6 +158,19 @@ pub struct Finding {
     pub ranked_by: String,
     /// For a confounded group: the input that would separate them best.
     pub separation: Option<Separation>,
+    /// Each confounded effect as fitted in this one's place on the same data (the other
+    /// findings and the masses refitted with it): what `sc design-input` simulates when that
+    /// rival is the truth.
+    pub rivals: Vec<RivalFit>,
+}
+
+/// A confounded effect fitted in a finding's place.
+#[derive(Debug, Clone, Serialize)]
+pub struct RivalFit {
+    /// Catalogue identifier.
+    pub effect: String,
+    /// Its parameters (JSON keys of docs/formats.md#effect-catalogue).
+    pub parameters: BTreeMap<String, f64>,
 }
 
 /// The score of one candidate at the first selection step (the "ladder").
@@ -158,6 +214,13 @@ pub struct Piece {
     pub samples: usize,
     /// Time span, s.
     pub span_s: (f64, f64),
+    /// Largest |iq| of its samples, A (what the rig delivered: `sc design-input`'s default
+    /// current limit).
+    pub iq_abs_max: f64,
+    /// Largest |omega| of its samples (measured or estimated), rad/s.
+    pub omega_abs_max: Option<f64>,
+    /// Whether omega was measured (else estimated from theta).
+    pub omega_measured: bool,
     /// What was done to it (derivatives).
     pub notes: Vec<String>,
 }
@@ -168,6 +231,8 @@ pub struct Report {
     /// Always `slider_crank` (the axis report says `axis`; both share this schema:
     /// docs/formats.md#diagnosis-report-json).
     pub mechanism: &'static str,
+    /// The baseline's free parameters (`m1`, `m2`, `m3` by default; `--free`).
+    pub free: Vec<String>,
     /// The baseline (Eq. 35 with the known motor), fitted on the estimation data.
     pub baseline: Section,
     /// Effects selected, in order.
@@ -352,6 +417,7 @@ mod tests {
             structure: Vec::new(),
             replica_equation_rms: 1e-3,
             output_ratio,
+            measurement: None,
         }
     }
 

@@ -8,14 +8,17 @@ use super::design::Design;
 use super::forward::{forward, Context, Fitted, Selection};
 use super::holdout::{equation_residuals, Prediction};
 use super::pieces::{split, whole, Piece};
-use super::refine::{channels, effect_value, jackknife, knobs, residuals, windows};
-use super::report::{self, Criterion, Finding, Gain, Report, Verdict};
+use super::refine::{
+    channels, effect_parameters, effect_value, jackknife, knobs, residuals, windows,
+};
+use super::report::{self, Criterion, Finding, Gain, Report, RivalFit, Verdict};
 use super::sections::{measurements, replica, section};
 use super::select::{Problem, CONFOUND_MARGIN, THRESHOLD};
 use super::separate::{likeness, propose};
 use super::stats::{autocorrelation_time, effective_samples};
 use super::{DiagnoseError, DiagnoseOptions};
 use crate::effects::catalogue::catalogue;
+use crate::experiment::Noise;
 use crate::identify::data::linear_columns;
 use crate::identify::{identify, EquationData, Param};
 use crate::params::Params;
@@ -66,6 +69,27 @@ fn candidates(
         out.push(c);
     }
     Ok(out)
+}
+
+/// The data's own limits for a designed experiment: the largest |iq| (`level`, A), the
+/// largest |omega| (rad/s), the duration (s) and the sample period (s) of the pieces.
+fn data_limits(est: &[Piece], held: &[Piece], level: f64) -> (f64, f64, f64, f64) {
+    let mut speed = 0.0f64;
+    let mut duration = 0.0;
+    let mut dt = None;
+    for p in est.iter().chain(held) {
+        let tr = &p.trace;
+        if let Some(w) = &tr.omega {
+            speed = w.iter().fold(speed, |a, v| a.max(v.abs()));
+        }
+        let n = tr.len();
+        if n >= 2 {
+            let step = (tr.t[n - 1] - tr.t[0]) / (n - 1) as f64;
+            dt.get_or_insert(step);
+            duration += step * n as f64;
+        }
+    }
+    (level, speed, duration, dt.unwrap_or(1e-3))
 }
 
 /// Run the diagnosis.
@@ -179,19 +203,6 @@ pub fn run(
                     stderr.insert(key.clone(), *e);
                 }
             }
-            let separation = s.confounded.first().and_then(|other| {
-                let t_c = s.fitted.ls.subset.t_c.unwrap_or(2e-3);
-                let here = likeness(&est_d, &base_idx, &s.leader, other, t_c);
-                propose(
-                    &s.fitted.params,
-                    &base_cols,
-                    &columns,
-                    (&s.leader, other),
-                    t_c,
-                    level,
-                    here,
-                )
-            });
             let after = &s.fitted.score;
             Finding {
                 effect: s.leader.id.into(),
@@ -211,7 +222,15 @@ pub fn run(
                 },
                 confounded_with: s.confounded.iter().map(|c| c.id.to_string()).collect(),
                 ranked_by: s.ranked_by.into(),
-                separation,
+                separation: None,
+                rivals: s
+                    .rival_models
+                    .iter()
+                    .map(|(c, p)| RivalFit {
+                        effect: c.id.into(),
+                        parameters: effect_parameters(p, c.id),
+                    })
+                    .collect(),
             }
         })
         .collect();
@@ -225,12 +244,49 @@ pub fn run(
     };
     let (base_section, base_preds) = section(&baseline.params, &held, &est, held_ms(&baseline));
     let (ext_section, ext_preds) = section(&current.params, &held, &est, held_ms(&current));
+    // For each confounded group: the input that would separate it, designed within the
+    // data's own limits in the noise the extended model leaves.
+    let mut findings = findings;
+    let limits = data_limits(&est, &held, level);
+    let tests = &ext_section.residual_tests;
+    let held_n: usize = held.iter().map(|p| p.trace.len()).sum();
+    let noise = Noise {
+        equation_rms: tests.equation_rms,
+        effective_fraction: (tests.effective_samples / held_n.max(1) as f64).clamp(1e-6, 1.0),
+    };
+    for (f, s) in findings.iter_mut().zip(&steps) {
+        let Some(other) = s.confounded.first() else {
+            continue;
+        };
+        let t_c = s.fitted.ls.subset.t_c.unwrap_or(2e-3);
+        let here = likeness(&est_d, &base_idx, &s.leader, other, t_c);
+        let rivals: Vec<(Candidate, Option<Params>)> = s
+            .confounded
+            .iter()
+            .map(|c| {
+                let model = s
+                    .rival_models
+                    .iter()
+                    .find(|(r, _)| r == c)
+                    .map(|(_, p)| p.clone());
+                (c.clone(), model)
+            })
+            .collect();
+        f.separation = propose(
+            (&s.leader, &current.params),
+            &rivals,
+            &base_cols,
+            limits,
+            noise,
+            tests.measurement,
+            here,
+        );
+    }
     // A structured residual that the extended model leaves is reported as such, and then no
     // effect is named as a cause: each one the selection added improves the fit, but with
     // something outside the catalogue at work it may as well be the catalogue's nearest match
     // to it. They are listed as partial findings, each with its evidence re-judged on that
     // residual (its structure counted as correlated error).
-    let mut findings = findings;
     let mut partial_findings = Vec::new();
     let verdict = if !findings.is_empty() {
         if report::unexplained(&ext_section.residual_tests) {
@@ -271,11 +327,24 @@ pub fn run(
             role,
             samples: p.trace.len(),
             span_s: (p.trace.t[0], *p.trace.t.last().expect("non-empty")),
+            iq_abs_max: p.trace.iq.iter().fold(0.0f64, |a, v| a.max(v.abs())),
+            omega_abs_max: p
+                .trace
+                .omega
+                .as_ref()
+                .map(|w| w.iter().fold(0.0f64, |a, v| a.max(v.abs()))),
+            omega_measured: p.omega_measured,
             notes: p.notes.clone(),
         })
         .collect();
     let mut rep = Report {
         mechanism: "slider_crank",
+        free: opts
+            .free
+            .free
+            .iter()
+            .map(|p| p.name().to_string())
+            .collect(),
         baseline: base_section,
         findings,
         partial_findings,

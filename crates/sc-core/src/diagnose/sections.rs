@@ -6,7 +6,7 @@
 use super::holdout::{equation_residuals, score, Prediction};
 use super::pieces::{same_record, Piece};
 use super::refine::{channels, residuals, windows};
-use super::report::{ResidualTests, Section};
+use super::report::{MeasurementModel, ResidualTests, Section};
 use super::stats::{binned, edges, effective_samples, quantile_edges, whiteness};
 use crate::derivative::estimate_noise_beside;
 use crate::dynamics::Model as Dynamics;
@@ -78,6 +78,7 @@ fn residual_tests(
         structure,
         replica_equation_rms: replica_rms,
         output_ratio: output.and_then(|ms| output_ratio(params, held, like, ms)),
+        measurement: like.first().map(MeasurementModel::from),
     }
 }
 

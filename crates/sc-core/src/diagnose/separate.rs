@@ -1,19 +1,18 @@
-//! Which input would separate two confounded effects: how alike two candidates look on some
-//! data is the largest canonical correlation between their regressor columns once the base
-//! columns (masses) are projected out (1: the data cannot tell them apart). For a confounded
-//! pair, sc simulates the extended model under a handful of standard input profiles and
-//! proposes the one whose data makes them least alike.
+//! Which input would separate confounded effects: how alike two candidates look on some data
+//! is the largest canonical correlation between their regressor columns once the base columns
+//! (masses) are projected out (1: the data cannot tell them apart). For a confounded group,
+//! the experiment designer ([`crate::experiment`]) proposes the input under which the rivals'
+//! predictions differ most, and says how it compares with the old fixed menu of profiles.
 
 use nalgebra::DMatrix;
 use serde::Serialize;
 
 use super::candidates::Candidate;
 use super::design::{Design, Subset};
-use super::pieces::Piece;
-use crate::input::Input;
+use super::report::MeasurementModel;
+use crate::experiment::{design_input, DesignOptions, Limits, Noise, Problem, Rival};
 use crate::params::Params;
 use crate::regressor::Column;
-use crate::simulate::{simulate, SimOptions};
 
 /// Orthonormal basis of the columns of `a` after projecting out the span of `q` (orthonormal),
 /// dropping directions below 1e-9 of the largest.
@@ -80,84 +79,117 @@ pub fn likeness(design: &Design, base: &[usize], a: &Candidate, b: &Candidate, t
     m.singular_values().max().min(1.0)
 }
 
-/// A proposed experiment.
+/// A proposed experiment: the designer's input for a confounded group
+/// ([`crate::experiment`]), or the old menu's best profile when that separates better.
 #[derive(Debug, Clone, Serialize)]
 pub struct Separation {
-    /// The input profile (an `--input` spec of `sc simulate`).
+    /// The input profile (an `--input` spec of `sc simulate`; held at each sample).
     pub input: String,
+    /// `designed`, `menu` (a menu profile separates better than the search found) or `none`
+    /// (no input separates any pair).
+    pub chosen: &'static str,
     /// Canonical correlation of the pair on the diagnosed data.
     pub likeness_here: f64,
-    /// ... on a 2 s run of the extended model under `input`, 1 ms samples.
+    /// The largest likeness of any two rivals on a run of the extended model under the
+    /// designed input (1: indistinguishable).
     pub likeness_there: f64,
-    /// False when they stay alike (likeness >= 0.99) under every profile tried: no input
-    /// separates them; they differ only through known terms (e.g. a torque-constant error
-    /// and a damping when the masses are free), so knowing another parameter would.
+    /// False when no input separates any pair of the group (their columns coincide under
+    /// every profile tried: e.g. a k = 1 torque ripple and a crank imbalance; or they differ
+    /// only through known terms, and knowing another parameter would).
     pub separable: bool,
+    /// The weakest separable pair's expected delta BIC under the proposal (positive: the
+    /// data would reject the wrong rival).
+    pub delta_bic: Option<f64>,
+    /// The old menu's best profile under the same limits.
+    pub menu_input: Option<String>,
+    /// ... its weakest pair's expected delta BIC.
+    pub menu_delta_bic: Option<f64>,
+    /// Pairs no input separates.
+    pub inseparable: Vec<(String, String)>,
 }
 
-/// Standard profiles at the data's current level `a` (A).
-fn profiles(a: f64) -> Vec<String> {
-    let f = |x: f64| format!("{:.4}", x);
-    vec![
-        format!(
-            "steps:t=0;0.5;1;1.5,v={};{};{};{}",
-            f(0.25 * a),
-            f(a),
-            f(0.5 * a),
-            f(0.75 * a)
-        ),
-        format!("square:amp={},period=1", f(a)),
-        format!("sine:offset=0,amp={},freq=1", f(a)),
-        format!("multisine:amp={},freqs=0.5;1;2;4,offset=0", f(2.0 * a)),
-        format!("chirp:amp={},f0=0.2,f1=5,offset=0", f(a)),
-        format!("const:{}", f(a)),
-    ]
+/// The search effort inside a diagnosis (the full effort is `sc design-input`'s).
+fn quick() -> DesignOptions {
+    DesignOptions {
+        population: 12,
+        generations: 8,
+        search_rows: 500,
+        polish_halvings: 1,
+        ..DesignOptions::default()
+    }
 }
 
-/// The profile under which `a` and `b` are least alike, simulated with `params`. None when
-/// no profile can be simulated.
+/// The designer's proposal for the group of `leader` (the final model `model`) and its
+/// confounded `rivals` (each with its model in the leader's place, if fitted), within the
+/// data's own limits: `level` (largest |iq|, A), 1.5 times `speed` (largest |omega|, rad/s),
+/// `duration` and `dt` (s). None when the designer cannot run.
+#[allow(clippy::too_many_arguments)]
 pub fn propose(
-    params: &Params,
-    base_columns: &[Column],
-    columns: &[Column],
-    pair: (&Candidate, &Candidate),
-    t_c: f64,
-    level: f64,
+    leader: (&Candidate, &Params),
+    rivals: &[(Candidate, Option<Params>)],
+    base: &[Column],
+    limits: (f64, f64, f64, f64),
+    noise: Noise,
+    measurement: Option<MeasurementModel>,
     here: f64,
 ) -> Option<Separation> {
-    let level = if level > 0.0 { level } else { 0.4 };
-    let mut best: Option<Separation> = None;
-    for spec in profiles(level) {
-        let Ok(input) = Input::parse(&spec, 2.0) else {
-            continue;
-        };
-        let Ok(sim) = simulate(params, &input, &SimOptions::default()) else {
-            continue;
-        };
-        let Some(design) = Design::new(params, &[Piece::exact(&spec, sim.trace)], columns) else {
-            continue;
-        };
-        let base: Vec<usize> = base_columns
-            .iter()
-            .filter_map(|c| design.index(*c))
-            .collect();
-        let there = likeness(&design, &base, pair.0, pair.1, t_c);
-        if best.as_ref().is_none_or(|b| there < b.likeness_there) {
-            best = Some(Separation {
-                input: spec,
-                likeness_here: here,
-                likeness_there: there,
-                separable: there < super::forward::ALIKE,
-            });
-        }
-    }
-    best
+    let (level, speed, duration, dt) = limits;
+    let mut list = vec![Rival {
+        candidate: leader.0.clone(),
+        params: Some(leader.1.clone()),
+    }];
+    list.extend(rivals.iter().map(|(c, p)| Rival {
+        candidate: c.clone(),
+        params: p.clone(),
+    }));
+    let problem = Problem {
+        rivals: list,
+        base: base.to_vec(),
+        limits: Limits {
+            max_current_a: if level > 0.0 { level } else { 0.4 },
+            max_speed_rad_s: if speed > 0.0 {
+                1.5 * speed
+            } else {
+                f64::INFINITY
+            },
+            duration_s: duration,
+            dt_s: dt,
+            omega_measured: measurement.is_none_or(|m| m.omega_measured),
+        },
+        noise,
+        measurement,
+    };
+    let d = design_input(&problem, &quick()).ok()?;
+    let menu = d
+        .menu
+        .iter()
+        .find(|m| Some(&m.input) == d.best_menu.as_ref())
+        .and_then(|m| m.discrimination.as_ref());
+    let proposal = if d.chosen == "menu" {
+        menu.unwrap_or(&d.designed)
+    } else {
+        &d.designed
+    };
+    Some(Separation {
+        input: d.input.clone(),
+        chosen: d.chosen,
+        likeness_here: here,
+        likeness_there: proposal.likeness.unwrap_or(1.0),
+        separable: d.chosen != "none",
+        delta_bic: proposal.min_delta_bic,
+        menu_input: d.best_menu.clone(),
+        menu_delta_bic: menu.and_then(|m| m.min_delta_bic),
+        inseparable: d.inseparable.clone(),
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::diagnose::candidates::{all, all_columns};
+    use crate::diagnose::pieces::Piece;
+    use crate::input::Input;
+    use crate::simulate::{simulate, SimOptions};
 
     fn design_for(spec: &str) -> Design {
         let p = Params::paper();

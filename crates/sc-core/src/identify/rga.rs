@@ -109,6 +109,23 @@ pub fn evolve<F>(
     bounds: &[(f64, f64)],
     fitness: F,
     opts: &RgaOptions,
+    observe: impl FnMut(&Generation) -> bool,
+) -> Result<RgaResult, IdentifyError>
+where
+    F: Fn(&[f64]) -> f64 + Sync,
+{
+    evolve_from(bounds, &[], fitness, opts, observe)
+}
+
+/// [`evolve`] with the first members of the initial population given (`starts`, each clamped
+/// into `bounds`; at most the population's size are used): a known good point then survives
+/// to the end (the new population is the best of parents and offspring), so the result is
+/// never worse than the best start.
+pub fn evolve_from<F>(
+    bounds: &[(f64, f64)],
+    starts: &[Vec<f64>],
+    fitness: F,
+    opts: &RgaOptions,
     mut observe: impl FnMut(&Generation) -> bool,
 ) -> Result<RgaResult, IdentifyError>
 where
@@ -123,6 +140,13 @@ where
     };
     let mut pop: Vec<Vec<f64>> = (0..n)
         .map(|j| {
+            if let Some(s) = starts.get(j).filter(|s| s.len() == bounds.len()) {
+                return s
+                    .iter()
+                    .zip(bounds)
+                    .map(|(x, (lo, hi))| x.clamp(*lo, *hi))
+                    .collect();
+            }
             let mut rng = stream(seed, Purpose::Init, 0, j as u64);
             bounds
                 .iter()

@@ -10,6 +10,7 @@
 //! | `square:amp=0.4,period=1,offset=0,duty=0.5` | offset + amp while (t mod P) < duty P, else offset - amp |
 //! | `chirp:amp=0.4,f0=0.2,f1=8,offset=0,T=2` | offset + amp sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T))) |
 //! | `multisine:amp=0.5,freqs=0.5;1;2;4;8,offset=0` | offset + (amp/n) sum_k sin(2 pi f_k t + phi_k), Schroeder phases |
+//! | `sines:offset=0,freqs=0.5;2,amps=0.1;0.2,phases=0;1.5` | offset + sum_k amps_k sin(2 pi freqs_k t + phases_k) |
 //! | `csv:FILE` | piecewise constant from the columns `t` and `iq` of FILE |
 //!
 //! Times are in seconds, frequencies in hertz, phases in radians, currents in amperes.
@@ -32,6 +33,7 @@ const PROFILE_NAMES: &[&str] = &[
     "square",
     "chirp",
     "multisine",
+    "sines",
     "csv",
 ];
 
@@ -89,7 +91,8 @@ pub enum SpecProblem {
         PROFILE_NAMES.join(", ")
     )]
     NoProfile,
-    /// The profile name is not one of const, step, steps, sine, square, chirp, multisine, csv.
+    /// The profile name is not one of const, step, steps, sine, square, chirp, multisine, sines,
+    /// csv.
     #[error("unknown profile `{name}` (known: {})", PROFILE_NAMES.join(", "))]
     UnknownProfile {
         /// The name as given.
@@ -150,6 +153,19 @@ pub enum SpecProblem {
         value: f64,
         /// The allowed range, in words.
         reason: &'static str,
+    },
+    /// The lists of `sines` differ in length.
+    #[error(
+        "keys `freqs`, `amps` and `phases` must have the same number of entries (freqs has \
+         {freqs}, amps has {amps}, phases has {phases})"
+    )]
+    SinesLengths {
+        /// Number of frequencies.
+        freqs: usize,
+        /// Number of amplitudes.
+        amps: usize,
+        /// Number of phases.
+        phases: usize,
     },
     /// The time and value lists of `steps` differ in length.
     #[error("keys `t` and `v` must have the same number of entries (t has {t}, v has {v})")]
@@ -328,6 +344,19 @@ pub enum Input {
         freqs: Vec<f64>,
         /// Offset, A.
         offset: f64,
+    },
+    /// `sines:offset=..,freqs=..;..,amps=..;..,phases=..;..`: offset + sum_k amps_k
+    /// sin(2 pi freqs_k t + phases_k), each component with its own amplitude and phase (what
+    /// `sc design-input` designs).
+    Sines {
+        /// Offset, A.
+        offset: f64,
+        /// Frequencies, Hz (> 0).
+        freqs: Vec<f64>,
+        /// Amplitudes, A, one per frequency.
+        amps: Vec<f64>,
+        /// Phases, rad, one per frequency.
+        phases: Vec<f64>,
     },
     /// `csv:FILE`: `iq[i]` on `[t[i], t[i+1])`, 0 before `t[0]`, the last value holds.
     Csv {
@@ -555,11 +584,26 @@ impl Input {
                 duration,
             } => offset + amp * chirp_phase(*f0, *f1, *duration, t).sin(),
             Input::Multisine { amp, freqs, offset } => offset + multisine_sum(*amp, freqs, t),
+            Input::Sines {
+                offset,
+                freqs,
+                amps,
+                phases,
+            } => {
+                offset
+                    + freqs
+                        .iter()
+                        .zip(amps)
+                        .zip(phases)
+                        .map(|((f, a), p)| a * (2.0 * PI * f * t + p).sin())
+                        .sum::<f64>()
+            }
         }
     }
 
     /// The first discontinuity time (s) strictly greater than `t`, if any; `None` for the smooth
-    /// profiles (const, sine, chirp, multisine). O(1) for step and square, O(log n) for tables.
+    /// profiles (const, sine, chirp, multisine, sines). O(1) for step and square, O(log n) for
+    /// tables.
     /// Feeding a returned breakpoint back in yields a strictly greater one.
     pub fn next_breakpoint(&self, t: f64) -> Option<f64> {
         match self {
@@ -567,6 +611,7 @@ impl Input {
             | Input::Sine { .. }
             | Input::Chirp { .. }
             | Input::Multisine { .. }
+            | Input::Sines { .. }
             | Input::Linear { .. } => None,
             Input::Step { t0, .. } => (*t0 > t).then_some(*t0),
             Input::Steps { t: times, .. } | Input::Csv { t: times, .. } => {
@@ -643,6 +688,18 @@ impl fmt::Display for Input {
                     List(freqs)
                 )
             }
+            Input::Sines {
+                offset,
+                freqs,
+                amps,
+                phases,
+            } => write!(
+                f,
+                "sines:offset={offset},freqs={},amps={},phases={}",
+                List(freqs),
+                List(amps),
+                List(phases)
+            ),
             Input::Csv { file, .. } => write!(f, "csv:{file}"),
             Input::Linear { file, .. } => write!(f, "linear:{file}"),
         }
@@ -872,6 +929,11 @@ const KV_PROFILES: &[Profile] = &[
         name: "multisine",
         keys: &["amp", "freqs", "offset"],
         build: build_multisine,
+    },
+    Profile {
+        name: "sines",
+        keys: &["offset", "freqs", "amps", "phases"],
+        build: build_sines,
     },
 ];
 
@@ -1119,6 +1181,28 @@ fn build_multisine(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError>
         amp: kv.required("amp")?,
         freqs,
         offset: kv.or("offset", 0.0)?,
+    })
+}
+
+fn build_sines(kv: &KeyValues<'_>, _t_end: f64) -> Result<Input, InputError> {
+    let freqs = kv.list("freqs")?;
+    for &f in &freqs {
+        kv.frequency("freqs", f, true)?;
+    }
+    let amps = kv.list("amps")?;
+    let phases = kv.list("phases")?;
+    if amps.len() != freqs.len() || phases.len() != freqs.len() {
+        return Err(kv.error(SpecProblem::SinesLengths {
+            freqs: freqs.len(),
+            amps: amps.len(),
+            phases: phases.len(),
+        }));
+    }
+    Ok(Input::Sines {
+        offset: kv.or("offset", 0.0)?,
+        freqs,
+        amps,
+        phases,
     })
 }
 

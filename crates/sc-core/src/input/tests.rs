@@ -356,7 +356,7 @@ fn error_unknown_profile() {
     assert_eq!(
         err("foo:1"),
         "input spec `foo:1`: unknown profile `foo` \
-         (known: const, step, steps, sine, square, chirp, multisine, csv)"
+         (known: const, step, steps, sine, square, chirp, multisine, sines, csv)"
     );
     assert!(err("0.4").contains("expected `PROFILE:PARAMETERS`"));
 }
@@ -674,4 +674,25 @@ fn samples_are_checked_as_a_csv_table_is() {
     // The same limits as a file's cells.
     let file = csv_err("t,iq\n0,2e9\n");
     assert!(file.contains("implausibly large"), "{file}");
+}
+
+/// `sines:` sums its components, each with its own amplitude and phase; the spec round-trips
+/// and mismatched lists are named.
+#[test]
+fn sines_sum_their_components() {
+    let spec = "sines:offset=0.1,freqs=0.5;2,amps=0.2;0.05,phases=0;1.5";
+    let input = Input::parse(spec, 2.0).unwrap();
+    for t in [0.0, 0.13, 0.7, 1.9] {
+        let want = 0.1 + 0.2 * (2.0 * PI * 0.5 * t).sin() + 0.05 * (2.0 * PI * 2.0 * t + 1.5).sin();
+        assert!((input.iq(t) - want).abs() < 1e-15, "{t}");
+    }
+    assert_eq!(input.next_breakpoint(0.0), None);
+    assert_eq!(Input::parse(&input.to_string(), 2.0).unwrap(), input);
+    let msg = err("sines:freqs=1;2,amps=0.1,phases=0;0");
+    assert!(
+        msg.contains("freqs has 2, amps has 1, phases has 2"),
+        "{msg}"
+    );
+    assert!(err("sines:freqs=0,amps=0.1,phases=0").contains("freqs"));
+    assert!(err("sines:freqs=1,amps=0.1").contains("phases"));
 }

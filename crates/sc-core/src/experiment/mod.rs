@@ -1,0 +1,534 @@
+//! Experiment design (`sc design-input`): the input current under which rival explanations of
+//! the same data, a confounded group of the diagnosis, would predict measurably different
+//! data, within the rig's limits.
+//!
+//! - The rivals ([`Rival`]): each a catalogue candidate with the model it was fitted to on the
+//!   diagnosed data (the extended model with that candidate in the finding's place), or
+//!   without one when the user names a rival the diagnosis did not fit.
+//! - The criterion ([`criterion`]): for every ordered pair (i simulated, j refitted), the
+//!   expected chi-square by which j, its parameters and the free masses refitted, misses
+//!   i's data under the input, in the diagnosed data's equation-error noise (T-optimality);
+//!   with the effective sample size of the diagnosis, an expected delta BIC. The objective is
+//!   the weakest separable pair's evidence, with the D_s-optimality of the group's parameters
+//!   as a second term (weight [`DesignOptions::ds_weight`], relative to the best menu
+//!   profile's).
+//! - The shape ([`profile`]): a piecewise-constant current of `segments` levels within the
+//!   current limit, searched by the crate's real-coded genetic algorithm
+//!   ([`crate::identify::rga`], seeded, bit-identical for any thread count) on thinned rows,
+//!   then polished level by level (a pattern search) on every row. Runs that exceed the
+//!   speed limit are infeasible.
+//! - The comparison: the fixed menu of profiles the diagnosis used to propose (steps, square,
+//!   sine, multisine, chirp, constant), each at the largest of 1, 0.75, 0.5, 0.25 times the
+//!   current limit that stays within the speed limit, scored by the same criterion.
+//!   Rival pairs whose columns coincide on every menu profile (likeness >= 1 - 1e-6) are
+//!   declared inseparable: no input can tell them apart, and they do not count.
+
+pub mod criterion;
+pub mod from_report;
+pub mod profile;
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+pub use criterion::{Discrimination, Evaluator, PairScore};
+
+use crate::diagnose::candidates::Candidate;
+use crate::diagnose::report::MeasurementModel;
+use crate::identify::rga::{evolve_from, RgaOptions};
+use crate::input::Input;
+use crate::params::Params;
+use crate::regressor::Column;
+
+/// Errors of a design.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// An option or limit is out of range (the message names it).
+    #[error("{0}")]
+    Option(String),
+    /// The report cannot be used (the message names the field).
+    #[error("{0}")]
+    Report(String),
+    /// No input could be evaluated.
+    #[error("{0}")]
+    Simulation(String),
+}
+
+/// The rig's limits and the experiment's sampling.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Limits {
+    /// Largest |iq| the drive may be commanded, A.
+    pub max_current_a: f64,
+    /// Largest |omega| the crank may reach, rad/s (infinite: none).
+    pub max_speed_rad_s: f64,
+    /// Duration of the experiment, s.
+    pub duration_s: f64,
+    /// Sample period, s.
+    pub dt_s: f64,
+    /// Whether omega will be measured (recorded; the criterion takes the equation-error noise
+    /// of the diagnosed data, whose omega was measured or not as the report says).
+    pub omega_measured: bool,
+}
+
+/// The noise the criterion counts in: the diagnosed data's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Noise {
+    /// RMS equation error a right model leaves, N m (the report's `residual.equation_rms`).
+    pub equation_rms: f64,
+    /// Effective samples per sample (1 over the residual's autocorrelation time), in (0, 1].
+    pub effective_fraction: f64,
+}
+
+/// One rival explanation.
+#[derive(Debug, Clone)]
+pub struct Rival {
+    /// The catalogue candidate.
+    pub candidate: Candidate,
+    /// The whole model with this rival in the finding's place, as fitted to the diagnosed
+    /// data; None when unknown (the rival is then only ever refitted, never simulated).
+    pub params: Option<Params>,
+}
+
+impl Rival {
+    /// Its label (`torque_ripple (k = 2)`).
+    pub fn label(&self) -> String {
+        self.candidate.label()
+    }
+}
+
+/// What to design for.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// The rivals (at least two; at least one with a model).
+    pub rivals: Vec<Rival>,
+    /// The free base columns (the masses), refitted with every rival.
+    pub base: Vec<Column>,
+    /// The rig's limits.
+    pub limits: Limits,
+    /// The diagnosed data's noise (the fallback).
+    pub noise: Noise,
+    /// How the data were measured (the report's `residual.measurement`): with it, every input
+    /// is judged in the noise a replica of its own run shows.
+    pub measurement: Option<MeasurementModel>,
+}
+
+/// How to search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DesignOptions {
+    /// The genetic algorithm's population (even).
+    pub population: usize,
+    /// Its generations.
+    pub generations: usize,
+    /// Seed of every random draw.
+    pub seed: u64,
+    /// Weight of the D_s term: the objective is ln(1 + evidence) exp(w (D_s - D_s,menu)).
+    pub ds_weight: f64,
+    /// Rows kept in the search (every n / this-th sample; the final figures use all).
+    pub search_rows: usize,
+    /// Halvings of the polishing pattern search's step (0: no polish).
+    pub polish_halvings: usize,
+}
+
+impl Default for DesignOptions {
+    fn default() -> Self {
+        DesignOptions {
+            population: 24,
+            generations: 20,
+            seed: 0,
+            ds_weight: 0.1,
+            search_rows: 1000,
+            polish_halvings: 3,
+        }
+    }
+}
+
+/// One menu profile and its figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct MenuEntry {
+    /// The `--input` spec (at the level that keeps it within the limits).
+    pub input: String,
+    /// Its figures; None when it could not be evaluated within the limits.
+    pub discrimination: Option<Discrimination>,
+    /// Why not, if so.
+    pub note: Option<String>,
+}
+
+/// The designed experiment.
+#[derive(Debug, Clone, Serialize)]
+pub struct InputDesign {
+    /// The input to run, an `--input` spec of `sc simulate` (`sines:`, or the menu profile's
+    /// when that separates better); the drive holds it at each sample ([`Self::t_s`],
+    /// [`Self::iq_a`]).
+    pub input: String,
+    /// `designed` when the designer's profile separates best, `menu` when a menu profile does
+    /// (then `input` is that profile), `none` when no pair of rivals can be separated.
+    pub chosen: &'static str,
+    /// The sample times, s (not in the JSON: the `csv:` table).
+    #[serde(skip)]
+    pub t_s: Vec<f64>,
+    /// The current commanded at each sample and held to the next, A (not in the JSON).
+    #[serde(skip)]
+    pub iq_a: Vec<f64>,
+    /// The designed profile's figures.
+    pub designed: Discrimination,
+    /// The menu, each profile under the same limits.
+    pub menu: Vec<MenuEntry>,
+    /// The menu profile with the largest weakest-pair evidence, if any stayed within limits.
+    pub best_menu: Option<String>,
+    /// Designed minus best menu, of the weakest separable pair's expected delta BIC.
+    pub gain_over_menu: Option<f64>,
+    /// Pairs no profile separates (their columns coincide on every profile).
+    pub inseparable: Vec<(String, String)>,
+    /// The limits respected.
+    pub limits: Limits,
+    /// The noise assumed.
+    pub noise: Noise,
+    /// Criterion evaluations.
+    pub evaluations: u64,
+    /// Wall time, s.
+    pub elapsed_s: f64,
+    /// Remarks.
+    pub notes: Vec<String>,
+}
+
+/// Most passes of the polishing pattern search.
+const MAX_PASSES: usize = 8;
+
+/// What `sc design-input` writes as JSON: where the problem came from, and the design.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// The report's finding and rivals, and how the limits were set.
+    pub origin: from_report::Origin,
+    /// The design.
+    #[serde(flatten)]
+    pub design: InputDesign,
+}
+
+/// Design the input that separates a diagnosis report's confounded group (`report`, its JSON)
+/// with the overrides `o` ([`from_report::problem`], [`design_input`]).
+pub fn design_for_report(
+    report: &serde_json::Value,
+    o: &from_report::Overrides,
+    opts: &DesignOptions,
+) -> Result<Summary, ExperimentError> {
+    let (problem, origin) = from_report::problem(report, o)?;
+    let design = design_input(&problem, opts)?;
+    Ok(Summary { origin, design })
+}
+
+/// Likeness at or above which a pair counts as inseparable.
+pub const INSEPARABLE: f64 = 1.0 - 1e-6;
+
+fn check_options(o: &DesignOptions) -> Result<(), ExperimentError> {
+    let bad = |m: String| Err(ExperimentError::Option(m));
+    if o.population < 4 || o.population % 2 != 0 {
+        return bad(format!(
+            "population must be an even number >= 4, got {}",
+            o.population
+        ));
+    }
+    if o.generations == 0 {
+        return bad("generations must be at least 1".into());
+    }
+    if !(o.ds_weight >= 0.0 && o.ds_weight.is_finite()) {
+        return bad(format!("ds_weight must be >= 0, got {}", o.ds_weight));
+    }
+    if o.search_rows < 10 {
+        return bad(format!(
+            "search_rows must be at least 10, got {}",
+            o.search_rows
+        ));
+    }
+    Ok(())
+}
+
+/// The search's objective for figures `d` (> 1 within the limits, in (0, 0.5] beyond them).
+fn objective(d: &Discrimination, d_ref: Option<f64>, limits: &Limits, w: f64) -> f64 {
+    if !d.within_limits {
+        let excess = (d.peak_speed_rad_s - limits.max_speed_rad_s) / limits.max_speed_rad_s;
+        return 0.5 * (-excess).exp();
+    }
+    let bonus = match (d.d_s, d_ref) {
+        (Some(a), Some(b)) => (w * (a - b)).clamp(-20.0, 20.0).exp(),
+        _ => 1.0,
+    };
+    1.0 + d.min_evidence.ln_1p() * bonus
+}
+
+/// Design the input for `problem` (module doc).
+pub fn design_input(
+    problem: &Problem,
+    opts: &DesignOptions,
+) -> Result<InputDesign, ExperimentError> {
+    let start = Instant::now();
+    check_options(opts)?;
+    criterion::check(&problem.limits, &problem.noise).map_err(ExperimentError::Option)?;
+    if problem.rivals.len() < 2 {
+        return Err(ExperimentError::Option(format!(
+            "at least two rivals are needed, got {}",
+            problem.rivals.len()
+        )));
+    }
+    if problem.rivals.iter().all(|r| r.params.is_none()) {
+        return Err(ExperimentError::Option(
+            "no rival has a fitted model to simulate (name at least one of the report's \
+             findings or its confounded effects)"
+                .into(),
+        ));
+    }
+    let lim = problem.limits;
+    let ev = Evaluator::new(problem);
+    let times = crate::simulate::SimOptions {
+        t_end: lim.duration_s,
+        dt: lim.dt_s,
+        ..Default::default()
+    }
+    .sample_times()
+    .map_err(|e| ExperimentError::Option(e.to_string()))?;
+    let held = |input: &Input| input.held(&times);
+    let mut evaluations = 0u64;
+    let mut notes = Vec::new();
+
+    // 1. The menu under the same limits.
+    let mut menu = Vec::with_capacity(profile::MENU);
+    for kind in 0..profile::MENU {
+        let mut entry: Option<MenuEntry> = None;
+        let mut last = String::new();
+        for scale in [1.0, 0.75, 0.5, 0.25] {
+            let spec = profile::menu_spec(kind, lim.max_current_a * scale, lim.duration_s)
+                .expect("a menu kind");
+            last = spec.clone();
+            let input = Input::parse(&spec, lim.duration_s)
+                .map_err(|e| ExperimentError::Option(format!("menu profile {spec}: {e}")))?;
+            evaluations += 1;
+            match ev.evaluate(&held(&input), 1, &[], true) {
+                Ok(d) if d.within_limits => {
+                    entry = Some(MenuEntry {
+                        input: spec,
+                        discrimination: Some(d),
+                        note: None,
+                    });
+                    break;
+                }
+                Ok(_) => continue,
+                Err(e) => {
+                    entry = Some(MenuEntry {
+                        input: spec,
+                        discrimination: None,
+                        note: Some(e),
+                    });
+                    break;
+                }
+            }
+        }
+        menu.push(entry.unwrap_or(MenuEntry {
+            input: last,
+            discrimination: None,
+            note: Some("exceeds the speed limit at every level tried".into()),
+        }));
+    }
+
+    // 2. The separable pairs: those some menu profile tells apart.
+    let npairs = ev.pairs().len();
+    let separable: Vec<bool> = (0..npairs)
+        .map(|k| {
+            let mut seen = false;
+            let lowest = menu
+                .iter()
+                .filter_map(|m| m.discrimination.as_ref())
+                .filter_map(|d| d.pairs[k].likeness)
+                .inspect(|_| seen = true)
+                .fold(f64::INFINITY, f64::min);
+            !seen || lowest < INSEPARABLE
+        })
+        .collect();
+    let mut inseparable: Vec<(String, String)> = Vec::new();
+    for (k, &(i, j)) in ev.pairs().iter().enumerate() {
+        let (a, b) = (problem.rivals[i].label(), problem.rivals[j].label());
+        if !separable[k] && !inseparable.iter().any(|(x, y)| x == &b && y == &a) {
+            inseparable.push((a, b));
+        }
+    }
+    for d in menu.iter_mut().filter_map(|m| m.discrimination.as_mut()) {
+        *d = rescored(d.clone(), &separable);
+    }
+    let best_menu = menu
+        .iter()
+        .filter(|m| m.discrimination.is_some())
+        .max_by(|a, b| {
+            let e = |m: &MenuEntry| m.discrimination.as_ref().map_or(0.0, |d| d.min_evidence);
+            e(a).total_cmp(&e(b))
+        })
+        .cloned();
+    let d_ref = best_menu
+        .as_ref()
+        .and_then(|m| m.discrimination.as_ref())
+        .and_then(|d| d.d_s);
+
+    // 3. The search, on thinned rows, from the menu multisine among random members.
+    let family = profile::Family::new(lim.duration_s, lim.dt_s, lim.max_current_a);
+    let thin = times.len().div_ceil(opts.search_rows).max(1);
+    let bounds = family.bounds();
+    let judge = |genes: &[f64], thin: usize| -> f64 {
+        match ev.evaluate(&held(&family.input(genes)), thin, &separable, false) {
+            Ok(d) => objective(&d, d_ref, &lim, opts.ds_weight),
+            Err(_) => 0.0,
+        }
+    };
+    let any_separable = separable.iter().any(|s| *s);
+    let starts: Vec<Vec<f64>> = family.menu_multisine().into_iter().collect();
+    let mut best: Vec<f64> = starts.first().cloned().unwrap_or_else(|| {
+        let mut g = vec![0.0; family.len()];
+        g[0] = lim.max_current_a;
+        g
+    });
+    if any_separable {
+        let rga = RgaOptions {
+            population: opts.population,
+            generations: opts.generations,
+            seed: opts.seed,
+            ..RgaOptions::default()
+        };
+        let run = evolve_from(&bounds, &starts, |g: &[f64]| judge(g, thin), &rga, |_| true)
+            .map_err(|e| ExperimentError::Option(e.to_string()))?;
+        evaluations += run.evaluations;
+        // 4. Polish gene by gene on the same rows: a pattern search with halving steps.
+        let (polished, n) = pattern_search(&run.best, &bounds, 0.125, opts.polish_halvings, |g| {
+            judge(g, thin)
+        });
+        evaluations += n;
+        best = polished;
+    } else {
+        notes.push(
+            "no profile separates any pair of rivals (their columns coincide on every \
+             profile tried): no experiment can tell them apart; knowing another parameter \
+             would"
+                .into(),
+        );
+    }
+    let designed_input = family.input(&best);
+    let designed_held = held(&designed_input);
+    evaluations += 1;
+    let designed = ev
+        .evaluate(&designed_held, 1, &separable, true)
+        .map_err(ExperimentError::Simulation)?;
+    if !designed.within_limits {
+        notes.push(format!(
+            "the designed run reaches {:.3} rad/s, above the limit {:.3} rad/s: no feasible \
+             profile was found",
+            designed.peak_speed_rad_s, lim.max_speed_rad_s
+        ));
+    }
+    let menu_best = best_menu.as_ref().and_then(|m| m.discrimination.as_ref());
+    let gain_over_menu = match (
+        designed.min_delta_bic,
+        menu_best.and_then(|d| d.min_delta_bic),
+    ) {
+        (Some(a), Some(b)) => Some(a - b),
+        _ => None,
+    };
+    let menu_wins = !designed.within_limits
+        || menu_best.is_some_and(|m| m.min_evidence > designed.min_evidence);
+    let (input, chosen, samples) = match (&best_menu, menu_wins, any_separable) {
+        (_, _, false) => (designed_input.to_string(), "none", designed_held),
+        (Some(m), true, _) => {
+            notes.push(format!(
+                "the menu profile {} separates the rivals better than the search found: it \
+                 is the proposal",
+                m.input
+            ));
+            let input = Input::parse(&m.input, lim.duration_s)
+                .map_err(|e| ExperimentError::Option(e.to_string()))?;
+            (m.input.clone(), "menu", held(&input))
+        }
+        _ => (designed_input.to_string(), "designed", designed_held),
+    };
+    let iq_a: Vec<f64> = times.iter().map(|t| samples.iq(*t)).collect();
+    if problem.rivals.iter().any(|r| r.params.is_none()) {
+        notes.push(format!(
+            "no fitted model for {}: those rivals are only refitted to the others' data, \
+             never simulated as the truth",
+            problem
+                .rivals
+                .iter()
+                .filter(|r| r.params.is_none())
+                .map(Rival::label)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    Ok(InputDesign {
+        input,
+        chosen,
+        t_s: times,
+        iq_a,
+        designed,
+        menu,
+        best_menu: best_menu.map(|m| m.input),
+        gain_over_menu,
+        inseparable,
+        limits: lim,
+        noise: problem.noise,
+        evaluations,
+        elapsed_s: start.elapsed().as_secs_f64(),
+        notes,
+    })
+}
+
+/// `d` with its pairs' separability set from `separable` and the minima recomputed.
+fn rescored(mut d: Discrimination, separable: &[bool]) -> Discrimination {
+    for (p, s) in d.pairs.iter_mut().zip(separable) {
+        p.separable = *s;
+    }
+    let counted = d.pairs.iter().filter(|p| p.separable);
+    d.min_delta_bic = counted.clone().map(|p| p.delta_bic).reduce(f64::min);
+    d.min_evidence = counted.map(|p| p.evidence).reduce(f64::min).unwrap_or(0.0);
+    d
+}
+
+/// Maximise `f` from `x0` one coordinate at a time: try +-`step` times each bound's width,
+/// keep what improves, halve the step after a pass without improvement, `passes` halvings
+/// (and at most [`MAX_PASSES`] passes in all). Returns the best point and the evaluations
+/// made.
+fn pattern_search(
+    x0: &[f64],
+    bounds: &[(f64, f64)],
+    step: f64,
+    passes: usize,
+    f: impl Fn(&[f64]) -> f64,
+) -> (Vec<f64>, u64) {
+    let mut x = x0.to_vec();
+    let mut fx = f(&x);
+    let mut n = 1u64;
+    let mut h = step;
+    let mut halvings = 0;
+    for _ in 0..MAX_PASSES {
+        if halvings >= passes {
+            break;
+        }
+        let mut improved = false;
+        for k in 0..x.len() {
+            for dir in [1.0, -1.0] {
+                let mut y = x.clone();
+                let (lo, hi) = bounds[k];
+                y[k] = (y[k] + dir * h * (hi - lo)).clamp(lo, hi);
+                if y[k] == x[k] {
+                    continue;
+                }
+                let fy = f(&y);
+                n += 1;
+                if fy > fx {
+                    x = y;
+                    fx = fy;
+                    improved = true;
+                    break;
+                }
+            }
+        }
+        if !improved {
+            h *= 0.5;
+            halvings += 1;
+        }
+    }
+    (x, n)
+}
