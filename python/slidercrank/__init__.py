@@ -30,6 +30,7 @@ Trace(501 samples, 0..0.5 s, channels t, theta, omega, alpha, iq, x_b, v_b; stat
 
 from slidercrank._api import (
     check_params,
+    design_input,
     diagnose,
     diagnose_axis,
     effects,
@@ -99,6 +100,7 @@ __all__ = [
     "TracesLike",
     "__version__",
     "check_params",
+    "design_input",
     "diagnose",
     "diagnose_axis",
     "effects",

@@ -14,6 +14,7 @@ from slidercrank._types import AxisRecordsLike, ParamsDict, ParamsLike, TracesLi
 
 __all__ = [
     "check_params",
+    "design_input",
     "diagnose",
     "diagnose_axis",
     "effects",
@@ -456,6 +457,120 @@ def diagnose(
         counts_per_rev=counts_per_rev,
     )
     return DiagnoseReport._with_figures(report, figures)
+
+
+def design_input(
+    report: Union[Mapping[str, Any], str],
+    params: ParamsLike = None,
+    *,
+    rivals: Union[None, str, Sequence[str]] = None,
+    finding: Optional[int] = None,
+    max_current: Optional[float] = None,
+    max_speed: Optional[float] = None,
+    duration: Optional[float] = None,
+    dt: Optional[float] = None,
+    omega_measured: Optional[bool] = None,
+    seed: int = 0,
+    population: int = 24,
+    generations: int = 20,
+) -> Dict[str, Any]:
+    """Design the next experiment: the input that tells a diagnosis's confounded effects apart.
+
+    The computation of ``sc design-input`` with the same defaults. Each rival (a finding and
+    the effects confounded with it, or the effects named in ``rivals``) is the report's
+    extended model with that effect in the finding's place, as the diagnosis fitted it. For
+    every ordered pair, one rival simulated as the truth and the other refitted to its data
+    with the free masses, the misfit in the equation-error noise that the measurement would
+    leave under the input (a replica measured like the diagnosed data) is the expected
+    chi-square, and on the diagnosis's effective sample size an expected delta BIC. The
+    design maximises the weakest pair's evidence, with D_s-optimality of the group's
+    parameters as a second term: an offset plus sines on octave frequencies with their own
+    amplitudes and phases (the ``sines:`` input spec), never above the current limit, held at
+    each sample, searched by the genetic algorithm from the old menu's multisine and
+    polished; runs above the speed limit are infeasible. The old fixed menu of profiles is
+    scored the same way under the same limits and the better of the two proposed. Runs
+    without holding the GIL.
+
+    Parameters
+    ----------
+    report : Mapping or str
+        A slider-crank diagnosis report (what :func:`diagnose` returned, or its JSON text).
+    params : None, dict, Params, str or os.PathLike, optional
+        The known model (geometry, masses, motor) in place of the report's extended model;
+        the report's effects are kept.
+    rivals : str or sequence of str, optional
+        The rival effects (``"torque_ripple:2"`` for a ripple of order 2); None: the first
+        finding with a confounded group, and that group. A rival the report has no fit for is
+        only refitted, never simulated as the truth (a note says so).
+    finding : int, optional
+        The finding whose group to separate (0-based, findings then partial findings).
+    max_current, max_speed : float, optional
+        The current limit, A, and the speed limit, rad/s; None: the largest |iq| of the
+        diagnosed data, and 1.5 times its fastest |omega|.
+    duration, dt : float, optional
+        The experiment's duration and sample period, s; None: the diagnosed data's.
+    omega_measured : bool, optional
+        Whether omega will be measured; None: as in the diagnosed data.
+    seed, population, generations : int, optional
+        The search's seed and effort (bit-identical for the same seed).
+
+    Returns
+    -------
+    dict
+        ``t`` and ``iq``: float64 arrays, the current to command at each sample (A), held to
+        the next (the ``csv:`` table ``sc design-input --out`` writes); ``predictions``: each
+        simulated rival's ``theta`` and ``omega`` under it (for :func:`slidercrank.plot.design`);
+        ``summary``: the JSON ``sc design-input`` prints (``input``, the ``--input`` spec;
+        ``chosen``, ``designed`` with its pairs and ``min_delta_bic``, ``menu``,
+        ``best_menu``, ``gain_over_menu``, ``inseparable``, ``limits``, ``origin``, ...).
+
+    Raises
+    ------
+    ValueError
+        A report without a confounded group and no ``rivals``, an unknown rival, a limit out
+        of range or a report that is not a slider-crank diagnosis (the message names it).
+    TypeError
+        An argument of the wrong type.
+
+    See Also
+    --------
+    diagnose : the report it designs from.
+    slidercrank.plot.design : the designed current and the rivals' predictions.
+
+    Examples
+    --------
+    The paper's story: under a constant current a damping, a Coulomb torque and a
+    torque-constant error explain the data equally well; the design tells them apart.
+
+    >>> import slidercrank as sc
+    >>> run = sc.simulate(effects={"crank_viscous_damping": {"c_d": 3.145e-4}}, t_end=4,
+    ...                   dt=0.02, counts_per_rev=4096, noise_omega=0.01, seed=1, hold=True)
+    >>> report = sc.diagnose(run)
+    >>> report.findings[0]["confounded_with"]
+    ['motor_coulomb_friction', 'torque_constant_error']
+    >>> d = sc.design_input(report)
+    >>> d["summary"]["chosen"], d["summary"]["input"].startswith("sines:")
+    ('designed', True)
+    >>> bool(abs(d["iq"]).max() <= d["summary"]["limits"]["max_current_a"])
+    True
+    >>> s = d["summary"]
+    >>> bool(s["designed"]["min_delta_bic"] > s["gain_over_menu"] > 0)
+    True
+    """
+    return _core.design_input(
+        report,
+        params,
+        rivals=rivals,
+        finding=finding,
+        max_current=max_current,
+        max_speed=max_speed,
+        duration=duration,
+        dt=dt,
+        omega_measured=omega_measured,
+        seed=seed,
+        population=population,
+        generations=generations,
+    )
 
 
 def diagnose_axis(

@@ -128,6 +128,23 @@ def diagnose(
     """The core of :func:`slidercrank.diagnose` (documented there): the ``sc diagnose`` report as
     a plain dict, and the curves of its page's figures."""
 
+def design_input(
+    report: Union[Mapping[str, Any], str],
+    params: ParamsLike = None,
+    rivals: Union[None, str, Sequence[str]] = None,
+    finding: Optional[int] = None,
+    max_current: Optional[float] = None,
+    max_speed: Optional[float] = None,
+    duration: Optional[float] = None,
+    dt: Optional[float] = None,
+    omega_measured: Optional[bool] = None,
+    seed: int = 0,
+    population: int = 24,
+    generations: int = 20,
+) -> Dict[str, Any]:
+    """The core of :func:`slidercrank.design_input` (documented there): the designed input
+    ``t``, ``iq`` (float64 arrays), the rivals' ``predictions`` and the ``summary`` dict."""
+
 def diagnose_axis(
     records: AxisRecordsLike,
     validate: Optional[AxisRecordsLike] = None,

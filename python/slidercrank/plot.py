@@ -18,7 +18,7 @@ from typing import Any, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-__all__ = ["compare", "ga_history", "gain", "residual_vs_angle", "rga_vs_rls"]
+__all__ = ["compare", "design", "ga_history", "gain", "residual_vs_angle", "rga_vs_rls"]
 
 
 def _pyplot() -> Any:
@@ -199,6 +199,70 @@ def gain(report: Mapping[str, Any], ax: Optional[Any] = None) -> Any:
     t = report["criterion"]["threshold"]
     ax.axvline(np.sign(t) * np.log10(1.0 + abs(t)), color="k", ls="--", lw=1.0)
     ax.set_xlabel("held-out delta BIC, drawn as sign(x) log10(1 + |x|); negative pays")
+    return fig
+
+
+def design(designed: Mapping[str, Any], axes: Optional[Sequence[Any]] = None) -> Any:
+    """A designed experiment (:func:`slidercrank.design_input`): the current to command, and
+    each rival's predicted theta and omega under it, with their differences from the first.
+
+    Parameters
+    ----------
+    designed : Mapping
+        What :func:`slidercrank.design_input` returned (``t``, ``iq``, ``predictions``,
+        ``summary``).
+    axes : three matplotlib Axes, optional
+        The axes for iq, theta and omega; None: a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on: iq(t) held at each sample with the current limit, then per rival
+        its theta and omega less the first rival's (the differences the data must show).
+
+    Raises
+    ------
+    ValueError
+        ``designed`` lacks ``t``, ``iq``, ``predictions`` or ``summary``.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> from slidercrank import plot
+    >>> run = sc.simulate(effects={"crank_viscous_damping": {"c_d": 3.145e-4}}, t_end=4,
+    ...                   dt=0.02, counts_per_rev=4096, noise_omega=0.01, seed=1, hold=True)
+    >>> d = sc.design_input(sc.diagnose(run))
+    >>> fig = plot.design(d)
+    >>> len(fig.axes), len(fig.axes[1].lines) == len(d["predictions"]) - 1
+    (3, True)
+    """
+    _need(designed, ["t", "iq", "predictions", "summary"], "designed")
+    plt = _pyplot()
+    if axes is None:
+        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 7))
+    else:
+        fig = axes[0].figure
+    t = np.asarray(designed["t"], dtype=float)
+    iq = np.asarray(designed["iq"], dtype=float)
+    summary = designed["summary"]
+    axes[0].step(t, iq, where="post", color="k", lw=1.0)
+    limit = summary["limits"]["max_current_a"]
+    for y in (limit, -limit):
+        axes[0].axhline(y, color="0.6", ls="--", lw=0.8)
+    axes[0].set_ylabel("iq (A)")
+    axes[0].set_title(f"designed input ({summary['chosen']}): {summary['input'][:60]}")
+    preds = list(designed["predictions"].items())
+    if preds:
+        _, first = preds[0]
+        for label, p in preds[1:]:
+            for ax, key in ((axes[1], "theta"), (axes[2], "omega")):
+                diff = np.asarray(p[key], dtype=float) - np.asarray(first[key], dtype=float)
+                ax.plot(t[: len(diff)], diff, lw=1.0, label=f"{label} - {preds[0][0]}")
+    axes[1].set_ylabel("theta difference (rad)")
+    axes[2].set_ylabel("omega difference (rad/s)")
+    axes[2].set_xlabel("t (s)")
+    if len(preds) > 1:
+        axes[1].legend(fontsize="small")
     return fig
 
 

@@ -130,7 +130,7 @@ pub fn report_html(
 /// A report object as JSON, leniently: mappings (or objects with `to_dict()`), lists, tuples,
 /// numpy arrays (`tolist()`), numbers (non-finite ones as null, as the CLI writes them),
 /// strings, bools, None.
-fn report_json(obj: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<Value> {
+pub(crate) fn report_json(obj: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<Value> {
     if depth > MAX_DEPTH {
         return Err(PyValueError::new_err(format!(
             "report: nesting deeper than {MAX_DEPTH} levels at `{path}`"

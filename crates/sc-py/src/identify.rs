@@ -249,7 +249,10 @@ pub(crate) fn uint_option(obj: Option<&Bound<'_, PyAny>>, option: &str) -> PyRes
     }
 }
 
-fn usize_option(obj: Option<&Bound<'_, PyAny>>, option: &str) -> PyResult<Option<usize>> {
+pub(crate) fn usize_option(
+    obj: Option<&Bound<'_, PyAny>>,
+    option: &str,
+) -> PyResult<Option<usize>> {
     uint_option(obj, option)?
         .map(|v| {
             usize::try_from(v).map_err(|_| {

@@ -23,6 +23,7 @@ mod axis;
 mod catalog;
 mod closed_loop;
 mod convert;
+mod design;
 mod diagnose;
 mod errors;
 mod html;
@@ -42,6 +43,7 @@ fn _slidercrank(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate::paper_params, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose::diagnose, m)?)?;
+    m.add_function(wrap_pyfunction!(design::design_input, m)?)?;
     m.add_function(wrap_pyfunction!(axis::diagnose_axis, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop::simulate_closed_loop, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop::identify_axis, m)?)?;

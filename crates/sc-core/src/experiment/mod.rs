@@ -169,6 +169,9 @@ pub struct InputDesign {
     /// The current commanded at each sample and held to the next, A (not in the JSON).
     #[serde(skip)]
     pub iq_a: Vec<f64>,
+    /// Each simulated rival's predictions under the proposal (not in the JSON).
+    #[serde(skip)]
+    pub predictions: Vec<Prediction>,
     /// The designed profile's figures.
     pub designed: Discrimination,
     /// The menu, each profile under the same limits.
@@ -214,6 +217,17 @@ pub fn design_for_report(
     let (problem, origin) = from_report::problem(report, o)?;
     let design = design_input(&problem, opts)?;
     Ok(Summary { origin, design })
+}
+
+/// A rival's predicted measured channels under the proposed input, at its samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// The rival's label.
+    pub rival: String,
+    /// Crank angle, rad.
+    pub theta: Vec<f64>,
+    /// Crank speed, rad/s.
+    pub omega: Vec<f64>,
 }
 
 /// Likeness at or above which a pair counts as inseparable.
@@ -444,6 +458,26 @@ pub fn design_input(
         _ => (designed_input.to_string(), "designed", designed_held),
     };
     let iq_a: Vec<f64> = times.iter().map(|t| samples.iq(*t)).collect();
+    let sim_opts = crate::simulate::SimOptions {
+        t_end: lim.duration_s,
+        dt: lim.dt_s,
+        ..Default::default()
+    };
+    let predictions: Vec<Prediction> = problem
+        .rivals
+        .iter()
+        .filter_map(|r| {
+            let p = r.params.as_ref()?;
+            let tr = crate::simulate::simulate(p, &samples, &sim_opts)
+                .ok()?
+                .trace;
+            Some(Prediction {
+                rival: r.label(),
+                omega: tr.omega.unwrap_or_default(),
+                theta: tr.theta,
+            })
+        })
+        .collect();
     if problem.rivals.iter().any(|r| r.params.is_none()) {
         notes.push(format!(
             "no fitted model for {}: those rivals are only refitted to the others' data, \
@@ -462,6 +496,7 @@ pub fn design_input(
         chosen,
         t_s: times,
         iq_a,
+        predictions,
         designed,
         menu,
         best_menu: best_menu.map(|m| m.input),
