@@ -504,15 +504,22 @@ def design_input(
         only refitted, never simulated as the truth (a note says so).
     finding : int, optional
         The finding whose group to separate (0-based, findings then partial findings).
-    max_current, max_speed : float, optional
-        The current limit, A, and the speed limit, rad/s; None: the largest |iq| of the
-        diagnosed data, and 1.5 times its fastest |omega|.
-    duration, dt : float, optional
-        The experiment's duration and sample period, s; None: the diagnosed data's.
+    max_current : float, optional
+        The current limit, A; None: the largest |iq| of the diagnosed data.
+    max_speed : float, optional
+        The speed limit, rad/s; None: 1.5 times the fastest |omega| of the diagnosed data.
+    duration : float, optional
+        The experiment's duration, s; None: the diagnosed data's.
+    dt : float, optional
+        The sample period, s; None: the diagnosed data's.
     omega_measured : bool, optional
         Whether omega will be measured; None: as in the diagnosed data.
-    seed, population, generations : int, optional
-        The search's seed and effort (bit-identical for the same seed).
+    seed : int, optional
+        The search's seed (the same seed, the same design, for any thread count).
+    population : int, optional
+        The genetic algorithm's population (even, at least 4).
+    generations : int, optional
+        Its generations.
 
     Returns
     -------

@@ -1067,7 +1067,7 @@ class DiagnoseReport(Result):
     @property
     def findings(self) -> List[Dict[str, Any]]:
         """One per selected effect: ``effect``, ``parameters``, ``stderr``, ``gain``,
-        ``confounded_with``, ``ranked_by``, ``separation``."""
+        ``confounded_with``, ``ranked_by``, ``separation``, ``rivals``."""
         return self["findings"]  # type: ignore[no-any-return]
 
     @property
@@ -1082,6 +1082,11 @@ class DiagnoseReport(Result):
     def mechanism(self) -> str:
         """Always ``slider_crank`` (an axis report's is ``axis``: both share this schema)."""
         return self["mechanism"]  # type: ignore[no-any-return]
+
+    @property
+    def free(self) -> List[str]:
+        """The baseline's free parameters (``m1``, ``m2``, ``m3`` by default)."""
+        return self["free"]  # type: ignore[no-any-return]
 
     @property
     def residual(self) -> Dict[str, Any]:

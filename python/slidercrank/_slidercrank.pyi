@@ -28,6 +28,7 @@ __all__ = [
     "_panic_for_test",
     "__version__",
     "check_params",
+    "design_input",
     "diagnose",
     "diagnose_axis",
     "effects",

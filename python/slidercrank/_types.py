@@ -289,11 +289,14 @@ class DiagnoseReportDict(TypedDict):
     """Always ``slider_crank`` (the axis report's is ``axis``; both share the keys
     ``mechanism``, ``verdict``, ``baseline``, ``findings``, ``extended``, ``residual`` and
     ``candidates``)."""
+    free: List[str]
+    """The baseline's free parameters (``m1``, ``m2``, ``m3`` by default)."""
     baseline: Dict[str, Any]
     """``parameters``, ``holdout`` {theta_rms, omega_rms, fit_percent}, ``residual_tests``."""
     findings: List[Dict[str, Any]]
     """One per selected effect: ``effect``, ``parameters``, ``stderr``, ``gain``,
-    ``confounded_with``, ``ranked_by``, ``separation``."""
+    ``confounded_with``, ``ranked_by``, ``separation`` (the designed input that would tell
+    the group apart), ``rivals`` (each confounded effect as fitted in its place)."""
     partial_findings: List[Dict[str, Any]]
     """Shaped like ``findings``: with the verdict ``unexplained_residual``, the effects the
     selection added (not named as causes; ``findings`` is then empty)."""

@@ -15,7 +15,7 @@ use sc_core::params::Kind;
 use crate::error::{context, Result};
 
 /// Options whose value is a path sc writes.
-pub const OUTPUT_FLAGS: &[&str] = &["--out", "--plots", "--html"];
+pub const OUTPUT_FLAGS: &[&str] = &["--out", "--plots", "--html", "--summary"];
 
 static INPUTS: OnceLock<Vec<PathBuf>> = OnceLock::new();
 

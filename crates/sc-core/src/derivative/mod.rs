@@ -270,14 +270,42 @@ impl SgFilter {
 
 /// The filter with coefficients `c` (half-window m, derivative `deriv`, so (anti)symmetric)
 /// evaluated at every `stride`-th sample from m on.
+///
+/// Each output sums its terms in the order j = 1..=m. For stride 1 the loops are interchanged
+/// (one pass over the samples per coefficient, which vectorises) with the same operations in
+/// the same order per output, so the result is the same to the bit.
 fn convolve(c: &[f64], m: usize, deriv: usize, y: &[f64], stride: usize) -> Vec<f64> {
     let n = y.len();
     if n < 2 * m + 1 {
         return Vec::new();
     }
     let odd = deriv % 2 == 1;
+    if stride <= 1 {
+        let len = n - 2 * m;
+        let mid = &y[m..m + len];
+        let mut acc = vec![0.0; len];
+        for j in 1..=m {
+            let cj = c[m + j];
+            let (hi, lo) = (&y[m + j..m + j + len], &y[m - j..m - j + len]);
+            if odd {
+                for (((s, h), l), y0) in acc.iter_mut().zip(hi).zip(lo).zip(mid) {
+                    *s += cj * ((h - y0) - (l - y0));
+                }
+            } else {
+                for (((s, h), l), y0) in acc.iter_mut().zip(hi).zip(lo).zip(mid) {
+                    *s += cj * ((h - y0) + (l - y0));
+                }
+            }
+        }
+        if deriv == 0 {
+            for (s, y0) in acc.iter_mut().zip(mid) {
+                *s += y0;
+            }
+        }
+        return acc;
+    }
     (m..n - m)
-        .step_by(stride.max(1))
+        .step_by(stride)
         .map(|i| {
             let y0 = y[i];
             let mut acc = 0.0;

@@ -621,3 +621,31 @@ fn pooled_noise_ignores_the_joins_between_stretches() {
     assert_eq!(estimate_noise_beside(&joined, &parts), pooled);
     assert_eq!(estimate_noise_beside(&white, &[]), estimate_noise(&white));
 }
+
+/// The interchanged loops of `convolve` (stride 1) give the per-sample loop's result to the
+/// bit (its stride-2 outputs are every other stride-1 output), for derivatives 0, 1 and 2.
+#[test]
+fn convolve_loop_orders_agree_to_the_bit() {
+    let y: Vec<f64> = (0..301)
+        .map(|i| (0.037 * i as f64).sin() * 1.3 + ((i * 7919) % 13) as f64 * 1e-3)
+        .collect();
+    for deriv in 0..=2 {
+        for m in [2, 5, 17] {
+            let c = SgFilter {
+                half_window: m,
+                order: 4,
+            }
+            .coefficients(deriv, 1e-3);
+            let all = convolve(&c, m, deriv, &y, 1);
+            let every_other = convolve(&c, m, deriv, &y, 2);
+            assert_eq!(all.len(), y.len() - 2 * m);
+            for (k, v) in every_other.iter().enumerate() {
+                assert_eq!(
+                    v.to_bits(),
+                    all[2 * k].to_bits(),
+                    "deriv {deriv}, m {m}, k {k}"
+                );
+            }
+        }
+    }
+}

@@ -318,17 +318,39 @@ pub fn summary(r: &Report) -> String {
                     ));
                     match &f.separation {
                         Some(sep) if !sep.separable => s.push_str(&format!(
-                            "; no input separates them: they stay alike under every standard \
-                             profile tried (likeness {:.3} here, at least {:.3} elsewhere), so \
-                             they differ only through known terms; measuring the masses (fixing \
-                             them with --free) would tell them apart.",
-                            sep.likeness_here, sep.likeness_there
+                            "; no input separates them: their columns coincide under every \
+                             profile tried (likeness {:.3} here), so they differ only through \
+                             known terms or not at all; knowing another parameter would tell \
+                             them apart.",
+                            sep.likeness_here
                         )),
-                        Some(sep) => s.push_str(&format!(
-                            "; an input such as `{}` would separate them (likeness {:.3} here, \
-                             {:.3} there).",
-                            sep.input, sep.likeness_here, sep.likeness_there
-                        )),
+                        Some(sep) => {
+                            let bic = |v: Option<f64>| {
+                                v.map_or_else(|| "-".to_string(), |v| format!("{v:.1}"))
+                            };
+                            s.push_str(&format!(
+                                "; the input `{}` ({} by sc design-input) would separate them: \
+                                 expected delta BIC of the weakest pair {} (best profile of \
+                                 the fixed menu, {}: {}); likeness {:.3} here.",
+                                sep.input,
+                                sep.chosen,
+                                bic(sep.delta_bic),
+                                sep.menu_input.as_deref().unwrap_or("none"),
+                                bic(sep.menu_delta_bic),
+                                sep.likeness_here
+                            ));
+                            if !sep.inseparable.is_empty() {
+                                let pairs: Vec<String> = sep
+                                    .inseparable
+                                    .iter()
+                                    .map(|(a, b)| format!("{a} and {b}"))
+                                    .collect();
+                                s.push_str(&format!(
+                                    " No input separates {}: their columns coincide.",
+                                    pairs.join("; ")
+                                ));
+                            }
+                        }
                         None => s.push('.'),
                     }
                 }
