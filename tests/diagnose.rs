@@ -301,7 +301,10 @@ fn constant_current_confounds_coulomb_torque_and_torque_constant() {
     );
     let f = grouped(&r, "motor_coulomb_friction", "torque_constant_error");
     let sep = f.separation.as_ref().expect("an input that separates them");
-    assert!(sep.likeness_there < sep.likeness_here, "{sep:?}");
+    assert!(sep.separable, "{sep:?}");
+    // The weakest pair's expected delta BIC: the wrong rivals would be rejected.
+    assert!(sep.delta_bic.is_some_and(|d| d > 10.0), "{sep:?}");
+    assert!(sep.delta_bic >= sep.menu_delta_bic, "{sep:?}");
 }
 
 /// Current pulses the trace does not record (a disturbance the catalogue has no term for):

@@ -328,17 +328,28 @@ pub fn summary(r: &Report) -> String {
                             let bic = |v: Option<f64>| {
                                 v.map_or_else(|| "-".to_string(), |v| format!("{v:.1}"))
                             };
-                            s.push_str(&format!(
-                                "; the input `{}` ({} by sc design-input) would separate them: \
-                                 expected delta BIC of the weakest pair {} (best profile of \
-                                 the fixed menu, {}: {}); likeness {:.3} here.",
-                                sep.input,
-                                sep.chosen,
-                                bic(sep.delta_bic),
-                                sep.menu_input.as_deref().unwrap_or("none"),
-                                bic(sep.menu_delta_bic),
-                                sep.likeness_here
-                            ));
+                            if sep.chosen == "menu" {
+                                s.push_str(&format!(
+                                    "; the input `{}` (the fixed menu's best; the quick search \
+                                     of the diagnosis found none better, sc design-input \
+                                     searches further) would separate them: expected delta \
+                                     BIC of the weakest pair {}; likeness {:.3} here.",
+                                    sep.input,
+                                    bic(sep.delta_bic),
+                                    sep.likeness_here
+                                ));
+                            } else {
+                                s.push_str(&format!(
+                                    "; the designed input `{}` would separate them: expected \
+                                     delta BIC of the weakest pair {} (the fixed menu's best, \
+                                     {}: {}); likeness {:.3} here.",
+                                    sep.input,
+                                    bic(sep.delta_bic),
+                                    sep.menu_input.as_deref().unwrap_or("none"),
+                                    bic(sep.menu_delta_bic),
+                                    sep.likeness_here
+                                ));
+                            }
                             if !sep.inseparable.is_empty() {
                                 let pairs: Vec<String> = sep
                                     .inseparable

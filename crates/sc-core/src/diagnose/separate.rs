@@ -111,10 +111,10 @@ pub struct Separation {
 /// The search effort inside a diagnosis (the full effort is `sc design-input`'s).
 fn quick() -> DesignOptions {
     DesignOptions {
-        population: 12,
-        generations: 8,
+        population: 8,
+        generations: 6,
         search_rows: 500,
-        polish_halvings: 1,
+        polish_halvings: 0,
         ..DesignOptions::default()
     }
 }

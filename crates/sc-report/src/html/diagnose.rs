@@ -41,24 +41,36 @@ pub fn page(r: &Value, figures: &[Svg], missing: Option<&str>) -> Result<String,
     )))
 }
 
-/// The separating input of a confounded group, in words.
+/// The separating input of a confounded group, in words: the designed (or menu) input and its
+/// expected delta BIC against the best menu profile's (reports before `sc design-input` gave
+/// the likeness under a menu profile only).
 fn separation(s: &Value) -> String {
     if s.is_null() {
         return MISSING.to_string();
     }
     if s["separable"].as_bool() == Some(false) {
         return format!(
-            "none: they stay alike under every standard profile tried (likeness {} here, at \
-             least {} elsewhere)",
+            "none: their columns coincide under every profile tried (likeness {} here)",
+            number(&s["likeness_here"]),
+        );
+    }
+    if s.get("delta_bic").is_none() {
+        return format!(
+            "{} (likeness {} here, {} there)",
+            text(&s["input"]),
             number(&s["likeness_here"]),
             number(&s["likeness_there"])
         );
     }
     format!(
-        "{} (likeness {} here, {} there)",
+        "{} ({}; expected delta BIC of the weakest pair {}, best menu profile {} {}; \
+         likeness {} here)",
         text(&s["input"]),
+        text(&s["chosen"]),
+        number(&s["delta_bic"]),
+        text(&s["menu_input"]),
+        number(&s["menu_delta_bic"]),
         number(&s["likeness_here"]),
-        number(&s["likeness_there"])
     )
 }
 
@@ -268,4 +280,33 @@ fn data(page: &mut Page, r: &Value) {
         elapsed(&r["elapsed_s"]),
     )]));
     page.end();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::separation;
+    use serde_json::json;
+
+    /// A designed proposal quotes its expected delta BIC beside the best menu profile's; an
+    /// older report's menu proposal its likeness there; an inseparable group says so.
+    #[test]
+    fn the_separating_input_is_told_with_its_evidence() {
+        let designed = json!({"input": "sines:offset=0.1,freqs=1,amps=0.2,phases=0",
+            "chosen": "designed", "likeness_here": 0.9998, "likeness_there": 0.9997,
+            "separable": true, "delta_bic": 78.55, "menu_input": "multisine:amp=0.4",
+            "menu_delta_bic": 31.07, "inseparable": []});
+        let s = separation(&designed);
+        assert!(s.contains("sines:offset=0.1"), "{s}");
+        assert!(s.contains("designed") && s.contains("78.5"), "{s}");
+        assert!(s.contains("multisine:amp=0.4") && s.contains("31.0"), "{s}");
+        let old = json!({"input": "multisine:amp=0.8", "likeness_here": 1.0,
+            "likeness_there": 0.799, "separable": true});
+        assert!(
+            separation(&old).contains("0.799 there"),
+            "{}",
+            separation(&old)
+        );
+        let none = json!({"separable": false, "likeness_here": 1.0, "likeness_there": 1.0});
+        assert!(separation(&none).starts_with("none: their columns coincide"));
+    }
 }
