@@ -10,14 +10,7 @@ import pytest
 
 import slidercrank as sc
 from test_cli import find_sc
-
-
-def without_wall_time(value):
-    if isinstance(value, dict):
-        return {k: without_wall_time(v) for k, v in value.items() if k != "elapsed_s"}
-    if isinstance(value, list):
-        return [without_wall_time(v) for v in value]
-    return value
+from test_closed_loop import without_wall_time
 
 
 @pytest.fixture(scope="module")
