@@ -112,7 +112,7 @@ fn resolved(hidden: &str, s: &Summary, after: &Report, allowed: &[&str]) {
         "designed {designed} against the best menu profile {menu}"
     );
     assert!(d.designed.within_limits);
-    assert!(d.designed.peak_current_a <= d.limits.max_current_a + 1e-12);
+    assert!(d.designed.peak_input <= d.limits.max_current_a + 1e-12);
     assert!(d
         .iq_a
         .iter()
@@ -239,7 +239,7 @@ fn limits_and_named_rivals() {
     let s = design_for_report(&json, &o, &DesignOptions::default()).unwrap();
     let d = &s.design;
     assert!(d.designed.within_limits, "{:?}", d.designed);
-    assert!(d.designed.peak_speed_rad_s <= 12.0);
+    assert!(d.designed.peak_speed <= 12.0);
     assert!(d.iq_a.iter().all(|v| v.abs() <= 0.3 + 1e-12));
     assert_eq!(d.t_s.len(), 101);
     assert!(d
@@ -255,4 +255,122 @@ fn limits_and_named_rivals() {
     // Bit-identical for the same seed.
     let again = design_for_report(&json, &o, &DesignOptions::default()).unwrap();
     assert_eq!(again.design.iq_a, d.iq_a);
+}
+
+/// The five cases over noise seeds (minutes): how often the re-measured diagnosis names the
+/// hidden effect first with its rivals out of its group or ranked by the data, and how often
+/// the design beats the best menu profile.
+///
+/// `cargo test --profile test --test design_input -- --ignored --nocapture`
+#[test]
+#[ignore = "the re-measurement sweep over seeds (minutes)"]
+fn remeasurement_sweep() {
+    let cases: [(&str, &str, f64, f64, &[&str]); 5] = [
+        (
+            "crank_viscous_damping",
+            r#"{"crank_viscous_damping": {"c_d": 3.145e-4}}"#,
+            0.02,
+            4.0,
+            &[],
+        ),
+        (
+            "motor_coulomb_friction",
+            r#"{"motor_coulomb_friction": {"tau_c": 0.01}}"#,
+            1e-3,
+            2.0,
+            &[],
+        ),
+        (
+            "torque_constant_error",
+            r#"{"torque_constant_error": {"eps": 0.05}}"#,
+            0.02,
+            4.0,
+            &[],
+        ),
+        (
+            "external_slider_force",
+            r#"{"external_slider_force": {"f_e": 0.15}}"#,
+            0.02,
+            4.0,
+            &[],
+        ),
+        (
+            "crank_imbalance",
+            r#"{"crank_imbalance": {"mu_e": 0.0008, "psi": 2.0}}"#,
+            0.02,
+            4.0,
+            &["torque_ripple"],
+        ),
+    ];
+    let seeds: u64 = std::env::var("SC_SWEEP_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(4);
+    let (mut grouped, mut resolved_n, mut beats, mut menu_resolved) = (0, 0, 0, 0);
+    for (hidden, effects, dt, t_end, allowed) in cases {
+        for seed in 1..=seeds {
+            let g = Generated {
+                seed,
+                ..measured(effects, "const:0.4", dt, t_end)
+            };
+            let before = diagnosed(&g);
+            let Some(f) = before.findings.first() else {
+                println!("{hidden} seed {seed}: nothing named before");
+                continue;
+            };
+            if f.confounded_with.is_empty() {
+                println!("{hidden} seed {seed}: no group before ({})", f.effect);
+                continue;
+            }
+            grouped += 1;
+            let json = serde_json::to_value(&before).unwrap();
+            let s =
+                design_for_report(&json, &Overrides::default(), &DesignOptions::default()).unwrap();
+            let after = diagnosed(&Generated {
+                input: &s.design.input,
+                ..g
+            });
+            let judge = |r: &Report| {
+                r.findings.first().is_some_and(|f| {
+                    f.effect == hidden
+                        && (!f.ranked_by.starts_with("catalogue order")
+                            || f.confounded_with
+                                .iter()
+                                .all(|c| allowed.contains(&c.as_str())))
+                })
+            };
+            let ok = judge(&after);
+            let best = s.design.best_menu.clone().unwrap_or_default();
+            let under_menu = diagnosed(&Generated { input: &best, ..g });
+            let menu_ok = judge(&under_menu);
+            menu_resolved += usize::from(menu_ok);
+            let menu = s
+                .design
+                .menu
+                .iter()
+                .filter_map(|m| m.discrimination.as_ref())
+                .filter_map(|x| x.min_delta_bic)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let better = s.design.designed.min_delta_bic.is_some_and(|d| d > menu);
+            resolved_n += usize::from(ok);
+            beats += usize::from(better);
+            println!(
+                "{hidden} seed {seed}: {} designed {:.1} menu {menu:.1} ({}); after {:?}; \
+                 under the menu profile {:?}",
+                if ok { "resolved" } else { "NOT resolved" },
+                s.design.designed.min_delta_bic.unwrap_or(f64::NAN),
+                if menu_ok {
+                    "resolves"
+                } else {
+                    "does not resolve"
+                },
+                named(&after),
+                named(&under_menu)
+            );
+        }
+    }
+    println!(
+        "SWEEP: {resolved_n} of {grouped} groups resolved by the design, {menu_resolved} by \
+         the best menu profile; the design's expected delta BIC beat the menu's in {beats}"
+    );
 }

@@ -31,7 +31,7 @@ def test_the_design_separates_the_paper_story_within_its_limits(story):
     assert s["chosen"] == "designed"
     assert d["t"].dtype == np.float64 and d["iq"].shape == d["t"].shape
     assert np.all(np.abs(d["iq"]) <= s["limits"]["max_current_a"] + 1e-12)
-    assert s["designed"]["peak_speed_rad_s"] <= s["limits"]["max_speed_rad_s"]
+    assert s["designed"]["peak_speed"] <= s["limits"]["max_speed_rad_s"]
     menu = max(
         m["discrimination"]["min_delta_bic"]
         for m in s["menu"]
@@ -83,7 +83,7 @@ def test_limits_and_named_rivals(story):
     )
     s = d["summary"]
     assert np.all(np.abs(d["iq"]) <= 0.3 + 1e-12)
-    assert s["designed"]["peak_speed_rad_s"] <= 12.0
+    assert s["designed"]["peak_speed"] <= 12.0
     assert len(d["t"]) == 101
     assert list(d["predictions"]) == ["crank_viscous_damping"]
     assert any("slider_viscous_friction" in n for n in s["notes"])

@@ -35,7 +35,7 @@ Outputs:
   JSON (--summary FILE, or standard output): input (the --input spec: sines:... or the menu
                    profile), chosen (designed | menu | none), designed {pairs [{truth, fitted,
                    chi2, evidence, delta_bic, separable, likeness}], min_delta_bic, d_s,
-                   likeness, peak_current_a, peak_speed_rad_s, within_limits, noise}, menu,
+                   likeness, peak_input, peak_speed, within_limits, noise}, menu,
                    best_menu, gain_over_menu, inseparable, limits, noise, origin
                    {finding, rivals, likeness_before, report_proposal, notes}, evaluations,
                    elapsed_s, notes

@@ -71,10 +71,13 @@ pub struct Discrimination {
     /// The largest likeness of any pair (1: two rivals indistinguishable). None when not
     /// computed (inside the search).
     pub likeness: Option<f64>,
-    /// Largest |iq|, A.
-    pub peak_current_a: f64,
-    /// Largest |omega| of any simulated rival, rad/s.
-    pub peak_speed_rad_s: f64,
+    /// Largest |input|: the current, A (an axis: the force, N).
+    pub peak_input: f64,
+    /// Largest speed of any simulated rival: |omega|, rad/s (an axis: |q_d|, m/s).
+    pub peak_speed: f64,
+    /// An axis: the largest travel (max q - min q) of any simulated rival, m; None for a
+    /// crank.
+    pub peak_travel: Option<f64>,
     /// Whether the run stays within the speed limit.
     pub within_limits: bool,
     /// The equation-error noise the figures count in: what the first rival's model leaves on
@@ -258,8 +261,9 @@ impl<'p> Evaluator<'p> {
             },
             d_s,
             likeness,
-            peak_current_a: peak_current,
-            peak_speed_rad_s: peak_speed,
+            peak_input: peak_current,
+            peak_speed,
+            peak_travel: None,
             within_limits: peak_speed <= limits.max_speed_rad_s,
             noise,
         })
@@ -434,4 +438,24 @@ pub(super) fn check(limits: &Limits, noise: &Noise) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+impl super::search::Discriminator for Evaluator<'_> {
+    fn pairs(&self) -> &[(usize, usize)] {
+        &self.pairs
+    }
+
+    fn label(&self, rival: usize) -> String {
+        self.problem.rivals[rival].label()
+    }
+
+    fn evaluate(
+        &self,
+        input: &Input,
+        thin: usize,
+        separable: &[bool],
+        with_likeness: bool,
+    ) -> Result<Discrimination, String> {
+        Evaluator::evaluate(self, input, thin, separable, with_likeness)
+    }
 }

@@ -23,20 +23,21 @@
 //!   Rival pairs whose columns coincide on every menu profile (likeness >= 1 - 1e-6) are
 //!   declared inseparable: no input can tell them apart, and they do not count.
 
+pub mod axis;
 pub mod criterion;
 pub mod from_report;
 pub mod profile;
+pub mod search;
 
 use std::time::Instant;
 
 use serde::Serialize;
 
 pub use criterion::{Discrimination, Evaluator, PairScore};
+use search::{search, Found, Span};
 
 use crate::diagnose::candidates::Candidate;
 use crate::diagnose::report::MeasurementModel;
-use crate::identify::rga::{evolve_from, RgaOptions};
-use crate::input::Input;
 use crate::params::Params;
 use crate::regressor::Column;
 
@@ -194,9 +195,6 @@ pub struct InputDesign {
     pub notes: Vec<String>,
 }
 
-/// Most passes of the polishing pattern search.
-const MAX_PASSES: usize = 8;
-
 /// What `sc design-input` writes as JSON: where the problem came from, and the design.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -256,19 +254,6 @@ fn check_options(o: &DesignOptions) -> Result<(), ExperimentError> {
     Ok(())
 }
 
-/// The search's objective for figures `d` (> 1 within the limits, in (0, 0.5] beyond them).
-fn objective(d: &Discrimination, d_ref: Option<f64>, limits: &Limits, w: f64) -> f64 {
-    if !d.within_limits {
-        let excess = (d.peak_speed_rad_s - limits.max_speed_rad_s) / limits.max_speed_rad_s;
-        return 0.5 * (-excess).exp();
-    }
-    let bonus = match (d.d_s, d_ref) {
-        (Some(a), Some(b)) => (w * (a - b)).clamp(-20.0, 20.0).exp(),
-        _ => 1.0,
-    };
-    1.0 + d.min_evidence.ln_1p() * bonus
-}
-
 /// Design the input for `problem` (module doc).
 pub fn design_input(
     problem: &Problem,
@@ -292,171 +277,26 @@ pub fn design_input(
     }
     let lim = problem.limits;
     let ev = Evaluator::new(problem);
-    let times = crate::simulate::SimOptions {
-        t_end: lim.duration_s,
-        dt: lim.dt_s,
-        ..Default::default()
-    }
-    .sample_times()
-    .map_err(|e| ExperimentError::Option(e.to_string()))?;
-    let held = |input: &Input| input.held(&times);
-    let mut evaluations = 0u64;
-    let mut notes = Vec::new();
-
-    // 1. The menu under the same limits.
-    let mut menu = Vec::with_capacity(profile::MENU);
-    for kind in 0..profile::MENU {
-        let mut entry: Option<MenuEntry> = None;
-        let mut last = String::new();
-        for scale in [1.0, 0.75, 0.5, 0.25] {
-            let spec = profile::menu_spec(kind, lim.max_current_a * scale, lim.duration_s)
-                .expect("a menu kind");
-            last = spec.clone();
-            let input = Input::parse(&spec, lim.duration_s)
-                .map_err(|e| ExperimentError::Option(format!("menu profile {spec}: {e}")))?;
-            evaluations += 1;
-            match ev.evaluate(&held(&input), 1, &[], true) {
-                Ok(d) if d.within_limits => {
-                    entry = Some(MenuEntry {
-                        input: spec,
-                        discrimination: Some(d),
-                        note: None,
-                    });
-                    break;
-                }
-                Ok(_) => continue,
-                Err(e) => {
-                    entry = Some(MenuEntry {
-                        input: spec,
-                        discrimination: None,
-                        note: Some(e),
-                    });
-                    break;
-                }
-            }
-        }
-        menu.push(entry.unwrap_or(MenuEntry {
-            input: last,
-            discrimination: None,
-            note: Some("exceeds the speed limit at every level tried".into()),
-        }));
-    }
-
-    // 2. The separable pairs: those some menu profile tells apart.
-    let npairs = ev.pairs().len();
-    let separable: Vec<bool> = (0..npairs)
-        .map(|k| {
-            let mut seen = false;
-            let lowest = menu
-                .iter()
-                .filter_map(|m| m.discrimination.as_ref())
-                .filter_map(|d| d.pairs[k].likeness)
-                .inspect(|_| seen = true)
-                .fold(f64::INFINITY, f64::min);
-            !seen || lowest < INSEPARABLE
-        })
-        .collect();
-    let mut inseparable: Vec<(String, String)> = Vec::new();
-    for (k, &(i, j)) in ev.pairs().iter().enumerate() {
-        let (a, b) = (problem.rivals[i].label(), problem.rivals[j].label());
-        if !separable[k] && !inseparable.iter().any(|(x, y)| x == &b && y == &a) {
-            inseparable.push((a, b));
-        }
-    }
-    for d in menu.iter_mut().filter_map(|m| m.discrimination.as_mut()) {
-        *d = rescored(d.clone(), &separable);
-    }
-    let best_menu = menu
-        .iter()
-        .filter(|m| m.discrimination.is_some())
-        .max_by(|a, b| {
-            let e = |m: &MenuEntry| m.discrimination.as_ref().map_or(0.0, |d| d.min_evidence);
-            e(a).total_cmp(&e(b))
-        })
-        .cloned();
-    let d_ref = best_menu
-        .as_ref()
-        .and_then(|m| m.discrimination.as_ref())
-        .and_then(|d| d.d_s);
-
-    // 3. The search, on thinned rows, from the menu multisine among random members.
-    let family = profile::Family::new(lim.duration_s, lim.dt_s, lim.max_current_a);
-    let thin = times.len().div_ceil(opts.search_rows).max(1);
-    let bounds = family.bounds();
-    let judge = |genes: &[f64], thin: usize| -> f64 {
-        match ev.evaluate(&held(&family.input(genes)), thin, &separable, false) {
-            Ok(d) => objective(&d, d_ref, &lim, opts.ds_weight),
-            Err(_) => 0.0,
-        }
+    let span = Span {
+        level: lim.max_current_a,
+        duration_s: lim.duration_s,
+        dt_s: lim.dt_s,
+        max_speed: lim.max_speed_rad_s,
+        max_travel: f64::INFINITY,
     };
-    let any_separable = separable.iter().any(|s| *s);
-    let starts: Vec<Vec<f64>> = family.menu_multisine().into_iter().collect();
-    let mut best: Vec<f64> = starts.first().cloned().unwrap_or_else(|| {
-        let mut g = vec![0.0; family.len()];
-        g[0] = lim.max_current_a;
-        g
-    });
-    if any_separable {
-        let rga = RgaOptions {
-            population: opts.population,
-            generations: opts.generations,
-            seed: opts.seed,
-            ..RgaOptions::default()
-        };
-        let run = evolve_from(&bounds, &starts, |g: &[f64]| judge(g, thin), &rga, |_| true)
-            .map_err(|e| ExperimentError::Option(e.to_string()))?;
-        evaluations += run.evaluations;
-        // 4. Polish gene by gene on the same rows: a pattern search with halving steps.
-        let (polished, n) = pattern_search(&run.best, &bounds, 0.125, opts.polish_halvings, |g| {
-            judge(g, thin)
-        });
-        evaluations += n;
-        best = polished;
-    } else {
-        notes.push(
-            "no profile separates any pair of rivals (their columns coincide on every \
-             profile tried): no experiment can tell them apart; knowing another parameter \
-             would"
-                .into(),
-        );
-    }
-    let designed_input = family.input(&best);
-    let designed_held = held(&designed_input);
-    evaluations += 1;
-    let designed = ev
-        .evaluate(&designed_held, 1, &separable, true)
-        .map_err(ExperimentError::Simulation)?;
-    if !designed.within_limits {
-        notes.push(format!(
-            "the designed run reaches {:.3} rad/s, above the limit {:.3} rad/s: no feasible \
-             profile was found",
-            designed.peak_speed_rad_s, lim.max_speed_rad_s
-        ));
-    }
-    let menu_best = best_menu.as_ref().and_then(|m| m.discrimination.as_ref());
-    let gain_over_menu = match (
-        designed.min_delta_bic,
-        menu_best.and_then(|d| d.min_delta_bic),
-    ) {
-        (Some(a), Some(b)) => Some(a - b),
-        _ => None,
-    };
-    let menu_wins = !designed.within_limits
-        || menu_best.is_some_and(|m| m.min_evidence > designed.min_evidence);
-    let (input, chosen, samples) = match (&best_menu, menu_wins, any_separable) {
-        (_, _, false) => (designed_input.to_string(), "none", designed_held),
-        (Some(m), true, _) => {
-            notes.push(format!(
-                "the menu profile {} separates the rivals better than the search found: it \
-                 is the proposal",
-                m.input
-            ));
-            let input = Input::parse(&m.input, lim.duration_s)
-                .map_err(|e| ExperimentError::Option(e.to_string()))?;
-            (m.input.clone(), "menu", held(&input))
-        }
-        _ => (designed_input.to_string(), "designed", designed_held),
-    };
+    let Found {
+        input,
+        chosen,
+        t_s: times,
+        samples,
+        designed,
+        menu,
+        best_menu,
+        gain_over_menu,
+        inseparable,
+        evaluations,
+        mut notes,
+    } = search(&ev, &span, opts)?;
     let iq_a: Vec<f64> = times.iter().map(|t| samples.iq(*t)).collect();
     let sim_opts = crate::simulate::SimOptions {
         t_end: lim.duration_s,
@@ -499,7 +339,7 @@ pub fn design_input(
         predictions,
         designed,
         menu,
-        best_menu: best_menu.map(|m| m.input),
+        best_menu,
         gain_over_menu,
         inseparable,
         limits: lim,
@@ -508,62 +348,4 @@ pub fn design_input(
         elapsed_s: start.elapsed().as_secs_f64(),
         notes,
     })
-}
-
-/// `d` with its pairs' separability set from `separable` and the minima recomputed.
-fn rescored(mut d: Discrimination, separable: &[bool]) -> Discrimination {
-    for (p, s) in d.pairs.iter_mut().zip(separable) {
-        p.separable = *s;
-    }
-    let counted = d.pairs.iter().filter(|p| p.separable);
-    d.min_delta_bic = counted.clone().map(|p| p.delta_bic).reduce(f64::min);
-    d.min_evidence = counted.map(|p| p.evidence).reduce(f64::min).unwrap_or(0.0);
-    d
-}
-
-/// Maximise `f` from `x0` one coordinate at a time: try +-`step` times each bound's width,
-/// keep what improves, halve the step after a pass without improvement, `passes` halvings
-/// (and at most [`MAX_PASSES`] passes in all). Returns the best point and the evaluations
-/// made.
-fn pattern_search(
-    x0: &[f64],
-    bounds: &[(f64, f64)],
-    step: f64,
-    passes: usize,
-    f: impl Fn(&[f64]) -> f64,
-) -> (Vec<f64>, u64) {
-    let mut x = x0.to_vec();
-    let mut fx = f(&x);
-    let mut n = 1u64;
-    let mut h = step;
-    let mut halvings = 0;
-    for _ in 0..MAX_PASSES {
-        if halvings >= passes {
-            break;
-        }
-        let mut improved = false;
-        for k in 0..x.len() {
-            for dir in [1.0, -1.0] {
-                let mut y = x.clone();
-                let (lo, hi) = bounds[k];
-                y[k] = (y[k] + dir * h * (hi - lo)).clamp(lo, hi);
-                if y[k] == x[k] {
-                    continue;
-                }
-                let fy = f(&y);
-                n += 1;
-                if fy > fx {
-                    x = y;
-                    fx = fy;
-                    improved = true;
-                    break;
-                }
-            }
-        }
-        if !improved {
-            h *= 0.5;
-            halvings += 1;
-        }
-    }
-    (x, n)
 }
