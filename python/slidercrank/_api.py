@@ -473,6 +473,8 @@ def design_input(
     seed: int = 0,
     population: int = 24,
     generations: int = 20,
+    max_force: Optional[float] = None,
+    stroke: Optional[float] = None,
 ) -> Dict[str, Any]:
     """Design the next experiment: the input that tells a diagnosis's confounded effects apart.
 
@@ -520,6 +522,12 @@ def design_input(
         The genetic algorithm's population (even, at least 4).
     generations : int, optional
         Its generations.
+    max_force : float, optional
+        An axis report (:func:`diagnose_axis`): the force limit, N (required there, as are
+        ``rivals``, ``max_speed`` in m/s and ``stroke``). The design is then an open-loop
+        force profile, returned as ``t`` and ``u`` (N), without ``predictions``.
+    stroke : float, optional
+        An axis report: the stroke (largest travel, max q - min q), m.
 
     Returns
     -------
@@ -577,6 +585,8 @@ def design_input(
         seed=seed,
         population=population,
         generations=generations,
+        max_force=max_force,
+        stroke=stroke,
     )
 
 

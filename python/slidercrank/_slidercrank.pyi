@@ -142,9 +142,12 @@ def design_input(
     seed: int = 0,
     population: int = 24,
     generations: int = 20,
+    max_force: Optional[float] = None,
+    stroke: Optional[float] = None,
 ) -> Dict[str, Any]:
     """The core of :func:`slidercrank.design_input` (documented there): the designed input
-    ``t``, ``iq`` (float64 arrays), the rivals' ``predictions`` and the ``summary`` dict."""
+    ``t``, ``iq`` (float64 arrays; an axis: ``u``), the rivals' ``predictions`` and the
+    ``summary`` dict."""
 
 def diagnose_axis(
     records: AxisRecordsLike,

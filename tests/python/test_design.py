@@ -127,3 +127,24 @@ def test_bad_reports_raise():
         sc.design_input("{oops")
     with pytest.raises(ValueError, match="mechanism"):
         sc.design_input({"mechanism": "axis"})
+
+
+def test_an_axis_report_gets_a_force_profile_within_its_limits(repo):
+    emps = repo / "data" / "emps"
+    report = sc.diagnose_axis(
+        str(emps / "emps_estimation.csv"), validate=str(emps / "emps_validation_pulses.csv")
+    )
+    with pytest.raises(ValueError, match="--rivals"):
+        sc.design_input(report, max_force=150.0, max_speed=0.3, stroke=0.2)
+    d = sc.design_input(
+        report,
+        rivals="asymmetric_friction,offset_force",
+        max_force=150.0,
+        max_speed=0.3,
+        stroke=0.2,
+    )
+    s = d["summary"]
+    assert s["chosen"] == "designed"
+    assert np.all(np.abs(d["u"]) <= 150.0 + 1e-9)
+    assert s["designed"]["peak_travel"] <= 0.2 and s["designed"]["within_limits"]
+    assert s["gain_over_menu"] > 0

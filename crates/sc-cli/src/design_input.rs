@@ -5,7 +5,8 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use sc_core::experiment::{design_for_report, from_report::Overrides, DesignOptions, Summary};
+use sc_core::experiment::from_report::{AxisOverrides, Overrides};
+use sc_core::experiment::{design_for_axis_report, design_for_report, DesignOptions, Summary};
 use sc_core::Params;
 
 use crate::error::{context, Result};
@@ -42,6 +43,11 @@ Outputs:
 Defaults from the report: the current limit is the largest |iq| of the diagnosed data, the speed
 limit 1.5 times its fastest |omega|, the duration and sample period its own.
 
+An axis report (`sc diagnose --mechanism axis`) gets an open-loop force profile (the table's
+columns t, u in N): name the rivals (--rivals coulomb_friction,offset_force; the first one in
+the report's model is simulated as the truth) and give --max-force (N), --max-speed (m/s) and
+--stroke (m); the duration defaults to 4 s and dt to 1 ms.
+
 Examples:
   sc diagnose data/paper_story.csv --out report.json
   sc design-input report.json --out next.csv
@@ -74,9 +80,18 @@ pub struct Args {
     #[arg(long, value_name = "A", allow_negative_numbers = true)]
     max_current: Option<f64>,
 
-    /// Speed limit, rad/s [default: 1.5 times the fastest |omega| of the diagnosed data]
+    /// Speed limit, rad/s (an axis: m/s) [default: 1.5 times the fastest |omega| of the
+    /// diagnosed data; an axis: required]
     #[arg(long, value_name = "RAD_S", allow_negative_numbers = true)]
     max_speed: Option<f64>,
+
+    /// An axis: the force limit, N
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    max_force: Option<f64>,
+
+    /// An axis: the stroke (largest travel), m
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    stroke: Option<f64>,
 
     /// Duration of the experiment, s [default: the diagnosed data's]
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
@@ -125,6 +140,8 @@ pub fn run(args: &Args) -> Result<()> {
     for (flag, v) in [
         ("--max-current", args.max_current),
         ("--max-speed", args.max_speed),
+        ("--max-force", args.max_force),
+        ("--stroke", args.stroke),
         ("--duration", args.duration),
         ("--dt", args.dt),
     ] {
@@ -155,6 +172,59 @@ pub fn run(args: &Args) -> Result<()> {
         Some(p) => Sink::open_file(p, "--summary")?,
         None => Sink::Stdout,
     };
+    if report.get("mechanism").and_then(|m| m.as_str()) == Some("axis") {
+        for (flag, given) in [
+            ("--max-current", args.max_current.is_some()),
+            ("--params", args.params.is_some()),
+            ("--finding", args.finding.is_some()),
+            ("--omega-measured", args.omega_measured.is_some()),
+        ] {
+            if given {
+                return Err(format!("{flag} applies to a slider-crank report only").into());
+            }
+        }
+        let limits = AxisOverrides {
+            max_force_n: args.max_force,
+            stroke_m: args.stroke,
+        };
+        let s = design_for_axis_report(&report, &overrides, &limits, &opts)
+            .map_err(|e| format!("{name}: {e}"))?;
+        let table_name = table.name();
+        table.write(|w| -> std::io::Result<()> {
+            writeln!(w, "t,u")?;
+            for (t, u) in s.design.t_s.iter().zip(&s.design.u_n) {
+                writeln!(w, "{t},{u}")?;
+            }
+            Ok(())
+        })?;
+        let json = serde_json::to_string_pretty(&s)?;
+        let json_name = json_sink.name();
+        json_sink.write(|w| writeln!(w, "{json}"))?;
+        let d = &s.design;
+        eprint!(
+            "rivals: {}\nproposed ({}): {}\nweakest pair's expected delta BIC: designed {}, best \
+             menu profile {}\ntable written to {table_name}, summary to {json_name} ({} \
+             evaluations, {:.2} s)\n",
+            s.origin.rivals.join(", "),
+            d.chosen,
+            d.input,
+            d.designed
+                .min_delta_bic
+                .map_or_else(|| "-".to_string(), |v| format!("{v:.1}")),
+            d.best_menu.as_deref().unwrap_or("none within the limits"),
+            d.evaluations,
+            d.elapsed_s
+        );
+        return Ok(());
+    }
+    for (flag, given) in [
+        ("--max-force", args.max_force.is_some()),
+        ("--stroke", args.stroke.is_some()),
+    ] {
+        if given {
+            return Err(format!("{flag} applies to an axis report only").into());
+        }
+    }
     let s = design_for_report(&report, &overrides, &opts).map_err(|e| format!("{name}: {e}"))?;
     let table_name = table.name();
     table.write(|w| write_table(w, &s))?;

@@ -148,7 +148,18 @@ fn bad_use_is_named() {
     std::fs::write(&axis_file, serde_json::to_string(&axis).unwrap()).unwrap();
     assert_fails_with(
         &sc(&["design-input", path_str(&axis_file), "--out", out_s]),
-        &["mechanism", "slider_crank"],
+        &["axis.json", "parameters"],
+    );
+    assert_fails_with(
+        &sc(&[
+            "design-input",
+            path_str(&rep),
+            "--stroke",
+            "0.2",
+            "--out",
+            out_s,
+        ]),
+        &["--stroke applies to an axis report only"],
     );
     // An unwritable table fails before any work.
     assert_fails_with(
@@ -161,4 +172,79 @@ fn bad_use_is_named() {
         &["does not exist"],
     );
     assert!(!out.exists());
+}
+
+fn emps(file: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/emps")
+        .join(file)
+}
+
+/// An axis report (EMPS): an open-loop force profile that tells the final model's asymmetric
+/// friction from an offset force in its place, within the force limit, the speed limit and
+/// the stroke. A Coulomb friction against an offset force is inseparable there: the
+/// asymmetric friction's columns hold sgn(q_d).
+#[test]
+fn designs_a_force_profile_for_the_emps_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    let rep = dir.path().join("emps.json");
+    let run = sc(&[
+        "diagnose",
+        "--mechanism",
+        "axis",
+        path_str(&emps("emps_estimation.csv")),
+        "--validate",
+        path_str(&emps("emps_validation_pulses.csv")),
+        "--out",
+        path_str(&rep),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let table = dir.path().join("force.csv");
+    let summary = dir.path().join("design.json");
+    let mut args = vec![
+        "design-input",
+        path_str(&rep),
+        "--out",
+        path_str(&table),
+        "--summary",
+        path_str(&summary),
+    ];
+    // The axis needs its rivals and limits.
+    assert_fails_with(&sc(&args), &["--rivals"]);
+    let mut nested = args.clone();
+    args.extend(["--rivals", "asymmetric_friction,offset_force"]);
+    assert_fails_with(&sc(&args), &["--max-force"]);
+    let limits = [
+        "--max-force",
+        "150",
+        "--max-speed",
+        "0.3",
+        "--stroke",
+        "0.2",
+    ];
+    args.extend(limits);
+    nested.extend(["--rivals", "coulomb_friction,offset_force"]);
+    nested.extend(limits);
+    let run = sc(&nested);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(s["chosen"], "none", "{s}");
+    assert_eq!(s["inseparable"][0][0], "coulomb_friction", "{s}");
+    let run = sc(&args);
+    let err = stderr(&run);
+    assert!(run.status.success(), "{err}");
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(s["chosen"], "designed", "{s}");
+    let d = &s["designed"];
+    assert_eq!(d["within_limits"], true, "{d}");
+    assert!(d["peak_travel"].as_f64().unwrap() <= 0.2, "{d}");
+    assert!(d["peak_speed"].as_f64().unwrap() <= 0.3, "{d}");
+    assert!(s["gain_over_menu"].as_f64().unwrap() > 0.0, "{s}");
+    let text = std::fs::read_to_string(&table).unwrap();
+    assert!(text.starts_with("t,u\n"));
+    for line in text.lines().skip(1) {
+        let u: f64 = line.split(',').nth(1).unwrap().parse().unwrap();
+        assert!(u.abs() <= 150.0 + 1e-9, "{line}");
+    }
+    assert_eq!(text.lines().count(), 4002);
 }

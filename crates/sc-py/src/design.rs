@@ -6,7 +6,8 @@ use numpy::PyArray1;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
-use sc_core::experiment::{design_for_report, from_report::Overrides, DesignOptions};
+use sc_core::experiment::from_report::{AxisOverrides, Overrides};
+use sc_core::experiment::{design_for_axis_report, design_for_report, DesignOptions};
 
 use crate::convert::{params_from_py, to_py_json, type_name};
 use crate::html::report_json;
@@ -27,10 +28,12 @@ use crate::identify::{names_option, uint_option, usize_option};
     seed = None,
     population = None,
     generations = None,
+    max_force = None,
+    stroke = None,
 ),
 text_signature = "(report, params=None, rivals=None, finding=None, max_current=None, \
     max_speed=None, duration=None, dt=None, omega_measured=None, seed=0, population=24, \
-    generations=20)"
+    generations=20, max_force=None, stroke=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn design_input<'py>(
@@ -47,6 +50,8 @@ pub fn design_input<'py>(
     seed: Option<&Bound<'py, PyAny>>,
     population: Option<&Bound<'py, PyAny>>,
     generations: Option<&Bound<'py, PyAny>>,
+    max_force: Option<f64>,
+    stroke: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let value = if let Ok(s) = report.cast::<PyString>() {
         serde_json::from_str(&s.to_cow()?)
@@ -64,6 +69,8 @@ pub fn design_input<'py>(
         ("max_speed", max_speed),
         ("duration", duration),
         ("dt", dt),
+        ("max_force", max_force),
+        ("stroke", stroke),
     ] {
         if let Some(v) = v {
             if !(v.is_finite() && v > 0.0) {
@@ -94,6 +101,21 @@ pub fn design_input<'py>(
         dt_s: dt,
         omega_measured,
     };
+    if value.get("mechanism").and_then(|m| m.as_str()) == Some("axis") {
+        let limits = AxisOverrides {
+            max_force_n: max_force,
+            stroke_m: stroke,
+        };
+        let summary = crate::interrupt::detach(py, move || {
+            design_for_axis_report(&value, &overrides, &limits, &opts)
+                .map_err(|e| PyValueError::new_err(e.to_string()))
+        })?;
+        let out = PyDict::new(py);
+        out.set_item("t", PyArray1::from_slice(py, &summary.design.t_s))?;
+        out.set_item("u", PyArray1::from_slice(py, &summary.design.u_n))?;
+        out.set_item("summary", to_py_json(py, &summary)?)?;
+        return Ok(out);
+    }
     let summary = crate::interrupt::detach(py, move || {
         design_for_report(&value, &overrides, &opts)
             .map_err(|e| PyValueError::new_err(e.to_string()))

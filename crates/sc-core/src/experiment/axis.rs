@@ -160,15 +160,16 @@ impl<'p> AxisEvaluator<'p> {
                 cols[k].value(run.q[i], run.qd[i], run.qdd[i])
             })
         };
-        let basis = |m: DMatrix<f64>| -> Option<DMatrix<f64>> {
+        // An orthonormal basis of the directions of `m` whose size is above 1e-9 of `scale`
+        // (a column the others already span leaves only round-off, which must not count).
+        let basis = |m: DMatrix<f64>, scale: f64| -> Option<DMatrix<f64>> {
             if m.nrows() <= m.ncols() || m.ncols() == 0 || m.iter().any(|v| !v.is_finite()) {
                 return None;
             }
             let svd = m.svd(true, false);
-            let smax = svd.singular_values.max();
             let u = svd.u?;
             let keep: Vec<usize> = (0..svd.singular_values.len())
-                .filter(|i| smax > 0.0 && svd.singular_values[*i] > 1e-9 * smax)
+                .filter(|i| svd.singular_values[*i] > 1e-9 * scale)
                 .collect();
             (!keep.is_empty())
                 .then(|| DMatrix::from_fn(u.nrows(), keep.len(), |i, j| u[(i, keep[j])]))
@@ -176,12 +177,13 @@ impl<'p> AxisEvaluator<'p> {
         if run.q.len() < 10 * (base.len() + ra.own.len() + rb.own.len()) {
             return None;
         }
-        let Some(q) = basis(matrix(&base)) else {
+        let xb = matrix(&base);
+        let Some(q) = basis(xb.clone(), xb.norm()) else {
             return Some(1.0);
         };
         let resid = |cols: &[AxisColumn]| {
             let x = matrix(cols);
-            basis(&x - &q * (q.transpose() * &x))
+            basis(&x - &q * (q.transpose() * &x), x.norm())
         };
         Some(match (resid(&ra.own), resid(&rb.own)) {
             (Some(qa), Some(qb)) => (qa.transpose() * qb).singular_values().max().min(1.0),
@@ -265,6 +267,14 @@ impl Discriminator for AxisEvaluator<'_> {
                 u: &run.u,
             }];
             let sse = coefficients(&data, &rivals[j].columns).map_or(0.0, |(_, sse)| sse);
+            let alone: Vec<AxisColumn> = rivals[i]
+                .columns
+                .iter()
+                .filter(|c| !rivals[i].own.contains(c))
+                .copied()
+                .collect();
+            let signature = coefficients(&data, &alone).map_or(0.0, |(_, sse)| sse);
+            let floor = coefficients(&data, &rivals[i].columns).map_or(0.0, |(_, sse)| sse);
             let chi2 = sse * thin as f64 / var;
             let evidence = n_eff * (chi2 / n).ln_1p();
             let dk = rivals[j].columns.len() as f64 - rivals[i].columns.len() as f64;
@@ -280,6 +290,11 @@ impl Discriminator for AxisEvaluator<'_> {
                 } else {
                     None
                 },
+                share: super::criterion::share(
+                    sse - floor,
+                    signature - floor,
+                    run.u.iter().map(|v| v * v).sum::<f64>(),
+                ),
             });
         }
         let counted = pairs.iter().filter(|p| p.separable);

@@ -27,7 +27,7 @@ use crate::identify::job::prepare;
 use crate::input::Input;
 use crate::params::Params;
 use crate::regressor::Column;
-use crate::simulate::{simulate, SimOptions};
+use crate::simulate::{simulate, CrankMode, SimOptions};
 use crate::trace::Trace;
 
 /// One ordered pair's figures.
@@ -52,6 +52,10 @@ pub struct PairScore {
     /// data, the masses projected out (1: the data cannot tell them apart; [`likeness`]).
     /// None when not computed (inside the search).
     pub likeness: Option<f64>,
+    /// The share of the truth's own signature (what the base alone leaves of its data) that
+    /// the fitted rival cannot imitate: 0 when it imitates all of it (a rival whose columns
+    /// span the truth's, as a spring's preload spans an external force), up to 1.
+    pub share: f64,
 }
 
 /// What an input achieves.
@@ -183,13 +187,23 @@ impl<'p> Evaluator<'p> {
         for (i, r) in rivals.iter().enumerate() {
             let Some(p) = &r.params else { continue };
             let sim = simulate(p, input, &opts).map_err(|e| format!("{}: {e}", r.label()))?;
-            let tr = sim.trace;
+            let tr = sim.trace.clone();
             if let Some(w) = &tr.omega {
                 peak_speed = w.iter().fold(peak_speed, |a, v| a.max(v.abs()));
             }
             peak_current = tr.iq.iter().fold(peak_current, |a, v| a.max(v.abs()));
             n = tr.len();
-            let piece = Piece::exact("designed input", thinned(&tr, thin));
+            // Rows only where the crank moves: held by static friction, the equation of
+            // motion does not hold (the friction takes any value up to its capacity).
+            let moving: Vec<usize> = (0..tr.len())
+                .filter(|k| sim.modes.get(*k) != Some(&CrankMode::Stuck))
+                .collect();
+            let rows = if moving.len() == tr.len() {
+                thinned(&tr, thin)
+            } else {
+                thinned(&subset_of(&tr, &moving), thin)
+            };
+            let piece = Piece::exact("designed input", rows);
             designs[i] = Some(
                 Design::new(p, &[piece], &self.columns)
                     .ok_or_else(|| format!("{}: not a valid model", r.label()))?,
@@ -228,6 +242,27 @@ impl<'p> Evaluator<'p> {
                 zero,
             };
             let sse = d.fit(&subset).map(|f| f.sse).unwrap_or(0.0) * thin as f64;
+            // The truth's own signature: what the base alone cannot fit.
+            let alone = Subset {
+                cols: self.base_idx.clone(),
+                t_c: None,
+                zero: self.cols_of[i].clone(),
+            };
+            let signature = d.fit(&alone).map(|f| f.sse).unwrap_or(0.0) * thin as f64;
+            // What the truth's own structure leaves of its rows (round-off, and samples where
+            // the sampled equation holds only nearly): the floor both figures stand on.
+            let mut own_cols = self.base_idx.clone();
+            for c in &self.cols_of[i] {
+                if !own_cols.contains(c) {
+                    own_cols.push(*c);
+                }
+            }
+            let own = Subset {
+                cols: own_cols,
+                t_c: rivals[i].candidate.lag.then(|| Self::t_c(&rivals[i])),
+                zero: Vec::new(),
+            };
+            let floor = d.fit(&own).map(|f| f.sse).unwrap_or(0.0) * thin as f64;
             let chi2 = sse / var;
             let evidence = n_eff * (chi2 / n_f).ln_1p();
             let dk = rivals[j].candidate.dof() as f64 - rivals[i].candidate.dof() as f64;
@@ -239,6 +274,11 @@ impl<'p> Evaluator<'p> {
                 delta_bic: evidence + dk * n_eff.ln(),
                 separable: separable.get(k).copied().unwrap_or(true),
                 likeness: with_likeness.then(|| self.pair_likeness(d, i, j)),
+                share: share(
+                    sse - floor,
+                    signature - floor,
+                    d.y.iter().map(|v| v * v).sum::<f64>() * thin as f64,
+                ),
             });
         }
         let counted = pairs.iter().filter(|p| p.separable);
@@ -248,7 +288,7 @@ impl<'p> Evaluator<'p> {
             .iter()
             .flatten()
             .next()
-            .expect("a rival with a model");
+            .ok_or("no rival has a model to simulate")?;
         let d_s = self.d_s(first, thin as f64 / var);
         let likeness = pairs.iter().filter_map(|p| p.likeness).reduce(f64::max);
         Ok(Discrimination {
@@ -381,6 +421,32 @@ fn replica_noise(params: &Params, tr: &Trace, m: &MeasurementModel) -> Option<No
         equation_rms: rms,
         effective_fraction: fraction,
     })
+}
+
+/// What share of the truth's own signature `signature` (an SSE) the fitted rival leaves
+/// (`sse`); 0 when the signature is round-off against the data's scale `scale` (sum of squares
+/// of the rows' target): a truth whose effect the rest of its own model already spans has no
+/// signature any input could show.
+pub(super) fn share(sse: f64, signature: f64, scale: f64) -> f64 {
+    if signature > 1e-12 * scale && signature > 0.0 {
+        (sse / signature).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// The samples `keep` of `tr`.
+fn subset_of(tr: &Trace, keep: &[usize]) -> Trace {
+    let pick = |v: &[f64]| keep.iter().map(|k| v[*k]).collect::<Vec<f64>>();
+    Trace {
+        t: pick(&tr.t),
+        theta: pick(&tr.theta),
+        omega: tr.omega.as_deref().map(pick),
+        alpha: tr.alpha.as_deref().map(pick),
+        iq: pick(&tr.iq),
+        x_b: tr.x_b.as_deref().map(pick),
+        v_b: tr.v_b.as_deref().map(pick),
+    }
 }
 
 /// Every `thin`-th sample of `tr` (all for 1).

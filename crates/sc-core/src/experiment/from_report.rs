@@ -426,3 +426,134 @@ pub fn problem(report: &Value, o: &Overrides) -> Result<(Problem, Origin), Exper
         origin,
     ))
 }
+
+/// The axis's limits that have no default in an axis report (the report says nothing of the
+/// rig's force range or stroke).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AxisOverrides {
+    /// Force limit, N.
+    pub max_force_n: Option<f64>,
+    /// Stroke (largest travel), m.
+    pub stroke_m: Option<f64>,
+}
+
+/// Default duration of an axis experiment, s.
+pub const AXIS_DURATION_S: f64 = 4.0;
+/// Default sample period of an axis experiment, s (the EMPS rate).
+pub const AXIS_DT_S: f64 = 1e-3;
+
+/// The axis design problem of an axis diagnosis report: the rivals named in `o.rivals` (the
+/// report's findings confound nothing on EMPS), the first of them present in the report's
+/// final model (`parameters`) simulated as the truth, each other one its structure with the
+/// first one's effect swapped for its own (refitted only); the noise the final model's
+/// held-out force error; the limits from `o` and `axis` (`max_speed_rad_s` read as m/s).
+pub fn axis_problem(
+    report: &Value,
+    o: &Overrides,
+    axis: &AxisOverrides,
+) -> Result<(super::axis::AxisProblem, Origin), ExperimentError> {
+    use super::axis::{AxisLimits, AxisProblem, AxisRival};
+    use crate::axis::regressor::{columns_of, AxisColumn};
+    use crate::axis::AxisParams;
+    let model: AxisParams = serde_json::from_value(field(report, "parameters")?.clone())
+        .map_err(|e| ExperimentError::Report(format!("parameters: {e}")))?;
+    model
+        .validate()
+        .map_err(|e| ExperimentError::Report(format!("parameters: {e}")))?;
+    let Some(names) = &o.rivals else {
+        return Err(ExperimentError::Option(
+            "an axis report names no confounded group: name the rivals with --rivals (e.g. \
+             coulomb_friction,offset_force)"
+                .into(),
+        ));
+    };
+    let present = model.effects.identifiers();
+    let lead = names
+        .iter()
+        .map(|n| n.trim())
+        .find(|n| present.contains(n))
+        .ok_or_else(|| {
+            ExperimentError::Option(format!(
+                "none of the rivals {} is in the report's model (its effects: {})",
+                names.join(", "),
+                present.join(", ")
+            ))
+        })?
+        .to_string();
+    let period = model.effects.position_ripple.map_or(1.0, |r| r.period);
+    let lead_cols = AxisColumn::of_effect(&lead, period).expect("a present effect");
+    let mut rivals = Vec::new();
+    for name in names {
+        let id = name.trim();
+        let own = AxisColumn::of_effect(id, period).ok_or_else(|| {
+            ExperimentError::Option(format!(
+                "unknown axis effect {id:?} (expected one of: {})",
+                crate::axis::params::AXIS_EFFECTS.join(", ")
+            ))
+        })?;
+        if rivals.iter().any(|r: &AxisRival| r.label == id) {
+            continue;
+        }
+        if id == lead {
+            rivals.push(AxisRival {
+                label: id.to_string(),
+                columns: columns_of(&model).0,
+                own,
+                params: Some(model.clone()),
+            });
+            continue;
+        }
+        let mut columns: Vec<AxisColumn> = columns_of(&model)
+            .0
+            .into_iter()
+            .filter(|c| !lead_cols.contains(c))
+            .collect();
+        for c in &own {
+            if !columns.contains(c) {
+                columns.push(*c);
+            }
+        }
+        rivals.push(AxisRival {
+            label: id.to_string(),
+            columns,
+            own,
+            params: None,
+        });
+    }
+    let need = |v: Option<f64>, flag: &str| {
+        v.ok_or_else(|| ExperimentError::Option(format!("an axis design needs {flag}")))
+    };
+    let mut notes = vec![format!(
+        "{lead} (in the report's model) is simulated as the truth; the others are its \
+         structure with {lead} swapped for their own effect, refitted only"
+    )];
+    let duration_s = o.duration_s.unwrap_or(AXIS_DURATION_S);
+    let dt_s = o.dt_s.unwrap_or(AXIS_DT_S);
+    if o.duration_s.is_none() || o.dt_s.is_none() {
+        notes.push(format!("duration {duration_s} s at dt {dt_s} s"));
+    }
+    let noise = number(report, "residual.heldout_rms_force")?;
+    Ok((
+        AxisProblem {
+            rivals,
+            limits: AxisLimits {
+                max_force_n: need(axis.max_force_n, "--max-force (N)")?,
+                max_speed_m_s: need(o.max_speed_rad_s, "--max-speed (m/s)")?,
+                stroke_m: need(axis.stroke_m, "--stroke (m)")?,
+                duration_s,
+                dt_s,
+            },
+            noise: Noise {
+                equation_rms: noise,
+                effective_fraction: 1.0,
+            },
+        },
+        Origin {
+            finding: Some(lead),
+            rivals: names.iter().map(|n| n.trim().to_string()).collect(),
+            likeness_before: None,
+            report_proposal: None,
+            notes,
+        },
+    ))
+}

@@ -228,8 +228,28 @@ pub struct Prediction {
     pub omega: Vec<f64>,
 }
 
-/// Likeness at or above which a pair counts as inseparable.
-pub const INSEPARABLE: f64 = 1.0 - 1e-6;
+/// What `sc design-input` writes as JSON for an axis report.
+#[derive(Debug, Clone, Serialize)]
+pub struct AxisSummary {
+    /// The rivals and how the limits were set.
+    pub origin: from_report::Origin,
+    /// The design.
+    #[serde(flatten)]
+    pub design: axis::AxisInputDesign,
+}
+
+/// Design the force profile that separates rivals named for an axis diagnosis report
+/// ([`from_report::axis_problem`], [`axis::design_axis_input`]).
+pub fn design_for_axis_report(
+    report: &serde_json::Value,
+    o: &from_report::Overrides,
+    limits: &from_report::AxisOverrides,
+    opts: &DesignOptions,
+) -> Result<AxisSummary, ExperimentError> {
+    let (problem, origin) = from_report::axis_problem(report, o, limits)?;
+    let design = axis::design_axis_input(&problem, opts)?;
+    Ok(AxisSummary { origin, design })
+}
 
 fn check_options(o: &DesignOptions) -> Result<(), ExperimentError> {
     let bad = |m: String| Err(ExperimentError::Option(m));

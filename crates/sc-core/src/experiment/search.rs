@@ -4,7 +4,11 @@
 
 use super::criterion::Discrimination;
 use super::profile;
-use super::{DesignOptions, ExperimentError, MenuEntry, INSEPARABLE};
+use super::{DesignOptions, ExperimentError, MenuEntry};
+
+/// A fitted rival that imitates all but this share of the truth's signature under every menu
+/// profile cannot be told from it by any input: the pair does not count.
+pub const INSEPARABLE_SHARE: f64 = 1e-9;
 use crate::identify::rga::{evolve_from, RgaOptions};
 use crate::input::Input;
 
@@ -145,24 +149,23 @@ pub fn search(
         }));
     }
 
-    // 2. The separable pairs: those some menu profile tells apart.
+    // 2. The separable pairs: those under which some menu profile leaves the fitted rival a
+    //    share of the truth's signature it cannot imitate.
     let npairs = ev.pairs().len();
     let separable: Vec<bool> = (0..npairs)
         .map(|k| {
-            let mut seen = false;
-            let lowest = menu
+            let shares: Vec<f64> = menu
                 .iter()
                 .filter_map(|m| m.discrimination.as_ref())
-                .filter_map(|d| d.pairs[k].likeness)
-                .inspect(|_| seen = true)
-                .fold(f64::INFINITY, f64::min);
-            !seen || lowest < INSEPARABLE
+                .map(|d| d.pairs[k].share)
+                .collect();
+            shares.is_empty() || shares.iter().any(|s| *s > INSEPARABLE_SHARE)
         })
         .collect();
     let mut inseparable: Vec<(String, String)> = Vec::new();
     for (k, &(i, j)) in ev.pairs().iter().enumerate() {
         let (a, b) = (ev.label(i), ev.label(j));
-        if !separable[k] && !inseparable.iter().any(|(x, y)| x == &b && y == &a) {
+        if !separable[k] {
             inseparable.push((a, b));
         }
     }
