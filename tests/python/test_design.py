@@ -126,6 +126,8 @@ def test_bad_reports_raise():
     with pytest.raises(ValueError, match="not valid JSON"):
         sc.design_input("{oops")
     with pytest.raises(ValueError, match="mechanism"):
+        sc.design_input({"mechanism": "pendulum"})
+    with pytest.raises(ValueError, match="parameters: missing"):
         sc.design_input({"mechanism": "axis"})
 
 
