@@ -251,7 +251,7 @@ fn human(s: &Summary, table: &str, json: &str) -> String {
     let fmt = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.1}"));
     match d.chosen {
         "none" => out.push_str(
-            "no input separates these rivals: their columns coincide on every profile tried\n",
+            "no input separates these rivals: each imitates the others under every profile tried\n",
         ),
         chosen => {
             out.push_str(&format!("proposed ({chosen}): {}\n", d.input));

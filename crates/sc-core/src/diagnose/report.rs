@@ -318,10 +318,10 @@ pub fn summary(r: &Report) -> String {
                     ));
                     match &f.separation {
                         Some(sep) if !sep.separable => s.push_str(&format!(
-                            "; no input separates them: their columns coincide under every \
-                             profile tried (likeness {:.3} here), so they differ only through \
-                             known terms or not at all; knowing another parameter would tell \
-                             them apart.",
+                            "; no input separates them: each imitates the others' data under \
+                             every profile tried (likeness {:.3} here), so they differ only \
+                             through known terms or not at all; knowing another parameter \
+                             would tell them apart.",
                             sep.likeness_here
                         )),
                         Some(sep) => {
@@ -357,7 +357,8 @@ pub fn summary(r: &Report) -> String {
                                     .map(|(a, b)| format!("{a} and {b}"))
                                     .collect();
                                 s.push_str(&format!(
-                                    " No input separates {}: their columns coincide.",
+                                    " No input separates {} (the second imitates the first \
+                                     under every profile).",
                                     pairs.join("; ")
                                 ));
                             }

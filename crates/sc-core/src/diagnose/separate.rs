@@ -93,9 +93,9 @@ pub struct Separation {
     /// The largest likeness of any two rivals on a run of the extended model under the
     /// designed input (1: indistinguishable).
     pub likeness_there: f64,
-    /// False when no input separates any pair of the group (their columns coincide under
-    /// every profile tried: e.g. a k = 1 torque ripple and a crank imbalance; or they differ
-    /// only through known terms, and knowing another parameter would).
+    /// False when no input separates any pair of the group (each imitates the others under
+    /// every profile tried: they differ only through known terms, or not at all, and knowing
+    /// another parameter would tell them apart).
     pub separable: bool,
     /// The weakest separable pair's expected delta BIC under the proposal (positive: the
     /// data would reject the wrong rival).

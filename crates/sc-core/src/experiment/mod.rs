@@ -20,8 +20,9 @@
 //! - The comparison: the fixed menu of profiles the diagnosis used to propose (steps, square,
 //!   sine, multisine, chirp, constant), each at the largest of 1, 0.75, 0.5, 0.25 times the
 //!   current limit that stays within the speed limit, scored by the same criterion.
-//!   Rival pairs whose columns coincide on every menu profile (likeness >= 1 - 1e-6) are
-//!   declared inseparable: no input can tell them apart, and they do not count.
+//!   An ordered pair (truth, fitted) in which the fitted rival imitates all but 1e-9 of the
+//!   truth's own signature under every menu profile is declared inseparable: no input can
+//!   tell them apart, and it does not count.
 
 pub mod axis;
 pub mod criterion;
@@ -181,7 +182,8 @@ pub struct InputDesign {
     pub best_menu: Option<String>,
     /// Designed minus best menu, of the weakest separable pair's expected delta BIC.
     pub gain_over_menu: Option<f64>,
-    /// Pairs no profile separates (their columns coincide on every profile).
+    /// Ordered pairs (truth, fitted) no profile separates (the fitted rival imitates the truth
+    /// under every profile).
     pub inseparable: Vec<(String, String)>,
     /// The limits respected.
     pub limits: Limits,

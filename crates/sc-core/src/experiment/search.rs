@@ -220,9 +220,9 @@ pub fn search(
         best = polished;
     } else {
         notes.push(
-            "no profile separates any pair of rivals (their columns coincide on every \
-             profile tried): no experiment can tell them apart; knowing another parameter \
-             would"
+            "no profile separates any pair of rivals (each imitates the others' data under \
+             every profile tried): no experiment can tell them apart; knowing another \
+             parameter would"
                 .into(),
         );
     }

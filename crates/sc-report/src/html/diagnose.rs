@@ -50,7 +50,7 @@ fn separation(s: &Value) -> String {
     }
     if s["separable"].as_bool() == Some(false) {
         return format!(
-            "none: their columns coincide under every profile tried (likeness {} here)",
+            "none: each imitates the others under every profile tried (likeness {} here)",
             number(&s["likeness_here"]),
         );
     }
@@ -307,6 +307,6 @@ mod tests {
             separation(&old)
         );
         let none = json!({"separable": false, "likeness_here": 1.0, "likeness_there": 1.0});
-        assert!(separation(&none).starts_with("none: their columns coincide"));
+        assert!(separation(&none).starts_with("none: each imitates the others"));
     }
 }
