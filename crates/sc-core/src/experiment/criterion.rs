@@ -454,16 +454,8 @@ fn thinned(tr: &Trace, thin: usize) -> Trace {
     if thin <= 1 {
         return tr.clone();
     }
-    let pick = |v: &[f64]| v.iter().step_by(thin).copied().collect::<Vec<f64>>();
-    Trace {
-        t: pick(&tr.t),
-        theta: pick(&tr.theta),
-        omega: tr.omega.as_deref().map(pick),
-        alpha: tr.alpha.as_deref().map(pick),
-        iq: pick(&tr.iq),
-        x_b: tr.x_b.as_deref().map(pick),
-        v_b: tr.v_b.as_deref().map(pick),
-    }
+    let keep: Vec<usize> = (0..tr.len()).step_by(thin).collect();
+    subset_of(tr, &keep)
 }
 
 /// Whether `limits` and `noise` can be used (a message naming the field otherwise).
