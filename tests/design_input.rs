@@ -184,10 +184,10 @@ fn an_external_slider_force_is_told_from_a_crank_imbalance() {
 
 /// A weak crank imbalance at 20 ms: the diagnosis names an external slider force, with the
 /// imbalance and a k = 1 torque ripple in its group. A k = 1 ripple has the imbalance's
-/// columns under a constant current (both are sin and cos of theta) and nearly so under any
-/// other: the designer's weakest pair, while the force is told from both.
+/// columns exactly (both are sin and cos of theta): the designer says no input separates those
+/// two, and separates the force from them.
 #[test]
-fn a_crank_imbalance_is_told_from_an_external_force_and_barely_from_a_first_order_ripple() {
+fn a_crank_imbalance_is_told_from_an_external_force_but_not_from_a_first_order_ripple() {
     let hidden = "crank_imbalance";
     let (s, after) = remeasure(
         hidden,
@@ -196,19 +196,15 @@ fn a_crank_imbalance_is_told_from_an_external_force_and_barely_from_a_first_orde
         4.0,
         &["external_slider_force", "torque_ripple"],
     );
-    // A k = 1 ripple imitates the imbalance but for a share of about 2e-3 of its signature
-    // even under the menu's multisine: separable, barely; under a constant current not at
-    // all (the weakest pair).
-    let weakest = s
-        .design
-        .designed
-        .pairs
-        .iter()
-        .min_by(|a, b| a.evidence.total_cmp(&b.evidence))
-        .unwrap();
-    assert!(
-        weakest.truth.contains("torque_ripple") || weakest.fitted.contains("torque_ripple"),
-        "{weakest:?}"
+    // A k = 1 ripple and an imbalance span the same columns (sin and cos of theta): each
+    // imitates the other under every profile, in both directions.
+    let pair = |a: &str, b: &str| (a.to_string(), b.to_string());
+    assert_eq!(
+        s.design.inseparable,
+        vec![
+            pair("crank_imbalance", "torque_ripple (k = 1)"),
+            pair("torque_ripple (k = 1)", "crank_imbalance")
+        ]
     );
     resolved(hidden, &s, &after, &["torque_ripple"]);
     assert!(!after.findings[0]
