@@ -256,6 +256,29 @@ impl Discriminator for AxisEvaluator<'_> {
         }
         let var = noise.equation_rms * noise.equation_rms;
         let mut pairs = Vec::with_capacity(self.pairs.len());
+        // Per truth: its own signature (what its structure without its effect cannot fit)
+        // and the floor its whole structure leaves.
+        let own_fits: Vec<Option<(f64, f64)>> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, run)| {
+                let run = run.as_ref()?;
+                let data = [Samples {
+                    q: &run.q,
+                    qd: &run.qd,
+                    qdd: &run.qdd,
+                    u: &run.u,
+                }];
+                let sse = |cols: &[AxisColumn]| coefficients(&data, cols).map_or(0.0, |f| f.1);
+                let alone: Vec<AxisColumn> = rivals[i]
+                    .columns
+                    .iter()
+                    .filter(|c| !rivals[i].own.contains(c))
+                    .copied()
+                    .collect();
+                Some((sse(&alone), sse(&rivals[i].columns)))
+            })
+            .collect();
         for (k, &(i, j)) in self.pairs.iter().enumerate() {
             let run = runs[i].as_ref().expect("a truth has a run");
             let n = run.moving.max(2) as f64;
@@ -267,14 +290,7 @@ impl Discriminator for AxisEvaluator<'_> {
                 u: &run.u,
             }];
             let sse = coefficients(&data, &rivals[j].columns).map_or(0.0, |(_, sse)| sse);
-            let alone: Vec<AxisColumn> = rivals[i]
-                .columns
-                .iter()
-                .filter(|c| !rivals[i].own.contains(c))
-                .copied()
-                .collect();
-            let signature = coefficients(&data, &alone).map_or(0.0, |(_, sse)| sse);
-            let floor = coefficients(&data, &rivals[i].columns).map_or(0.0, |(_, sse)| sse);
+            let (signature, floor) = own_fits[i].expect("a truth has a run");
             let chi2 = sse * thin as f64 / var;
             let evidence = n_eff * (chi2 / n).ln_1p();
             let dk = rivals[j].columns.len() as f64 - rivals[i].columns.len() as f64;

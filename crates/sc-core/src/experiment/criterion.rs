@@ -23,7 +23,7 @@ use crate::diagnose::pieces::Piece;
 use crate::diagnose::report::MeasurementModel;
 use crate::diagnose::separate::likeness;
 use crate::diagnose::stats::effective_samples;
-use crate::identify::job::prepare;
+use crate::identify::job::{kept, prepare};
 use crate::input::Input;
 use crate::params::Params;
 use crate::regressor::Column;
@@ -201,7 +201,9 @@ impl<'p> Evaluator<'p> {
             let rows = if moving.len() == tr.len() {
                 thinned(&tr, thin)
             } else {
-                thinned(&subset_of(&tr, &moving), thin)
+                let mut keep = vec![false; tr.len()];
+                moving.iter().for_each(|k| keep[*k] = true);
+                thinned(&kept(&tr, &keep), thin)
             };
             let piece = Piece::exact("designed input", rows);
             designs[i] = Some(
@@ -223,6 +225,34 @@ impl<'p> Evaluator<'p> {
         let n_eff = (n_f * noise.effective_fraction).max(2.0);
         let var = noise.equation_rms * noise.equation_rms;
         let mut pairs = Vec::with_capacity(self.pairs.len());
+        // Per truth: its own signature (what the base alone cannot fit) and the floor its
+        // whole structure leaves (round-off, and samples where the sampled equation holds only
+        // nearly), on which both figures of each pair stand.
+        let own_fits: Vec<Option<(f64, f64)>> = designs
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                let d = d.as_ref()?;
+                let sse = |s: &Subset| d.fit(s).map(|f| f.sse).unwrap_or(0.0) * thin as f64;
+                let mut own_cols = self.base_idx.clone();
+                for c in &self.cols_of[i] {
+                    if !own_cols.contains(c) {
+                        own_cols.push(*c);
+                    }
+                }
+                let alone = Subset {
+                    cols: self.base_idx.clone(),
+                    t_c: None,
+                    zero: self.cols_of[i].clone(),
+                };
+                let own = Subset {
+                    cols: own_cols,
+                    t_c: rivals[i].candidate.lag.then(|| Self::t_c(&rivals[i])),
+                    zero: Vec::new(),
+                };
+                Some((sse(&alone), sse(&own)))
+            })
+            .collect();
         for (k, &(i, j)) in self.pairs.iter().enumerate() {
             let d = designs[i].as_ref().expect("a truth has a design");
             let mut cols = self.base_idx.clone();
@@ -242,27 +272,7 @@ impl<'p> Evaluator<'p> {
                 zero,
             };
             let sse = d.fit(&subset).map(|f| f.sse).unwrap_or(0.0) * thin as f64;
-            // The truth's own signature: what the base alone cannot fit.
-            let alone = Subset {
-                cols: self.base_idx.clone(),
-                t_c: None,
-                zero: self.cols_of[i].clone(),
-            };
-            let signature = d.fit(&alone).map(|f| f.sse).unwrap_or(0.0) * thin as f64;
-            // What the truth's own structure leaves of its rows (round-off, and samples where
-            // the sampled equation holds only nearly): the floor both figures stand on.
-            let mut own_cols = self.base_idx.clone();
-            for c in &self.cols_of[i] {
-                if !own_cols.contains(c) {
-                    own_cols.push(*c);
-                }
-            }
-            let own = Subset {
-                cols: own_cols,
-                t_c: rivals[i].candidate.lag.then(|| Self::t_c(&rivals[i])),
-                zero: Vec::new(),
-            };
-            let floor = d.fit(&own).map(|f| f.sse).unwrap_or(0.0) * thin as f64;
+            let (signature, floor) = own_fits[i].expect("a truth has a design");
             let chi2 = sse / var;
             let evidence = n_eff * (chi2 / n_f).ln_1p();
             let dk = rivals[j].candidate.dof() as f64 - rivals[i].candidate.dof() as f64;
@@ -435,27 +445,13 @@ pub(super) fn share(sse: f64, signature: f64, scale: f64) -> f64 {
     }
 }
 
-/// The samples `keep` of `tr`.
-fn subset_of(tr: &Trace, keep: &[usize]) -> Trace {
-    let pick = |v: &[f64]| keep.iter().map(|k| v[*k]).collect::<Vec<f64>>();
-    Trace {
-        t: pick(&tr.t),
-        theta: pick(&tr.theta),
-        omega: tr.omega.as_deref().map(pick),
-        alpha: tr.alpha.as_deref().map(pick),
-        iq: pick(&tr.iq),
-        x_b: tr.x_b.as_deref().map(pick),
-        v_b: tr.v_b.as_deref().map(pick),
-    }
-}
-
 /// Every `thin`-th sample of `tr` (all for 1).
 fn thinned(tr: &Trace, thin: usize) -> Trace {
     if thin <= 1 {
         return tr.clone();
     }
-    let keep: Vec<usize> = (0..tr.len()).step_by(thin).collect();
-    subset_of(tr, &keep)
+    let keep: Vec<bool> = (0..tr.len()).map(|k| k % thin == 0).collect();
+    kept(tr, &keep)
 }
 
 /// Whether `limits` and `noise` can be used (a message naming the field otherwise).
