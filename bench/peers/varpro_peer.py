@@ -9,8 +9,9 @@ The peer, in three steps (the masses enter Eq. 35 linearly, r and l do not):
 
 Its time is measured in-process from reading the CSV to the estimate (NumPy and SciPy already
 imported), the way a user inside Python would see it; sc's is the whole process (spawn, CSV,
-derivatives, fit, re-simulation, JSON), measured by wall clock around `subprocess.run`, and the
-`elapsed_s` it reports around the fit. Every timing is the fastest of `--repeat` runs.
+derivatives, fit, re-simulation, JSON on standard output), measured by wall clock around
+`subprocess.run`, and the `elapsed_s` it reports around the fit. Every timing is the fastest of
+`--repeat` runs.
 
     python bench/peers/varpro_peer.py [--sc target/release/sc] [--repeat 20] [TRACE.csv ...]
 
@@ -142,16 +143,19 @@ def main():
     for tr in traces:
         t_peer, (est, nfev) = best_of(args.repeat, lambda: fit(tr))
         print(f"| {tr.name} | NumPy grid + lstsq + least_squares (in-process) | {t_peer*1e3:.2f} | {worst(est):.1e} | 100 grid + {nfev} |")
-        out = Path(tmp) / "sc.json"
-        cmd = [args.sc, "identify", str(tr), "--no-slider", "--no-progress", "--out", str(out)]
+        # The JSON comes back on a pipe, as the peer's result stays in memory: `--out FILE`
+        # would add the atomic write's fsync (about 1.4 ms on a 2-core VM).
+        cmd = [args.sc, "identify", str(tr), "--no-slider", "--no-progress"]
         inside = []
+        reports = []
 
         def run_sc():
-            subprocess.run(cmd, check=True, capture_output=True)
-            inside.append(json.loads(out.read_text())["elapsed_s"])
+            done = subprocess.run(cmd, check=True, capture_output=True)
+            reports.append(json.loads(done.stdout))
+            inside.append(reports[-1]["elapsed_s"])
 
         t_sc, _ = best_of(args.repeat, run_sc)
-        rep = json.loads(out.read_text())
+        rep = reports[-1]
         inside = min(inside)
         print(f"| {tr.name} | `sc identify --no-slider` (whole process) | {t_sc*1e3:.2f} | {worst(rep['estimate']):.1e} | {rep['evaluations']} |")
         print(f"| {tr.name} | sc, `elapsed_s` (the fit) | {inside*1e3:.2f} | | |")

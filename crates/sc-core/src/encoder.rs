@@ -2,6 +2,7 @@
 //! or under additive noise (a quantised angle with electrical noise on top), and the centring
 //! of each count (docs/formats.md#measurement-effects).
 
+use std::collections::HashMap;
 use std::f64::consts::{PI, TAU};
 
 use rayon::prelude::*;
@@ -38,7 +39,14 @@ pub fn encoder_counts(theta: &[f64]) -> Option<u32> {
         }
         a
     };
-    let q = steps.iter().copied().fold(steps[0], gcd);
+    // A divisor finer than u32::MAX counts per revolution ends the search (an angle off any
+    // lattice gets there within a few steps; Euclid's loop would start again from the next
+    // step).
+    let finest = 2.0 * PI / f64::from(u32::MAX);
+    let q = steps.iter().copied().try_fold(steps[0], |q, d| {
+        let g = gcd(q, d);
+        (g >= finest).then_some(g)
+    })?;
     let n = (2.0 * PI / q).round();
     if !(2.0..=f64::from(u32::MAX)).contains(&n) {
         return None;
@@ -112,52 +120,138 @@ fn resultant(theta: &[f64], f: f64) -> f64 {
     (s * s + c * c).sqrt() / theta.len() as f64
 }
 
+/// How [`integer_resultants`] raises exp(i theta) to every count: an addition chain. Slot 0
+/// holds exponent 1; step k makes slot k + 1, of exponent `exponents[a] + exponents[b]`, as the
+/// product of slots a and b (a square where a = b). The powers of two come first (each the
+/// square of the one before), then each count in ascending order, as one product of two
+/// exponents already made where there are two such, else as the largest exponent below it
+/// times a chain for the rest. The common counts (m times powers of ten) then share most of
+/// their products: about 80 products per sample for the 52 counts, against some 230 by their
+/// binary digits.
+struct Chain {
+    /// The exponent of each slot.
+    exponents: Vec<u64>,
+    /// The two slots whose product makes slot k + 1.
+    steps: Vec<(usize, usize)>,
+    /// The slot of each count, in the order given.
+    slots: Vec<usize>,
+    /// The slot of each exponent made.
+    index: HashMap<u64, usize>,
+}
+
+impl Chain {
+    fn new(counts: &[u32]) -> Chain {
+        let mut chain = Chain {
+            exponents: vec![1],
+            steps: Vec::new(),
+            slots: Vec::new(),
+            index: HashMap::from([(1, 0)]),
+        };
+        let top = counts.iter().copied().max().map_or(1, u64::from);
+        while let Some(&last) = chain.exponents.last().filter(|&&e| 2 * e <= top) {
+            let k = chain.exponents.len() - 1;
+            chain.push(2 * last, k, k);
+        }
+        let mut sorted: Vec<u64> = counts.iter().map(|&n| u64::from(n)).collect();
+        sorted.sort_unstable();
+        for n in sorted {
+            chain.make(n);
+        }
+        chain.slots = counts
+            .iter()
+            .map(|&n| chain.slot(u64::from(n)).unwrap_or(0))
+            .collect();
+        chain
+    }
+
+    fn slot(&self, e: u64) -> Option<usize> {
+        self.index.get(&e).copied()
+    }
+
+    fn push(&mut self, e: u64, a: usize, b: usize) -> usize {
+        self.exponents.push(e);
+        self.steps.push((a, b));
+        self.index.insert(e, self.exponents.len() - 1);
+        self.exponents.len() - 1
+    }
+
+    /// The slot of exponent `n` (at least 1), made if it is not there yet.
+    fn make(&mut self, n: u64) -> usize {
+        if let Some(k) = self.slot(n) {
+            return k;
+        }
+        let pair = self
+            .exponents
+            .iter()
+            .enumerate()
+            .find_map(|(a, &e)| (e < n).then(|| self.slot(n - e).map(|b| (a, b))).flatten());
+        if let Some((a, b)) = pair {
+            return self.push(n, a, b);
+        }
+        // The largest exponent below n (slot 0 holds 1, so there is one), times the rest.
+        let (a, e) = self
+            .exponents
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|&(_, e)| e < n)
+            .max_by_key(|&(_, e)| e)
+            .unwrap_or((0, 1));
+        let b = self.make(n - e);
+        self.push(n, a, b)
+    }
+}
+
 /// [`resultant`] at every integer frequency of `counts` at once, from one sine and cosine per
-/// sample: exp(i N theta) is the product of the powers exp(i 2^k theta) over the bits of N,
-/// each power the square of the one before. k squarings leave a relative error of about
-/// 2^k times the unit round-off, a phase error of N ulps like that of the product N theta
-/// itself, far below what a mean resultant needs.
+/// sample: exp(i N theta) is a product of powers of exp(i theta) along an addition chain
+/// ([`Chain`]), made anew for each sample. A chain of products up to exponent N leaves a
+/// relative error of about N times the unit round-off, a phase error of N ulps like that of
+/// the product N theta itself, far below what a mean resultant needs.
 fn integer_resultants(theta: &[f64], counts: &[u32]) -> Vec<f64> {
-    let bits = counts
-        .iter()
-        .map(|n| u32::BITS - n.leading_zeros())
-        .max()
-        .unwrap_or(0) as usize;
-    // The set bits of each count, as indices into the power table.
-    let set_bits: Vec<Vec<usize>> = counts
-        .iter()
-        .map(|n| (0..bits).filter(|k| n >> k & 1 == 1).collect())
-        .collect();
-    // Fixed chunks, summed in order below: the same result for any thread count.
-    let sums = theta
-        .par_chunks(512)
-        .map(|part| {
-            let mut sums = vec![(0.0f64, 0.0f64); counts.len()];
-            let mut powers = vec![(0.0f64, 0.0f64); bits];
-            for t in part {
+    let chain = Chain::new(counts);
+    // Fixed chunks, summed in order below: the same result for any thread count. Within a
+    // chunk, LANES samples at a time, lane by lane (the compiler's vector instructions), a
+    // short last block padded with zeros (which add nothing).
+    const LANES: usize = 8;
+    let zero = [0.0f64; LANES];
+    let chunk = |part: &[f64]| {
+        let mut sums = vec![(zero, zero); counts.len()];
+        let mut powers = vec![(zero, zero); chain.exponents.len()];
+        for block in part.chunks(LANES) {
+            let mut first = (zero, zero);
+            for (l, t) in block.iter().enumerate() {
                 // exp(i t), its angle reduced to one turn first.
                 let turns = t / TAU;
                 let (s, c) = (TAU * (turns - (turns as i64) as f64)).sin_cos();
-                let mut p = (c, s);
-                for slot in powers.iter_mut() {
-                    *slot = p;
-                    p = (p.0 * p.0 - p.1 * p.1, 2.0 * p.0 * p.1);
+                (first.0[l], first.1[l]) = (c, s);
+            }
+            powers[0] = first;
+            for (k, &(a, b)) in chain.steps.iter().enumerate() {
+                let ((pr, pi), (qr, qi)) = (powers[a], powers[b]);
+                let mut z = (zero, zero);
+                for l in 0..LANES {
+                    z.0[l] = pr[l] * qr[l] - pi[l] * qi[l];
+                    z.1[l] = pr[l] * qi[l] + pi[l] * qr[l];
                 }
-                for (sum, ks) in sums.iter_mut().zip(&set_bits) {
-                    let Some((&first, rest)) = ks.split_first() else {
-                        continue;
-                    };
-                    let z = rest.iter().fold(powers[first], |z, &k| {
-                        let q = powers[k];
-                        (z.0 * q.0 - z.1 * q.1, z.0 * q.1 + z.1 * q.0)
-                    });
-                    sum.0 += z.0;
-                    sum.1 += z.1;
+                powers[k + 1] = z;
+            }
+            for (sum, &k) in sums.iter_mut().zip(&chain.slots) {
+                let (zr, zi) = powers[k];
+                for l in 0..LANES {
+                    sum.0[l] += zr[l];
+                    sum.1[l] += zi[l];
                 }
             }
-            sums
-        })
-        .collect::<Vec<_>>();
+        }
+        sums.into_iter()
+            .map(|(r, i)| (r.iter().sum::<f64>(), i.iter().sum::<f64>()))
+            .collect::<Vec<_>>()
+    };
+    let sums: Vec<Vec<(f64, f64)>> = if crate::parallel::pays(theta.len() * counts.len()) {
+        theta.par_chunks(512).map(chunk).collect()
+    } else {
+        theta.chunks(512).map(chunk).collect()
+    };
     let mut total = vec![(0.0f64, 0.0f64); counts.len()];
     for part in sums {
         for (t, p) in total.iter_mut().zip(part) {
@@ -187,17 +281,24 @@ pub fn noisy_lattice(theta: &[f64]) -> Option<Lattice> {
     let floor = 8.0 / (th.len() as f64).sqrt();
     let counts = common_counts();
     let heights = integer_resultants(&th, &counts);
-    counts
-        .into_par_iter()
-        .zip(heights)
-        .filter_map(|(n, r)| {
-            let f = f64::from(n);
-            // The peak test only where the height test passes (most lattices fail it).
-            let peak = || r > 4.0 * resultant(&th, 0.71 * f).max(resultant(&th, 1.37 * f));
-            (r >= 0.2_f64.max(floor) && peak()).then_some((n, r))
-        })
-        .collect::<Vec<_>>()
+    // The peak test only where the height test passes (most lattices fail it).
+    let tall: Vec<(u32, f64)> = counts
         .into_iter()
+        .zip(heights)
+        .filter(|&(_, r)| r >= 0.2_f64.max(floor))
+        .collect();
+    let peak = |&(n, r): &(u32, f64)| {
+        let f = f64::from(n);
+        r > 4.0 * resultant(&th, 0.71 * f).max(resultant(&th, 1.37 * f))
+    };
+    let peaks: Vec<bool> = if crate::parallel::pays(2 * tall.len() * th.len()) {
+        tall.par_iter().map(peak).collect()
+    } else {
+        tall.iter().map(peak).collect()
+    };
+    tall.into_iter()
+        .zip(peaks)
+        .filter_map(|(found, is_peak)| is_peak.then_some(found))
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(n, r)| Lattice {
             counts: n,
@@ -297,6 +398,37 @@ mod tests {
                 let direct = resultant(&th, f64::from(*n));
                 assert!((r - direct).abs() < 1e-8, "{n}: {r} {direct}");
             }
+        }
+    }
+
+    /// The addition chain makes every count, each slot the sum of the two it multiplies, in
+    /// fewer than half the products of the binary method.
+    #[test]
+    fn the_chain_makes_every_count_in_few_products() {
+        let counts = common_counts();
+        let chain = Chain::new(&counts);
+        assert_eq!(chain.exponents[0], 1);
+        for (k, &(a, b)) in chain.steps.iter().enumerate() {
+            assert!(a <= k && b <= k, "step {k} uses a later slot");
+            assert_eq!(
+                chain.exponents[k + 1],
+                chain.exponents[a] + chain.exponents[b]
+            );
+        }
+        for (&n, &slot) in counts.iter().zip(&chain.slots) {
+            assert_eq!(chain.exponents[slot], u64::from(n));
+        }
+        let binary: u32 = 22 + counts.iter().map(|n| n.count_ones() - 1).sum::<u32>();
+        assert!(
+            2 * chain.steps.len() < binary as usize,
+            "{} {binary}",
+            chain.steps.len()
+        );
+        // Any counts, in any order, repeated.
+        let odd = [7u32, 3, 1, 7, 1000, 999];
+        let chain = Chain::new(&odd);
+        for (&n, &slot) in odd.iter().zip(&chain.slots) {
+            assert_eq!(chain.exponents[slot], u64::from(n));
         }
     }
 

@@ -53,6 +53,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod measure;
 pub mod mechanism;
+pub mod parallel;
 pub mod params;
 pub mod preprocess;
 pub mod regressor;

@@ -159,17 +159,21 @@ pub fn identify(
             evaluations += (n * coarse.len() as u64).div_ceil(data.len() as u64);
             // Each start: the reduced (variable-projection) problem; where the projection
             // leaves the feasible masses, the bounded polish of every free parameter.
-            let ends: Vec<(Values, f64, u64)> = starts
-                .par_iter()
-                .map(|(v, _)| match reduced(data, v, free) {
-                    Some(r) if feasible(free, &r.values) => (r.values, r.sse, r.evaluations),
-                    other => {
-                        let spent = other.map_or(0, |r| r.evaluations);
-                        let (pv, cost, evals) = polish_values(data, free, &clamped(free, v));
-                        (pv, cost, evals + spent)
-                    }
-                })
-                .collect();
+            let end = |(v, _): &(Values, f64)| match reduced(data, v, free) {
+                Some(r) if feasible(free, &r.values) => (r.values, r.sse, r.evaluations),
+                other => {
+                    let spent = other.map_or(0, |r| r.evaluations);
+                    let (pv, cost, evals) = polish_values(data, free, &clamped(free, v));
+                    (pv, cost, evals + spent)
+                }
+            };
+            // (A start takes some 30 passes over the samples.)
+            let ends: Vec<(Values, f64, u64)> =
+                if crate::parallel::pays(30 * starts.len() * data.len()) {
+                    starts.par_iter().map(end).collect()
+                } else {
+                    starts.iter().map(end).collect()
+                };
             let mut best: Option<(Values, f64)> = None;
             for (v, cost, evals) in ends {
                 evaluations += evals;

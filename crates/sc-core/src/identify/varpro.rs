@@ -85,18 +85,20 @@ fn grid_points(
         })
         .collect();
     let total: usize = axes.iter().map(Vec::len).product::<usize>().max(1);
-    let points = (0..total)
-        .into_par_iter()
-        .filter_map(|idx| {
-            let mut v = *base;
-            let mut rest = idx;
-            for (p, ax) in nl.iter().zip(&axes) {
-                v[p.index()] = ax[rest % ax.len()];
-                rest /= ax.len();
-            }
-            projected(data, &v, free).map(|(v, sse)| (idx, v, sse))
-        })
-        .collect();
+    let point = |idx: usize| {
+        let mut v = *base;
+        let mut rest = idx;
+        for (p, ax) in nl.iter().zip(&axes) {
+            v[p.index()] = ax[rest % ax.len()];
+            rest /= ax.len();
+        }
+        projected(data, &v, free).map(|(v, sse)| (idx, v, sse))
+    };
+    let points = if crate::parallel::pays(total * data.len()) {
+        (0..total).into_par_iter().filter_map(point).collect()
+    } else {
+        (0..total).filter_map(point).collect()
+    };
     (points, axes.iter().map(Vec::len).collect())
 }
 
@@ -237,22 +239,24 @@ pub fn reduced(data: &EquationData, v0: &Values, free: &FreeSet) -> Option<Reduc
     // Forward differences (one projection per column), backward at an upper bound or an
     // infeasible point.
     let jac = |x: &[f64], r: &[f64]| {
-        let cols: Vec<Vec<f64>> = (0..x.len())
-            .into_par_iter()
-            .map(|j| {
-                let h = fd_step(REDUCED_LM.fd_step, x[j], lower[j], upper[j]);
-                let side = |target: f64| {
-                    let mut xs = x.to_vec();
-                    xs[j] = target;
-                    let mut out = vec![0.0; n];
-                    (xs[j] != x[j] && project(&xs, &mut out)).then_some((xs[j], out))
-                };
-                match side((x[j] + h).min(upper[j])) {
-                    Some(plus) => difference(Some(plus), None, (x[j], r)),
-                    None => difference(None, side((x[j] - h).max(lower[j])), (x[j], r)),
-                }
-            })
-            .collect();
+        let column = |j: usize| {
+            let h = fd_step(REDUCED_LM.fd_step, x[j], lower[j], upper[j]);
+            let side = |target: f64| {
+                let mut xs = x.to_vec();
+                xs[j] = target;
+                let mut out = vec![0.0; n];
+                (xs[j] != x[j] && project(&xs, &mut out)).then_some((xs[j], out))
+            };
+            match side((x[j] + h).min(upper[j])) {
+                Some(plus) => difference(Some(plus), None, (x[j], r)),
+                None => difference(None, side((x[j] - h).max(lower[j])), (x[j], r)),
+            }
+        };
+        let cols: Vec<Vec<f64>> = if crate::parallel::pays(x.len() * n) {
+            (0..x.len()).into_par_iter().map(column).collect()
+        } else {
+            (0..x.len()).map(column).collect()
+        };
         DMatrix::from_fn(n, x.len(), |i, j| cols[j][i])
     };
     let res = levenberg_marquardt_with(project, jac, &x0, &lower, &upper, n, &REDUCED_LM)?;

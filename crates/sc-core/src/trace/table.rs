@@ -504,12 +504,25 @@ fn missing_hint(
 /// Field `i` of `record`, trimmed of white space (trimming here, not in the csv reader, saves
 /// the reader's copy of every record).
 fn field(record: &csv::StringRecord, i: usize) -> Option<&str> {
-    record.get(i).map(str::trim)
+    record.get(i).map(trim)
+}
+
+/// `text` without leading and trailing whitespace ([`str::trim`]), checked first at its two
+/// end bytes: a cell that starts and ends with a printable ASCII character (nearly every
+/// cell) is returned as it is.
+fn trim(text: &str) -> &str {
+    let printable = |b: Option<&u8>| b.is_some_and(|&b| b.is_ascii_graphic());
+    let bytes = text.as_bytes();
+    if printable(bytes.first()) && printable(bytes.last()) {
+        text
+    } else {
+        text.trim()
+    }
 }
 
 /// The fields of `record`, each trimmed as [`field`] does.
 fn fields(record: &csv::StringRecord) -> impl Iterator<Item = &str> {
-    record.iter().map(str::trim)
+    record.iter().map(trim)
 }
 
 /// Read one data row's schema cells into `columns`, in schema order.
@@ -630,13 +643,18 @@ pub(crate) fn plausible(
 /// Count bare empty lines and `#` comment lines (the lines the csv reader skips by itself).
 fn count_skipped_lines(data: &[u8]) -> (usize, usize) {
     let (mut comments, mut blanks) = (0, 0);
-    let mut lines = data.split(|&b| b == b'\n').peekable();
-    while let Some(line) = lines.next() {
+    let mut start = 0;
+    // Each line's start and end (exclusive of its newline); the piece after a final newline
+    // is not a line.
+    for end in memchr::memchr_iter(b'\n', data).chain(std::iter::once(data.len())) {
+        let line = &data[start.min(end)..end];
+        let last = end == data.len();
+        start = end + 1;
         let line = line.strip_suffix(b"\r").unwrap_or(line);
         if line.first() == Some(&b'#') {
             comments += 1;
-        } else if line.is_empty() && lines.peek().is_some() {
-            blanks += 1; // (the empty piece after a final newline is not a line)
+        } else if line.is_empty() && !last {
+            blanks += 1;
         }
     }
     (comments, blanks)
@@ -731,10 +749,7 @@ impl<'a> LineCounter<'a> {
                 _ => break,
             }
         }
-        let newlines = self.data[self.pos..i]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
+        let newlines = memchr::memchr_iter(b'\n', &self.data[self.pos..i]).count();
         self.line += newlines as u64;
         self.pos = i;
         self.line
