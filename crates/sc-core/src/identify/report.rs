@@ -13,8 +13,9 @@ use super::job::{DerivativeSensitivity, Intersample, IntersampleReport, Outcome,
 use super::slider::SliderGain;
 use crate::integrate::Method as Integrator;
 use crate::params::Params;
-use crate::simulate::{simulate, SimOptions};
+use crate::simulate::{sample_states, SimOptions};
 use crate::trace::Trace;
+use crate::Model;
 
 /// One input file of the fit.
 #[derive(Debug, Clone, Serialize)]
@@ -119,12 +120,14 @@ pub fn resimulate(
         omega0: tr.omega.as_ref().map_or(0.0, |w| w[0]),
         ..SimOptions::default()
     };
-    let sim = simulate(params, &input, &opts).ok()?;
-    let m = sim.trace.len().min(n);
-    let omega = sim.trace.omega.expect("simulations carry omega");
-    let mut theta = sim.trace.theta;
-    theta.truncate(m);
-    Some((theta, omega[..m].to_vec()))
+    // The states alone (theta and omega are the integrator's states, as in a simulated
+    // trace): the derived channels would cost a third more.
+    let model = Model::new(params)
+        .ok()?
+        .with_friction_reading(opts.friction);
+    let states = sample_states(&model, &input, &opts).ok()?;
+    let m = states.len().min(n);
+    Some(states[..m].iter().map(|y| (y[0], y[1])).unzip())
 }
 
 /// Re-simulate `params` on each trace ([`resimulate`]) and return the RMS theta and omega
