@@ -49,7 +49,6 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    output::clean_up_on_signals();
     if let Some(n) = cli.max_steps_per_sample {
         sc_core::integrate::budget::set_steps_per_sample(n);
     }

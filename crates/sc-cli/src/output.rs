@@ -35,12 +35,17 @@ pub fn remove_temporaries() {
 }
 
 /// On SIGINT, SIGTERM or SIGHUP: remove the temporary files, then exit with 130 (the
-/// shell's code for an interrupted command). Installed once by `main`.
-pub fn clean_up_on_signals() {
-    let _ = ctrlc::set_handler(|| {
-        remove_temporaries();
-        eprintln!("sc: interrupted; no output written");
-        std::process::exit(130);
+/// shell's code for an interrupted command). Installed once, by the first file sink, before
+/// its temporary file exists: a run that writes only to standard output has nothing to
+/// clean up, and does not start the handler's thread.
+fn clean_up_on_signals() {
+    static INSTALLED: std::sync::Once = std::sync::Once::new();
+    INSTALLED.call_once(|| {
+        let _ = ctrlc::set_handler(|| {
+            remove_temporaries();
+            eprintln!("sc: interrupted; no output written");
+            std::process::exit(130);
+        });
     });
 }
 
@@ -90,6 +95,7 @@ impl Sink {
         if std::fs::metadata(path).is_ok_and(|m| m.permissions().readonly()) {
             return Err(format!("{what}: it is read-only (sc does not replace it)").into());
         }
+        clean_up_on_signals();
         let prefix = format!(".{name}.");
         let mut builder = tempfile::Builder::new();
         builder.prefix(&prefix).suffix(".tmp");
