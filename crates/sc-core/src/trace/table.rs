@@ -287,6 +287,11 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
         );
     };
     let (mut columns, mut others) = match_header(data, schema, &header, header_line)?;
+    // At most a row a line: the columns never grow by copying.
+    let most_rows = lines.newlines.len() + 1;
+    for col in columns.iter_mut().flatten() {
+        col.values.reserve_exact(most_rows);
+    }
 
     // ---- rows
     let mut rows = 0usize;
@@ -338,7 +343,7 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
         }
         rows += 1;
     }
-    let (comments, bare_blanks) = count_skipped_lines(data);
+    let (comments, bare_blanks) = count_skipped_lines(data, &lines.newlines);
     Ok(Table {
         header,
         header_line,
@@ -641,12 +646,13 @@ pub(crate) fn plausible(
 }
 
 /// Count bare empty lines and `#` comment lines (the lines the csv reader skips by itself).
-fn count_skipped_lines(data: &[u8]) -> (usize, usize) {
+/// `newlines` are the offsets of every newline in `data`, ascending.
+fn count_skipped_lines(data: &[u8], newlines: &[usize]) -> (usize, usize) {
     let (mut comments, mut blanks) = (0, 0);
     let mut start = 0;
     // Each line's start and end (exclusive of its newline); the piece after a final newline
     // is not a line.
-    for end in memchr::memchr_iter(b'\n', data).chain(std::iter::once(data.len())) {
+    for end in newlines.iter().copied().chain(std::iter::once(data.len())) {
         let line = &data[start.min(end)..end];
         let last = end == data.len();
         start = end + 1;
@@ -713,9 +719,14 @@ fn csv_error(
 
 /// Maps csv record positions to 1-based physical lines. The csv crate's own line and byte
 /// positions point to the end of the previous record, before any comment or blank lines, so
-/// the lines are recounted from the bytes.
+/// the lines are recounted from the bytes: the file's newlines are found once (one vectorised
+/// pass), and each record's line is the count of those before its first byte.
 struct LineCounter<'a> {
     data: &'a [u8],
+    /// Byte offsets of every newline in `data`, ascending.
+    newlines: Vec<usize>,
+    /// How many of `newlines` lie before `pos`.
+    passed: usize,
     pos: usize,
     line: u64,
 }
@@ -724,6 +735,8 @@ impl<'a> LineCounter<'a> {
     fn new(data: &'a [u8]) -> Self {
         LineCounter {
             data,
+            newlines: memchr::memchr_iter(b'\n', data).collect(),
+            passed: 0,
             pos: 0,
             line: 1,
         }
@@ -749,7 +762,11 @@ impl<'a> LineCounter<'a> {
                 _ => break,
             }
         }
-        let newlines = memchr::memchr_iter(b'\n', &self.data[self.pos..i]).count();
+        let before = self.passed;
+        while self.newlines.get(self.passed).is_some_and(|&n| n < i) {
+            self.passed += 1;
+        }
+        let newlines = self.passed - before;
         self.line += newlines as u64;
         self.pos = i;
         self.line
