@@ -115,7 +115,7 @@ fn damping_of_table_2_is_recovered() {
 }
 
 #[test]
-fn rga_is_bit_identical_for_any_thread_count() {
+fn rga_and_varpro_are_bit_identical_for_any_thread_count() {
     let data = data_for(&Params::paper());
     let free = FreeSet::paper(false);
     let run = |threads: usize, method: &Method| {
@@ -127,6 +127,13 @@ fn rga_is_bit_identical_for_any_thread_count() {
     };
     for method in [
         Method::default_rga(3),
+        // A grid large enough for the pool (sc_core::parallel), and the default one, which
+        // runs on the calling thread.
+        Method::Varpro(VarproOptions {
+            grid: 30,
+            starts: 3,
+        }),
+        Method::Varpro(VarproOptions::default()),
         Method::RgaPaper(RgaOptions {
             population: 40,
             generations: 10,

@@ -136,5 +136,7 @@ def test_bad_input_raises():
         sc.diagnose_axis("no/such/file.csv")
     with pytest.raises(ValueError, match="max_effects"):
         sc.diagnose_axis("x.csv", max_effects=0)
+    with pytest.raises(ValueError, match="max_effects"):
+        sc.diagnose_axis("x.csv", max_effects=-1)
     with pytest.raises(ValueError, match="slider_crank"):
         sc.diagnose_axis("x.csv", reference=sc.paper_params())

@@ -80,3 +80,5 @@ def test_bad_arguments_raise():
         sc.diagnose("no/such.csv")
     with pytest.raises(ValueError, match="max_effects"):
         sc.diagnose(STORY, max_effects=0)
+    with pytest.raises(ValueError, match="max_effects"):
+        sc.diagnose(STORY, max_effects=-1)

@@ -432,6 +432,29 @@ mod tests {
         }
     }
 
+    /// Long enough for the pool ([`crate::parallel::pays`]), the resultants are the same bits
+    /// on one thread and on two.
+    #[test]
+    fn the_resultants_are_the_same_on_any_thread_count() {
+        let counts = common_counts();
+        let th: Vec<f64> = (0..5000)
+            .map(|i| 0.37 * i as f64 + (i as f64).sin())
+            .collect();
+        assert!(th.len() * counts.len() >= crate::parallel::MIN_PARALLEL_WORK);
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| integer_resultants(&th, &counts))
+        };
+        let (one, two) = (run(1), run(2));
+        assert!(one
+            .iter()
+            .zip(&two)
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
     #[test]
     fn a_lattice_is_found_under_noise() {
         let tr = truth();

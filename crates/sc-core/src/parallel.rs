@@ -19,3 +19,25 @@ pub const MIN_PARALLEL_WORK: usize = 200_000;
 pub fn pays(work: usize) -> bool {
     work >= MIN_PARALLEL_WORK && rayon::current_num_threads() > 1
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Small work stays on the calling thread; large work goes to a pool of more than one
+    /// thread only.
+    #[test]
+    fn only_large_work_on_a_pool_of_several_threads_pays() {
+        let on = |threads: usize, work: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| pays(work))
+        };
+        assert!(!on(2, 0));
+        assert!(!on(2, MIN_PARALLEL_WORK - 1));
+        assert!(on(2, MIN_PARALLEL_WORK));
+        assert!(!on(1, 10 * MIN_PARALLEL_WORK));
+    }
+}

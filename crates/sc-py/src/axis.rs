@@ -210,16 +210,19 @@ pub fn diagnose_axis<'py>(
     known_force: Option<String>,
     holdout: f64,
     effects: Option<&Bound<'py, PyAny>>,
-    max_effects: usize,
+    max_effects: i64,
     cutoff: Option<f64>,
     decimate: Option<&Bound<'py, PyAny>>,
     held_force: bool,
     params: Option<&Bound<'py, PyAny>>,
     added_drive: Option<String>,
 ) -> PyResult<(Bound<'py, PyAny>, Figures)> {
-    if max_effects == 0 {
-        return Err(PyValueError::new_err("max_effects must be at least 1"));
-    }
+    let max_effects = usize::try_from(max_effects)
+        .ok()
+        .filter(|&n| n >= 1)
+        .ok_or_else(|| {
+            PyValueError::new_err(format!("max_effects must be at least 1, got {max_effects}"))
+        })?;
     let decimate = decimate_option(decimate)?;
     let effects = names_option(effects, "effects", "effect identifiers")?
         .filter(|v| !(v.len() == 1 && v[0] == "all"));

@@ -49,7 +49,7 @@ pub fn diagnose<'py>(
     effects: Option<&Bound<'py, PyAny>>,
     free: Option<&Bound<'py, PyAny>>,
     seed: Option<&Bound<'py, PyAny>>,
-    max_effects: usize,
+    max_effects: i64,
     refine: bool,
     counts_per_rev: Option<f64>,
 ) -> PyResult<(Bound<'py, PyAny>, Figures)> {
@@ -64,9 +64,12 @@ pub fn diagnose<'py>(
                 .collect::<Vec<_>>()
         })
         .filter(|v| !(v.len() == 1 && v[0] == "all"));
-    if max_effects == 0 {
-        return Err(PyValueError::new_err("max_effects must be at least 1"));
-    }
+    let max_effects = usize::try_from(max_effects)
+        .ok()
+        .filter(|&n| n >= 1)
+        .ok_or_else(|| {
+            PyValueError::new_err(format!("max_effects must be at least 1, got {max_effects}"))
+        })?;
     let opts = DiagnoseOptions {
         holdout,
         effects,
