@@ -163,6 +163,17 @@ pub(crate) fn axis_params_from_py(
     })
 }
 
+/// `max_effects` of the diagnoses (the slider-crank's and the axis's): at least 1, as a
+/// count (a negative number is a ValueError naming it, not an OverflowError).
+pub(crate) fn max_effects_option(max_effects: i64) -> PyResult<usize> {
+    usize::try_from(max_effects)
+        .ok()
+        .filter(|&n| n >= 1)
+        .ok_or_else(|| {
+            PyValueError::new_err(format!("max_effects must be at least 1, got {max_effects}"))
+        })
+}
+
 /// The `decimate` option: None or a non-negative integer (TypeError for a non-integer,
 /// ValueError for a negative or too large one; sc-core refuses 0 with its message).
 pub(crate) fn decimate_option(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
@@ -217,12 +228,7 @@ pub fn diagnose_axis<'py>(
     params: Option<&Bound<'py, PyAny>>,
     added_drive: Option<String>,
 ) -> PyResult<(Bound<'py, PyAny>, Figures)> {
-    let max_effects = usize::try_from(max_effects)
-        .ok()
-        .filter(|&n| n >= 1)
-        .ok_or_else(|| {
-            PyValueError::new_err(format!("max_effects must be at least 1, got {max_effects}"))
-        })?;
+    let max_effects = max_effects_option(max_effects)?;
     let decimate = decimate_option(decimate)?;
     let effects = names_option(effects, "effects", "effect identifiers")?
         .filter(|v| !(v.len() == 1 && v[0] == "all"));

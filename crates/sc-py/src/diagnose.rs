@@ -64,12 +64,7 @@ pub fn diagnose<'py>(
                 .collect::<Vec<_>>()
         })
         .filter(|v| !(v.len() == 1 && v[0] == "all"));
-    let max_effects = usize::try_from(max_effects)
-        .ok()
-        .filter(|&n| n >= 1)
-        .ok_or_else(|| {
-            PyValueError::new_err(format!("max_effects must be at least 1, got {max_effects}"))
-        })?;
+    let max_effects = crate::axis::max_effects_option(max_effects)?;
     let opts = DiagnoseOptions {
         holdout,
         effects,
