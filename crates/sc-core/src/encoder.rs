@@ -126,8 +126,8 @@ fn resultant(theta: &[f64], f: f64) -> f64 {
 /// square of the one before), then each count in ascending order, as one product of two
 /// exponents already made where there are two such, else as the largest exponent below it
 /// times a chain for the rest. The common counts (m times powers of ten) then share most of
-/// their products: about 80 products per sample for the 52 counts, against some 230 by their
-/// binary digits.
+/// their products: 73 products per sample for the 52 [`common_counts`], against 192 by their
+/// binary digits. Every count must be at least 1.
 struct Chain {
     /// The exponent of each slot.
     exponents: Vec<u64>,

@@ -287,8 +287,11 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
         );
     };
     let (mut columns, mut others) = match_header(data, schema, &header, header_line)?;
-    // At most a row a line: the columns never grow by copying.
-    let most_rows = lines.newlines.len() + 1;
+    // At most a row a line, and a row holds at least a character and a comma a column: the
+    // columns never grow by copying, and a file of blank lines reserves no more than its own
+    // size's worth.
+    let present = columns.iter().flatten().count().max(1);
+    let most_rows = (lines.newlines.len() + 1).min(data.len() / (2 * present) + 1);
     for col in columns.iter_mut().flatten() {
         col.values.reserve_exact(most_rows);
     }
