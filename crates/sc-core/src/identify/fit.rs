@@ -167,7 +167,7 @@ pub fn identify(
                     (pv, cost, evals + spent)
                 }
             };
-            // (A start takes some 30 passes over the samples.)
+            // (A start takes some 20 passes over the samples; 30 is a margin.)
             let ends: Vec<(Values, f64, u64)> =
                 if crate::parallel::pays(30 * starts.len() * data.len()) {
                     starts.par_iter().map(end).collect()
