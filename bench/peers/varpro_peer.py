@@ -10,8 +10,9 @@ The peer, in three steps (the masses enter Eq. 35 linearly, r and l do not):
 Its time is measured in-process from reading the CSV to the estimate (NumPy and SciPy already
 imported), the way a user inside Python would see it; sc's is the whole process (spawn, CSV,
 derivatives, fit, re-simulation, JSON on standard output), measured by wall clock around
-`subprocess.run`, and the `elapsed_s` it reports around the fit. Every timing is the fastest of
-`--repeat` runs.
+`subprocess.run`, and the `elapsed_s` it reports around the fit. Where this Python has the
+wheel (`slidercrank`), its `identify(path, slider=False)` is timed in-process too, as the peer
+is. Every timing is the fastest of `--repeat` runs.
 
     python bench/peers/varpro_peer.py [--sc target/release/sc] [--repeat 20] [TRACE.csv ...]
 
@@ -120,6 +121,10 @@ def best_of(repeat, run):
 
 
 def main():
+    try:  # the wheel, where this Python has it: timed in-process beside the peer
+        import slidercrank as wheel
+    except ImportError:
+        wheel = None
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("traces", nargs="*")
     ap.add_argument("--sc", default=str(REPO / "target" / "release" / "sc"))
@@ -159,10 +164,18 @@ def main():
         inside = min(inside)
         print(f"| {tr.name} | `sc identify --no-slider` (whole process) | {t_sc*1e3:.2f} | {worst(rep['estimate']):.1e} | {rep['evaluations']} |")
         print(f"| {tr.name} | sc, `elapsed_s` (the fit) | {inside*1e3:.2f} | | |")
-        ratios.append((tr.name, t_peer / t_sc, t_peer / inside))
+        t_wheel = None
+        if wheel is not None:
+            # In-process like the peer: the wheel's identify from the CSV path.
+            t_wheel, res = best_of(args.repeat, lambda: wheel.identify(str(tr), slider=False))
+            print(f"| {tr.name} | `slidercrank.identify(path, slider=False)` (in-process) | {t_wheel*1e3:.2f} | {worst(res['estimate']):.1e} | {res['evaluations']} |")
+        ratios.append((tr.name, t_peer / t_sc, t_peer / inside, t_wheel and t_peer / t_wheel))
     print()
-    for name, whole, inside in ratios:
-        print(f"{name}: peer / sc whole process = {whole:.1f}x, peer / sc fit = {inside:.1f}x")
+    for name, whole, inside, in_wheel in ratios:
+        line = f"{name}: peer / sc whole process = {whole:.1f}x, peer / sc fit = {inside:.1f}x"
+        if in_wheel:
+            line += f", peer / wheel (both in-process) = {in_wheel:.1f}x"
+        print(line)
 
 
 if __name__ == "__main__":
