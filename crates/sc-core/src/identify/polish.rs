@@ -1,10 +1,10 @@
 //! A bounded Levenberg-Marquardt least-squares solver (Marquardt 1963, with diagonal scaling)
 //! for the local polish after a global search, and for output-error refinement. Jacobians are
-//! central differences, their columns evaluated in parallel (deterministic: each column is
-//! computed by one thread, and results are collected in order).
+//! central differences, their columns evaluated in parallel when they take long enough to pay
+//! for the pool ([`crate::parallel::ordered_map`]; deterministic: each column is computed by
+//! one thread, and results are collected in order).
 
 use nalgebra::{DMatrix, DVector};
-use rayon::prelude::*;
 
 /// Options of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -298,15 +298,14 @@ where
         let mut r = vec![0.0; n_res];
         (xs[j] != x[j] && f(&xs, &mut r)).then_some((xs[j], r))
     };
-    let cols: Vec<Vec<f64>> = (0..k)
-        .into_par_iter()
-        .map(|j| {
-            let h = fd_step(rel, x[j], lower[j], upper[j]);
-            let plus = side(j, (x[j] + h).min(upper[j]));
-            let minus = side(j, (x[j] - h).max(lower[j]));
-            difference(plus, minus, (x[j], r0))
-        })
-        .collect();
+    // A column may be a few microseconds of equation error or a whole simulation: the pool
+    // only when the columns take long enough to pay for it.
+    let cols: Vec<Vec<f64>> = crate::parallel::ordered_map(k, |j| {
+        let h = fd_step(rel, x[j], lower[j], upper[j]);
+        let plus = side(j, (x[j] + h).min(upper[j]));
+        let minus = side(j, (x[j] - h).max(lower[j]));
+        difference(plus, minus, (x[j], r0))
+    });
     DMatrix::from_fn(n_res, k, |i, j| cols[j][i])
 }
 

@@ -19,6 +19,7 @@
 pub mod axis;
 pub mod limits;
 pub mod read;
+mod records;
 pub(crate) mod table;
 
 pub use axis::AxisTrace;

@@ -17,6 +17,7 @@
 //! comment and blank lines, other columns, rows padded with trailing commas, missing cells)
 //! and [`Table::notes`] words the notes on the file's shape.
 
+use super::records::{Cells, CsvRecords, Lines, Source};
 use crate::input::ValueProblem;
 
 /// One column of a [`Schema`].
@@ -258,33 +259,41 @@ pub(crate) fn plural(n: usize, one: &str, many: &str) -> String {
 /// byte-order mark is skipped; fields are trimmed; rows may have fewer fields than the header
 /// (a schema cell beyond a row's end is [`ValueProblem::Missing`]).
 pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
+    read_with(data, schema, true)
+}
+
+/// [`read`], splitting the lines itself where it can ([`Lines::new`]) or always with the
+/// csv crate (`plain: false`, for the tests that compare the two).
+pub(super) fn read_with(data: &[u8], schema: &Schema, plain: bool) -> Result<Table, TableError> {
     let data = data.strip_prefix(b"\xef\xbb\xbf").unwrap_or(data);
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .comment(Some(b'#'))
-        .from_reader(data);
+    match Lines::new(data).filter(|_| plain) {
+        Some(lines) => read_records(data, schema, lines),
+        None => read_records(data, schema, CsvRecords::new(data)),
+    }
+}
+
+/// [`read`] over the records of `source`.
+fn read_records(
+    data: &[u8],
+    schema: &Schema,
+    mut source: impl Source,
+) -> Result<Table, TableError> {
     let mut lines = LineCounter::new(data);
-    let mut record = csv::StringRecord::new();
     let mut blank_records = 0usize;
 
     // ---- header: the first record with a non-empty field
     let (header, header_line) = loop {
-        let start = reader.position().byte();
-        match reader.read_record(&mut record) {
-            Ok(true) => {}
-            Ok(false) => return Err(TableError::Empty),
+        let (start, record) = match source.next() {
+            Ok(Some(next)) => next,
+            Ok(None) => return Err(TableError::Empty),
             Err(e) => return Err(csv_error(&e, &mut lines, None)),
-        }
-        if fields(&record).all(str::is_empty) {
+        };
+        if fields(record).all(str::is_empty) {
             blank_records += 1;
             continue;
         }
-        let line = lines.line_at(record.position().map_or(start, |p| p.byte()));
-        break (
-            fields(&record).map(str::to_string).collect::<Vec<_>>(),
-            line,
-        );
+        let line = lines.line_at(start);
+        break (fields(record).map(str::to_string).collect::<Vec<_>>(), line);
     };
     let (mut columns, mut others) = match_header(data, schema, &header, header_line)?;
     // At most a row a line, and a row holds at least a character and a comma a column: the
@@ -300,20 +309,19 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
     let mut rows = 0usize;
     let mut padded_rows = 0usize;
     loop {
-        let start = reader.position().byte();
-        match reader.read_record(&mut record) {
-            Ok(true) => {}
-            Ok(false) => break,
+        let (start, record) = match source.next() {
+            Ok(Some(next)) => next,
+            Ok(None) => break,
             Err(e) => return Err(csv_error(&e, &mut lines, Some(&header))),
-        }
-        // Every field empty once trimmed: the fields together are whitespace only.
-        if record.as_slice().trim().is_empty() {
+        };
+        // Every field empty once trimmed.
+        if record.iter().all(|f| f.trim().is_empty()) {
             blank_records += 1;
             continue;
         }
-        let line = lines.line_at(record.position().map_or(start, |p| p.byte()));
+        let line = lines.line_at(start);
         if record.len() > header.len() {
-            let extra = fields(&record)
+            let extra = fields(record)
                 .enumerate()
                 .skip(header.len())
                 .find(|(_, f)| !f.is_empty());
@@ -329,10 +337,10 @@ pub(crate) fn read(data: &[u8], schema: &Schema) -> Result<Table, TableError> {
                 _ => padded_rows += 1,
             }
         }
-        read_row(schema, &record, line, &header, &mut columns)?;
+        read_row(schema, record, line, &header, &mut columns)?;
         check_time(&columns, rows, line)?;
         for other in others.iter_mut() {
-            let cell = field(&record, other.index);
+            let cell = field(record, other.index);
             other.nonempty |= cell.is_some_and(|f| !f.is_empty());
             if let (true, Ok(values)) = (schema.parse_others, &mut other.values) {
                 match cell.ok_or(ValueProblem::Missing).and_then(|c| {
@@ -511,7 +519,7 @@ fn missing_hint(
 
 /// Field `i` of `record`, trimmed of white space (trimming here, not in the csv reader, saves
 /// the reader's copy of every record).
-fn field(record: &csv::StringRecord, i: usize) -> Option<&str> {
+fn field(record: &impl Cells, i: usize) -> Option<&str> {
     record.get(i).map(trim)
 }
 
@@ -529,14 +537,14 @@ fn trim(text: &str) -> &str {
 }
 
 /// The fields of `record`, each trimmed as [`field`] does.
-fn fields(record: &csv::StringRecord) -> impl Iterator<Item = &str> {
+fn fields(record: &impl Cells) -> impl Iterator<Item = &str> {
     record.iter().map(trim)
 }
 
 /// Read one data row's schema cells into `columns`, in schema order.
 fn read_row(
     schema: &Schema,
-    record: &csv::StringRecord,
+    record: &impl Cells,
     line: u64,
     header: &[String],
     columns: &mut [Option<Column>],
