@@ -12,7 +12,7 @@ objects that fit together:
   ``.parameters`` is the extended model; :func:`diagnose_axis` diagnoses a direct-drive axis
   and returns an :class:`AxisDiagnoseReport`; :func:`simulate_closed_loop` runs an axis under
   its position controller and :func:`identify_axis` identifies it (IDIM-LS, or IDIM-IV and
-  DIDIM through the closed loop);
+  DIDIM through the closed loop) into an :class:`AxisIdentifyResult`;
 - a :class:`Params` goes wherever ``params=`` goes, and every object is a mapping, so it goes
   wherever the plain dict went. :mod:`slidercrank.plot` draws them, :mod:`slidercrank.fleet`
   identifies many mechanisms at once.
@@ -43,6 +43,7 @@ from slidercrank._api import (
 )
 from slidercrank._objects import (
     AxisDiagnoseReport,
+    AxisIdentifyResult,
     DiagnoseReport,
     IdentifyResult,
     Params,
@@ -82,6 +83,7 @@ failed: fixed-step RK4 cannot resolve the motion
 
 __all__ = [
     "AxisDiagnoseReport",
+    "AxisIdentifyResult",
     "DiagnoseReport",
     "FloatArray",
     "Generation",

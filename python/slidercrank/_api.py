@@ -9,7 +9,14 @@ from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple,
 import numpy.typing as npt
 
 from slidercrank import _slidercrank as _core
-from slidercrank._objects import AxisDiagnoseReport, DiagnoseReport, IdentifyResult, Result, Trace
+from slidercrank._objects import (
+    AxisDiagnoseReport,
+    AxisIdentifyResult,
+    DiagnoseReport,
+    IdentifyResult,
+    Result,
+    Trace,
+)
 from slidercrank._types import AxisRecordsLike, ParamsDict, ParamsLike, TracesLike
 
 __all__ = [
@@ -852,7 +859,7 @@ def identify_axis(
     cutoff: Optional[float] = None,
     decimate: Optional[int] = None,
     held_force: bool = False,
-) -> Dict[str, Any]:
+) -> AxisIdentifyResult:
     """Identify a direct-drive axis with a chosen set of effects, in open or closed loop.
 
     The computation of ``sc identify --mechanism axis`` with the same defaults and the same
@@ -894,8 +901,9 @@ def identify_axis(
 
     Returns
     -------
-    dict
-        The ``sc identify --mechanism axis`` JSON object: ``method``, ``parameters`` (the
+    AxisIdentifyResult
+        The ``sc identify --mechanism axis`` JSON object as a dict with typed attributes
+        (``fit.estimates`` is ``fit["estimates"]``): ``method``, ``parameters`` (the
         identified axis params, which :func:`simulate_closed_loop` takes once a
         ``"controller"`` is added), ``estimates``, ``stderr`` (corrected for the residual's
         autocorrelation) and ``stderr_white`` by column name (``m`` kg, ``f_v`` N s/m, ``f_c``
@@ -944,15 +952,17 @@ def identify_axis(
     >>> round(ls["estimates"]["m"]), round(didim["estimates"]["m"]), didim["converged"]
     (76, 95, True)
     """
-    return _core.identify_axis(
-        records,
-        effects,
-        method=method,
-        params=params,
-        added_drive=added_drive,
-        cutoff=cutoff,
-        decimate=decimate,
-        held_force=held_force,
+    return AxisIdentifyResult(
+        _core.identify_axis(
+            records,
+            effects,
+            method=method,
+            params=params,
+            added_drive=added_drive,
+            cutoff=cutoff,
+            decimate=decimate,
+            held_force=held_force,
+        )
     )
 
 

@@ -40,6 +40,7 @@ from slidercrank._slidercrank import check_params
 from slidercrank._slidercrank import read_trace as _read_trace
 from slidercrank._types import (
     AxisDiagnoseReportDict,
+    AxisIdentifyResultDict,
     DiagnoseReportDict,
     FloatArray,
     Generation,
@@ -729,9 +730,9 @@ def _short(value: Any) -> str:
 
 
 class Result(Dict[str, Any]):
-    """The base of :class:`IdentifyResult`, :class:`DiagnoseReport` and
-    :class:`AxisDiagnoseReport`: the JSON object the CLI writes, as a ``dict`` with the same
-    keys and values, plus conversions.
+    """The base of :class:`IdentifyResult`, :class:`DiagnoseReport`,
+    :class:`AxisDiagnoseReport` and :class:`AxisIdentifyResult`: the JSON object the CLI
+    writes, as a ``dict`` with the same keys and values, plus conversions.
 
     A ``Result`` is a ``dict`` (every dict operation, ``json.dumps`` and pickling work as
     before), with :meth:`to_dict`, :meth:`to_json`, :meth:`from_json`, :attr:`parameters` and
@@ -1296,3 +1297,126 @@ class AxisDiagnoseReport(Result):
             f"AxisDiagnoseReport(verdict={self.verdict!r}, effects={self.effects!r}, "
             f"... {len(self) - 2} more keys)"
         )
+
+
+class AxisIdentifyResult(Result):
+    """The result of :func:`slidercrank.identify_axis`: the JSON object that
+    ``sc identify --mechanism axis`` writes (docs/formats.md#axis-identify-result-json), as a
+    ``dict`` with typed attributes.
+
+    ``fit["estimates"]`` and ``fit.estimates`` are the same dict. :attr:`parameters` is the
+    identified axis parameter object (a plain dict: :class:`Params` holds slider-cranks), which
+    :func:`slidercrank.simulate_closed_loop` takes once a ``"controller"`` is added, and
+    :func:`slidercrank.diagnose_axis` as ``reference=``. Every non-finite number is None.
+    Force figures are in N (N m for a rotary axis).
+
+    Parameters
+    ----------
+    data : Mapping, optional
+        The JSON object (as the compiled core or ``json.load`` gives it).
+
+    See Also
+    --------
+    slidercrank.identify_axis : makes one.
+    IdentifyResult : the slider-crank's.
+
+    Examples
+    --------
+    >>> import numpy as np, slidercrank as sc
+    >>> t = np.arange(4000) * 1e-3                            # 4 s at 1 kHz
+    >>> q = 0.05 * np.sin(2 * np.pi * 0.5 * t)                # position, m
+    >>> u = 2.0 * np.gradient(np.gradient(q, t), t) + 8.0 * np.gradient(q, t)
+    >>> fit = sc.identify_axis({"t": t, "q": q, "force": u}, "viscous_friction")
+    >>> fit.method, fit.estimates is fit["estimates"]
+    ('idim-ls', True)
+    >>> round(fit.estimates["m"], 1), round(fit.parameters["effects"]["viscous_friction"]["f_v"], 1)
+    (2.0, 8.0)
+    """
+
+    #: The keys of every axis identification (as ``typing.TypedDict`` names them).
+    __required_keys__: ClassVar[FrozenSet[str]] = AxisIdentifyResultDict.__required_keys__
+    #: The keys present only when they apply (``iterations``, ``converged``, ``closed_loop``,
+    #: ``notes``).
+    __optional_keys__: ClassVar[FrozenSet[str]] = AxisIdentifyResultDict.__optional_keys__
+
+    _SHOWN: ClassVar[Sequence[str]] = ("method", "estimates", "stderr")
+
+    @property
+    def method(self) -> str:
+        """``idim-ls``, ``idim-iv`` or ``didim``."""
+        return self["method"]  # type: ignore[no-any-return]
+
+    @property
+    def parameters(self) -> Dict[str, Any]:  # type: ignore[override]
+        """The identified axis parameter object (docs/formats.md#axis-params-json) as a plain
+        dict, the same as ``fit["parameters"]``."""
+        return self["parameters"]  # type: ignore[no-any-return]
+
+    @property
+    def estimates(self) -> Dict[str, float]:
+        """Estimates by column name (``m`` kg, ``f_v`` N s/m, ``f_c`` N, ``f_0`` N, ...)."""
+        return self["estimates"]  # type: ignore[no-any-return]
+
+    @property
+    def stderr(self) -> Dict[str, float]:
+        """Standard errors by column name: IDIM-LS's corrected for the residual's
+        autocorrelation, IDIM-IV's and DIDIM's the cluster-robust sandwich over blocks."""
+        return self["stderr"]  # type: ignore[no-any-return]
+
+    @property
+    def stderr_white(self) -> Dict[str, float]:
+        """Classical standard errors (white residual) by column name."""
+        return self["stderr_white"]  # type: ignore[no-any-return]
+
+    @property
+    def rms_force(self) -> float:
+        """RMS force residual of the method, N (DIDIM: the simulated closed loop's)."""
+        return self["rms_force"]  # type: ignore[no-any-return]
+
+    @property
+    def samples(self) -> int:
+        """Samples fitted (moving, after the preprocessing)."""
+        return self["samples"]  # type: ignore[no-any-return]
+
+    @property
+    def rest_velocity(self) -> float:
+        """Samples slower than this, m/s, were left out (at rest)."""
+        return self["rest_velocity"]  # type: ignore[no-any-return]
+
+    @property
+    def preprocessing(self) -> Dict[str, Any]:
+        """The preprocessing (low-pass order and cutoff, decimation, trimmed edges, ...)."""
+        return self["preprocessing"]  # type: ignore[no-any-return]
+
+    @property
+    def files(self) -> List[Dict[str, Any]]:
+        """The input records."""
+        return self["files"]  # type: ignore[no-any-return]
+
+    @property
+    def iterations(self) -> List[Dict[str, Any]]:
+        """IDIM-IV and DIDIM: the iterations (``estimates``, ``rms_force`` N); [] for
+        IDIM-LS."""
+        return self.get("iterations", [])  # type: ignore[no-any-return]
+
+    @property
+    def converged(self) -> Optional[bool]:
+        """IDIM-IV and DIDIM: whether the estimate stopped moving within the iteration limit;
+        None for IDIM-LS."""
+        return self.get("converged")
+
+    @property
+    def closed_loop(self) -> List[Dict[str, Any]]:
+        """With a controller in ``params``: the estimate simulated in closed loop on each
+        record (``rms_position`` m, ``rms_force`` N, ...); [] without."""
+        return self.get("closed_loop", [])  # type: ignore[no-any-return]
+
+    @property
+    def notes(self) -> List[str]:
+        """Remarks (the readers' notes first); [] when there is none."""
+        return self.get("notes", [])  # type: ignore[no-any-return]
+
+    @property
+    def elapsed_s(self) -> float:
+        """Wall time, s."""
+        return self["elapsed_s"]  # type: ignore[no-any-return]

@@ -321,6 +321,55 @@ class DiagnoseReportDict(TypedDict):
     """Wall time, s."""
 
 
+class _AxisIdentifyOptionalKeys(TypedDict, total=False):
+    iterations: List[Dict[str, Any]]
+    """``"idim-iv"`` and ``"didim"``: the iterations from the IDIM-LS start, each with its
+    ``estimates`` (by column name) and ``rms_force`` (N)."""
+    converged: bool
+    """``"idim-iv"`` and ``"didim"``: whether the estimate stopped moving within the iteration
+    limit."""
+    closed_loop: List[Dict[str, Any]]
+    """With a controller in ``params``: the estimate simulated in closed loop on each record
+    (``file``, ``samples``, ``rms_position`` and ``max_position`` m, ``rms_force`` N, and for
+    scale the measured force's ``force_rms`` N and the loop's own ``tracking_rms`` m)."""
+    notes: List[str]
+    """What was noticed on the way (the readers' notes first); absent when there is none."""
+
+
+class AxisIdentifyResultDict(_AxisIdentifyOptionalKeys):
+    """The keys of an axis identification (:class:`slidercrank.AxisIdentifyResult` is a dict
+    with them): the JSON object that ``sc identify --mechanism axis`` writes, with the same
+    keys and values (docs/formats.md#axis-identify-result-json). Force figures are in N (N m
+    for a rotary axis); every non-finite number is None. The compiled core returns this plain
+    dict."""
+
+    method: Literal["idim-ls", "idim-iv", "didim"]
+    """The method."""
+    parameters: Dict[str, Any]
+    """The identified axis parameter object (docs/formats.md#axis-params-json)."""
+    estimates: Dict[str, float]
+    """Estimates by column name (``m`` kg, ``f_v`` N s/m, ``f_c`` N, ``f_0`` N, ...)."""
+    stderr: Dict[str, float]
+    """Standard errors by column name: IDIM-LS's corrected for the residual's autocorrelation,
+    IDIM-IV's and DIDIM's the cluster-robust sandwich over contiguous blocks."""
+    stderr_white: Dict[str, float]
+    """Classical standard errors (white residual), by column name."""
+    rms_force: float
+    """RMS force residual of the method, N (DIDIM: the simulated closed loop's)."""
+    samples: int
+    """Samples fitted (moving, after the preprocessing)."""
+    rest_velocity: float
+    """Samples slower than this, m/s, were left out (at rest)."""
+    preprocessing: Dict[str, Any]
+    """The preprocessing: ``order``, ``cutoff_hz``, ``sample_rate_hz``, ``decimate``,
+    ``trim_s``, ``trimmed_samples_each_end``, ``samples_in``, ``samples_out``, ``filter``,
+    ``derivative``, ``force_alignment``."""
+    files: List[Dict[str, Any]]
+    """The input records."""
+    elapsed_s: float
+    """Wall time, s."""
+
+
 class _AxisDiagnoseOptionalKeys(TypedDict, total=False):
     known_force: Dict[str, Any]
     """With ``known_force=``: ``column``, ``heldout_rms_force_with`` and

@@ -211,6 +211,44 @@ def test_didim_and_idim_iv_agree_with_idim_ls_on_emps(emps, tmp_path):
     assert without_wall_time(cli) == without_wall_time(fits["didim"])
 
 
+def test_identify_axis_returns_a_typed_result_that_round_trips(emps, tmp_path):
+    """identify_axis's dict is an AxisIdentifyResult: every key an attribute (the optional
+    lists [] when absent), the TypedDict's keys, JSON and pickle round trips, an HTML page, and
+    parameters that go back in as a reference and, with the controller, into the loop."""
+    import pickle
+
+    est = str(emps / "emps_estimation.csv")
+    params = emps / "emps_closed_loop.json"
+    for method, kwargs in (("idim-ls", {}), ("didim", {"params": params})):
+        fit = sc.identify_axis(est, method=method, **kwargs)
+        assert type(fit) is sc.AxisIdentifyResult and isinstance(fit, sc.Result), method
+        props = {k for k, v in vars(sc.AxisIdentifyResult).items() if isinstance(v, property)}
+        assert set(fit) <= props, set(fit) - props
+        for key in fit:
+            assert getattr(fit, key) is fit[key], key
+        required = set(sc.AxisIdentifyResult.__required_keys__)
+        assert required <= set(fit), required - set(fit)
+        assert set(fit) - required <= set(sc.AxisIdentifyResult.__optional_keys__)
+        assert sc.AxisIdentifyResult.from_json(fit.to_json()) == fit
+        assert pickle.loads(pickle.dumps(fit)) == fit
+        assert type(fit.to_dict()) is dict and fit.to_dict() == fit
+        assert repr(fit).startswith(f"AxisIdentifyResult(method='{method}', estimates=")
+        assert "<html" in sc.report_html(fit).lower()
+    ls = sc.identify_axis(est)
+    assert ls.iterations == [] and ls.converged is None and ls.closed_loop == []
+    assert fit.converged is True and fit.iterations and fit.closed_loop
+    # parameters: the axis model, which diagnose_axis takes as its reference
+    assert ls.parameters["kind"] == "axis" and "controller" not in ls.parameters
+    out = tmp_path / "fit.json"
+    out.write_text(ls.to_json())
+    assert sc.AxisIdentifyResult.from_json(out).estimates == ls.estimates
+    r = sc.diagnose_axis(est, validate=str(emps / "emps_validation_pulses.csv"),
+                        reference=ls.parameters)
+    got = {k: v["value"] for k, v in r.reference["parameters"].items()}
+    for k, v in ls.estimates.items():
+        assert got[k] == pytest.approx(v, rel=0.05), k
+
+
 def test_noise_in_the_loop_biases_least_squares_and_didim_removes_it():
     """The EMPS model under its controller with 10 um of noise on the position the controller
     reads: the force responds to the noise, so IDIM-LS underestimates the mass by ~20 kg (3
