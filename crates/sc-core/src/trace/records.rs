@@ -7,8 +7,8 @@
 //! `#` skipped. Such a file (nearly every logged record) is split here in one pass over its
 //! lines, without the crate's general state machine and its copy of every record: the paper
 //! trace's 2,001 rows take 1.4 M instructions instead of 3.7 M. Any other file goes to the
-//! crate. The table's tests read files both ways and check that the tables and errors are
-//! the same.
+//! crate. The tests below read files both ways (fixed cases and a proptest) and require the
+//! same table or error.
 
 /// A record's cells, untrimmed.
 pub(super) trait Cells {
