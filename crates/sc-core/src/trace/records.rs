@@ -141,6 +141,13 @@ impl<'a> Source for Lines<'a> {
             let last = last.strip_suffix('\r').unwrap_or(last);
             let line = &bytes[start..end];
             if matches!(line, [] | [b'\r'] | [b'#', ..]) {
+                // The csv crate ends a comment on the file's last line, with no newline after
+                // it, with one empty record: so do these lines (a blank record to the table).
+                if line.first() == Some(&b'#') && end == text.len() {
+                    cells.clear();
+                    cells.push("");
+                    return Ok(Some((start as u64, &self.line)));
+                }
                 continue;
             }
             cells.push(last);
@@ -183,7 +190,7 @@ mod tests {
 
     #[test]
     fn plain_files_read_by_lines_as_the_csv_crate_reads_them() {
-        let files: [&[u8]; 16] = [
+        let files: [&[u8]; 19] = [
             b"t,y\n0,1\n1,2\n",
             b"t,y\r\n0,1\r\n1,2\r\n",
             b"t,y\n0,1\n1,2",
@@ -200,6 +207,9 @@ mod tests {
             b"y\n0\n",
             b"t,y\n0,1\n#x\n\r\n1,nan\n",
             b"t,why\n0,\n1,1\n",
+            b"t\n#",
+            b"t\n0\n# last, no newline",
+            b"#",
         ];
         for f in files {
             assert!(Lines::new(f.strip_prefix(b"\xef\xbb\xbf").unwrap_or(f)).is_some());
