@@ -43,12 +43,10 @@ where
     }
     let start = Instant::now();
     let first = f(0);
-    let rest = start
-        .elapsed()
-        .saturating_mul(u32::try_from(n - 1).unwrap_or(u32::MAX));
+    let took = start.elapsed();
     let mut out = Vec::with_capacity(n);
     out.push(first);
-    if rest >= MIN_PARALLEL_TIME && rayon::current_num_threads() > 1 {
+    if rest_pays(took, n) {
         let tail: Vec<T> = (1..n).into_par_iter().map(&f).collect();
         out.extend(tail);
     } else {
@@ -57,39 +55,46 @@ where
     out
 }
 
+/// Whether the `n - 1` items after a first one that took `first` are worth the pool
+/// ([`ordered_map`]).
+fn rest_pays(first: Duration, n: usize) -> bool {
+    let rest = first.saturating_mul(u32::try_from(n.saturating_sub(1)).unwrap_or(u32::MAX));
+    rest >= MIN_PARALLEL_TIME && rayon::current_num_threads() > 1
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Cheap items stay on the calling thread, slow ones go to the pool; the results are the
-    /// same, in order, either way.
+    /// The rest of the items go to a pool of several threads when they would take half a
+    /// millisecond at the first one's rate; the results are the same, in order, either way.
     #[test]
-    fn ordered_map_keeps_order_and_runs_only_slow_items_on_the_pool() {
+    fn ordered_map_keeps_order_and_sends_only_slow_items_to_the_pool() {
+        let on = |threads: usize, first_us: u64, n: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| rest_pays(Duration::from_micros(first_us), n))
+        };
+        assert!(!on(2, 1, 6));
+        assert!(!on(2, 99, 6));
+        assert!(on(2, 100, 6));
+        assert!(!on(2, 10_000, 1));
+        assert!(!on(1, 10_000, 6));
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(2)
             .build()
             .unwrap();
-        let caller = std::thread::current().id();
-        let run = |sleep: Duration| {
-            pool.install(|| {
+        for sleep in [Duration::ZERO, Duration::from_millis(1)] {
+            let got = pool.install(|| {
                 ordered_map(6, |i| {
                     std::thread::sleep(sleep);
-                    (i * i, std::thread::current().id())
+                    i * i
                 })
-            })
-        };
-        let cheap = run(Duration::ZERO);
-        let slow = run(Duration::from_millis(2));
-        let values = |v: &[(usize, std::thread::ThreadId)]| -> Vec<usize> {
-            v.iter().map(|x| x.0).collect()
-        };
-        assert_eq!(values(&cheap), vec![0, 1, 4, 9, 16, 25]);
-        assert_eq!(values(&slow), values(&cheap));
-        // `install` runs the closure on a pool thread: the "calling thread" is that one.
-        let on_one = |v: &[(usize, std::thread::ThreadId)]| v.iter().all(|x| x.1 == v[0].1);
-        assert!(on_one(&cheap), "cheap items stayed on one thread");
-        assert!(!on_one(&slow), "slow items used both threads");
-        assert_ne!(cheap[0].1, caller);
+            });
+            assert_eq!(got, vec![0, 1, 4, 9, 16, 25]);
+        }
         assert!(ordered_map(0, |i| i).is_empty());
     }
 
