@@ -141,8 +141,8 @@ impl<'a> Source for Lines<'a> {
             let last = last.strip_suffix('\r').unwrap_or(last);
             let line = &bytes[start..end];
             if matches!(line, [] | [b'\r'] | [b'#', ..]) {
-                // The csv crate ends a comment on the file's last line, with no newline after
-                // it, with one empty record: so do these lines (a blank record to the table).
+                // The csv crate reads a comment on the last line, when no newline ends it, as
+                // one empty record; so does this reader (the table counts it as blank).
                 if line.first() == Some(&b'#') && end == text.len() {
                     cells.clear();
                     cells.push("");
