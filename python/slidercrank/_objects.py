@@ -855,7 +855,7 @@ class Result(Dict[str, Any]):
         """HTML for Jupyter: the page of :func:`slidercrank.report_html`, when the compiled
         core has its renderer."""
         render = getattr(_slidercrank, "report_html", None)
-        return None if render is None else render(self, self._figures)  # type: ignore[no-any-return]
+        return None if render is None else render(self, self._figures)
 
     # The curves of the figures stay in this process: a copy shares them (they are immutable),
     # a pickle carries the JSON object alone (as a fleet's results come back from Dask).
