@@ -256,12 +256,15 @@ pub struct Prepared {
 ///   acceleration is measured, both readings take `iq[i]`.
 pub fn prepare_for_fit(mut trace: Trace) -> Result<Prepared, DerivativeError> {
     let lattice = crate::encoder::centre_counts(&mut trace.theta);
-    let mut prepared = prepare_with(trace.clone(), WindowChoice::Auto)?;
+    // Only a differentiated trace gets an alternate window, prepared from the trace as read.
+    let differentiated = trace.omega.is_none() || trace.alpha.is_none();
+    let original = differentiated.then(|| trace.clone());
+    let mut prepared = prepare_with(trace, WindowChoice::Auto)?;
     if let Some(lat) = lattice {
         prepared.prepared.notes.push(lat.note());
     }
     prepared.prepared.lattice = lattice;
-    if let Some((m, order)) = prepared.filter {
+    if let (Some((m, order)), Some(trace)) = (prepared.filter, original) {
         let m_alt = m + (m / 2).max(1);
         prepared.prepared.alternate = SgFilter::new(m_alt, order)
             .ok()
@@ -292,16 +295,16 @@ struct WithFilter {
 }
 
 /// [`prepare_for_fit`] with the differentiator `window` (no alternate).
-fn prepare_with(trace: Trace, window: WindowChoice) -> Result<WithFilter, DerivativeError> {
-    let raw_iq = trace.iq.clone();
+fn prepare_with(mut trace: Trace, window: WindowChoice) -> Result<WithFilter, DerivativeError> {
     if trace.omega.is_some() && trace.alpha.is_some() {
         let fitted = [trace.clone(), trace.clone()];
+        // The measured channels: a copy without alpha (taken out, not copied and dropped).
+        let alpha = trace.alpha.take();
+        let measured = trace.clone();
+        trace.alpha = alpha;
         return Ok(WithFilter {
             prepared: Prepared {
-                measured: Trace {
-                    alpha: None,
-                    ..trace.clone()
-                },
+                measured,
                 trace,
                 fitted,
                 readings_differ: false,
@@ -313,6 +316,7 @@ fn prepare_with(trace: Trace, window: WindowChoice) -> Result<WithFilter, Deriva
             filter: None,
         });
     }
+    let raw_iq = trace.iq.clone();
     let (completed, report) = complete_derivatives(&trace, window)?;
     let current = current_steps(&trace.iq);
     let reversals = crank_reversals(&completed, report.trimmed);
