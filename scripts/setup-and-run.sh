@@ -7,9 +7,9 @@
 # Then the paper's Sec. 5.2 simulation and the identification of Table 1 from it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-echo "== building sc (release; statically linked on Linux with glibc: scripts/build-sc.sh)"
-bash scripts/build-sc.sh
-SC=${CARGO_TARGET_DIR:-target}/release/sc
+echo "== building sc (release)"
+cargo build --release -p sc-cli
+SC=target/release/sc
 mkdir -p target/demo
 echo "== sc diagnose: the paper's story (a hidden crank damping, 20 ms, noisy encoder)"
 "$SC" diagnose data/paper_story.csv --out target/demo/paper_story_diagnosis.json \

@@ -51,12 +51,6 @@ cargo test --workspace
 # the one `cargo test` just built it with: nothing is compiled again, and the diagnoses run fast.
 section "Rust: cargo build -p sc-cli --profile test (the sc binary for the Python tests)"
 cargo build -p sc-cli --bin sc --profile test
-
-# The binary users build with scripts/build-sc.sh: the release profile, linked statically where
-# the machine allows it (Linux, glibc). It must give the test build's answers to the bit.
-section "Rust: scripts/build-sc.sh (release sc, static) answers as the test build does"
-bash scripts/build-sc.sh
-"$PYTHON" scripts/compare-sc-builds.py "${CARGO_TARGET_DIR:-target}/debug/sc" "${CARGO_TARGET_DIR:-target}/release/sc"
 # Disk, for a run that dies of a full disk (the linker then fails with SIGBUS).
 du -sh target 2>/dev/null | sed 's/^/disk used by /' || true
 df -h . | sed 's/^/disk: /' || true

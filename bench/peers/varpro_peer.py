@@ -14,7 +14,6 @@ derivatives, fit, re-simulation, JSON on standard output), measured by wall cloc
 wheel (`slidercrank`), its `identify(path, slider=False)` is timed in-process too, as the peer
 is. Every timing is the fastest of `--repeat` runs.
 
-    bash scripts/build-sc.sh    # target/release/sc, statically linked on Linux with glibc
     python bench/peers/varpro_peer.py [--sc target/release/sc] [--repeat 20] [TRACE.csv ...]
 
 Without traces it makes the two of the issue: the paper's const-current run (data/paper_sec52.csv)
@@ -121,26 +120,6 @@ def best_of(repeat, run):
     return min(times), out
 
 
-def linkage(path):
-    """How the ELF binary at `path` is linked: "static" (no PT_INTERP program header, so no
-    dynamic loader runs at start) or "dynamic"; "unknown" for anything that is not a 64-bit
-    little-endian ELF file (another OS)."""
-    import struct
-    try:
-        with open(path, "rb") as f:
-            head = f.read(64)
-            if head[:4] != b"\x7fELF" or head[4] != 2 or head[5] != 1:
-                return "unknown"
-            phoff, = struct.unpack_from("<Q", head, 0x20)
-            phentsize, phnum = struct.unpack_from("<HH", head, 0x36)
-            f.seek(phoff)
-            table = f.read(phentsize * phnum)
-    except OSError:
-        return "unknown"
-    kinds = [struct.unpack_from("<I", table, i * phentsize)[0] for i in range(phnum)]
-    return "dynamic" if 3 in kinds else "static"
-
-
 def main():
     try:  # the wheel, where this Python has it: timed in-process beside the peer
         import slidercrank as wheel
@@ -162,7 +141,6 @@ def main():
         traces = [REPO / "data" / "paper_sec52.csv", chirp]
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, NumPy {np.__version__}; {time.strftime('%Y-%m-%d %H:%M:%S')}")
-    print(f"sc: {args.sc}, linked {linkage(args.sc)} (scripts/build-sc.sh links it statically)")
     print()
     print("| trace | tool | time, ms | worst rel. error | evaluations |")
     print("|---|---|---|---|---|")
