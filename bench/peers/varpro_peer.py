@@ -14,7 +14,13 @@ derivatives, fit, re-simulation, JSON on standard output), measured by wall cloc
 wheel (`slidercrank`), its `identify(path, slider=False)` is timed in-process too, as the peer
 is. Every timing is the fastest of `--repeat` runs.
 
-    python bench/peers/varpro_peer.py [--sc target/release/sc] [--repeat 20] [TRACE.csv ...]
+    python bench/peers/varpro_peer.py [--sc target/release/sc] [--repeat 20] [--in-place] [TRACE.csv ...]
+
+sc is timed from a copy of the binary in a temporary directory, as an installed binary is
+(`cargo install` copies it). The linker's own fresh file is cached by the kernel in small
+pages, and on the 2-core VM of BENCHMARKS.md (Linux 7.3, ext4) every process started from it
+took 0.4-0.9 ms longer than one started from a copy, until the page cache was dropped; then
+both took the same. `--in-place` times the file itself.
 
 Without traces it makes the two of the issue: the paper's const-current run (data/paper_sec52.csv)
 and a 2001-sample chirp of the paper's mechanism (written to a temporary directory by
@@ -25,6 +31,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -129,8 +136,14 @@ def main():
     ap.add_argument("traces", nargs="*")
     ap.add_argument("--sc", default=str(REPO / "target" / "release" / "sc"))
     ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--in-place", action="store_true",
+                    help="time the sc binary where it is, not a copy of it (see above)")
     args = ap.parse_args()
     tmp = tempfile.mkdtemp()
+    given = args.sc
+    if not args.in_place:
+        args.sc = str(Path(tmp) / Path(given).name)
+        shutil.copy2(given, args.sc)
     traces = [Path(t) for t in args.traces]
     if not traces:
         chirp = Path(tmp) / "paper_chirp.csv"
@@ -141,6 +154,7 @@ def main():
         traces = [REPO / "data" / "paper_sec52.csv", chirp]
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, NumPy {np.__version__}; {time.strftime('%Y-%m-%d %H:%M:%S')}")
+    print(f"sc: {given}" + (" (timed in place)" if args.in_place else " (timed from a copy, as installed)"))
     print()
     print("| trace | tool | time, ms | worst rel. error | evaluations |")
     print("|---|---|---|---|---|")
