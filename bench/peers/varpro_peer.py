@@ -12,7 +12,8 @@ imported), the way a user inside Python would see it; sc's is the whole process 
 derivatives, fit, re-simulation, JSON on standard output), measured by wall clock around
 `subprocess.run`, and the `elapsed_s` it reports around the fit. Where this Python has the
 wheel (`slidercrank`), its `identify(path, slider=False)` is timed in-process too, as the peer
-is. Every timing is the fastest of `--repeat` runs.
+is. The tools take turns, one run each a round, and every timing is the fastest of `--repeat`
+rounds.
 
     python bench/peers/varpro_peer.py [--sc target/release/sc] [--repeat 20] [--in-place] [TRACE.csv ...]
 
@@ -118,13 +119,19 @@ def worst(estimate):
     return max(abs(estimate[k] - v) / v for k, v in PAPER.items())
 
 
-def best_of(repeat, run):
-    out, times = None, []
+def best_of_interleaved(repeat, runs):
+    """Each callable of `runs` once a round, `repeat` rounds: the fastest time of each and its
+    last result. Taking turns puts every tool in the same phases of a machine whose speed
+    moves by up to 2x within seconds (a shared VM), which timing one tool's runs after the
+    other's does not."""
+    times = [[] for _ in runs]
+    outs = [None] * len(runs)
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = run()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+        for k, run in enumerate(runs):
+            t0 = time.perf_counter()
+            outs[k] = run()
+            times[k].append(time.perf_counter() - t0)
+    return [(min(t), o) for t, o in zip(times, outs)]
 
 
 def main():
@@ -160,28 +167,31 @@ def main():
     print("|---|---|---|---|---|")
     ratios = []
     for tr in traces:
-        t_peer, (est, nfev) = best_of(args.repeat, lambda: fit(tr))
-        print(f"| {tr.name} | NumPy grid + lstsq + least_squares (in-process) | {t_peer*1e3:.2f} | {worst(est):.1e} | 100 grid + {nfev} |")
         # The JSON comes back on a pipe, as the peer's result stays in memory: `--out FILE`
         # would add the atomic write's fsync (about 1.4 ms on a 2-core VM).
         cmd = [args.sc, "identify", str(tr), "--no-slider", "--no-progress"]
         inside = []
-        reports = []
 
         def run_sc():
             done = subprocess.run(cmd, check=True, capture_output=True)
-            reports.append(json.loads(done.stdout))
-            inside.append(reports[-1]["elapsed_s"])
+            report = json.loads(done.stdout)
+            inside.append(report["elapsed_s"])
+            return report
 
-        t_sc, _ = best_of(args.repeat, run_sc)
-        rep = reports[-1]
+        runs = [lambda: fit(tr), run_sc]
+        if wheel is not None:
+            # In-process like the peer: the wheel's identify from the CSV path.
+            runs.append(lambda: wheel.identify(str(tr), slider=False))
+        timed = best_of_interleaved(args.repeat, runs)
+        t_peer, (est, nfev) = timed[0]
+        t_sc, rep = timed[1]
         inside = min(inside)
+        print(f"| {tr.name} | NumPy grid + lstsq + least_squares (in-process) | {t_peer*1e3:.2f} | {worst(est):.1e} | 100 grid + {nfev} |")
         print(f"| {tr.name} | `sc identify --no-slider` (whole process) | {t_sc*1e3:.2f} | {worst(rep['estimate']):.1e} | {rep['evaluations']} |")
         print(f"| {tr.name} | sc, `elapsed_s` (the fit) | {inside*1e3:.2f} | | |")
         t_wheel = None
         if wheel is not None:
-            # In-process like the peer: the wheel's identify from the CSV path.
-            t_wheel, res = best_of(args.repeat, lambda: wheel.identify(str(tr), slider=False))
+            t_wheel, res = timed[2]
             print(f"| {tr.name} | `slidercrank.identify(path, slider=False)` (in-process) | {t_wheel*1e3:.2f} | {worst(res['estimate']):.1e} | {res['evaluations']} |")
         ratios.append((tr.name, t_peer / t_sc, t_peer / inside, t_wheel and t_peer / t_wheel))
     print()
