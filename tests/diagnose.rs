@@ -6,6 +6,7 @@
 //! (docs/diagnose-accuracy.md).
 
 use sc_core::diagnose::{diagnose, DiagnoseOptions, Report, Verdict};
+use sc_core::identify::job::Intersample;
 use sc_core::{Input, Params, Trace};
 use sc_workspace_tests::Generated;
 
@@ -459,4 +460,65 @@ fn torque_bursts_at_20_ms_are_unexplained_by_the_measured_channels() {
         t.equation_rms,
         t.replica_equation_rms
     );
+}
+
+/// A current logged as samples of a continuous signal (a sampled analog current; here its
+/// samples joined by straight lines, which the `foh` reading reproduces exactly). Read as
+/// linear between samples (`intersample: Foh`), the diagnosis names nothing on a null trace
+/// and names a hidden damping with its value. Read as held, the default, the same null trace
+/// is simulated half a sample late, and the diagnosis does not call it clean.
+#[test]
+fn a_continuous_current_is_read_as_linear_between_samples() {
+    let generated = |effects| Generated {
+        effects,
+        input: "chirp:amp=0.6,f0=0.2,f1=3",
+        t_end: 2.0,
+        dt: 1e-3,
+        counts_per_rev: ENCODER,
+        theta_noise: 0.0,
+        omega_noise: Some(0.01),
+        seed: 1,
+    };
+    let diagnose_as = |trace: Trace, reading| {
+        let opts = DiagnoseOptions {
+            intersample: reading,
+            ..DiagnoseOptions::new(0)
+        };
+        diagnose(
+            &[("continuous".into(), trace)],
+            &[],
+            &Params::paper(),
+            &opts,
+        )
+        .expect("diagnose runs")
+        .0
+    };
+    let null = generated("{}").trace_linear();
+    let linear = diagnose_as(null.clone(), Intersample::Foh);
+    assert_eq!(
+        linear.verdict,
+        Verdict::NoSignificantEffect,
+        "{:?}\n{}",
+        named(&linear),
+        linear.summary
+    );
+    assert!(linear.data.iter().all(|d| d.intersample == "foh"));
+    let held = diagnose_as(null, Intersample::Zoh);
+    assert_ne!(
+        held.verdict,
+        Verdict::NoSignificantEffect,
+        "{}",
+        held.summary
+    );
+
+    let damped = generated(r#"{"crank_viscous_damping": {"c_d": 1e-3}}"#).trace_linear();
+    let r = diagnose_as(damped, Intersample::Foh);
+    assert_eq!(r.verdict, Verdict::EffectsFound, "{}", r.summary);
+    assert_eq!(
+        r.findings[0].effect,
+        "crank_viscous_damping",
+        "{:?}",
+        named(&r)
+    );
+    close(&r, "crank_viscous_damping", "c_d", 1e-3, 0.05);
 }

@@ -375,6 +375,7 @@ def diagnose(
     max_effects: int = 3,
     refine: bool = True,
     counts_per_rev: Optional[float] = None,
+    intersample: str = "zoh",
 ) -> DiagnoseReport:
     """Diagnose the model against measured traces and name what it misses.
 
@@ -388,7 +389,7 @@ def diagnose(
     ----------
     traces : Trace, str, os.PathLike, dict, or a list of them
         One trace or a list of traces, diagnosed together (as for :func:`identify`). ``iq`` is
-        read as piecewise constant.
+        read as held between samples unless ``intersample="foh"``.
     params : None, dict, Params, str or os.PathLike, optional
         The known parameters (None: the paper's): motor, load, g, the geometry and the values
         of the parameters not free; effects given here are known, not searched.
@@ -410,6 +411,12 @@ def diagnose(
         Refine the baseline and the extended model by output error.
     counts_per_rev : float, optional
         The traces' theta is in raw encoder counts, this many per revolution.
+    intersample : {"zoh", "foh"}, optional
+        How ``iq`` behaves between samples in every simulation of the traces: ``"zoh"``,
+        held from each sample to the next (a drive that logs its own set-point, and
+        :func:`simulate`'s traces), or ``"foh"``, linear (a sampled continuous current).
+        Simulating a continuous current as held delays it by half a sample, a model error the
+        diagnosis would report. Each ``data`` entry of the report says which was used.
 
     Returns
     -------
@@ -462,6 +469,7 @@ def diagnose(
         max_effects=max_effects,
         refine=refine,
         counts_per_rev=counts_per_rev,
+        intersample=intersample,
     )
     return DiagnoseReport._with_figures(report, figures)
 

@@ -125,6 +125,7 @@ def diagnose(
     max_effects: int = 3,
     refine: bool = True,
     counts_per_rev: Optional[float] = None,
+    intersample: str = "zoh",
 ) -> Tuple[DiagnoseReportDict, Figures]:
     """The core of :func:`slidercrank.diagnose` (documented there): the ``sc diagnose`` report as
     a plain dict, and the curves of its page's figures."""

@@ -314,7 +314,8 @@ class DiagnoseReportDict(TypedDict):
     criterion: Dict[str, Any]
     """The selection criterion in words, with its thresholds."""
     data: List[Dict[str, Any]]
-    """Each piece of data: name, role (estimation/holdout), samples, span, notes."""
+    """Each piece of data: name, role (estimation/holdout), samples, span, the current's
+    reading between samples (``intersample``: ``zoh`` or ``foh``), notes."""
     notes: List[str]
     """Remarks."""
     elapsed_s: float

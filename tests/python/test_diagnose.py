@@ -82,3 +82,32 @@ def test_bad_arguments_raise():
         sc.diagnose(STORY, max_effects=0)
     with pytest.raises(ValueError, match="max_effects"):
         sc.diagnose(STORY, max_effects=-1)
+
+
+def test_a_continuous_current_read_as_linear(tmp_path):
+    """A current logged as samples of a continuous chirp (sc.simulate without hold=True):
+    read as held, the diagnosis sees the half-sample delay as a model error; read as linear
+    (intersample="foh") it names nothing. The CLI's --intersample foh gives the same report."""
+    run = sc.simulate(input="chirp:amp=0.6,f0=0.2,f1=3", t_end=2.0, noise_theta=1e-4,
+                      noise_omega=1e-3, drop=["alpha"], seed=1)
+    linear = sc.diagnose(run, intersample="foh")
+    assert linear.verdict == "no_significant_effect", linear.summary
+    assert {d["intersample"] for d in linear["data"]} == {"foh"}
+    held = sc.diagnose(run)
+    assert {d["intersample"] for d in held["data"]} == {"zoh"}
+    assert held.verdict != "no_significant_effect", held.summary
+    with pytest.raises(ValueError, match="intersample"):
+        sc.diagnose(run, intersample="auto")
+    exe = find_sc()
+    if exe is None:
+        pytest.skip("no sc binary (cargo build -p sc-cli builds target/debug/sc)")
+    path = tmp_path / "chirp.csv"
+    run.to_csv(path)
+    again = sc.diagnose(str(path), intersample="foh")
+    cli = subprocess.run([str(exe), "diagnose", str(path), "--intersample", "foh"],
+                         capture_output=True, text=True, timeout=600)
+    assert cli.returncode == 0, cli.stderr
+    report = json.loads(cli.stdout)
+    for key in report:
+        if key != "elapsed_s":
+            assert report[key] == again[key], key

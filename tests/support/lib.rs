@@ -128,6 +128,16 @@ impl Generated<'_> {
     /// The measured trace: the truth integrated by the adaptive Dormand-Prince integrator
     /// (rtol 1e-10, not the model being fitted at its step), then measured.
     pub fn trace(&self) -> sc_core::Trace {
+        self.measured(&self.clean())
+    }
+
+    /// [`Generated::trace`] with the profile's samples joined by straight lines instead of
+    /// held (a sampled continuous current, which the `foh` reading reproduces exactly).
+    pub fn trace_linear(&self) -> sc_core::Trace {
+        self.measured(&self.clean_with(true))
+    }
+
+    fn measured(&self, clean: &sc_core::Trace) -> sc_core::Trace {
         sc_core::measure::Measurement {
             counts_per_rev: self.counts_per_rev,
             theta_noise: self.theta_noise,
@@ -137,20 +147,29 @@ impl Generated<'_> {
             drop_slider: true,
             seed: self.seed,
         }
-        .apply(&self.clean())
+        .apply(clean)
     }
 
     /// The truth before measurement: every channel exact, alpha the model's acceleration.
     pub fn clean(&self) -> sc_core::Trace {
+        self.clean_with(false)
+    }
+
+    /// [`Generated::clean`], the profile's samples held or (`linear`) joined by lines.
+    fn clean_with(&self, linear: bool) -> sc_core::Trace {
         let opts = sc_core::SimOptions {
             t_end: self.t_end,
             dt: self.dt,
             method: Method::adaptive(1e-10),
             ..sc_core::SimOptions::default()
         };
-        let input = Input::parse(self.input, self.t_end)
+        let held = Input::parse(self.input, self.t_end)
             .expect("input spec")
             .held(&opts.sample_times().expect("options"));
+        let input = match held {
+            Input::Csv { file, t, iq } if linear => Input::Linear { file, t, iq },
+            other => other,
+        };
         sc_core::simulate(&self.truth(), &input, &opts)
             .expect("simulation")
             .trace

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use sc_core::diagnose::{diagnose, DiagnoseOptions, Report};
+use sc_core::identify::job::Intersample;
 use sc_core::identify::settings::{self, MethodName};
 use sc_core::identify::Method;
 use sc_core::params::Kind;
@@ -139,6 +140,14 @@ pub struct Args {
     #[arg(long)]
     no_refine: bool,
 
+    /// How the traces' iq behaves between samples, in every simulation of them: zoh (held
+    /// from each sample to the next: a drive that logs its own set-point, and sc simulate's
+    /// traces) or foh (linear: a sampled continuous current). Simulating a continuous current
+    /// as held delays it by half a sample, a model error the diagnosis would otherwise report
+    /// [default: zoh]
+    #[arg(long, value_name = "zoh|foh")]
+    intersample: Option<String>,
+
     /// Write plots (PNG and SVG) into DIR
     #[arg(long, value_name = "DIR")]
     plots: Option<PathBuf>,
@@ -219,6 +228,17 @@ impl Args {
             method: Method::default_rga(self.seed),
             max_effects,
             refine: !self.no_refine,
+            intersample: match self.intersample.as_deref().unwrap_or("zoh").trim() {
+                "zoh" => Intersample::Zoh,
+                "foh" => Intersample::Foh,
+                other => {
+                    return Err(format!(
+                        "invalid --intersample '{other}': expected zoh or foh (the diagnosis \
+                         has no auto; `sc identify --intersample auto` says which fits)"
+                    )
+                    .into())
+                }
+            },
         })
     }
 }
@@ -246,6 +266,9 @@ fn run_axis(args: &Args) -> Result<()> {
     }
     if args.no_refine {
         return Err(axis_only("--no-refine").into());
+    }
+    if args.intersample.is_some() {
+        return Err(axis_only("--intersample").into());
     }
     let effects = effect_list(&args.effects)?;
     crate::diagnose_axis::run(&crate::diagnose_axis::AxisArgs {

@@ -144,6 +144,10 @@ fn bad_input_fails_clearly_and_writes_nothing() {
             vec!["diagnose", &s, "--max-effects", "0", "--out", &o],
             vec!["--max-effects"],
         ),
+        (
+            vec!["diagnose", &s, "--intersample", "auto", "--out", &o],
+            vec!["--intersample", "zoh or foh"],
+        ),
     ];
     for (args, needles) in cases {
         assert_fails_with(&sc(&args), &needles);

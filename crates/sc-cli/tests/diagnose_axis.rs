@@ -115,6 +115,10 @@ fn axis_bad_input_is_named() {
     };
     assert_fails_with(&with(&["--free", "m1"]), &["--free", "slider-crank only"]);
     assert_fails_with(
+        &with(&["--intersample", "foh"]),
+        &["--intersample", "slider-crank only"],
+    );
+    assert_fails_with(
         &with(&["--effects", "torque_ripple"]),
         &["torque_ripple", "not an axis effect", "viscous_friction"],
     );

@@ -5,6 +5,7 @@
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use sc_core::diagnose::{diagnose as run, DiagnoseError, DiagnoseOptions};
+use sc_core::identify::job::Intersample;
 use sc_core::identify::settings::{self, MethodName};
 use sc_core::identify::Method;
 use sc_core::ReadOptions;
@@ -35,9 +36,10 @@ fn diagnose_error(e: DiagnoseError) -> PyErr {
     max_effects = 3,
     refine = true,
     counts_per_rev = None,
+    intersample = "zoh".to_string(),
 ),
 text_signature = "(traces, params=None, validate=None, holdout=0.3, effects=None, free=None, \
-    seed=0, max_effects=3, refine=True, counts_per_rev=None)"
+    seed=0, max_effects=3, refine=True, counts_per_rev=None, intersample='zoh')"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn diagnose<'py>(
@@ -52,7 +54,18 @@ pub fn diagnose<'py>(
     max_effects: i64,
     refine: bool,
     counts_per_rev: Option<f64>,
+    intersample: String,
 ) -> PyResult<(Bound<'py, PyAny>, Figures)> {
+    let intersample = match intersample.trim() {
+        "zoh" => Intersample::Zoh,
+        "foh" => Intersample::Foh,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "intersample must be 'zoh' or 'foh', not {other:?} (the diagnosis has no \
+                 'auto'; identify(intersample='auto') says which fits)"
+            )))
+        }
+    };
     let names = names_option(free, "free", "parameter names")?
         .unwrap_or_else(|| vec!["m1".into(), "m2".into(), "m3".into()]);
     let names: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
@@ -72,6 +85,7 @@ pub fn diagnose<'py>(
         method: Method::default_rga(uint_option(seed, "seed")?.unwrap_or(0)),
         max_effects,
         refine,
+        intersample,
     };
     let params = params_from_py(params)?;
     let est = sources_from_py(traces, counts_per_rev)?;

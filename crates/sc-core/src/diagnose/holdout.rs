@@ -11,7 +11,6 @@ use serde::Serialize;
 use super::pieces::{lag_filter, Piece};
 use crate::dynamics::Model;
 use crate::identify::report::resim_method;
-use crate::input::Input;
 use crate::params::Params;
 use crate::simulate::{simulate, SimOptions};
 
@@ -49,11 +48,7 @@ pub fn predict(params: &Params, piece: &Piece) -> Option<(Vec<f64>, Vec<f64>)> {
     let torque0 = params.effects.current_lag.map_or(0.0, |lag| {
         lag_filter(piece, lag.t_c)[0] * model.commanded_torque(1.0)
     });
-    let input = Input::Csv {
-        file: "(held-out iq)".into(),
-        t: tr.t.iter().map(|t| t - t0).collect(),
-        iq: tr.iq.clone(),
-    };
+    let input = crate::identify::refine::trace_input(tr, piece.reading);
     let opts = SimOptions {
         t_end: span,
         dt,

@@ -39,6 +39,7 @@ pub mod stats;
 pub use curves::{CandidateBar, Curves, HoldoutCurves};
 pub use report::{Finding, Report, Verdict};
 
+use crate::identify::job::Intersample;
 use crate::identify::{FreeSet, IdentifyError, Method};
 use crate::params::Params;
 use crate::trace::Trace;
@@ -75,6 +76,11 @@ pub struct DiagnoseOptions {
     pub max_effects: usize,
     /// Refine the baseline and the extended model by output error ([`refine`]).
     pub refine: bool,
+    /// How the traces' current behaves between samples, in every simulation of them: held
+    /// (the default; a drive that logs its own set-point, and `sc simulate`'s traces) or
+    /// linear (a sampled continuous current). The equation error reads the sample's own
+    /// current either way.
+    pub intersample: Intersample,
 }
 
 impl DiagnoseOptions {
@@ -90,6 +96,7 @@ impl DiagnoseOptions {
             method: Method::default_rga(seed),
             max_effects: 3,
             refine: true,
+            intersample: Intersample::Zoh,
         }
     }
 }

@@ -3,7 +3,7 @@
 //! current-lag filter that the equation error needs for `current_lag`.
 
 use crate::encoder::Lattice;
-use crate::identify::job::prepare;
+use crate::identify::job::{prepare, Intersample};
 use crate::trace::Trace;
 
 use super::DiagnoseError;
@@ -17,6 +17,10 @@ pub struct Piece {
     pub trace: Trace,
     /// True when omega was measured (not estimated).
     pub omega_measured: bool,
+    /// How its current behaves between samples: held (`sc simulate`'s traces, a drive that
+    /// logs its own set-point) or linear (a sampled continuous current). Every simulation of
+    /// the piece reads it so.
+    pub reading: Intersample,
     /// The raw samples (t s, iq A) of the experiment before this piece's first sample, from
     /// the start of the recording: the current-lag filter runs over them from tau(0) = 0.
     pub lead_t: Vec<f64>,
@@ -36,6 +40,7 @@ impl Piece {
             raw: trace.clone(),
             trace,
             omega_measured: true,
+            reading: Intersample::Zoh,
             lead_t: Vec::new(),
             lead_iq: Vec::new(),
             notes: Vec::new(),
@@ -68,6 +73,7 @@ fn piece(
     Ok(Piece {
         name,
         omega_measured,
+        reading: Intersample::Zoh,
         lead_t: whole.t[..lead].to_vec(),
         lead_iq: whole.iq[..lead].to_vec(),
         trace,
@@ -106,7 +112,8 @@ fn centred(tr: &Trace) -> (Trace, Option<Lattice>) {
 pub const MIN_PIECE_SAMPLES: usize = 20;
 
 /// Split every trace at `1 - holdout` of its duration: the head for estimation, the tail
-/// held out. Returns (estimation, held out).
+/// held out. Returns (estimation, held out), each piece's current read as held (set
+/// [`Piece::reading`] for another reading).
 pub fn split(
     traces: &[(String, Trace)],
     holdout: f64,

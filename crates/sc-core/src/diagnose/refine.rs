@@ -14,9 +14,11 @@ use super::candidates::Candidate;
 use super::pieces::Piece;
 use super::stats::autocorrelation_time;
 use crate::effects::catalogue::catalogue;
+use crate::identify::job::Intersample;
 use crate::identify::polish::LmOptions;
 use crate::identify::refine::{
-    channel_from, jackknife_windows, pool_weights_by_record, segments, Channel, LagStart, SEGMENT_S,
+    channel_reading, jackknife_windows, pool_weights_by_record, segments, Channel, LagStart,
+    SEGMENT_S,
 };
 use crate::identify::shooting::{fit_joint, fit_states};
 use crate::identify::uncertainty::at_optimum;
@@ -140,6 +142,8 @@ pub struct Window {
     pub lead_iq: Vec<f64>,
     /// The index of its piece among those given to [`windows`].
     pub piece: usize,
+    /// How its current behaves between samples (its piece's [`Piece::reading`]).
+    pub reading: Intersample,
 }
 
 /// Pieces as output-error windows of [`SEGMENT_S`]. Build the channels with [`channels`].
@@ -168,6 +172,7 @@ pub fn windows(pieces: &[Piece]) -> Vec<Window> {
                 lead_t,
                 lead_iq,
                 piece,
+                reading: p.reading,
             });
         }
     }
@@ -182,7 +187,7 @@ pub fn channels(windows: &[Window]) -> Vec<Channel<'_>> {
     let mut chans: Vec<Channel> = windows
         .iter()
         .map(|w| {
-            let mut ch = channel_from(&w.trace, w.omega0);
+            let mut ch = channel_reading(&w.trace, w.omega0, w.reading);
             ch.lag_start = LagStart::After {
                 t: &w.lead_t,
                 iq: &w.lead_iq,

@@ -221,6 +221,9 @@ pub struct Piece {
     pub omega_abs_max: Option<f64>,
     /// Whether omega was measured (else estimated from theta).
     pub omega_measured: bool,
+    /// How its current was read between samples in every simulation: `zoh` (held) or
+    /// `foh` (linear).
+    pub intersample: &'static str,
     /// What was done to it (derivatives).
     pub notes: Vec<String>,
 }

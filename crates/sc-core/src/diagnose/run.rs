@@ -110,11 +110,14 @@ pub fn run(
     }
     let mut notes = Vec::new();
     let cands = candidates(opts, template, &mut notes)?;
-    let (est, held) = if validation.is_empty() {
+    let (mut est, mut held) = if validation.is_empty() {
         split(estimation, opts.holdout)?
     } else {
         (whole(estimation)?, whole(validation)?)
     };
+    for p in est.iter_mut().chain(held.iter_mut()) {
+        p.reading = opts.intersample;
+    }
 
     // a. The baseline, by equation error.
     let named: Vec<(&str, &Trace)> = est.iter().map(|p| (p.name.as_str(), &p.trace)).collect();
@@ -334,6 +337,7 @@ pub fn run(
                 .as_ref()
                 .map(|w| w.iter().fold(0.0f64, |a, v| a.max(v.abs()))),
             omega_measured: p.omega_measured,
+            intersample: p.reading.name(),
             notes: p.notes.clone(),
         })
         .collect();

@@ -14,7 +14,6 @@ use crate::encoder::lattice;
 use crate::identify::job::prepare;
 use crate::identify::refine::{lagged_command, split_errors, Channel};
 use crate::identify::shooting::fit_states;
-use crate::input::Input;
 use crate::measure::Measurement;
 use crate::params::Params;
 use crate::simulate::{simulate, SimOptions};
@@ -233,11 +232,7 @@ pub fn replica(
         let t0 = raw.t[0];
         let span = raw.t[n - 1] - t0;
         let dt = span / (n - 1) as f64;
-        let input = Input::Csv {
-            file: "(replica iq)".into(),
-            t: raw.t.iter().map(|t| t - t0).collect(),
-            iq: raw.iq.clone(),
-        };
+        let input = crate::identify::refine::trace_input(raw, p.reading);
         let w0 = raw
             .omega
             .as_ref()
@@ -279,6 +274,7 @@ pub fn replica(
             name: p.name.clone(),
             trace: prepared,
             omega_measured: p.omega_measured,
+            reading: p.reading,
             lead_t: p.lead_t.clone(),
             lead_iq: p.lead_iq.clone(),
             notes: Vec::new(),
@@ -315,6 +311,7 @@ pub fn section(
 mod tests {
     use super::*;
     use crate::derivative::estimate_noise;
+    use crate::input::Input;
     use crate::trace::Trace;
 
     /// At 20 ms the high-order differences of a fast angle are dominated by the motion, so
@@ -360,6 +357,7 @@ mod tests {
             name: "sine".into(),
             trace: measured.clone(),
             omega_measured: true,
+            reading: crate::identify::job::Intersample::Zoh,
             lead_t: Vec::new(),
             lead_iq: Vec::new(),
             notes: Vec::new(),

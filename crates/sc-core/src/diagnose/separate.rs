@@ -200,6 +200,7 @@ mod tests {
             raw: sim.trace.clone(),
             trace: sim.trace,
             omega_measured: true,
+            reading: crate::identify::job::Intersample::Zoh,
             lead_t: Vec::new(),
             lead_iq: Vec::new(),
             notes: Vec::new(),

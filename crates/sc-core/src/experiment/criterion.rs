@@ -390,6 +390,8 @@ fn differentiated_residuals(params: &Params, tr: Trace, m: &MeasurementModel) ->
         trace: prepared,
         raw: tr,
         omega_measured: m.omega_measured,
+        // A designed experiment's current is held: `sc design-input` writes its profile so.
+        reading: crate::identify::job::Intersample::Zoh,
         lead_t: Vec::new(),
         lead_iq: Vec::new(),
         notes: Vec::new(),

@@ -204,6 +204,7 @@ pub(crate) fn pool_weights_by_record(chans: &mut [Channel<'_>], record: &[usize]
 /// The channel of `trace` simulated from its first theta and `omega0` (rad/s), for traces
 /// whose speed is estimated rather than measured (then `trace.omega` is None), with the
 /// current held between samples.
+#[cfg(test)]
 pub(crate) fn channel_from(trace: &Trace, omega0: f64) -> Channel<'_> {
     channel_reading(trace, omega0, Intersample::Zoh)
 }
