@@ -414,7 +414,8 @@ def diagnose(
     intersample : {"zoh", "foh"}, optional
         How ``iq`` behaves between samples in every simulation of the traces: ``"zoh"``,
         held from each sample to the next (a drive that logs its own set-point, and
-        :func:`simulate`'s traces), or ``"foh"``, linear (a sampled continuous current).
+        :func:`simulate` with ``hold=True``), or ``"foh"``, linear (a sampled continuous
+        current, such as :func:`simulate`'s trace of a smooth profile without ``hold``).
         Simulating a continuous current as held delays it by half a sample, a model error the
         diagnosis would report. Each ``data`` entry of the report says which was used.
 

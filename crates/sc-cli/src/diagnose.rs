@@ -141,10 +141,10 @@ pub struct Args {
     no_refine: bool,
 
     /// How the traces' iq behaves between samples, in every simulation of them: zoh (held
-    /// from each sample to the next: a drive that logs its own set-point, and sc simulate's
-    /// traces) or foh (linear: a sampled continuous current). Simulating a continuous current
-    /// as held delays it by half a sample, a model error the diagnosis would otherwise report
-    /// [default: zoh]
+    /// from each sample to the next: a drive that logs its own set-point, sc simulate --hold)
+    /// or foh (linear: a sampled continuous current, such as sc simulate's trace of a smooth
+    /// profile without --hold). Simulating a continuous current as held delays it by half a
+    /// sample, a model error the diagnosis would otherwise report [default: zoh]
     #[arg(long, value_name = "zoh|foh")]
     intersample: Option<String>,
 

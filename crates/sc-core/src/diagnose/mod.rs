@@ -77,8 +77,9 @@ pub struct DiagnoseOptions {
     /// Refine the baseline and the extended model by output error ([`refine`]).
     pub refine: bool,
     /// How the traces' current behaves between samples, in every simulation of them: held
-    /// (the default; a drive that logs its own set-point, and `sc simulate`'s traces) or
-    /// linear (a sampled continuous current). The equation error reads the sample's own
+    /// (the default; a drive that logs its own set-point, and `sc simulate --hold`) or
+    /// linear (a sampled continuous current, such as `sc simulate`'s trace of a smooth profile
+    /// without `--hold`, to within the profile's curvature between samples). The equation error reads the sample's own
     /// current either way.
     pub intersample: Intersample,
 }

@@ -17,9 +17,9 @@ pub struct Piece {
     pub trace: Trace,
     /// True when omega was measured (not estimated).
     pub omega_measured: bool,
-    /// How its current behaves between samples: held (`sc simulate`'s traces, a drive that
-    /// logs its own set-point) or linear (a sampled continuous current). Every simulation of
-    /// the piece reads it so.
+    /// How its current behaves between samples: held (a drive that logs its own set-point,
+    /// `sc simulate --hold`) or linear (a sampled continuous current). Every simulation of the
+    /// piece reads it so.
     pub reading: Intersample,
     /// The raw samples (t s, iq A) of the experiment before this piece's first sample, from
     /// the start of the recording: the current-lag filter runs over them from tau(0) = 0.
