@@ -6,7 +6,7 @@
 //! (docs/diagnose-accuracy.md).
 
 use sc_core::diagnose::{diagnose, DiagnoseOptions, Report, Verdict};
-use sc_core::identify::job::Intersample;
+use sc_core::identify::job::IntersampleChoice;
 use sc_core::{Input, Params, Trace};
 use sc_workspace_tests::Generated;
 
@@ -464,9 +464,10 @@ fn torque_bursts_at_20_ms_are_unexplained_by_the_measured_channels() {
 
 /// A current logged as samples of a continuous signal (a sampled analog current; here its
 /// samples joined by straight lines, which the `foh` reading reproduces exactly). Read as
-/// linear between samples (`intersample: Foh`), the diagnosis names nothing on a null trace
-/// and names a hidden damping with its value. Read as held, the default, the same null trace
-/// is simulated half a sample late, and the diagnosis does not call it clean.
+/// linear between samples (`intersample: Foh`), the diagnosis names nothing on a null trace.
+/// Read as held, the default, the same null trace is simulated half a sample late, and the
+/// diagnosis does not call it clean. `Auto` keeps the linear reading there, and names a hidden
+/// damping with its value under it; on the held trace of the same profile it keeps `zoh`.
 #[test]
 fn a_continuous_current_is_read_as_linear_between_samples() {
     let generated = |effects| Generated {
@@ -484,17 +485,15 @@ fn a_continuous_current_is_read_as_linear_between_samples() {
             intersample: reading,
             ..DiagnoseOptions::new(0)
         };
-        diagnose(
-            &[("continuous".into(), trace)],
-            &[],
-            &Params::paper(),
-            &opts,
-        )
-        .expect("diagnose runs")
-        .0
+        diagnose(&[("record".into(), trace)], &[], &Params::paper(), &opts)
+            .expect("diagnose runs")
+            .0
     };
+    let read_as = |r: &Report, name: &str| r.data.iter().all(|d| d.intersample == name);
+    let kept_note = |r: &Report| r.notes.iter().any(|n| n.starts_with("intersample auto"));
+
     let null = generated("{}").trace_linear();
-    let linear = diagnose_as(null.clone(), Intersample::Foh);
+    let linear = diagnose_as(null.clone(), IntersampleChoice::Foh);
     assert_eq!(
         linear.verdict,
         Verdict::NoSignificantEffect,
@@ -502,17 +501,31 @@ fn a_continuous_current_is_read_as_linear_between_samples() {
         named(&linear),
         linear.summary
     );
-    assert!(linear.data.iter().all(|d| d.intersample == "foh"));
-    let held = diagnose_as(null, Intersample::Zoh);
+    assert!(read_as(&linear, "foh") && !kept_note(&linear));
+    let held = diagnose_as(null.clone(), IntersampleChoice::Zoh);
+    assert!(read_as(&held, "zoh"));
     assert_ne!(
         held.verdict,
         Verdict::NoSignificantEffect,
         "{}",
         held.summary
     );
+    let auto = diagnose_as(null, IntersampleChoice::Auto);
+    assert!(
+        read_as(&auto, "foh") && kept_note(&auto),
+        "{:?}",
+        auto.notes
+    );
+    assert_eq!(
+        auto.verdict,
+        Verdict::NoSignificantEffect,
+        "{}",
+        auto.summary
+    );
 
-    let damped = generated(r#"{"crank_viscous_damping": {"c_d": 1e-3}}"#).trace_linear();
-    let r = diagnose_as(damped, Intersample::Foh);
+    let damped = generated(r#"{"crank_viscous_damping": {"c_d": 1e-3}}"#);
+    let r = diagnose_as(damped.trace_linear(), IntersampleChoice::Auto);
+    assert!(read_as(&r, "foh"), "{:?}", r.notes);
     assert_eq!(r.verdict, Verdict::EffectsFound, "{}", r.summary);
     assert_eq!(
         r.findings[0].effect,
@@ -521,4 +534,12 @@ fn a_continuous_current_is_read_as_linear_between_samples() {
         named(&r)
     );
     close(&r, "crank_viscous_damping", "c_d", 1e-3, 0.05);
+    let r = diagnose_as(damped.trace(), IntersampleChoice::Auto);
+    assert!(read_as(&r, "zoh") && kept_note(&r), "{:?}", r.notes);
+    assert_eq!(
+        r.findings[0].effect,
+        "crank_viscous_damping",
+        "{:?}",
+        named(&r)
+    );
 }

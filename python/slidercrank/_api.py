@@ -411,13 +411,15 @@ def diagnose(
         Refine the baseline and the extended model by output error.
     counts_per_rev : float, optional
         The traces' theta is in raw encoder counts, this many per revolution.
-    intersample : {"zoh", "foh"}, optional
+    intersample : {"zoh", "foh", "auto"}, optional
         How ``iq`` behaves between samples in every simulation of the traces: ``"zoh"``,
         held from each sample to the next (a drive that logs its own set-point, and
         :func:`simulate` with ``hold=True``), or ``"foh"``, linear (a sampled continuous
-        current, such as :func:`simulate`'s trace of a smooth profile without ``hold``).
-        Simulating a continuous current as held delays it by half a sample, a model error the
-        diagnosis would report. Each ``data`` entry of the report says which was used.
+        current, such as :func:`simulate`'s trace of a smooth profile without ``hold``), or
+        ``"auto"`` (both run, and the one whose extended model has the smaller in-sample BIC
+        on the estimation output error is kept, with a note; twice the time). Simulating a
+        continuous current as held delays it by half a sample, a model error the diagnosis
+        would report. Each ``data`` entry of the report says which was used.
 
     Returns
     -------

@@ -87,7 +87,8 @@ def test_bad_arguments_raise():
 def test_a_continuous_current_read_as_linear(tmp_path):
     """A current logged as samples of a continuous chirp (sc.simulate without hold=True):
     read as held, the diagnosis sees the half-sample delay as a model error; read as linear
-    (intersample="foh") it names nothing. The CLI's --intersample foh gives the same report."""
+    (intersample="foh") it names nothing, and "auto" keeps that reading. The CLI's
+    --intersample foh gives the same report."""
     run = sc.simulate(input="chirp:amp=0.6,f0=0.2,f1=3", t_end=2.0, noise_theta=1e-4,
                       noise_omega=1e-3, drop=["alpha"], seed=1)
     linear = sc.diagnose(run, intersample="foh")
@@ -96,8 +97,11 @@ def test_a_continuous_current_read_as_linear(tmp_path):
     held = sc.diagnose(run)
     assert {d["intersample"] for d in held["data"]} == {"zoh"}
     assert held.verdict != "no_significant_effect", held.summary
+    auto = sc.diagnose(run, intersample="auto")
+    assert {d["intersample"] for d in auto["data"]} == {"foh"}
+    assert any(n.startswith("intersample auto: foh kept") for n in auto["notes"]), auto["notes"]
     with pytest.raises(ValueError, match="intersample"):
-        sc.diagnose(run, intersample="auto")
+        sc.diagnose(run, intersample="linear")
     exe = find_sc()
     if exe is None:
         pytest.skip("no sc binary (cargo build -p sc-cli builds target/debug/sc)")

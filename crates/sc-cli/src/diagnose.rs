@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use sc_core::diagnose::{diagnose, DiagnoseOptions, Report};
-use sc_core::identify::job::Intersample;
+use sc_core::identify::job::IntersampleChoice;
 use sc_core::identify::settings::{self, MethodName};
 use sc_core::identify::Method;
 use sc_core::params::Kind;
@@ -143,9 +143,11 @@ pub struct Args {
     /// How the traces' iq behaves between samples, in every simulation of them: zoh (held
     /// from each sample to the next: a drive that logs its own set-point, sc simulate --hold)
     /// or foh (linear: a sampled continuous current, such as sc simulate's trace of a smooth
-    /// profile without --hold). Simulating a continuous current as held delays it by half a
-    /// sample, a model error the diagnosis would otherwise report [default: zoh]
-    #[arg(long, value_name = "zoh|foh")]
+    /// profile without --hold), or auto (the diagnosis runs under both and keeps the one
+    /// whose refined baseline fits the estimation data better, with a note; twice the time).
+    /// Simulating a continuous current as held delays it by half a sample, a model error the
+    /// diagnosis would otherwise report [default: zoh]
+    #[arg(long, value_name = "zoh|foh|auto")]
     intersample: Option<String>,
 
     /// Write plots (PNG and SVG) into DIR
@@ -228,17 +230,8 @@ impl Args {
             method: Method::default_rga(self.seed),
             max_effects,
             refine: !self.no_refine,
-            intersample: match self.intersample.as_deref().unwrap_or("zoh").trim() {
-                "zoh" => Intersample::Zoh,
-                "foh" => Intersample::Foh,
-                other => {
-                    return Err(format!(
-                        "invalid --intersample '{other}': expected zoh or foh (the diagnosis \
-                         has no auto; `sc identify --intersample auto` says which fits)"
-                    )
-                    .into())
-                }
-            },
+            intersample: IntersampleChoice::parse(self.intersample.as_deref().unwrap_or("zoh"))
+                .map_err(|e| context("invalid --intersample", e))?,
         })
     }
 }

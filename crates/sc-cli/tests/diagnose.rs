@@ -145,8 +145,8 @@ fn bad_input_fails_clearly_and_writes_nothing() {
             vec!["--max-effects"],
         ),
         (
-            vec!["diagnose", &s, "--intersample", "auto", "--out", &o],
-            vec!["--intersample", "zoh or foh"],
+            vec!["diagnose", &s, "--intersample", "linear", "--out", &o],
+            vec!["--intersample", "linear", "zoh, foh, auto"],
         ),
     ];
     for (args, needles) in cases {

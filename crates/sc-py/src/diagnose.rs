@@ -5,7 +5,7 @@
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use sc_core::diagnose::{diagnose as run, DiagnoseError, DiagnoseOptions};
-use sc_core::identify::job::Intersample;
+use sc_core::identify::job::IntersampleChoice;
 use sc_core::identify::settings::{self, MethodName};
 use sc_core::identify::Method;
 use sc_core::ReadOptions;
@@ -56,16 +56,7 @@ pub fn diagnose<'py>(
     counts_per_rev: Option<f64>,
     intersample: String,
 ) -> PyResult<(Bound<'py, PyAny>, Figures)> {
-    let intersample = match intersample.trim() {
-        "zoh" => Intersample::Zoh,
-        "foh" => Intersample::Foh,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "intersample must be 'zoh' or 'foh', not {other:?} (the diagnosis has no \
-                 'auto'; identify(intersample='auto') says which fits)"
-            )))
-        }
-    };
+    let intersample = IntersampleChoice::parse(&intersample).map_err(identify_error)?;
     let names = names_option(free, "free", "parameter names")?
         .unwrap_or_else(|| vec!["m1".into(), "m2".into(), "m3".into()]);
     let names: Vec<&str> = names.iter().map(|s| s.as_str()).collect();

@@ -39,7 +39,7 @@ pub mod stats;
 pub use curves::{CandidateBar, Curves, HoldoutCurves};
 pub use report::{Finding, Report, Verdict};
 
-use crate::identify::job::Intersample;
+use crate::identify::job::{Intersample, IntersampleChoice};
 use crate::identify::{FreeSet, IdentifyError, Method};
 use crate::params::Params;
 use crate::trace::Trace;
@@ -77,11 +77,14 @@ pub struct DiagnoseOptions {
     /// Refine the baseline and the extended model by output error ([`refine`]).
     pub refine: bool,
     /// How the traces' current behaves between samples, in every simulation of them: held
-    /// (the default; a drive that logs its own set-point, and `sc simulate --hold`) or
-    /// linear (a sampled continuous current, such as `sc simulate`'s trace of a smooth profile
-    /// without `--hold`, to within the profile's curvature between samples). The equation error reads the sample's own
-    /// current either way.
-    pub intersample: Intersample,
+    /// (the default; a drive that logs its own set-point, and `sc simulate --hold`), linear
+    /// (a sampled continuous current, such as `sc simulate`'s trace of a smooth profile
+    /// without `--hold`, to within the profile's curvature between samples), or `Auto`: the
+    /// diagnosis runs under both and keeps the one whose extended model has the smaller
+    /// in-sample BIC on the estimation output error (the same samples and weights), with a
+    /// note. (The baselines alone do not tell: a missing effect dominates their misfit.) The equation error reads the sample's own current
+    /// under every reading.
+    pub intersample: IntersampleChoice,
 }
 
 impl DiagnoseOptions {
@@ -97,7 +100,7 @@ impl DiagnoseOptions {
             method: Method::default_rga(seed),
             max_effects: 3,
             refine: true,
-            intersample: Intersample::Zoh,
+            intersample: IntersampleChoice::Zoh,
         }
     }
 }
@@ -110,5 +113,29 @@ pub fn diagnose(
     template: &Params,
     opts: &DiagnoseOptions,
 ) -> Result<(Report, Curves), DiagnoseError> {
-    run::run(estimation, validation, template, opts)
+    let reading = match opts.intersample {
+        IntersampleChoice::Zoh => Intersample::Zoh,
+        IntersampleChoice::Foh => Intersample::Foh,
+        IntersampleChoice::Auto => {
+            let held = run::run(estimation, validation, template, opts, Intersample::Zoh)?;
+            let linear = run::run(estimation, validation, template, opts, Intersample::Foh)?;
+            let (zoh, foh) = (held.0.final_bic, linear.0.final_bic);
+            let both_s = held.0.elapsed_s + linear.0.elapsed_s;
+            // The held reading unless the linear one fits strictly better (ties, as on a
+            // constant current, keep the default).
+            let (mut kept, name) = if foh < zoh {
+                (linear, "foh")
+            } else {
+                (held, "zoh")
+            };
+            kept.0.notes.push(format!(
+                "intersample auto: {name} kept; the extended model's in-sample BIC on the \
+                 estimation output error is {zoh:.1} with the current held (zoh) and {foh:.1} \
+                 linear between samples (foh)"
+            ));
+            kept.0.elapsed_s = both_s;
+            return Ok(kept);
+        }
+    };
+    run::run(estimation, validation, template, opts, reading)
 }

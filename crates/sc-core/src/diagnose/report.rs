@@ -265,6 +265,10 @@ pub struct Report {
     pub notes: Vec<String>,
     /// Wall time, s.
     pub elapsed_s: f64,
+    /// The extended model's in-sample BIC on the estimation output error (what
+    /// `intersample: Auto` compares between the readings; not in the JSON).
+    #[serde(skip)]
+    pub final_bic: f64,
 }
 
 fn pct(before: f64, after: f64) -> String {

@@ -20,6 +20,7 @@ use super::{DiagnoseError, DiagnoseOptions};
 use crate::effects::catalogue::catalogue;
 use crate::experiment::Noise;
 use crate::identify::data::linear_columns;
+use crate::identify::job::Intersample;
 use crate::identify::{identify, EquationData, Param};
 use crate::params::Params;
 use crate::trace::Trace;
@@ -98,6 +99,7 @@ pub fn run(
     validation: &[(String, Trace)],
     template: &Params,
     opts: &DiagnoseOptions,
+    reading: Intersample,
 ) -> Result<(Report, Curves), DiagnoseError> {
     let start = Instant::now();
     template.validate()?;
@@ -116,7 +118,7 @@ pub fn run(
         (whole(estimation)?, whole(validation)?)
     };
     for p in est.iter_mut().chain(held.iter_mut()) {
-        p.reading = opts.intersample;
+        p.reading = reading;
     }
 
     // a. The baseline, by equation error.
@@ -175,6 +177,7 @@ pub fn run(
         notes: more,
     } = forward(&ctx, baseline, cands, opts.max_effects);
     notes.extend(more);
+    let final_bic = current.in_sample_bic(ctx.est_samples(&current));
     let level = est
         .iter()
         .flat_map(|p| p.trace.iq.iter())
@@ -385,6 +388,7 @@ pub fn run(
         data,
         notes,
         elapsed_s: 0.0,
+        final_bic,
     };
     rep.summary = report::summary(&rep);
     rep.elapsed_s = start.elapsed().as_secs_f64();
