@@ -117,6 +117,16 @@ fn identify(
     sigma: f64,
     seed: u64,
 ) -> sc_core::axis::identify::AxisIdentification {
+    identify_with(method, sigma, seed, true)
+}
+
+/// [`identify`], IDIM-LS's derivative sensitivity on or off.
+fn identify_with(
+    method: AxisMethod,
+    sigma: f64,
+    seed: u64,
+    derivative_sensitivity: bool,
+) -> sc_core::axis::identify::AxisIdentification {
     let (t, q_ref) = reference();
     let (q, u) = generate(&t, &q_ref, sigma, seed);
     let rec = synthetic(&t, &q, &u, &q_ref);
@@ -124,6 +134,7 @@ fn identify(
         method,
         idim: held_force(),
         controller: Some(exact_reading()),
+        derivative_sensitivity,
         ..AxisIdentifyOptions::default()
     };
     identify_axis_with(&[rec], &benchmark_effects(), &opts).unwrap()
@@ -136,17 +147,26 @@ fn identify(
 /// seed. IDIM-IV and DIDIM, whose regressors come from the simulated loop, recover the mass
 /// within 2 of their (cluster-robust) standard errors and every parameter within 0.5 %; DIDIM
 /// every parameter within 3 standard errors; and their closed-loop force error is below
-/// IDIM-LS's. Measured (seeds 1-3): LS m at -6.4 to -6.5 se; IV and DIDIM m within 1 se.
+/// IDIM-LS's. Measured (seeds 1-3): LS m at -6.4 to -6.5 se of its own fit; IV and DIDIM m
+/// within 1 se. IDIM-LS's derivative sensitivity (the fit repeated with the cutoff lowered)
+/// moves its mass up, towards the truth, and with that shift in its standard errors the mass
+/// is within 3 of them.
 #[test]
 fn idim_ls_is_biased_in_closed_loop_and_iv_and_didim_are_not() {
     for seed in 1..=3 {
+        let plain = identify_with(AxisMethod::IdimLs, 5e-7, seed, false);
+        let z = (plain.estimates["m"] - TRUTH[0].1) / plain.stderr["m"];
         let ls = identify(AxisMethod::IdimLs, 5e-7, seed);
-        let z = (ls.estimates["m"] - TRUTH[0].1) / ls.stderr["m"];
+        let z_widened = (ls.estimates["m"] - TRUTH[0].1) / ls.stderr["m"];
         eprintln!(
-            "seed {seed}: IDIM-LS m = {:.4} ({z:+.1} se)",
+            "seed {seed}: IDIM-LS m = {:.4} ({z:+.1} se of its fit, {z_widened:+.1} se widened)",
             ls.estimates["m"]
         );
         assert!(z < -5.0, "seed {seed}: LS mass {z} se");
+        assert_eq!(ls.estimates, plain.estimates);
+        let shift = ls.derivative_sensitivity.as_ref().unwrap().shift["m"];
+        assert!(shift > 0.0, "seed {seed}: shift {shift}");
+        assert!(z_widened.abs() < 3.0, "seed {seed}: widened {z_widened} se");
         for method in [AxisMethod::IdimIv, AxisMethod::Didim] {
             let r = identify(method, 5e-7, seed);
             assert_eq!(r.converged, Some(true), "{method:?}");

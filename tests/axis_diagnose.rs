@@ -35,6 +35,17 @@ fn record_held(
     disturbance: impl Fn(f64) -> f64,
     hold: f64,
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    record_measured(params, seed, disturbance, hold, 1e-6)
+}
+
+/// [`record_held`] with q quantised to `quantum` m.
+fn record_measured(
+    params: &AxisParams,
+    seed: u64,
+    disturbance: impl Fn(f64) -> f64,
+    hold: f64,
+    quantum: f64,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let drive = Input::parse("multisine:amp=150,freqs=0.2;0.45;0.9;1.7;3.1", T_END).unwrap();
     let times: Vec<f64> = (0..=(T_END * 1000.0) as usize)
         .map(|k| k as f64 * 1e-3)
@@ -63,7 +74,11 @@ fn record_held(
         let (a, b): (f64, f64) = (rng.random_range(1e-300..1.0), rng.random_range(0.0..1.0));
         0.5 * (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
     };
-    let q = sim.q.iter().map(|q| (q / 1e-6).round() * 1e-6).collect();
+    let q = sim
+        .q
+        .iter()
+        .map(|q| (q / quantum).round() * quantum)
+        .collect();
     let u = times.iter().map(|t| drive.iq(*t) + noise()).collect();
     (times, q, u)
 }
@@ -344,4 +359,103 @@ fn both_kinds_write_one_report_schema() {
         serde_json::to_value(&axis.ladder[0].parameters).unwrap()
     );
     assert_eq!(c["residual"], c["extended"]["residual_tests"]);
+}
+
+/// The errors in the variables of IDIM-LS: a 10 um encoder's quantisation, differentiated
+/// twice, biases the mass low by several of the fit's own standard errors (the force is held
+/// 0.1 ms, so no half-sample lag adds to it). The derivative sensitivity (the fit repeated
+/// with the cutoff lowered 1.5 times) moves the mass up, towards the truth, and its shift in
+/// the standard errors covers the bias, in identification and in the diagnosis alike. On a
+/// 1 um encoder the shift is small and the error bars stay near the fit's own.
+#[test]
+fn a_quantised_encoder_biases_the_mass_and_the_error_bars_say_so() {
+    use sc_core::axis::identify::{identify_axis_with, AxisIdentifyOptions};
+    let truth = with_friction();
+    let effects: Vec<String> = ["viscous_friction", "coulomb_friction"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let identify = |quantum: f64, sensitivity: bool| {
+        let (t, q, u) = record_measured(&truth, 11, |_| 0.0, 1e-4, quantum);
+        let rec = AxisRecord {
+            name: "generated",
+            t: &t,
+            q: &q,
+            u: &u,
+            q_ref: None,
+            others: vec![],
+        };
+        let opts = AxisIdentifyOptions {
+            derivative_sensitivity: sensitivity,
+            ..AxisIdentifyOptions::default()
+        };
+        identify_axis_with(&[rec], &effects, &opts).unwrap()
+    };
+    let z =
+        |r: &sc_core::axis::identify::AxisIdentification| (r.estimates["m"] - 20.0) / r.stderr["m"];
+
+    let plain = identify(1e-5, false);
+    assert!(plain.derivative_sensitivity.is_none());
+    assert!(z(&plain) < -3.0, "the bias shows: z = {}", z(&plain));
+    let widened = identify(1e-5, true);
+    assert_eq!(widened.estimates, plain.estimates);
+    let sens = widened.derivative_sensitivity.as_ref().unwrap();
+    assert!(
+        (sens.alternate_cutoff_hz - 100.0 / 1.5).abs() < 1e-9,
+        "{sens:?}"
+    );
+    let bias = plain.estimates["m"] - 20.0;
+    // The lower cutoff differentiates less noise: the mass moves up by most of its bias.
+    assert!(
+        sens.shift["m"] > 0.5 * bias.abs(),
+        "shift {} bias {bias}",
+        sens.shift["m"]
+    );
+    assert!(z(&widened).abs() <= 3.0, "z = {}", z(&widened));
+    assert!(widened
+        .notes
+        .iter()
+        .any(|n| n.starts_with("derivative sensitivity")));
+    eprintln!(
+        "10 um: m = {:.4} ± {:.4} (z {:.1}) -> ± {:.4} (z {:.1}), shift {:+.4}",
+        plain.estimates["m"],
+        plain.stderr["m"],
+        z(&plain),
+        widened.stderr["m"],
+        z(&widened),
+        sens.shift["m"]
+    );
+
+    // A fine encoder: the error bars barely change.
+    let (fine_plain, fine) = (identify(1e-6, false), identify(1e-6, true));
+    assert!(z(&fine).abs() <= 3.0, "z = {}", z(&fine));
+    eprintln!(
+        "1 um: m = {:.4} ± {:.4} (z {:.1}) -> ± {:.4} (z {:.1})",
+        fine.estimates["m"],
+        fine_plain.stderr["m"],
+        z(&fine_plain),
+        fine.stderr["m"],
+        z(&fine)
+    );
+    assert!(
+        fine.stderr["m"] < 2.0 * fine_plain.stderr["m"],
+        "{} {}",
+        fine.stderr["m"],
+        fine_plain.stderr["m"]
+    );
+
+    // The diagnosis reports the same shift and widens the final model's error bars.
+    let report = diagnose_record(
+        record_measured(&truth, 11, |_| 0.0, 1e-4, 1e-5),
+        &AxisDiagnoseOptions::default(),
+    );
+    let last = report.ladder.last().unwrap();
+    let sens = report.derivative_sensitivity.as_ref().unwrap();
+    assert!(sens.shift["m"] > 0.0, "{sens:?}");
+    assert!(
+        (last.estimates["m"] - 20.0).abs() <= 3.0 * last.stderr["m"],
+        "m = {} ± {}",
+        last.estimates["m"],
+        last.stderr["m"]
+    );
 }

@@ -1182,7 +1182,7 @@ class AxisDiagnoseReport(Result):
     #: The keys of every axis report (as ``typing.TypedDict`` names them).
     __required_keys__: ClassVar[FrozenSet[str]] = AxisDiagnoseReportDict.__required_keys__
     #: The keys present only when their stage ran (``known_force``, ``force_timing``,
-    #: ``closed_loop``).
+    #: ``closed_loop``, ``derivative_sensitivity``).
     __optional_keys__: ClassVar[FrozenSet[str]] = AxisDiagnoseReportDict.__optional_keys__
 
     @property
@@ -1266,6 +1266,12 @@ class AxisDiagnoseReport(Result):
         """The force read as held over each sample, compared (``held_pays``: rerun with
         ``held_force=True``); None when not compared."""
         return self.get("force_timing")
+
+    @property
+    def derivative_sensitivity(self) -> Optional[Dict[str, Any]]:
+        """The final model refitted with the cutoff lowered 1.5 times (``cutoff_hz``,
+        ``alternate_cutoff_hz``, ``shift`` by column name), its shift in every ``stderr``."""
+        return self.get("derivative_sensitivity")
 
     @property
     def closed_loop(self) -> Optional[Dict[str, Any]]:
@@ -1360,7 +1366,8 @@ class AxisIdentifyResult(Result):
     @property
     def stderr(self) -> Dict[str, float]:
         """Standard errors by column name: IDIM-LS's corrected for the residual's
-        autocorrelation, IDIM-IV's and DIDIM's the cluster-robust sandwich over blocks."""
+        autocorrelation and widened by its ``derivative_sensitivity``, IDIM-IV's and DIDIM's
+        the cluster-robust sandwich over blocks."""
         return self["stderr"]  # type: ignore[no-any-return]
 
     @property
@@ -1404,6 +1411,13 @@ class AxisIdentifyResult(Result):
         """IDIM-IV and DIDIM: whether the estimate stopped moving within the iteration limit;
         None for IDIM-LS."""
         return self.get("converged")
+
+    @property
+    def derivative_sensitivity(self) -> Optional[Dict[str, Any]]:
+        """IDIM-LS: the fit repeated with the cutoff lowered 1.5 times (``cutoff_hz``,
+        ``alternate_cutoff_hz``, ``shift`` by column name), its shift in ``stderr``; None for
+        IDIM-IV and DIDIM."""
+        return self.get("derivative_sensitivity")
 
     @property
     def closed_loop(self) -> List[Dict[str, Any]]:

@@ -333,6 +333,10 @@ class _AxisIdentifyOptionalKeys(TypedDict, total=False):
     """With a controller in ``params``: the estimate simulated in closed loop on each record
     (``file``, ``samples``, ``rms_position`` and ``max_position`` m, ``rms_force`` N, and for
     scale the measured force's ``force_rms`` N and the loop's own ``tracking_rms`` m)."""
+    derivative_sensitivity: Dict[str, Any]
+    """``"idim-ls"``: the fit repeated with the low-pass cutoff lowered 1.5 times
+    (``cutoff_hz``, ``alternate_cutoff_hz``) and the ``shift`` of each estimate by column
+    name, folded into ``stderr`` in quadrature (the bias of noise differentiated twice)."""
     notes: List[str]
     """What was noticed on the way (the readers' notes first); absent when there is none."""
 
@@ -351,8 +355,9 @@ class AxisIdentifyResultDict(_AxisIdentifyOptionalKeys):
     estimates: Dict[str, float]
     """Estimates by column name (``m`` kg, ``f_v`` N s/m, ``f_c`` N, ``f_0`` N, ...)."""
     stderr: Dict[str, float]
-    """Standard errors by column name: IDIM-LS's corrected for the residual's autocorrelation,
-    IDIM-IV's and DIDIM's the cluster-robust sandwich over contiguous blocks."""
+    """Standard errors by column name: IDIM-LS's corrected for the residual's autocorrelation
+    and widened by its ``derivative_sensitivity``, IDIM-IV's and DIDIM's the cluster-robust
+    sandwich over contiguous blocks."""
     stderr_white: Dict[str, float]
     """Classical standard errors (white residual), by column name."""
     rms_force: float
@@ -372,6 +377,10 @@ class AxisIdentifyResultDict(_AxisIdentifyOptionalKeys):
 
 
 class _AxisDiagnoseOptionalKeys(TypedDict, total=False):
+    derivative_sensitivity: Dict[str, Any]
+    """The final model refitted with the low-pass cutoff lowered 1.5 times: ``cutoff_hz``,
+    ``alternate_cutoff_hz`` and the ``shift`` of each estimate, folded into every rung's
+    ``stderr`` in quadrature."""
     known_force: Dict[str, Any]
     """With ``known_force=``: ``column``, ``heldout_rms_force_with`` and
     ``heldout_rms_force_without`` (N), ``effects_without``, ``verdict_without``."""

@@ -236,6 +236,14 @@ def test_identify_axis_returns_a_typed_result_that_round_trips(emps, tmp_path):
         assert "<html" in sc.report_html(fit).lower()
     ls = sc.identify_axis(est)
     assert ls.iterations == [] and ls.converged is None and ls.closed_loop == []
+    # IDIM-LS carries its derivative sensitivity (the cutoff lowered 1.5 times), folded into
+    # its standard errors; on EMPS's fine encoder the shifts are under 1 % of them
+    sens = ls.derivative_sensitivity
+    assert sens["alternate_cutoff_hz"] == pytest.approx(sens["cutoff_hz"] / 1.5)
+    for k, d in sens["shift"].items():
+        assert abs(d) < 0.01 * ls.stderr[k], k
+        assert ls.stderr[k] >= ls.stderr_white[k], k
+    assert fit.derivative_sensitivity is None  # DIDIM
     assert fit.converged is True and fit.iterations and fit.closed_loop
     # parameters: the axis model, which diagnose_axis takes as its reference
     assert ls.parameters["kind"] == "axis" and "controller" not in ls.parameters
@@ -252,8 +260,10 @@ def test_identify_axis_returns_a_typed_result_that_round_trips(emps, tmp_path):
 def test_noise_in_the_loop_biases_least_squares_and_didim_removes_it():
     """The EMPS model under its controller with 10 um of noise on the position the controller
     reads: the force responds to the noise, so IDIM-LS underestimates the mass by ~20 kg (3
-    of its standard errors), while IDIM-IV and DIDIM converge on the simulated model (the
-    simulation's dict is a record as it is)."""
+    of its fit's own standard errors), while IDIM-IV and DIDIM converge on the simulated model
+    (the simulation's dict is a record as it is). IDIM-LS's derivative sensitivity (the fit
+    with the cutoff lowered) moves the mass up by most of its bias, and the reported standard
+    error, which folds that shift in, covers the bias."""
     axis = {
         "kind": "axis",
         "mechanism": {"m": 95.1},
@@ -268,7 +278,11 @@ def test_noise_in_the_loop_biases_least_squares_and_didim_removes_it():
         run = sc.simulate_closed_loop(axis, 0.05 * (1 - np.cos(2 * np.pi * t)),
                                       sensor_noise=1e-5, seed=seed)
         ls = sc.identify_axis(run, params=axis)
-        assert truth["m"] - ls["estimates"]["m"] > 2.5 * ls["stderr"]["m"], ls["estimates"]
+        bias = truth["m"] - ls["estimates"]["m"]
+        se, shift = ls["stderr"]["m"], ls["derivative_sensitivity"]["shift"]["m"]
+        own = math.sqrt(se * se - shift * shift)  # the fit's own standard error
+        assert bias > 2.5 * own, ls["estimates"]
+        assert 0.5 * bias < shift < bias and bias < 3 * se, (bias, shift, se)
         for method in ("idim-iv", "didim"):
             fit = sc.identify_axis(run, method=method, params=axis)
             assert fit["converged"] is True, method

@@ -19,6 +19,7 @@ use super::diagnose::{prepare, rest_velocity, AxisDiagnoseError, AxisDiagnoseOpt
 use super::fit::{fit, Samples};
 use super::params::{AxisParams, AXIS_EFFECTS};
 use super::regressor::params_from;
+use super::sensitivity::{alternate, apply, AxisSensitivity};
 use crate::preprocess::{IdimOptions, IdimReport};
 
 /// The benchmark's model: `u = m q_dd + f_v q_d + f_c sgn(q_d) + f_0`.
@@ -55,6 +56,10 @@ pub struct AxisIdentifyOptions {
     /// the last iteration (1e-3), or by less than 1e-9 of its value (noise-free data, whose
     /// standard errors are near zero).
     pub tolerance: f64,
+    /// IDIM-LS: refit with the cutoff lowered and fold the shift into the standard errors
+    /// ([`super::sensitivity`]; true). The diagnosis's comparison of the three methods turns
+    /// it off, since it asks whether the loop biases least squares beyond its own scatter.
+    pub derivative_sensitivity: bool,
 }
 
 impl Default for AxisIdentifyOptions {
@@ -66,6 +71,7 @@ impl Default for AxisIdentifyOptions {
             added_drive: None,
             max_iterations: 50,
             tolerance: 1e-3,
+            derivative_sensitivity: true,
         }
     }
 }
@@ -88,7 +94,8 @@ pub struct AxisIdentification {
     pub parameters: AxisParams,
     /// Estimates by column name.
     pub estimates: BTreeMap<&'static str, f64>,
-    /// Standard errors corrected for the residual's autocorrelation.
+    /// Standard errors: IDIM-LS's corrected for the residual's autocorrelation and widened by
+    /// the derivative sensitivity; IDIM-IV's and DIDIM's the cluster-robust sandwich.
     pub stderr: BTreeMap<&'static str, f64>,
     /// Classical standard errors (white residual).
     pub stderr_white: BTreeMap<&'static str, f64>,
@@ -104,6 +111,10 @@ pub struct AxisIdentification {
     /// With a controller: the estimate simulated in closed loop on each record.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub closed_loop: Vec<ClosedLoopError>,
+    /// IDIM-LS: the shift of each estimate when the cutoff is lowered, folded into `stderr`
+    /// ([`super::sensitivity`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub derivative_sensitivity: Option<AxisSensitivity>,
     /// Samples fitted (moving, preprocessed).
     pub samples: usize,
     /// Samples slower than this, m/s, were left out (at rest).
@@ -208,6 +219,17 @@ pub fn identify_axis_with(
         f.stderr_white.clone(),
         f.rms(),
     );
+    let mut derivative_sensitivity = None;
+    if options.method == AxisMethod::IdimLs && options.derivative_sensitivity {
+        let used: Vec<_> = pieces.iter().map(|p| &p.prep.report).collect();
+        let like: Vec<_> = pieces.iter().map(|p| &p.moving).collect();
+        if let Some((alt, c0, c1)) = alternate(records, &used, &like, &opts) {
+            if let Some((sens, note)) = apply(&alt, (c0, c1), &cols, &coef, &mut stderr) {
+                notes.extend(note);
+                derivative_sensitivity = Some(sens);
+            }
+        }
+    }
     let mut iterations = Vec::new();
     let mut converged = None;
     if ctrl.is_some() {
@@ -291,6 +313,7 @@ pub fn identify_axis_with(
         iterations,
         converged,
         closed_loop,
+        derivative_sensitivity,
         samples: f.n,
         rest_velocity: rest,
         preprocessing: pieces[0].prep.report.clone(),

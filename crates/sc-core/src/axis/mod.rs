@@ -17,6 +17,7 @@
 //! - [`closed_loop_id`]: IDIM-IV and DIDIM, identification through the simulated closed loop;
 //! - [`fit`]: least squares with standard errors (IDIM-LS);
 //! - [`identify`]: IDIM-LS identification of a chosen set of effects;
+//! - [`sensitivity`]: the derivative sensitivity that widens IDIM-LS's standard errors;
 //! - [`diagnose`]: the ladder of models on measured data, judged on held-out records.
 
 pub mod closed_loop;
@@ -28,6 +29,7 @@ pub mod identify;
 pub mod model;
 pub mod params;
 pub mod regressor;
+pub mod sensitivity;
 #[cfg(test)]
 mod tests;
 

@@ -178,6 +178,10 @@ impl Judged<'_, '_> {
                 method,
                 controller: Some(*self.controller),
                 added_drive: added.map(String::from),
+                // The comparison asks whether the loop biases least squares beyond the
+                // scatter of its own fit: IDIM-LS's standard errors without the derivative
+                // sensitivity.
+                derivative_sensitivity: false,
                 ..AxisIdentifyOptions::default()
             };
             let r = identify_axis_with(&heads, &effects, &id_opts)?;

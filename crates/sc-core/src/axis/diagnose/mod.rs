@@ -32,6 +32,7 @@ use super::controller::Controller;
 use super::fit::{fit, Samples};
 use super::params::{AxisParams, AXIS_EFFECTS};
 use super::regressor::{columns_of, params_from};
+use super::sensitivity;
 use crate::diagnose::stats::{binned, delta_bic, quantile_edges, whiteness};
 use crate::preprocess::IdimOptions;
 use crate::trace::AxisTrace;
@@ -282,7 +283,7 @@ pub fn diagnose_axis(
     info.known_force = opts.known_force.clone();
     let est_s: Vec<Samples> = est.iter().map(Piece::samples).collect();
     let held_s: Vec<Samples> = held.iter().map(Piece::samples).collect();
-    let (rungs, tried, _) =
+    let (mut rungs, tried, _) =
         ladder::forward(&allowed, &est_s, &held_s, opts.max_effects, opts.threshold).ok_or_else(
             || {
                 AxisDiagnoseError::TooFew(
@@ -290,6 +291,26 @@ pub fn diagnose_axis(
                 )
             },
         )?;
+
+    // Every rung's standard errors with the derivative sensitivity (after the selection, which
+    // does not use them), the final rung's shift reported.
+    let alt = {
+        let used: Vec<_> = est.iter().map(|p| &p.prep.report).collect();
+        let like: Vec<_> = est.iter().map(|p| &p.moving).collect();
+        sensitivity::alternate(estimation, &used, &like, opts)
+    };
+    let mut derivative_sensitivity = None;
+    if let Some((alt, c0, c1)) = &alt {
+        let n = rungs.len();
+        for (i, r) in rungs.iter_mut().enumerate() {
+            let widened =
+                sensitivity::apply(alt, (*c0, *c1), &r.cols, &r.fit.coef, &mut r.fit.stderr);
+            if let (Some((sens, note)), true) = (widened, i + 1 == n) {
+                notes.extend(note);
+                derivative_sensitivity = Some(sens);
+            }
+        }
+    }
 
     // Each rung's report, with the simulated velocity error on the held-out records.
     let mut ladder_out = Vec::new();
@@ -378,9 +399,12 @@ pub fn diagnose_axis(
     // The reference model's structure on the estimation data.
     let benchmark = opts.reference.as_ref().and_then(|r| {
         let (cols, values) = columns_of(r);
-        fit(&est_s, &cols)
-            .ok()
-            .map(|f| Benchmark::new(&f, &values, &held_s))
+        fit(&est_s, &cols).ok().map(|mut f| {
+            if let Some((alt, c0, c1)) = &alt {
+                sensitivity::apply(alt, (*c0, *c1), &cols, &f.coef, &mut f.stderr);
+            }
+            Benchmark::new(&f, &values, &held_s)
+        })
     });
 
     // Residual analysis on the held-out records: baseline and final.
@@ -467,6 +491,7 @@ pub fn diagnose_axis(
         notes,
         started.elapsed().as_secs_f64(),
     );
+    report.derivative_sensitivity = derivative_sensitivity;
     if let Some(k) = known {
         report.summary.push_str(&format!(
             "  Known force `{}` added to the drive: the final held-out force error is {:.3} N with it, {:.3} N without it (effects then: {}; {}): {}.\n",

@@ -281,6 +281,11 @@ pub struct AxisReport {
     /// controller is known ([`super::closed`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub closed_loop: Option<ClosedLoopSection>,
+    /// The final rung's derivative sensitivity: the shift of each IDIM-LS estimate with the
+    /// cutoff lowered, folded into every rung's standard errors
+    /// ([`crate::axis::sensitivity`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub derivative_sensitivity: Option<crate::axis::sensitivity::AxisSensitivity>,
     /// Data and preprocessing.
     pub data: DataInfo,
     /// Notes.
@@ -388,6 +393,7 @@ impl AxisReport {
             known_force: None,
             force_timing: None,
             closed_loop: None,
+            derivative_sensitivity: None,
             data,
             notes,
             elapsed_s,
