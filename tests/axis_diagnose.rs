@@ -224,7 +224,10 @@ fn an_axis_that_never_moves_is_an_error_not_a_fit() {
 
 /// The force's timing: a force held over each sample is recognised (the report's
 /// `force_timing` says the held reading pays) and `held_force` then sizes viscous friction
-/// better; a force that changes within the sample period is not taken for a held one.
+/// better; a force that changes within the sample period is not taken for a held one. Where
+/// the held reading pays, the final model's error bars include the shift between the two
+/// readings' estimates, so the as-recorded mass and friction, biased by the half-sample lag
+/// beyond their own fit's error bars, are covered.
 #[test]
 fn a_held_force_is_recognised_and_a_smooth_one_is_not() {
     let run = |hold: f64, held_force: bool| {
@@ -236,6 +239,26 @@ fn a_held_force_is_recognised_and_a_smooth_one_is_not() {
     let timing = held.force_timing.as_ref().unwrap();
     assert!(timing.held_pays, "{}", held.summary);
     assert!(timing.heldout_rms_force_held < timing.heldout_rms_force_as_recorded);
+    let last = held.ladder.last().unwrap();
+    assert_eq!(
+        timing.shift.keys().collect::<Vec<_>>(),
+        last.estimates.keys().collect::<Vec<_>>()
+    );
+    for (name, truth) in [("m", 20.0), ("f_v", 60.0), ("f_c", 12.0)] {
+        let (v, se, d) = (last.estimates[name], last.stderr[name], timing.shift[name]);
+        let own = (se * se - d * d).sqrt();
+        eprintln!("{name} = {v:.4} ± {own:.4} (fit) ± {se:.4} (with the timing shift {d:+.4})");
+        assert!((v - truth).abs() <= 3.0 * se, "{name}: {v} ± {se}");
+        // The shift points towards the truth.
+        assert!(
+            (v + d - truth).abs() < (v - truth).abs(),
+            "{name}: {v} {d:+}"
+        );
+        let finding = held.findings.iter().find_map(|f| f.stderr.get(name));
+        if let Some(f) = finding {
+            assert_eq!(*f, se, "{name}: the finding's stderr is the widened one");
+        }
+    }
     let f_v = |r: &AxisReport| r.parameters.effects.viscous_friction.unwrap().f_v;
     let aligned = run(1e-3, true);
     assert!(aligned.force_timing.is_none());
@@ -253,6 +276,7 @@ fn a_held_force_is_recognised_and_a_smooth_one_is_not() {
         "{}",
         smooth.summary
     );
+    assert!(smooth.force_timing.as_ref().unwrap().shift.is_empty());
 }
 
 /// Both mechanism kinds write one report schema: the same top-level keys with the same

@@ -695,6 +695,7 @@ fn score(sc: &Scenario, seed: u64, rec: &Rec, p: &AxisParams, rep: &AxisReport, 
         "flagged": loc.flagged,
         "energy_fraction": loc.energy_fraction,
         "coincides_with": loc.coincides_with.iter().map(|c| c.column.clone()).collect::<Vec<_>>(),
+        "held_pays": rep.force_timing.as_ref().map(|f| f.held_pays),
         "elapsed_s": el,
     })
 }

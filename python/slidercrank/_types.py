@@ -387,7 +387,8 @@ class _AxisDiagnoseOptionalKeys(TypedDict, total=False):
     force_timing: Dict[str, Any]
     """Unless ``held_force=True`` or a known force: the force read as held over each sample,
     compared (``heldout_rms_force_as_recorded``, ``heldout_rms_force_held`` N, ``delta_bic``,
-    ``held_pays``, ``effects_held``, ``verdict_held``)."""
+    ``held_pays``, ``effects_held``, ``verdict_held``; where ``held_pays``, the ``shift`` of
+    each final estimate between the readings, folded into the final ``stderr``)."""
     closed_loop: Dict[str, Any]
     """With the records' controller (``params=`` or ``reference=`` with a ``"controller"``):
     ``controller``, ``added_drive``, ``methods`` (the final structure by ``idim-ls``,

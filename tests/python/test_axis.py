@@ -32,6 +32,16 @@ def test_emps_report_matches_the_cli(emps, tmp_path):
     assert r["effects"] == ["viscous_friction", "coulomb_friction", "asymmetric_friction"]
     # the force reads better as held over each sample, and held_force does so
     assert r["force_timing"]["held_pays"]
+    # so the final error bars include each estimate's shift between the two readings
+    last = r["ladder"][-1]
+    shift = r["force_timing"]["shift"]
+    assert set(shift) == set(last["estimates"])
+    for k, d in shift.items():
+        assert last["stderr"][k] >= abs(d), k
+    for f in r["findings"]:
+        for n, se in f["stderr"].items():
+            assert se == last["stderr"][n], (f["effect"], n)
+    assert r["derivative_sensitivity"]["alternate_cutoff_hz"] == pytest.approx(100.0 / 1.5)
     h = sc.diagnose_axis(str(emps / "emps_estimation.csv"), held_force=True, **args)
     assert h["data"]["preprocessing"]["force_alignment"].startswith("held")
     assert "force_timing" not in h

@@ -523,14 +523,31 @@ pub fn diagnose_axis(
             0.0,
             n_eff,
         );
-        let timing = ForceTiming {
+        let mut timing = ForceTiming {
             heldout_rms_force_as_recorded: held_rms,
             heldout_rms_force_held: held.residual.heldout_rms_force,
             delta_bic: d,
             held_pays: d < opts.threshold,
             effects_held: held.effects,
             verdict_held: held.verdict,
+            shift: std::collections::BTreeMap::new(),
         };
+        // Where the held reading pays, the data say the estimates as recorded carry the
+        // half-sample timing error it removes: the final model's standard errors (and its
+        // findings') include the shift of every estimate the two readings share.
+        if let (true, Some(last), Some(other)) = (
+            timing.held_pays,
+            report.ladder.last_mut(),
+            held.ladder.last(),
+        ) {
+            for (name, se) in last.stderr.iter_mut() {
+                if let (Some(a), Some(b)) = (last.estimates.get(name), other.estimates.get(name)) {
+                    *se = se.hypot(b - a);
+                    timing.shift.insert(*name, b - a);
+                }
+            }
+            report.findings = schema::findings(&report.ladder, &report.candidates);
+        }
         report.summary.push_str(&format!(
             "  Force timing: read as held over each sample (--held-force), the final held-out force error is {:.3} N against {:.3} N as recorded (delta BIC {:+.1}; effects then: {}; {}): {}.\n",
             timing.heldout_rms_force_held,
@@ -539,7 +556,8 @@ pub fn diagnose_axis(
             timing.effects_held.join(", "),
             timing.verdict_held.as_str(),
             if timing.held_pays {
-                "the force was probably held; rerun with --held-force"
+                "the force was probably held; rerun with --held-force (the final standard \
+                 errors include the shift of each estimate between the two readings)"
             } else {
                 "no sign of a held force"
             }

@@ -60,7 +60,9 @@ pub struct RungReport {
     pub parameters: AxisParams,
     /// Estimates and standard errors by column name.
     pub estimates: BTreeMap<&'static str, f64>,
-    /// Standard errors (autocorrelation-corrected) by column name.
+    /// Standard errors by column name: autocorrelation-corrected, with the derivative
+    /// sensitivity ([`crate::axis::sensitivity`]); the final rung's also with the force
+    /// timing's shift where the held reading pays ([`ForceTiming::shift`]).
     pub stderr: BTreeMap<&'static str, f64>,
     /// RMS force error on the estimation data (in sample), N.
     pub estimation_rms_force: f64,
@@ -222,6 +224,11 @@ pub struct ForceTiming {
     pub effects_held: Vec<&'static str>,
     /// Its verdict.
     pub verdict_held: Verdict,
+    /// Where the held reading pays: its final estimate minus the final estimate as recorded,
+    /// by column name, for the columns both final models have; folded into the final model's
+    /// standard errors in quadrature. Empty (and absent from the JSON) otherwise.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub shift: std::collections::BTreeMap<&'static str, f64>,
 }
 
 /// The held-out residual that remains.
