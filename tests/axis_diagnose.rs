@@ -195,6 +195,22 @@ fn position_ripple_is_found_with_its_period() {
     assert!(r.effects.contains(&"position_ripple"), "{}", r.summary);
     let e = r.parameters.effects.position_ripple.unwrap();
     assert!(rel(e.period, 0.02) < 0.02 && rel(e.a, 6.0) < 0.1, "{e:?}");
+    // The components, within 3 of standard errors that carry the period's uncertainty.
+    let last = r.ladder.last().unwrap();
+    for (name, truth) in [
+        ("a_cos_psi", 6.0 * 0.4f64.cos()),
+        ("a_sin_psi", 6.0 * 0.4f64.sin()),
+    ] {
+        let (v, se) = (last.estimates[name], last.stderr[name]);
+        eprintln!(
+            "{name} = {v:.4} ± {se:.4} (truth {truth:.4}); period {}",
+            e.period
+        );
+        assert!(
+            (v - truth).abs() <= 3.0 * se,
+            "{name}: {v} ± {se}, truth {truth}"
+        );
+    }
 }
 
 #[test]

@@ -6,6 +6,9 @@
 //! white residuals; the residual of a filtered record is not, so the reported `stderr` is the
 //! classical one inflated by `sqrt(tau)`, tau the residual's integrated autocorrelation time
 //! ([`crate::diagnose::stats::autocorrelation_time`]); `stderr_white` keeps the classical one.
+//! With a position ripple, whose period was searched on the same data, both come from the
+//! covariance of the columns and the period together (the Gram matrix bordered by the
+//! period's column d(X p)/dP), not from the columns at a period taken as exact.
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -158,6 +161,57 @@ fn normal_equations(data: &[Samples], cols: &[AxisColumn]) -> Result<(Normal, us
     Ok((Normal { gram, xty, yty }, n))
 }
 
+/// The derivative of the model's force `X p` by the ripple's period, m, at every sample of
+/// `data` in order; None without a ripple column.
+fn period_column(data: &[Samples], cols: &[AxisColumn], coef: &[f64]) -> Option<Vec<f64>> {
+    let tau = std::f64::consts::TAU;
+    let (mut a_sin, mut a_cos, mut period) = (0.0, 0.0, None);
+    for (c, v) in cols.iter().zip(coef) {
+        match *c {
+            AxisColumn::RippleSin(p) => (a_sin, period) = (*v, Some(p)),
+            AxisColumn::RippleCos(p) => (a_cos, period) = (*v, Some(p)),
+            _ => {}
+        }
+    }
+    let period = period?;
+    Some(
+        data.iter()
+            .flat_map(|d| d.q.iter())
+            .map(|q| {
+                let (s, c) = (tau * q / period).sin_cos();
+                // d sin(2 pi q / P)/dP = -(2 pi q / P^2) cos, d cos/dP = +(2 pi q / P^2) sin.
+                tau * q / (period * period) * (a_cos * s - a_sin * c)
+            })
+            .collect(),
+    )
+}
+
+/// The Gram matrix of the columns and the period's column `d` (one more row and column).
+fn with_period(
+    data: &[Samples],
+    cols: &[AxisColumn],
+    gram: &DMatrix<f64>,
+    d: &[f64],
+) -> DMatrix<f64> {
+    let p = cols.len();
+    let mut g = DMatrix::zeros(p + 1, p + 1);
+    g.view_mut((0, 0), (p, p)).copy_from(gram);
+    let mut k = 0;
+    for s in data {
+        for j in 0..s.len() {
+            for (i, c) in cols.iter().enumerate() {
+                g[(i, p)] += c.value(s.q[j], s.qd[j], s.qdd[j]) * d[k];
+            }
+            g[(p, p)] += d[k] * d[k];
+            k += 1;
+        }
+    }
+    for i in 0..p {
+        g[(p, i)] = g[(i, p)];
+    }
+    g
+}
+
 /// Fit the columns `cols` to the records `data` jointly, with standard errors. An error when
 /// there are fewer samples than columns, or when the normal equations overflow.
 pub fn fit(data: &[Samples], cols: &[AxisColumn]) -> Result<AxisFit, FitError> {
@@ -174,12 +228,18 @@ pub fn fit(data: &[Samples], cols: &[AxisColumn]) -> Result<AxisFit, FitError> {
         resid.extend(r);
     }
     let tau = autocorrelation_time(&resid);
-    let s2 = sse / (n - p) as f64;
-    let inv = normal
-        .gram
-        .clone()
+    // With a ripple, its period was searched on these data: the covariance is that of the
+    // columns and the period together (the period's column d = d(X p)/dP), whose block for
+    // the columns is wider than (X^T X)^-1 where the period trades against the ripple's phase.
+    let (gram, dof) = match period_column(data, cols, &coef) {
+        Some(d) if n > p + 1 => (with_period(data, cols, &normal.gram, &d), n - p - 1),
+        _ => (normal.gram.clone(), n - p),
+    };
+    let s2 = sse / dof as f64;
+    let q = gram.nrows();
+    let inv = gram
         .try_inverse()
-        .unwrap_or_else(|| DMatrix::from_element(p, p, f64::NAN));
+        .unwrap_or_else(|| DMatrix::from_element(q, q, f64::NAN));
     let stderr_white: Vec<f64> = (0..p).map(|i| (s2 * inv[(i, i)]).sqrt()).collect();
     let stderr = stderr_white.iter().map(|s| s * tau.sqrt()).collect();
     Ok(AxisFit {
@@ -192,4 +252,79 @@ pub fn fit(data: &[Samples], cols: &[AxisColumn]) -> Result<AxisFit, FitError> {
         n,
         tau,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The period's column is the derivative of the model's force by the period (central
+    /// differences), and with it the ripple's standard errors are at least those at a period
+    /// taken as exact.
+    #[test]
+    fn the_period_column_is_the_force_derivative_and_widens_the_ripple() {
+        let n = 4000;
+        let q: Vec<f64> = (0..n)
+            .map(|k| 0.4 * (k as f64 * 1.3e-3).sin() + 0.05)
+            .collect();
+        let qd: Vec<f64> = (0..n).map(|k| 0.52 * (k as f64 * 1.3e-3).cos()).collect();
+        let qdd: Vec<f64> = (0..n).map(|k| -0.676 * (k as f64 * 1.3e-3).sin()).collect();
+        let period = 0.037;
+        let cols = [
+            AxisColumn::Mass,
+            AxisColumn::Viscous,
+            AxisColumn::RippleSin(period),
+            AxisColumn::RippleCos(period),
+        ];
+        let coef = [20.0, 60.0, 0.8, -0.5];
+        let noise = |k: usize| 0.3 * ((k * 7919 % 1000) as f64 / 1000.0 - 0.5);
+        let u: Vec<f64> = (0..n)
+            .map(|k| {
+                cols.iter()
+                    .zip(&coef)
+                    .map(|(c, v)| c.value(q[k], qd[k], qdd[k]) * v)
+                    .sum::<f64>()
+                    + noise(k)
+            })
+            .collect();
+        let data = [Samples {
+            q: &q,
+            qd: &qd,
+            qdd: &qdd,
+            u: &u,
+        }];
+        let d = period_column(&data, &cols, &coef).unwrap();
+        let at = |p: f64| {
+            let c = [
+                cols[0],
+                cols[1],
+                AxisColumn::RippleSin(p),
+                AxisColumn::RippleCos(p),
+            ];
+            data[0].predict(&c, &coef)
+        };
+        let h = 1e-7;
+        let (plus, minus) = (at(period + h), at(period - h));
+        for k in [0, 1234, 3999] {
+            let fd = (plus[k] - minus[k]) / (2.0 * h);
+            assert!(
+                (d[k] - fd).abs() < 1e-5 * fd.abs().max(1.0),
+                "{k}: {} {fd}",
+                d[k]
+            );
+        }
+        let f = fit(&data, &cols).unwrap();
+        // The bordered covariance's ripple block against the one at an exact period.
+        let (normal, _) = normal_equations(&data, &cols).unwrap();
+        let plain = normal.gram.clone().try_inverse().unwrap();
+        let s2 = f.sse / (n - 5) as f64;
+        for i in 2..4 {
+            let exact_period = (s2 * plain[(i, i)]).sqrt();
+            assert!(
+                f.stderr_white[i] > exact_period,
+                "{i}: {} {exact_period}",
+                f.stderr_white[i]
+            );
+        }
+    }
 }

@@ -3,13 +3,14 @@
 //! with the best held-out delta BIC on the force prediction error, while it pays (below the
 //! threshold, -10 by default). `asymmetric_friction` refines viscous and Coulomb friction: it
 //! is tried once both are in the model and no new effect pays ([`columns`] says how it enters).
-//! `position_ripple` searches its period on a logarithmic grid. A backward step follows: an
+//! `position_ripple` searches its period ([`super::period`]: a scan of the residual over
+//! frequencies fine enough for the travel, the best few refined on the joint fit). A backward step follows: an
 //! effect accepted early can stop paying once later ones are in (an offset taken before the
 //! viscous asymmetry that explains it), so effects whose return would no longer pay are
 //! dropped, one rung each. The steps are those of the one driver both kinds share
 //! ([`crate::selection`]); this module says how an axis model is fitted and judged.
 
-use super::super::fit::{coefficients, fit, AxisFit, Samples};
+use super::super::fit::{fit, AxisFit, Samples};
 use super::super::regressor::AxisColumn;
 use crate::diagnose::stats::{delta_bic, effective_samples};
 use crate::selection::{select, Event, Judged, SelectionProblem};
@@ -133,40 +134,9 @@ fn excluded(id: &str, effects: &[&str]) -> bool {
     has(id) || (is_refinement(id) && !(has("viscous_friction") && has("coulomb_friction")))
 }
 
-/// The ripple period (m) that fits best in sample, over a logarithmic grid from
-/// `4 max|dq|` (four samples per period at the fastest speed) to half the travel.
+/// The ripple period (m) that fits best in sample ([`super::period::best_period`]).
 pub fn best_period(effects: &[&'static str], est: &[Samples]) -> Option<f64> {
-    let (mut lo, mut travel) = (0.0_f64, 0.0_f64);
-    for e in est {
-        let step =
-            e.q.windows(2)
-                .map(|w| (w[1] - w[0]).abs())
-                .fold(0.0, f64::max);
-        lo = lo.max(4.0 * step);
-        let (a, b) =
-            e.q.iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                    (a.min(*v), b.max(*v))
-                });
-        travel = travel.max(b - a);
-    }
-    let hi = 0.5 * travel;
-    if !(lo > 0.0 && hi > 2.0 * lo) {
-        return None;
-    }
-    let mut with: Vec<&'static str> = effects.to_vec();
-    with.push("position_ripple");
-    let n = 120;
-    let mut best: Option<(f64, f64)> = None;
-    for i in 0..=n {
-        let period = lo * (hi / lo).powf(i as f64 / n as f64);
-        if let Some((_, sse)) = coefficients(est, &columns(&with, period)) {
-            if best.is_none_or(|(s, _)| sse < s) {
-                best = Some((sse, period));
-            }
-        }
-    }
-    best.map(|(_, p)| p)
+    super::period::best_period(effects, est)
 }
 
 /// The axis catalogue as a [`SelectionProblem`]: least squares on the estimation samples,

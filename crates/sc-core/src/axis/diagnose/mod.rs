@@ -22,6 +22,7 @@
 pub mod closed;
 pub mod ladder;
 pub mod localized;
+pub mod period;
 pub(crate) mod pieces;
 pub mod report;
 pub mod schema;
