@@ -21,10 +21,11 @@ use super::super::fit::{coefficients, Samples};
 use super::ladder::columns;
 
 /// Local maxima of the scan refined on the joint fit.
-pub const CANDIDATES: usize = 5;
+pub const CANDIDATES: usize = 3;
 
-/// Golden-section iterations per candidate (the bracket shrinks by 0.618 each: 2e-6 of it).
-const GOLDEN_ITERATIONS: usize = 28;
+/// Golden-section iterations per candidate: the bracket, two scan steps (half a dip), shrinks
+/// by 0.618 each, to 4.5e-4 of itself, a phase error below 3e-4 cycles across the travel.
+const GOLDEN_ITERATIONS: usize = 16;
 
 /// Most frequencies scanned (a bound on the work for a record of very long travel).
 const MAX_FREQUENCIES: usize = 20_000;
