@@ -188,11 +188,15 @@ mod tests {
         assert!((f_lo + top as f64 * df - 1.0 / 0.023).abs() <= df, "{top}");
     }
 
-    /// Golden-section search finds the minimum of a parabola to the bracket's precision.
+    /// Golden-section search finds the minimum of a parabola to the bracket's precision
+    /// (0.618^16 = 4.5e-4 of it).
     #[test]
     fn golden_finds_the_minimum() {
         let (x, v) = golden(&|x: f64| Some((x - 0.3).powi(2) + 1.0), 0.0, 1.0).unwrap();
-        assert!((x - 0.3).abs() < 1e-5 && (v - 1.0).abs() < 1e-10, "{x} {v}");
+        assert!(
+            (x - 0.3).abs() < 4.6e-4 && (v - 1.0).abs() < 3e-7,
+            "{x} {v}"
+        );
         assert_eq!(peaks(&[1.0, 3.0, 2.0, 2.0, 5.0], 2), vec![4, 1]);
     }
 }
