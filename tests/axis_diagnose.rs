@@ -90,20 +90,24 @@ fn diagnose(params: &AxisParams, disturbance: impl Fn(f64) -> f64) -> AxisReport
     )
 }
 
+/// A generated record `(t, q, u)` as the diagnosis and identification read it.
+fn generated<'a>(t: &'a [f64], q: &'a [f64], u: &'a [f64]) -> AxisRecord<'a> {
+    AxisRecord {
+        name: "generated",
+        t,
+        q,
+        u,
+        q_ref: None,
+        others: vec![],
+    }
+}
+
 /// The diagnosis of one generated record `(t, q, u)` (its summary printed).
 fn diagnose_record(
     (t, q, u): (Vec<f64>, Vec<f64>, Vec<f64>),
     opts: &AxisDiagnoseOptions,
 ) -> AxisReport {
-    let rec = AxisRecord {
-        name: "generated",
-        t: &t,
-        q: &q,
-        u: &u,
-        q_ref: None,
-        others: vec![],
-    };
-    let (report, _) = diagnose_axis(&[rec], None, opts).unwrap();
+    let (report, _) = diagnose_axis(&[generated(&t, &q, &u)], None, opts).unwrap();
     eprintln!("{}", report.summary);
     report
 }
@@ -417,19 +421,11 @@ fn a_quantised_encoder_biases_the_mass_and_the_error_bars_say_so() {
         .collect();
     let identify = |quantum: f64, sensitivity: bool| {
         let (t, q, u) = record_measured(&truth, 11, |_| 0.0, 1e-4, quantum);
-        let rec = AxisRecord {
-            name: "generated",
-            t: &t,
-            q: &q,
-            u: &u,
-            q_ref: None,
-            others: vec![],
-        };
         let opts = AxisIdentifyOptions {
             derivative_sensitivity: sensitivity,
             ..AxisIdentifyOptions::default()
         };
-        identify_axis_with(&[rec], &effects, &opts).unwrap()
+        identify_axis_with(&[generated(&t, &q, &u)], &effects, &opts).unwrap()
     };
     let z =
         |r: &sc_core::axis::identify::AxisIdentification| (r.estimates["m"] - 20.0) / r.stderr["m"];

@@ -19,6 +19,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use super::closed_loop_id::Rows;
 use super::diagnose::{prepare, AxisDiagnoseOptions, AxisRecord};
 use super::fit::{fit, Samples};
 use super::regressor::AxisColumn;
@@ -52,48 +53,21 @@ pub fn alternate_idim(opts: &IdimOptions, used: &IdimReport) -> IdimOptions {
     }
 }
 
-/// The alternate record's columns at the raw-sample indices of `like` (the samples a fit
-/// used), skipping any the alternate did not keep.
-pub(crate) struct AtSamples {
-    q: Vec<f64>,
-    qd: Vec<f64>,
-    qdd: Vec<f64>,
-    u: Vec<f64>,
-}
-
-impl AtSamples {
-    pub(crate) fn of(alt: &Prepared, like: &Prepared) -> AtSamples {
-        let mut out = AtSamples {
-            q: Vec::with_capacity(like.index.len()),
-            qd: Vec::with_capacity(like.index.len()),
-            qdd: Vec::with_capacity(like.index.len()),
-            u: Vec::with_capacity(like.index.len()),
-        };
-        for k in &like.index {
-            if let Ok(j) = alt.index.binary_search(k) {
-                out.q.push(alt.q[j]);
-                out.qd.push(alt.qd[j]);
-                out.qdd.push(alt.qdd[j]);
-                out.u.push(alt.u[j]);
-            }
-        }
-        out
-    }
-
-    pub(crate) fn samples(&self) -> Samples<'_> {
-        Samples {
-            q: &self.q,
-            qd: &self.qd,
-            qdd: &self.qdd,
-            u: &self.u,
-        }
-    }
+/// The alternate record's rows at the raw-sample indices of `like` (the samples a fit used),
+/// skipping any the alternate did not keep.
+pub(crate) fn at_samples(alt: &Prepared, like: &Prepared) -> Rows {
+    let keep: Vec<usize> = like
+        .index
+        .iter()
+        .filter_map(|k| alt.index.binary_search(k).ok())
+        .collect();
+    Rows::of(alt, &keep)
 }
 
 /// Fit `cols` on the alternate samples and return the shift from `coef`; None where the
 /// alternate fit fails or gives a non-finite shift.
-pub(crate) fn shift(alt: &[AtSamples], cols: &[AxisColumn], coef: &[f64]) -> Option<Vec<f64>> {
-    let samples: Vec<Samples> = alt.iter().map(AtSamples::samples).collect();
+pub(crate) fn shift(alt: &[Rows], cols: &[AxisColumn], coef: &[f64]) -> Option<Vec<f64>> {
+    let samples: Vec<Samples> = alt.iter().map(Rows::samples).collect();
     let other = fit(&samples, cols).ok()?;
     let d: Vec<f64> = other.coef.iter().zip(coef).map(|(a, b)| a - b).collect();
     d.iter().all(|v| v.is_finite()).then_some(d)
@@ -108,7 +82,7 @@ pub(crate) fn alternate(
     used: &[&IdimReport],
     like: &[&Prepared],
     opts: &AxisDiagnoseOptions,
-) -> Option<(Vec<AtSamples>, f64, f64)> {
+) -> Option<(Vec<Rows>, f64, f64)> {
     let mut out = Vec::with_capacity(records.len());
     for ((rec, used), like) in records.iter().zip(used).zip(like) {
         let alt = AxisDiagnoseOptions {
@@ -116,7 +90,7 @@ pub(crate) fn alternate(
             ..opts.clone()
         };
         let piece = prepare(rec, &alt, &mut Vec::new()).ok()?;
-        out.push(AtSamples::of(&piece.prep, like));
+        out.push(at_samples(&piece.prep, like));
     }
     let cutoff = used.first()?.cutoff_hz;
     Some((out, cutoff, cutoff / CUTOFF_RATIO))
@@ -126,7 +100,7 @@ pub(crate) fn alternate(
 /// on `alt` ([`alternate`], cutoffs `cutoffs`), its shift folded into `stderr`, and a note
 /// where a shift exceeds the standard error.
 pub(crate) fn apply(
-    alt: &[AtSamples],
+    alt: &[Rows],
     cutoffs: (f64, f64),
     cols: &[AxisColumn],
     coef: &[f64],
