@@ -21,7 +21,7 @@ use serde::Serialize;
 
 use super::closed_loop_id::Rows;
 use super::diagnose::{prepare, AxisDiagnoseOptions, AxisRecord};
-use super::fit::{fit, Samples};
+use super::fit::{coefficients, Samples};
 use super::regressor::AxisColumn;
 use crate::preprocess::{IdimOptions, IdimReport, Prepared};
 
@@ -68,8 +68,8 @@ pub(crate) fn at_samples(alt: &Prepared, like: &Prepared) -> Rows {
 /// alternate fit fails or gives a non-finite shift.
 pub(crate) fn shift(alt: &[Rows], cols: &[AxisColumn], coef: &[f64]) -> Option<Vec<f64>> {
     let samples: Vec<Samples> = alt.iter().map(Rows::samples).collect();
-    let other = fit(&samples, cols).ok()?;
-    let d: Vec<f64> = other.coef.iter().zip(coef).map(|(a, b)| a - b).collect();
+    let (other, _) = coefficients(&samples, cols)?;
+    let d: Vec<f64> = other.iter().zip(coef).map(|(a, b)| a - b).collect();
     d.iter().all(|v| v.is_finite()).then_some(d)
 }
 
