@@ -916,10 +916,12 @@ def identify_axis(
         The ``sc identify --mechanism axis`` JSON object as a dict with typed attributes
         (``fit.estimates`` is ``fit["estimates"]``): ``method``, ``parameters`` (the
         identified axis params, which :func:`simulate_closed_loop` takes once a
-        ``"controller"`` is added), ``estimates``, ``stderr`` (corrected for the residual's
-        autocorrelation) and ``stderr_white`` by column name (``m`` kg, ``f_v`` N s/m, ``f_c``
-        N, ``f_0`` N, ...), ``rms_force`` (N), ``samples``, ``rest_velocity`` (m/s),
-        ``preprocessing``, ``files``, ``elapsed_s``; for ``"idim-iv"`` and ``"didim"``
+        ``"controller"`` is added), ``estimates``, ``stderr`` (IDIM-LS's corrected for the
+        residual's autocorrelation and widened by its ``derivative_sensitivity``, the shift
+        of each estimate when the fit is repeated with the cutoff lowered 1.5 times) and
+        ``stderr_white`` by column name (``m`` kg, ``f_v`` N s/m, ``f_c`` N, ``f_0`` N, ...),
+        ``rms_force`` (N), ``samples``, ``rest_velocity`` (m/s), ``preprocessing``,
+        ``files``, ``elapsed_s``; for ``"idim-iv"`` and ``"didim"``
         ``iterations`` and ``converged``; with a controller ``closed_loop`` (per record:
         ``rms_position`` m, ``rms_force`` N, ...); ``notes`` when there are any (the readers'
         notes first).
@@ -962,6 +964,13 @@ def identify_axis(
     >>> didim = sc.identify_axis(run, method="didim", params=axis)
     >>> round(ls["estimates"]["m"]), round(didim["estimates"]["m"]), didim["converged"]
     (76, 95, True)
+
+    IDIM-LS's error bars say how far off it may be: the fit with the cutoff lowered moves the
+    mass up by most of its bias, and that shift is in its standard error.
+
+    >>> shift = ls.derivative_sensitivity["shift"]["m"]
+    >>> round(shift), bool(95.1 - ls.estimates["m"] < 3 * ls.stderr["m"])
+    (15, True)
     """
     return AxisIdentifyResult(
         _core.identify_axis(
