@@ -144,7 +144,8 @@ pub struct Args {
     /// from each sample to the next: a drive that logs its own set-point, sc simulate --hold)
     /// or foh (linear: a sampled continuous current, such as sc simulate's trace of a smooth
     /// profile without --hold), or auto (the diagnosis runs under both and keeps the one
-    /// whose refined baseline fits the estimation data better, with a note; twice the time).
+    /// whose extended model has the smaller in-sample BIC on the estimation output error,
+    /// with a note; twice the time).
     /// Simulating a continuous current as held delays it by half a sample, a model error the
     /// diagnosis would otherwise report [default: zoh]
     #[arg(long, value_name = "zoh|foh|auto")]

@@ -13,7 +13,8 @@ use super::closed_loop_id::{
     check_added_drive, run_record, simulated_rows, step, AxisMethod, ClosedLoopError, Rows,
 };
 use super::controller::Controller;
-use super::diagnose::ladder::{best_period, columns};
+use super::diagnose::ladder::columns;
+use super::diagnose::period::best_period;
 use super::diagnose::report::RecordInfo;
 use super::diagnose::{prepare, rest_velocity, AxisDiagnoseError, AxisDiagnoseOptions, AxisRecord};
 use super::fit::{fit, Samples};
@@ -223,8 +224,8 @@ pub fn identify_axis_with(
     if options.method == AxisMethod::IdimLs && options.derivative_sensitivity {
         let used: Vec<_> = pieces.iter().map(|p| &p.prep.report).collect();
         let like: Vec<_> = pieces.iter().map(|p| &p.moving).collect();
-        if let Some((alt, c0, c1)) = alternate(records, &used, &like, &opts) {
-            if let Some((sens, note)) = apply(&alt, (c0, c1), &cols, &coef, &mut stderr) {
+        if let Some(alt) = alternate(records, &used, &like, &opts) {
+            if let Some((sens, note)) = apply(&alt, &cols, &coef, &mut stderr) {
                 notes.extend(note);
                 derivative_sensitivity = Some(sens);
             }

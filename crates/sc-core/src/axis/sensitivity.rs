@@ -73,16 +73,22 @@ pub(crate) fn shift(alt: &[Rows], cols: &[AxisColumn], coef: &[f64]) -> Option<V
     d.iter().all(|v| v.is_finite()).then_some(d)
 }
 
+/// The records preprocessed at the lower cutoff, at the samples a fit used.
+pub(crate) struct Alternate {
+    rows: Vec<Rows>,
+    cutoff_hz: f64,
+    alternate_cutoff_hz: f64,
+}
+
 /// The records preprocessed as `opts` with the cutoff lowered ([`alternate_idim`] of each
 /// record's own resolved choices, `used`), at the samples of `like` (one per record, in
-/// order); with the first record's cutoff and the alternate's. None where a record cannot be
-/// preprocessed so.
+/// order); the cutoffs are the first record's. None where a record cannot be preprocessed so.
 pub(crate) fn alternate(
     records: &[AxisRecord],
     used: &[&IdimReport],
     like: &[&Prepared],
     opts: &AxisDiagnoseOptions,
-) -> Option<(Vec<Rows>, f64, f64)> {
+) -> Option<Alternate> {
     let mut out = Vec::with_capacity(records.len());
     for ((rec, used), like) in records.iter().zip(used).zip(like) {
         let alt = AxisDiagnoseOptions {
@@ -92,25 +98,28 @@ pub(crate) fn alternate(
         let piece = prepare(rec, &alt, &mut Vec::new()).ok()?;
         out.push(at_samples(&piece.prep, like));
     }
-    let cutoff = used.first()?.cutoff_hz;
-    Some((out, cutoff, cutoff / CUTOFF_RATIO))
+    let cutoff_hz = used.first()?.cutoff_hz;
+    Some(Alternate {
+        rows: out,
+        cutoff_hz,
+        alternate_cutoff_hz: cutoff_hz / CUTOFF_RATIO,
+    })
 }
 
-/// The derivative sensitivity of the fit `coef` of `cols` (named `names`): the alternate fit
-/// on `alt` ([`alternate`], cutoffs `cutoffs`), its shift folded into `stderr`, and a note
-/// where a shift exceeds the standard error.
+/// The derivative sensitivity of the fit `coef` of `cols`: the alternate fit on `alt`
+/// ([`alternate`]), its shift folded into `stderr`, and a note where a shift exceeds the
+/// standard error.
 pub(crate) fn apply(
-    alt: &[Rows],
-    cutoffs: (f64, f64),
+    alt: &Alternate,
     cols: &[AxisColumn],
     coef: &[f64],
     stderr: &mut [f64],
 ) -> Option<(AxisSensitivity, Option<String>)> {
-    let d = shift(alt, cols, coef)?;
+    let d = shift(&alt.rows, cols, coef)?;
     let worst = widen(stderr, &d);
     let sens = AxisSensitivity {
-        cutoff_hz: cutoffs.0,
-        alternate_cutoff_hz: cutoffs.1,
+        cutoff_hz: alt.cutoff_hz,
+        alternate_cutoff_hz: alt.alternate_cutoff_hz,
         shift: cols
             .iter()
             .map(AxisColumn::name)

@@ -82,8 +82,8 @@ pub struct DiagnoseOptions {
     /// without `--hold`, to within the profile's curvature between samples), or `Auto`: the
     /// diagnosis runs under both and keeps the one whose extended model has the smaller
     /// in-sample BIC on the estimation output error (the same samples and weights), with a
-    /// note. (The baselines alone do not tell: a missing effect dominates their misfit.) The equation error reads the sample's own current
-    /// under every reading.
+    /// note. (The baselines alone do not tell: a missing effect dominates their misfit.) The
+    /// equation error reads the sample's own current under every reading.
     pub intersample: IntersampleChoice,
 }
 

@@ -12,6 +12,7 @@
 
 use super::super::fit::{fit, AxisFit, Samples};
 use super::super::regressor::AxisColumn;
+use super::period::best_period;
 use crate::diagnose::stats::{delta_bic, effective_samples};
 use crate::selection::{select, Event, Judged, SelectionProblem};
 
@@ -132,11 +133,6 @@ fn refinements_supported(effects: &[&str]) -> bool {
 fn excluded(id: &str, effects: &[&str]) -> bool {
     let has = |e: &str| effects.contains(&e);
     has(id) || (is_refinement(id) && !(has("viscous_friction") && has("coulomb_friction")))
-}
-
-/// The ripple period (m) that fits best in sample ([`super::period::best_period`]).
-pub fn best_period(effects: &[&'static str], est: &[Samples]) -> Option<f64> {
-    super::period::best_period(effects, est)
 }
 
 /// The axis catalogue as a [`SelectionProblem`]: least squares on the estimation samples,

@@ -301,11 +301,10 @@ pub fn diagnose_axis(
         sensitivity::alternate(estimation, &used, &like, opts)
     };
     let mut derivative_sensitivity = None;
-    if let Some((alt, c0, c1)) = &alt {
+    if let Some(alt) = &alt {
         let n = rungs.len();
         for (i, r) in rungs.iter_mut().enumerate() {
-            let widened =
-                sensitivity::apply(alt, (*c0, *c1), &r.cols, &r.fit.coef, &mut r.fit.stderr);
+            let widened = sensitivity::apply(alt, &r.cols, &r.fit.coef, &mut r.fit.stderr);
             if let (Some((sens, note)), true) = (widened, i + 1 == n) {
                 notes.extend(note);
                 derivative_sensitivity = Some(sens);
@@ -401,8 +400,8 @@ pub fn diagnose_axis(
     let benchmark = opts.reference.as_ref().and_then(|r| {
         let (cols, values) = columns_of(r);
         fit(&est_s, &cols).ok().map(|mut f| {
-            if let Some((alt, c0, c1)) = &alt {
-                sensitivity::apply(alt, (*c0, *c1), &cols, &f.coef, &mut f.stderr);
+            if let Some(alt) = &alt {
+                sensitivity::apply(alt, &cols, &f.coef, &mut f.stderr);
             }
             Benchmark::new(&f, &values, &held_s)
         })
