@@ -78,8 +78,9 @@ class Params(Mapping[str, Any]):
     The keys are those of docs/formats.md#params-json: ``kind``, ``mechanism`` (``m1``, ``m2``,
     ``m3`` in kg; ``r``, ``l`` in m), ``motor`` (``kt`` N m/A, ``jm`` kg m^2, ``bm``
     N m s/rad), ``load`` (``f_b``, ``f_e`` in N), ``g`` (m/s^2) and, when effects are
-    present, ``effects`` (``{identifier: {key: value}}``, see :func:`slidercrank.effects`).
-    Construction validates with the CLI's messages. The object is immutable and hashable;
+    present, ``effects`` (``{identifier: {key: value}}``, see :func:`slidercrank.effects`),
+    and, when not zero, ``theta_offset`` (rad: the crank-angle encoder's reading minus the
+    mechanical angle). Construction validates with the CLI's messages. The object is immutable and hashable;
     indexing hands out copies, and :meth:`to_dict` gives an editable copy. A ``Params`` goes
     wherever a params dict goes (``simulate(params=...)``, ``identify(..., params=...)``).
 
@@ -1130,6 +1131,13 @@ class DiagnoseReport(Result):
     def notes(self) -> List[str]:
         """Remarks."""
         return self["notes"]  # type: ignore[no-any-return]
+
+    @property
+    def encoder_zero(self) -> Optional[Dict[str, float]]:
+        """The crank-angle encoder's zero that every output-error model estimates, as the
+        extended model has it: ``theta_offset_rad`` (what the encoder reads minus the
+        mechanical angle, rad) and ``stderr_rad``. None with ``refine=False``."""
+        return self.get("encoder_zero")  # type: ignore[no-any-return]
 
     @property
     def elapsed_s(self) -> float:

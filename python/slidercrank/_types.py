@@ -318,6 +318,10 @@ class DiagnoseReportDict(TypedDict):
     reading between samples (``intersample``: ``zoh`` or ``foh``), notes."""
     notes: List[str]
     """Remarks."""
+    encoder_zero: Optional[Dict[str, float]]
+    """The crank-angle encoder's zero that every output-error model estimates:
+    ``theta_offset_rad`` (what the encoder reads minus the mechanical angle; the extended
+    model's ``parameters["theta_offset"]``) and ``stderr_rad``. None with ``refine=False``."""
     elapsed_s: float
     """Wall time, s."""
 

@@ -53,6 +53,14 @@ def test_same_report_as_the_cli(story, tmp_path):
             assert cli[key] == story[key], key
 
 
+def test_the_encoder_zero_is_the_extended_models(story):
+    z = story.encoder_zero
+    assert set(z) == {"theta_offset_rad", "stderr_rad"}
+    assert z["theta_offset_rad"] == story["extended"]["parameters"].get("theta_offset", 0.0)
+    assert z["stderr_rad"] > 0
+    assert sc.diagnose(STORY, refine=False).encoder_zero is None
+
+
 def test_extended_parameters_simulate(story):
     run = sc.simulate(story["extended"]["parameters"], t_end=0.1)
     assert np.all(np.isfinite(run["theta"]))

@@ -62,6 +62,19 @@ def test_numpy_and_int_values_are_numbers(paper):
     assert run["theta"].shape == (201,)
 
 
+def test_the_encoder_zero_shifts_the_reading_only(paper):
+    plain = sc.simulate(paper, **SHORT)
+    paper["theta_offset"] = 0.1
+    read = sc.simulate(paper, **SHORT)
+    np.testing.assert_array_equal(read["theta"], plain["theta"] + 0.1)
+    for key in ("omega", "alpha", "x_b", "v_b"):
+        np.testing.assert_array_equal(read[key], plain[key], err_msg=key)
+    assert sc.check_params(paper)["theta_offset"] == 0.1
+    paper["theta_offset"] = 4.0
+    with pytest.raises(ValueError, match="theta_offset"):
+        sc.check_params(paper)
+
+
 def test_params_change_the_run(paper):
     paper["motor"]["kt"] *= 2
     faster = sc.simulate(paper, **SHORT)

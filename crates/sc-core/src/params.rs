@@ -135,6 +135,17 @@ pub struct Params {
     /// Extra physical effects from the catalogue (optional).
     #[serde(default, skip_serializing_if = "Effects::is_empty")]
     pub effects: Effects,
+    /// The crank-angle encoder's zero, rad: what it reads minus the mechanical angle
+    /// (measured theta = theta + `theta_offset`; 0, and absent from the JSON, when the
+    /// encoder reads zero at the crank's dead centre). The dynamics run in the mechanical
+    /// angle, gravity and the geometry see it; every comparison with a measured theta adds
+    /// the offset (docs/physics.md, "The encoder's zero"). Within +-pi.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub theta_offset: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// The paper's parameters (Sec. 5.1) as JSON, also shipped as `data/paper_params.json`.
@@ -172,6 +183,7 @@ impl Params {
             },
             g: 9.81,
             effects: Effects::default(),
+            theta_offset: 0.0,
         }
     }
 
@@ -253,6 +265,7 @@ impl Params {
             ("load.f_b", self.load.f_b),
             ("load.f_e", self.load.f_e),
             ("g", self.g),
+            ("theta_offset", self.theta_offset),
         ];
         for (field, v) in finite {
             check_finite(field, v)?;
@@ -285,6 +298,13 @@ impl Params {
                 "motor.jm",
                 self.motor.jm,
                 "motor.jm + m1 r^2/2 must be positive (the crank needs inertia)",
+            ));
+        }
+        if self.theta_offset.abs() > std::f64::consts::PI {
+            return Err(ParamError::invalid(
+                "theta_offset",
+                self.theta_offset,
+                "must lie within +-pi rad (an encoder's zero is an angle of the crank)",
             ));
         }
         self.effects.validate()?;

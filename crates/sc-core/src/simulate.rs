@@ -284,10 +284,19 @@ pub struct Simulation {
 /// Simulate the slider-crank with parameters `params` under the current profile `input`.
 ///
 /// `alpha` in the trace is the model's acceleration at each sample, right-continuous (after
-/// any input step or friction event at that instant).
+/// any input step or friction event at that instant). `theta` is what the encoder reads: the
+/// mechanical angle plus `params.theta_offset` (`opts.theta0` is the mechanical start; the
+/// slider's `x_b`, `v_b` follow the mechanical angle).
 pub fn simulate(params: &Params, input: &Input, opts: &SimOptions) -> Result<Simulation, SimError> {
     let model = Model::new(params)?.with_friction_reading(opts.friction);
-    simulate_model(&model, input, opts)
+    let mut sim = simulate_model(&model, input, opts)?;
+    if params.theta_offset != 0.0 {
+        sim.trace
+            .theta
+            .iter_mut()
+            .for_each(|t| *t += params.theta_offset);
+    }
+    Ok(sim)
 }
 
 /// The states (theta rad, omega rad/s, delivered torque N m) of `model` at the sample times of

@@ -67,7 +67,8 @@ impl Design {
             let tr = &p.trace;
             let (w, a) = (tr.omega.as_ref()?, tr.alpha.as_ref()?);
             for i in 0..tr.len() {
-                y.push(reg.row(tr.theta[i], w[i], a[i], tr.iq[i], &mut row));
+                let theta = tr.theta[i] - template.theta_offset; // mechanical
+                y.push(reg.row(theta, w[i], a[i], tr.iq[i], &mut row));
                 for (col, v) in x.iter_mut().zip(&row) {
                     col.push(*v);
                 }

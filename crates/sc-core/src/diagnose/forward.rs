@@ -184,7 +184,7 @@ impl Context<'_> {
     fn finish_fresh(&self, ls: Model, warm: Option<&Params>) -> Option<Fitted> {
         let (params, stderr, est, optimum) = match self.refine {
             true => {
-                let ks = knobs(self.free, &ls.selected);
+                let ks = knobs(self.free, &ls.selected, self.problem.template.theta_offset);
                 let mut starts = vec![ls.params.clone()];
                 let mut from_nominal = ls.params.clone();
                 from_nominal.mechanism = self.nominal.mechanism;

@@ -20,7 +20,7 @@ use crate::identify::refine::{
     channel_reading, jackknife_windows, pool_weights_by_record, segments, Channel, LagStart,
     SEGMENT_S,
 };
-use crate::identify::shooting::{fit_joint, fit_states};
+use crate::identify::shooting::{fit_joint_with_priors, fit_states, Prior};
 use crate::identify::uncertainty::at_optimum;
 use crate::identify::{values_of, with_values, FreeSet, Param};
 use crate::params::Params;
@@ -33,6 +33,12 @@ pub enum Knob {
     Base(Param),
     /// An effect's parameter: (identifier, JSON key).
     Effect(&'static str, &'static str),
+    /// The crank-angle encoder's zero, rad ([`Params::theta_offset`]), with the centre of its
+    /// prior (the zero the known parameters give, [`THETA_OFFSET_PRIOR`]).
+    ThetaOffset {
+        /// The prior's centre, rad.
+        centre: f64,
+    },
 }
 
 impl Knob {
@@ -41,14 +47,35 @@ impl Knob {
         match self {
             Knob::Base(p) => p.name().to_string(),
             Knob::Effect(id, key) => format!("{id}.{key}"),
+            Knob::ThetaOffset { .. } => THETA_OFFSET.to_string(),
         }
     }
 }
 
-/// The knobs of a model: the baseline's free parameters and every parameter of the selected
-/// effects but the ripple's integer k.
-pub fn knobs(free: &FreeSet, selected: &[Candidate]) -> Vec<Knob> {
+/// The name of the encoder-zero knob in standard-error maps.
+pub const THETA_OFFSET: &str = "theta_offset";
+
+/// The search box of the encoder's zero around its prior's centre, rad: +-0.2 rad (11
+/// degrees).
+pub const THETA_OFFSET_RANGE: f64 = 0.2;
+
+/// The prior standard deviation of the encoder's zero about the one the known parameters
+/// give, rad: 2 mrad (0.11 degree), as far as a homed encoder's zero or the half count of an
+/// encoder of 1024 counts (3.1e-3 rad) lies from it. Through gravity a zero shifts the phase of
+/// the rod's first harmonic, as the sine part of a crank imbalance does; without a prior, a
+/// baseline that lacks an imbalance took a zero of 0.053 rad to imitate it on a 20 ms record
+/// (tests/design_input.rs). The data override the prior where they fix the zero better.
+pub const THETA_OFFSET_PRIOR: f64 = 2e-3;
+
+/// The knobs of a model: the baseline's free parameters, every parameter of the selected
+/// effects but the ripple's integer k, and the encoder's zero with its prior about `zero`,
+/// the known parameters' (rad). The zero is a nuisance of every model: an encoder that reads
+/// a count rounded down sits half a count below the crank on average, and under noise that
+/// hides its lattice nothing can centre it; left as it is, gravity and the geometry turn it
+/// into a structured misfit that a damping or a torque-constant error would absorb.
+pub fn knobs(free: &FreeSet, selected: &[Candidate], zero: f64) -> Vec<Knob> {
     let mut out: Vec<Knob> = free.free.iter().map(|p| Knob::Base(*p)).collect();
+    out.push(Knob::ThetaOffset { centre: zero });
     let cat = catalogue();
     for c in selected {
         if let Some(e) = cat.iter().find(|e| e.id == c.id) {
@@ -66,6 +93,10 @@ fn bounds(free: &FreeSet, k: &Knob) -> (f64, f64) {
         Knob::Base(p) => free.bounds[p.index()],
         Knob::Effect(_, "psi") => (-4.0 * std::f64::consts::PI, 4.0 * std::f64::consts::PI),
         Knob::Effect("current_lag", "t_c") => super::select::LAG_RANGE,
+        Knob::ThetaOffset { centre } => (
+            (centre - THETA_OFFSET_RANGE).max(-std::f64::consts::PI),
+            (centre + THETA_OFFSET_RANGE).min(std::f64::consts::PI),
+        ),
         Knob::Effect(id, key) => catalogue()
             .iter()
             .find(|e| e.id == *id)
@@ -101,11 +132,18 @@ pub fn with_knobs(params: &Params, knobs: &[Knob], x: &[f64]) -> Option<Params> 
         match k {
             Knob::Base(p) => v[p.index()] = *xi,
             Knob::Effect(id, key) => *fx.get_mut(*id)?.get_mut(*key)? = serde_json::json!(xi),
+            Knob::ThetaOffset { .. } => {}
         }
     }
     let keep = params.effects.crank_viscous_damping.is_some();
     let mut p = with_values(params, &v, keep);
     p.effects = serde_json::from_value(fx).ok()?;
+    if let Some(i) = knobs
+        .iter()
+        .position(|k| matches!(k, Knob::ThetaOffset { .. }))
+    {
+        p.theta_offset = x[i];
+    }
     p.validate().ok()?;
     Some(p)
 }
@@ -118,9 +156,11 @@ pub struct Refined {
     /// Standard error per knob name (Gauss-Newton covariance of the weighted output error,
     /// inflated by the residual's autocorrelation time).
     pub stderr: BTreeMap<String, f64>,
-    /// Weighted output-error sum of squares before and after.
+    /// Weighted output-error sum of squares before and after (with the encoder zero's prior
+    /// term, the objective the fit lowers).
     pub cost: (f64, f64),
-    /// The weighted output errors at the optimum.
+    /// The weighted output errors at the optimum, window by window (the prior's row not
+    /// among them).
     pub residuals: Vec<f64>,
     /// The Jacobian of those errors over the knobs and the window states there.
     pub jacobian: nalgebra::DMatrix<f64>,
@@ -209,7 +249,8 @@ pub fn residuals(params: &Params, channels: &[Channel]) -> Option<Vec<f64>> {
 }
 
 /// Refine `knobs` of `params` on the estimation `channels` by output error with every
-/// window's state estimated with them ([`fit_joint`]). None when nothing can be simulated.
+/// window's state estimated with them, and the encoder's zero under its prior
+/// ([`fit_joint_with_priors`]). None when nothing can be simulated.
 pub fn refine(
     params: &Params,
     knobs: &[Knob],
@@ -275,6 +316,7 @@ fn refine_for(
         .map(|k| match k {
             Knob::Base(p) => values_of(params)[p.index()],
             Knob::Effect(id, key) => effect_value(params, id, key).unwrap_or(0.0),
+            Knob::ThetaOffset { .. } => params.theta_offset,
         })
         .collect();
     let (lower, upper): (Vec<f64>, Vec<f64>) = knobs.iter().map(|k| bounds(free, k)).unzip();
@@ -294,17 +336,43 @@ fn refine_for(
         gtol: 1e-6,
         geodesic: true,
     };
-    let shot = fit_joint(make, &x0, (&lower, &upper), channels, &opts)?;
+    let priors: Vec<Prior> = knobs
+        .iter()
+        .enumerate()
+        .filter_map(|(index, k)| match k {
+            Knob::ThetaOffset { centre } => Some(Prior {
+                index,
+                centre: *centre,
+                sigma: THETA_OFFSET_PRIOR,
+            }),
+            _ => None,
+        })
+        .collect();
+    let shot = fit_joint_with_priors(make, &x0, (&lower, &upper), channels, &opts, &priors)?;
     // Covariance over the knobs and the states together; the knobs' block is their
     // marginal covariance, so the states' uncertainty is counted.
-    let mut scale: Vec<f64> = shot.x.iter().map(|v| v.abs().max(1e-12)).collect();
+    // The zero's natural scale is an angle (it sits near 0, where its own size says nothing).
+    let mut scale: Vec<f64> = shot
+        .x
+        .iter()
+        .zip(knobs)
+        .map(|(v, k)| match k {
+            Knob::ThetaOffset { .. } => v.abs().max(1e-3),
+            _ => v.abs().max(1e-12),
+        })
+        .collect();
     scale.extend(
         shot.states
             .iter()
             .flat_map(|s| [s[0].abs().max(1.0), s[1].abs().max(1.0)]),
     );
+    // The prior's rows count in the covariance (they are information about the zero), not
+    // in what is measured: the residuals and the Jacobian handed on are the windows' rows.
     let unc = at_optimum(&shot.jacobian, &shot.residuals, &scale);
-    let inflate = autocorrelation_time(&shot.residuals).sqrt();
+    let n_win = shot.residuals.len() - priors.len();
+    let mut residuals = shot.residuals;
+    residuals.truncate(n_win);
+    let inflate = autocorrelation_time(&residuals).sqrt();
     let stderr = knobs
         .iter()
         .zip(&unc.stderr)
@@ -314,8 +382,8 @@ fn refine_for(
         params: with_knobs(params, knobs, &shot.x)?,
         stderr,
         cost: shot.cost,
-        residuals: shot.residuals,
-        jacobian: shot.jacobian,
+        residuals,
+        jacobian: shot.jacobian.rows(0, n_win).into_owned(),
         states: shot.states,
     })
 }
@@ -338,6 +406,7 @@ pub fn jackknife(
     let value = |p: &Params, k: &Knob| match k {
         Knob::Base(q) => values_of(p)[q.index()],
         Knob::Effect(id, key) => effect_value(p, id, key).unwrap_or(f64::NAN),
+        Knob::ThetaOffset { .. } => p.theta_offset,
     };
     let se = jackknife_windows(channels, |kept: &[Channel], out: &mut Vec<f64>| {
         let r = refine(params, knobs, free, kept)?;

@@ -263,12 +263,33 @@ pub struct Report {
     pub data: Vec<Piece>,
     /// Remarks (e.g. candidates skipped).
     pub notes: Vec<String>,
+    /// The crank-angle encoder's zero as the extended model estimates it (a nuisance of
+    /// every output-error model; its value is `extended.parameters.theta_offset`). Null
+    /// with `--no-refine`.
+    pub encoder_zero: Option<EncoderZero>,
     /// Wall time, s.
     pub elapsed_s: f64,
     /// The extended model's in-sample BIC on the estimation output error (what
     /// `intersample: Auto` compares between the readings; not in the JSON).
     #[serde(skip)]
     pub final_bic: f64,
+}
+
+/// The encoder's zero ([`crate::params::Params::theta_offset`]) that the output error
+/// estimates with every model: what the encoder reads minus the mechanical angle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EncoderZero {
+    /// The estimate, rad.
+    pub theta_offset_rad: f64,
+    /// Its standard error, rad (the larger of the Gauss-Newton and jackknife figures).
+    pub stderr_rad: f64,
+}
+
+impl EncoderZero {
+    /// Whether the estimate lies 2 standard errors from zero.
+    pub fn significant(&self) -> bool {
+        self.theta_offset_rad.abs() > 2.0 * self.stderr_rad
+    }
 }
 
 fn pct(before: f64, after: f64) -> String {
@@ -400,6 +421,14 @@ pub fn summary(r: &Report) -> String {
              something outside the catalogue is at work, and what was added may be the \
              catalogue's nearest match to it: not named as a cause (partial_findings).",
             names.join(", ")
+        ));
+    }
+    if let Some(z) = r.encoder_zero.filter(EncoderZero::significant) {
+        s.push_str(&format!(
+            " The encoder reads the crank's angle plus {:.2e} +- {:.1e} rad (encoder_zero, \
+             estimated with every model; an encoder that rounds down to whole counts reads \
+             half a count low, 7.7e-4 rad at 4096 counts).",
+            z.theta_offset_rad, z.stderr_rad
         ));
     }
     s

@@ -187,7 +187,7 @@ pub fn run(
     // delete-one-window jackknife figures.
     let mut ext_stderr = current.stderr.clone();
     if opts.refine {
-        let ks = knobs(&opts.free, &current.ls.selected);
+        let ks = knobs(&opts.free, &current.ls.selected, template.theta_offset);
         if let Some(jk) = jackknife(&current.params, &ks, &opts.free, &est_ch) {
             for (k, v) in jk {
                 let e = ext_stderr.entry(k).or_insert(0.0);
@@ -387,6 +387,13 @@ pub fn run(
         },
         data,
         notes,
+        encoder_zero: opts.refine.then(|| report::EncoderZero {
+            theta_offset_rad: current.params.theta_offset,
+            stderr_rad: ext_stderr
+                .get(super::refine::THETA_OFFSET)
+                .copied()
+                .unwrap_or(f64::NAN),
+        }),
         elapsed_s: 0.0,
         final_bic,
     };

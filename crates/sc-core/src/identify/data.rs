@@ -68,9 +68,17 @@ impl EquationData {
             };
             let omega = tr.omega.as_ref().ok_or_else(|| missing("omega"))?;
             let alpha = tr.alpha.as_ref().ok_or_else(|| missing("alpha"))?;
+            // The mechanical angle: the encoder's reading less its zero.
+            let start = d.theta.len();
             d.theta.extend_from_slice(&tr.theta);
-            d.sin.extend(tr.theta.iter().map(|t| t.sin()));
-            d.cos.extend(tr.theta.iter().map(|t| t.cos()));
+            if template.theta_offset != 0.0 {
+                d.theta[start..]
+                    .iter_mut()
+                    .for_each(|t| *t -= template.theta_offset);
+            }
+            let mech = &d.theta[start..];
+            d.sin.extend(mech.iter().map(|t| t.sin()));
+            d.cos.extend(mech.iter().map(|t| t.cos()));
             d.omega.extend_from_slice(omega);
             d.alpha.extend_from_slice(alpha);
             d.iq.extend_from_slice(&tr.iq);

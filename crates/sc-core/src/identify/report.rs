@@ -116,7 +116,7 @@ pub fn resimulate(
         t_end: tr.t[n - 1] - t0,
         dt,
         method: resim_method(dt),
-        theta0: tr.theta[0],
+        theta0: tr.theta[0] - params.theta_offset,
         omega0: tr.omega.as_ref().map_or(0.0, |w| w[0]),
         ..SimOptions::default()
     };
@@ -127,7 +127,12 @@ pub fn resimulate(
         .with_friction_reading(opts.friction);
     let states = sample_states(&model, &input, &opts).ok()?;
     let m = states.len().min(n);
-    Some(states[..m].iter().map(|y| (y[0], y[1])).unzip())
+    Some(
+        states[..m]
+            .iter()
+            .map(|y| (y[0] + params.theta_offset, y[1]))
+            .unzip(),
+    )
 }
 
 /// Re-simulate `params` on each trace ([`resimulate`]) and return the RMS theta and omega

@@ -73,7 +73,9 @@ fn fit_state(params: &Params, ch: &Channel) -> Option<(State, Vec<f64>)> {
     let (lo, hi) = state_box(ch);
     let n = ch.count();
     let f = |x: &[f64], out: &mut [f64]| window_errors(params, ch, [x[0], x[1]], out);
-    let r = levenberg_marquardt(f, &ch.start_state(), &lo, &hi, n, &STATE_LM)?;
+    let start = ch.start_state_of(params);
+    let start = [start[0].clamp(lo[0], hi[0]), start[1]];
+    let r = levenberg_marquardt(f, &start, &lo, &hi, n, &STATE_LM)?;
     Some(([r.x[0], r.x[1]], r.residuals))
 }
 
@@ -128,11 +130,47 @@ pub fn fit_joint<M>(
 where
     M: Fn(&[f64]) -> Option<Params> + Sync,
 {
+    fit_joint_with_priors(make, x0, bounds, channels, opts, &[])
+}
+
+/// A Gaussian prior on one model parameter: the residual `(x[index] - centre) / sigma`,
+/// appended after the windows' rows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prior {
+    /// The parameter's index in `x`.
+    pub index: usize,
+    /// Its prior mean.
+    pub centre: f64,
+    /// Its prior standard deviation (> 0).
+    pub sigma: f64,
+}
+
+impl Prior {
+    fn residual(&self, x: &[f64]) -> f64 {
+        (x[self.index] - self.centre) / self.sigma
+    }
+}
+
+/// [`fit_joint`] with Gaussian priors on some model parameters: each adds one residual row
+/// after the windows' (so to the cost, the residuals and the Jacobian of the [`Shot`]).
+pub fn fit_joint_with_priors<M>(
+    make: M,
+    x0: &[f64],
+    bounds: (&[f64], &[f64]),
+    channels: &[Channel],
+    opts: &LmOptions,
+    priors: &[Prior],
+) -> Option<Shot>
+where
+    M: Fn(&[f64]) -> Option<Params> + Sync,
+{
     let k = x0.len();
-    let (at, n_res) = offsets(channels);
+    let (at, n_win) = offsets(channels);
+    let n_res = n_win + priors.len();
     let p0 = make(x0)?;
     let (r0, s0) = fit_states(&p0, channels)?;
-    let cost0: f64 = r0.iter().map(|v| v * v).sum();
+    let cost0: f64 = r0.iter().map(|v| v * v).sum::<f64>()
+        + priors.iter().map(|p| p.residual(x0).powi(2)).sum::<f64>();
     let mut z0: Vec<f64> = x0.to_vec();
     let mut lower = bounds.0.to_vec();
     let mut upper = bounds.1.to_vec();
@@ -145,7 +183,12 @@ where
     let states_of =
         |z: &[f64]| -> Vec<State> { z[k..].chunks_exact(2).map(|c| [c[0], c[1]]).collect() };
     let f = |z: &[f64], out: &mut [f64]| match make(&z[..k]) {
-        Some(p) => errors(&p, channels, &states_of(z), out),
+        Some(p) => {
+            for (o, prior) in out[n_win..].iter_mut().zip(priors) {
+                *o = prior.residual(z);
+            }
+            errors(&p, channels, &states_of(z), &mut out[..n_win])
+        }
         None => false,
     };
     let step = |j: usize, z: &[f64]| fd_step(opts.fd_step, z[j], lower[j], upper[j]);

@@ -176,3 +176,61 @@ fn joint_fit_reaches_the_truth_on_a_square_wave() {
         assert!(shot.cost.1 <= shot.cost.0);
     }
 }
+
+/// The encoder's zero is found from the dynamics alone (each window's initial angle is free
+/// too), and a prior row pulls it as a Gaussian prior does: a loose one leaves the data's
+/// answer, a tight one holds the centre, and the row is in the residuals and the cost.
+#[test]
+fn the_encoder_zero_is_fitted_under_its_prior() {
+    let zero = 3e-3;
+    let mut tr = square_trace(true);
+    tr.theta.iter_mut().for_each(|t| *t += zero);
+    let wins = windows(&tr, 0.0);
+    let chans: Vec<Channel> = wins.iter().map(|(w, w0)| channel_from(w, *w0)).collect();
+    let make = |x: &[f64]| {
+        Some(Params {
+            theta_offset: x[0],
+            ..Params::paper()
+        })
+    };
+    let opts = LmOptions {
+        max_iter: 40,
+        ftol: 1e-14,
+        xtol: 1e-12,
+        fd_step: 1e-6,
+        gtol: 0.0,
+        geodesic: false,
+    };
+    let n: usize = chans.iter().map(|c| c.count()).sum();
+    let fit = |sigma: f64| -> (f64, Shot) {
+        let prior = Prior {
+            index: 0,
+            centre: 0.0,
+            sigma,
+        };
+        let shot = fit_joint_with_priors(make, &[0.0], (&[-0.2], &[0.2]), &chans, &opts, &[prior])
+            .unwrap();
+        assert_eq!(shot.residuals.len(), n + 1);
+        assert_eq!(shot.residuals[n], shot.x[0] / sigma);
+        let sse: f64 = shot.residuals.iter().map(|r| r * r).sum();
+        assert!((shot.cost.1 - sse).abs() <= 1e-9 * sse.max(1e-300));
+        (shot.x[0], shot)
+    };
+    let (loose, shot) = fit(1e3);
+    assert!((loose - zero).abs() < 1e-6, "loose prior: {loose:e}");
+    // The data's information about the zero, the states marginalised: 1 / (J'J)^-1 [0, 0]
+    // without the prior's row. A prior of that same information halves the estimate (the
+    // problem is nearly linear over such a small shift), and one of 99 times it keeps 1 %.
+    let jd = shot.jacobian.rows(0, n).into_owned();
+    let info = 1.0 / (jd.transpose() * &jd).try_inverse().expect("full rank")[(0, 0)];
+    let (half, _) = fit(1.0 / info.sqrt());
+    assert!(
+        (half / zero - 0.5).abs() < 0.01,
+        "equal information: {half:e}"
+    );
+    let (tight, _) = fit(1.0 / (99.0 * info).sqrt());
+    assert!(
+        (tight / zero - 0.01).abs() < 0.001,
+        "99 times the information: {tight:e}"
+    );
+}
