@@ -8,9 +8,8 @@
 use sc_core::diagnose::{diagnose, DiagnoseOptions, Report, Verdict};
 use sc_core::identify::varpro::VarproOptions;
 use sc_core::identify::{identify, values_of, EquationData, FreeSet, Method};
-use sc_core::integrate::Method as Integrator;
-use sc_core::{simulate, Input, Params, SimOptions, Trace};
-use sc_workspace_tests::Generated;
+use sc_core::{Params, Trace};
+use sc_workspace_tests::{paper_trace, Generated};
 use std::f64::consts::TAU;
 
 fn with_offset(offset: f64) -> Params {
@@ -20,20 +19,10 @@ fn with_offset(offset: f64) -> Params {
     }
 }
 
-fn paper_run(p: &Params) -> Trace {
-    let opts = SimOptions {
-        method: Integrator::adaptive(1e-12),
-        ..SimOptions::default()
-    };
-    simulate(p, &Input::parse("const:0.4", 2.0).unwrap(), &opts)
-        .unwrap()
-        .trace
-}
-
 #[test]
 fn simulate_writes_the_reading_and_runs_the_mechanics() {
-    let plain = paper_run(&Params::paper());
-    let read = paper_run(&with_offset(0.3));
+    let plain = paper_trace(&Params::paper());
+    let read = paper_trace(&with_offset(0.3));
     assert_eq!(plain.len(), read.len());
     for i in 0..plain.len() {
         assert_eq!(read.theta[i], plain.theta[i] + 0.3, "sample {i}");
@@ -60,7 +49,7 @@ fn params_json_carries_the_zero_only_when_set() {
 #[test]
 fn identification_subtracts_a_known_zero() {
     let truth = with_offset(0.3);
-    let tr = paper_run(&truth);
+    let tr = paper_trace(&truth);
     let free = FreeSet::paper(false);
     let worst = |template: &Params| {
         let data = EquationData::new(&[("paper", &tr)], template).unwrap();

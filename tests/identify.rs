@@ -7,18 +7,8 @@ use sc_core::identify::rga::RgaOptions;
 use sc_core::identify::rls::RlsOptions;
 use sc_core::identify::varpro::VarproOptions;
 use sc_core::identify::{identify, values_of, EquationData, FreeSet, Method, Param};
-use sc_core::integrate::Method as Integrator;
-use sc_core::{simulate, Input, Params, SimOptions, Trace};
-
-fn paper_trace(p: &Params) -> Trace {
-    let opts = SimOptions {
-        method: Integrator::adaptive(1e-12),
-        ..SimOptions::default()
-    };
-    simulate(p, &Input::parse("const:0.4", 2.0).unwrap(), &opts)
-        .unwrap()
-        .trace
-}
+use sc_core::Params;
+use sc_workspace_tests::paper_trace;
 
 /// Template: the paper's known motor and load; the free values are overwritten by the fit.
 fn data_for(truth: &Params) -> EquationData {

@@ -1,5 +1,6 @@
 //! Shared helpers for the workspace-level integration tests in `tests/`: an energy-and-work
-//! wrapper around the crank system, and small numeric utilities.
+//! wrapper around the crank system, the paper's Sec. 5.2 run, generated traces, the DAE
+//! reference formulations, sweep harness helpers and small numeric utilities.
 
 use nalgebra::SVector;
 use sc_core::integrate::{integrate, Method, Solution, System};
@@ -94,6 +95,19 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         .zip(b)
         .map(|(x, y)| (x - y).abs())
         .fold(0.0, f64::max)
+}
+
+/// The paper's Sec. 5.2 run (iq = 0.4 A for 2 s at 1 ms) of `p`, integrated by the adaptive
+/// Dormand-Prince integrator at rtol 1e-12 (not the fitted model at its step), every channel
+/// exact (alpha the model's acceleration at each sample).
+pub fn paper_trace(p: &sc_core::Params) -> sc_core::Trace {
+    let opts = sc_core::SimOptions {
+        method: Method::adaptive(1e-12),
+        ..sc_core::SimOptions::default()
+    };
+    sc_core::simulate(p, &Input::parse("const:0.4", 2.0).unwrap(), &opts)
+        .unwrap()
+        .trace
 }
 
 /// How a generated trace is measured.
