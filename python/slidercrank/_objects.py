@@ -80,9 +80,10 @@ class Params(Mapping[str, Any]):
     N m s/rad), ``load`` (``f_b``, ``f_e`` in N), ``g`` (m/s^2) and, when effects are
     present, ``effects`` (``{identifier: {key: value}}``, see :func:`slidercrank.effects`),
     and, when not zero, ``theta_offset`` (rad: the crank-angle encoder's reading minus the
-    mechanical angle). Construction validates with the CLI's messages. The object is immutable and hashable;
-    indexing hands out copies, and :meth:`to_dict` gives an editable copy. A ``Params`` goes
-    wherever a params dict goes (``simulate(params=...)``, ``identify(..., params=...)``).
+    mechanical angle). Construction validates with the CLI's messages. The object is
+    immutable and hashable; indexing hands out copies, and :meth:`to_dict` gives an editable
+    copy. A ``Params`` goes wherever a params dict goes (``simulate(params=...)``,
+    ``identify(..., params=...)``).
 
     Parameters
     ----------
