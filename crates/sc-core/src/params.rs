@@ -159,6 +159,18 @@ pub const PAPER_PARAMS_JSON: &str = r#"{
 "#;
 
 impl Params {
+    /// The mechanical angle, rad, at which the encoder reads `reading` rad: the reading less
+    /// its zero ([`Params::theta_offset`]).
+    pub fn mechanical_angle(&self, reading: f64) -> f64 {
+        reading - self.theta_offset
+    }
+
+    /// What the encoder reads, rad, at the mechanical angle `theta` rad: the angle plus its
+    /// zero ([`Params::theta_offset`]).
+    pub fn encoder_reading(&self, theta: f64) -> f64 {
+        theta + self.theta_offset
+    }
+
     /// The paper's values (Sec. 5.1): m1 = 0.232 kg, m2 = 0.332 kg, m3 = 0.600 kg, r = 0.030 m,
     /// l = 0.217 m, Kt = 0.5652 N m/A, Jm = 6.7e-5 kg m^2, Bm = 1.43e-2 N m s/rad,
     /// F_B = 0.100 N, F_E = 0, g = 9.81 m/s^2.

@@ -294,7 +294,7 @@ pub fn simulate(params: &Params, input: &Input, opts: &SimOptions) -> Result<Sim
         sim.trace
             .theta
             .iter_mut()
-            .for_each(|t| *t += params.theta_offset);
+            .for_each(|t| *t = params.encoder_reading(*t));
     }
     Ok(sim)
 }

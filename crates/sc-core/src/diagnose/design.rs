@@ -67,7 +67,7 @@ impl Design {
             let tr = &p.trace;
             let (w, a) = (tr.omega.as_ref()?, tr.alpha.as_ref()?);
             for i in 0..tr.len() {
-                let theta = tr.theta[i] - template.theta_offset; // mechanical
+                let theta = template.mechanical_angle(tr.theta[i]);
                 y.push(reg.row(theta, w[i], a[i], tr.iq[i], &mut row));
                 for (col, v) in x.iter_mut().zip(&row) {
                     col.push(*v);

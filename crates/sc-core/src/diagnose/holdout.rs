@@ -53,7 +53,7 @@ pub fn predict(params: &Params, piece: &Piece) -> Option<(Vec<f64>, Vec<f64>)> {
         t_end: span,
         dt,
         method: resim_method(dt),
-        theta0: tr.theta[0] - params.theta_offset,
+        theta0: params.mechanical_angle(tr.theta[0]),
         omega0: omega[0],
         torque0,
         ..SimOptions::default()

@@ -243,7 +243,7 @@ pub fn replica(
             t_end: span,
             dt,
             method: crate::identify::report::resim_method(dt),
-            theta0: raw.theta[0] - params.theta_offset,
+            theta0: params.mechanical_angle(raw.theta[0]),
             omega0: w0,
             torque0: lag_torque(&model, &p.lead_t, &p.lead_iq, t0),
             ..SimOptions::default()

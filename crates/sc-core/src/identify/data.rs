@@ -74,7 +74,7 @@ impl EquationData {
             if template.theta_offset != 0.0 {
                 d.theta[start..]
                     .iter_mut()
-                    .for_each(|t| *t -= template.theta_offset);
+                    .for_each(|t| *t = template.mechanical_angle(*t));
             }
             let mech = &d.theta[start..];
             d.sin.extend(mech.iter().map(|t| t.sin()));

@@ -315,7 +315,7 @@ impl Channel<'_> {
     /// The mechanical first state of `params` that the measured one says: theta less the
     /// encoder's zero ([`Params::theta_offset`]).
     pub(crate) fn start_state_of(&self, params: &Params) -> [f64; 2] {
-        [self.opts.theta0 - params.theta_offset, self.opts.omega0]
+        [params.mechanical_angle(self.opts.theta0), self.opts.omega0]
     }
 }
 
@@ -351,7 +351,7 @@ pub(crate) fn window_errors(
     for i in 0..ch.trace.len() {
         // A simulation one sample short (rounding of t_end/dt) repeats its last sample.
         let y = states[i.min(n - 1)];
-        out[k] = ch.w_theta * (y[0] + params.theta_offset - ch.trace.theta[i]);
+        out[k] = ch.w_theta * (params.encoder_reading(y[0]) - ch.trace.theta[i]);
         k += 1;
         if let Some(m) = &ch.trace.omega {
             out[k] = ch.w_omega * (y[1] - m[i]);

@@ -116,7 +116,7 @@ pub fn resimulate(
         t_end: tr.t[n - 1] - t0,
         dt,
         method: resim_method(dt),
-        theta0: tr.theta[0] - params.theta_offset,
+        theta0: params.mechanical_angle(tr.theta[0]),
         omega0: tr.omega.as_ref().map_or(0.0, |w| w[0]),
         ..SimOptions::default()
     };
@@ -130,7 +130,7 @@ pub fn resimulate(
     Some(
         states[..m]
             .iter()
-            .map(|y| (y[0] + params.theta_offset, y[1]))
+            .map(|y| (params.encoder_reading(y[0]), y[1]))
             .unzip(),
     )
 }
